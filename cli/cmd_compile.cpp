@@ -1,0 +1,72 @@
+// cmd_compile.cpp - `qbvh16 compile INPUT -o OUT.qbvh16`.
+#include <cstdio>
+#include <iostream>
+#include <thread>
+#include <unistd.h>
+
+#include "commands.h"
+#include "compile.h"
+
+namespace qbvh16::cli {
+
+namespace {
+
+void print_stats(const compiler::CompileStats& s, const std::string& output, compiler::Mode mode) {
+  std::printf("%s: %s mode\n", output.c_str(), compiler::mode_name(mode));
+  std::printf("  triangles        %llu (%.1f%% in %llu quads, %llu lone)\n", (unsigned long long)s.triangles,
+              100.0 * s.quad_share(), (unsigned long long)s.quads, (unsigned long long)s.lone_triangles);
+  std::printf("  nodes / leaves   %llu / %llu, depth %u, SAH cost %.2f\n", (unsigned long long)s.nodes,
+              (unsigned long long)s.leaves, s.depth, s.sah_cost);
+  std::printf("  size             %llu bytes, %.2f bytes/triangle\n", (unsigned long long)s.bytes_total,
+              s.bytes_per_triangle());
+  for (const auto& [name, bytes] : s.bytes_by_section)
+    std::printf("    %-20s %12llu  %6.2f B/tri\n", name.c_str(), (unsigned long long)bytes,
+                s.triangles ? double(bytes) / double(s.triangles) : 0.0);
+  std::printf("  max vertex error %.3g (%.3g of the scene diagonal)\n", s.max_vertex_error,
+              s.max_vertex_error_relative);
+  std::printf("  seconds         ");
+  for (const auto& [stage, t] : s.seconds) std::printf(" %s %.3f", stage.c_str(), t);
+  std::printf("\n");
+}
+
+}  // namespace
+
+Command add_compile(CLI::App& app, const GlobalOptions& global) {
+  struct Args {
+    std::string input, output, mode = "paper";
+    uint32_t leaf_size = 0;
+    unsigned threads = 0;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  app.add_option("input", args->input, "Mesh file: .obj .ply .off .stl .gltf .glb .drc")->required();
+  app.add_option("-o,--output", args->output, "Output .qbvh16 file")->required();
+  app.add_option("--mode", args->mode, "paper (16-bit quantized, the default) or float (uncompressed)")
+      ->check(CLI::IsMember({"paper", "float"}));
+  app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
+                 "Primitives per leaf, 1..32: quads in paper mode (default 16), triangles in float mode (default 4)")
+      ->check(CLI::Range(1, 32));
+  app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
+  app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
+  return [args, &global] {
+    compiler::CompileOptions o;
+    o.mode = args->mode == "float" ? compiler::Mode::Float : compiler::Mode::Paper;
+    o.leaf_size = args->leaf_size;
+    o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
+    o.progress = !global.quiet && isatty(STDERR_FILENO);
+    const compiler::CompileStats stats = compiler::compile_file(args->input, args->output, o);
+    if (args->json) {
+      nlohmann::json j = stats.to_json();
+      j["input"] = args->input;
+      j["output"] = args->output;
+      j["mode"] = compiler::mode_name(o.mode);
+      j["leaf_size"] = o.effective_leaf_size();
+      std::cout << j.dump(2) << std::endl;
+    } else if (!global.quiet) {
+      print_stats(stats, args->output, o.mode);
+    }
+    return 0;
+  };
+}
+
+}  // namespace qbvh16::cli

@@ -1,0 +1,71 @@
+// cmd_info.cpp - `qbvh16 info FILE [--json]`.
+#include <cstdio>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "qbvh16/scene.h"
+
+namespace qbvh16::cli {
+
+Command add_info(CLI::App& app, const GlobalOptions&) {
+  struct Args {
+    std::string file;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  app.add_option("file", args->file, ".qbvh16 scene")->required();
+  app.add_flag("--json", args->json, "One JSON object on stdout");
+  return [args] {
+    const Scene scene = Scene::load(args->file);
+    const FileHeader& h = scene.header();
+    nlohmann::json j;
+    j["file"] = args->file;
+    j["version"] = std::to_string(h.version_major) + "." + std::to_string(h.version_minor);
+    j["mode"] = (h.feature_flags & kFeatureQuantized) ? "paper" : "float";
+    j["bytes_total"] = scene.file_size();
+    j["triangles"] = h.triangle_count;
+    j["bytes_per_triangle"] = h.triangle_count ? double(scene.file_size()) / double(h.triangle_count) : 0.0;
+    j["primitives"] = h.primitive_count;
+    j["node_pairs"] = h.node_pair_count;
+    j["leaves"] = h.leaf_count;
+    j["max_leaf_primitives"] = h.max_leaf_primitives;
+    j["tree_depth"] = h.tree_depth;
+    j["scene_min"] = {h.scene_min[0], h.scene_min[1], h.scene_min[2]};
+    j["scene_max"] = {h.scene_max[0], h.scene_max[1], h.scene_max[2]};
+    if (h.feature_flags & kFeatureQuantized) {
+      j["box_grid_origin"] = {h.box_grid_origin[0], h.box_grid_origin[1], h.box_grid_origin[2]};
+      j["box_grid_step"] = h.box_grid_step;
+    }
+    nlohmann::json sections = nlohmann::json::array();
+    for (const SectionInfo& s : scene.sections())
+      sections.push_back({{"type", section_type_name(s.entry.type)},
+                          {"required", bool(s.entry.flags & kSectionRequired)},
+                          {"offset", s.entry.offset},
+                          {"size", s.entry.size}});
+    j["sections"] = sections;
+    const std::string meta = scene.metadata();
+    if (!meta.empty()) j["metadata"] = nlohmann::json::parse(meta, nullptr, false);
+    if (args->json) {
+      std::cout << j.dump(2) << std::endl;
+      return 0;
+    }
+    std::printf("%s: qbvh16 %s, %s mode\n", args->file.c_str(), j["version"].get<std::string>().c_str(),
+                j["mode"].get<std::string>().c_str());
+    std::printf("  triangles %llu in %llu primitives, %u leaves (at most %u primitives), %u node pairs, depth %u\n",
+                (unsigned long long)h.triangle_count, (unsigned long long)h.primitive_count, h.leaf_count,
+                h.max_leaf_primitives, h.node_pair_count, h.tree_depth);
+    std::printf("  bounds    [%g %g %g] - [%g %g %g]\n", h.scene_min[0], h.scene_min[1], h.scene_min[2], h.scene_max[0],
+                h.scene_max[1], h.scene_max[2]);
+    std::printf("  size      %llu bytes, %.2f bytes/triangle\n", (unsigned long long)scene.file_size(),
+                j["bytes_per_triangle"].get<double>());
+    for (const SectionInfo& s : scene.sections())
+      std::printf("    %-20s %12llu bytes at %llu%s\n", section_type_name(s.entry.type), (unsigned long long)s.entry.size,
+                  (unsigned long long)s.entry.offset, (s.entry.flags & kSectionRequired) ? "" : " (optional)");
+    if (!meta.empty()) std::printf("  metadata  %s\n", meta.c_str());
+    return 0;
+  };
+}
+
+}  // namespace qbvh16::cli

@@ -1,0 +1,22 @@
+# The scene compiler: import -> quads -> SAH build -> quantize -> write.
+
+find_package(OpenMesh CONFIG REQUIRED)   # before CGAL anywhere: CGAL ships a FindOpenMesh
+find_package(draco CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(import)
+
+add_library(qbvh16_compiler STATIC
+  quads.cpp
+  sah_builder.cpp
+  quantize.cpp
+  writer.cpp
+  compile.cpp
+)
+target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qbvh16_compiler
+  PUBLIC qbvh16_import qbvh16_spec qbvh16_runtime_cpu nlohmann_json::nlohmann_json
+  PRIVATE OpenMeshCore Threads::Threads)
+target_compile_definitions(qbvh16_compiler PRIVATE QBVH16_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,166 @@
+// compile.cpp - runs the stages in order, timing each and collecting the statistics.
+#include "compile.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "import/import.h"
+#include "qbvh16/file_check.h"
+#include "quads.h"
+#include "quantize.h"
+#include "sah_builder.h"
+#include "writer.h"
+
+namespace qbvh16::compiler {
+namespace {
+
+class StageTimer {
+ public:
+  StageTimer(CompileStats* stats, bool progress) : stats_(stats), progress_(progress) {}
+  void begin(const char* stage) {
+    stage_ = stage;
+    start_ = std::chrono::steady_clock::now();
+    if (progress_) std::fprintf(stderr, "qbvh16: %-9s ...", stage);
+  }
+  void end() {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (stats_) stats_->seconds.emplace_back(stage_, s);
+    if (progress_) std::fprintf(stderr, " %.3f s\n", s);
+  }
+
+ private:
+  CompileStats* stats_;
+  bool progress_;
+  const char* stage_ = "";
+  std::chrono::steady_clock::time_point start_;
+};
+
+std::vector<Aabb> primitive_boxes(const SourceMesh& mesh, const QuadPairing& pairing) {
+  std::vector<Aabb> boxes(pairing.primitives.size());
+  for (size_t i = 0; i < boxes.size(); ++i)
+    for (uint32_t v : pairing.primitives[i].vertex) {
+      const float p[3] = {float(mesh.positions[v][0]), float(mesh.positions[v][1]), float(mesh.positions[v][2])};
+      boxes[i].grow(p);
+    }
+  return boxes;
+}
+
+}  // namespace
+
+const char* mode_name(Mode mode) { return mode == Mode::Paper ? "paper" : "float"; }
+
+nlohmann::json CompileStats::to_json() const {
+  nlohmann::json j;
+  j["triangles"] = triangles;
+  j["stored_triangles"] = stored_triangles;
+  j["quads"] = quads;
+  j["lone_triangles"] = lone_triangles;
+  j["unpairable_triangles"] = unpairable_triangles;
+  j["quad_share"] = quad_share();
+  j["primitives"] = primitives;
+  j["nodes"] = nodes;
+  j["leaves"] = leaves;
+  j["depth"] = depth;
+  j["sah_cost"] = sah_cost;
+  j["bytes_total"] = bytes_total;
+  j["bytes_per_triangle"] = bytes_per_triangle();
+  j["bytes_by_section"] = bytes_by_section;
+  j["max_vertex_error"] = max_vertex_error;
+  j["max_vertex_error_relative"] = max_vertex_error_relative;
+  j["scene_diagonal"] = scene_diagonal;
+  nlohmann::json s = nlohmann::json::object();
+  double total = 0;
+  for (const auto& [stage, t] : seconds) {
+    s[stage] = t;
+    total += t;
+  }
+  s["total"] = total;
+  j["seconds"] = s;
+  return j;
+}
+
+std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats) {
+  const uint32_t leaf_size = options.effective_leaf_size();
+  if (leaf_size < 1 || leaf_size > kMaxLeafPrimitives)
+    throw WriteError("leaf size " + std::to_string(leaf_size) + " is outside the format's 1.." +
+                     std::to_string(kMaxLeafPrimitives));
+  if (mesh.triangles.empty()) throw WriteError("the scene has no triangles");
+  StageTimer timer(stats, options.progress);
+
+  timer.begin("quads");
+  const QuadPairing pairing = options.mode == Mode::Paper ? pair_triangles(mesh) : lone_triangles(mesh);
+  timer.end();
+
+  timer.begin("build");
+  BuildOptions build;
+  build.max_leaf = leaf_size;
+  build.threads = options.threads;
+  const Bvh bvh = build_sah(primitive_boxes(mesh, pairing), build);
+  timer.end();
+
+  timer.begin("quantize");
+  QuantizeReport report;
+  EncodedScene scene = quantize(mesh, pairing, bvh, options.mode, options.threads, &report);
+  nlohmann::json meta;
+  meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
+  meta["mode"] = mode_name(options.mode);
+  meta["leaf_size"] = leaf_size;
+  if (!options.source_name.empty()) meta["source"] = options.source_name;
+  scene.metadata = meta.dump();
+  timer.end();
+
+  timer.begin("serialize");
+  std::vector<uint8_t> bytes = serialize(scene);
+  timer.end();
+
+  if (stats) {
+    stats->triangles = mesh.triangles.size();
+    stats->stored_triangles = scene.triangle_count;
+    stats->quads = pairing.quads;
+    stats->lone_triangles = pairing.lone_triangles;
+    stats->unpairable_triangles = pairing.unpairable_triangles;
+    stats->primitives = scene.primitive_count();
+    stats->nodes = 2 * scene.node_pair_count();
+    stats->leaves = scene.leaf_count();
+    stats->depth = scene.tree_depth;
+    stats->sah_cost = report.sah_cost;
+    stats->bytes_total = bytes.size();
+    const FileCheck check = check_file(bytes.data(), bytes.size());
+    uint64_t counted = 0;
+    for (const SectionInfo& s : check.sections) {
+      stats->bytes_by_section[section_type_name(s.entry.type)] = s.entry.size;
+      counted += s.entry.size;
+    }
+    stats->bytes_by_section["header_table_padding"] = bytes.size() - counted;
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) d2 += (scene.scene_max[a] - scene.scene_min[a]) * (scene.scene_max[a] - scene.scene_min[a]);
+    stats->scene_diagonal = std::sqrt(d2);
+    stats->max_vertex_error = report.max_vertex_error;
+    stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
+  }
+  return bytes;
+}
+
+CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options) {
+  CompileStats stats;
+  StageTimer timer(&stats, options.progress);
+  timer.begin("import");
+  const SourceMesh mesh = import_mesh(input);
+  timer.end();
+  CompileOptions named = options;
+  if (named.source_name.empty()) named.source_name = std::filesystem::path(input).filename().string();
+  std::vector<uint8_t> bytes;
+  try {
+    bytes = compile_mesh(mesh, named, &stats);
+  } catch (const WriteError& e) {
+    throw WriteError(input + ": " + e.what());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  write_file(bytes, output);
+  stats.seconds.emplace_back("write", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return stats;
+}
+
+}  // namespace qbvh16::compiler

@@ -1,0 +1,57 @@
+// compile.h - the whole compiler pipeline: import -> quads -> SAH build -> quantize -> write.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "encoded_scene.h"
+#include "import/source_mesh.h"
+
+namespace qbvh16::compiler {
+
+struct CompileOptions {
+  Mode mode = Mode::Paper;
+  uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
+  unsigned threads = 1;
+  bool progress = false;   // progress lines on stderr
+  std::string source_name; // recorded in the metadata (a file name, never a full path)
+
+  uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (mode == Mode::Paper ? 16 : 4); }
+};
+
+struct CompileStats {
+  uint64_t triangles = 0;        // source triangles
+  uint64_t stored_triangles = 0; // triangles in the file (a collapsed quad keeps one)
+  uint64_t quads = 0;
+  uint64_t lone_triangles = 0;
+  uint64_t unpairable_triangles = 0;
+  uint64_t primitives = 0;
+  uint64_t nodes = 0;            // stored nodes (2 per pair, the root not stored)
+  uint64_t leaves = 0;
+  uint32_t depth = 0;
+  double sah_cost = 0;
+  uint64_t bytes_total = 0;
+  std::map<std::string, uint64_t> bytes_by_section;
+  double max_vertex_error = 0;
+  double max_vertex_error_relative = 0;
+  double scene_diagonal = 0;
+  std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order
+
+  double quad_share() const { return triangles ? double(2 * quads) / double(triangles) : 0.0; }
+  double bytes_per_triangle() const { return triangles ? double(bytes_total) / double(triangles) : 0.0; }
+  nlohmann::json to_json() const;
+};
+
+// Runs every stage after import and returns the file's bytes.
+std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats);
+
+// import_mesh + compile_mesh + write_file. Throws ImportError or WriteError.
+CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options);
+
+const char* mode_name(Mode mode);
+
+}  // namespace qbvh16::compiler

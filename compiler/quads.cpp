@@ -1,0 +1,118 @@
+// quads.cpp - greedy smallest-perimeter pairing over OpenMesh's half-edge connectivity.
+#include "quads.h"
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <algorithm>
+#include <cmath>
+
+namespace qbvh16::compiler {
+namespace {
+
+struct MeshTraits : OpenMesh::DefaultTraits {
+  // Positions are only needed as connectivity keys here; lengths come from SourceMesh.
+  VertexAttributes(OpenMesh::Attributes::None);
+  FaceAttributes(OpenMesh::Attributes::None);
+  EdgeAttributes(OpenMesh::Attributes::None);
+  HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge);
+};
+using TriMesh = OpenMesh::TriMesh_ArrayKernelT<MeshTraits>;
+
+double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+struct Candidate {
+  double perimeter;
+  uint32_t edge;  // OpenMesh edge index: breaks ties so the result is reproducible
+};
+
+SourcePrimitive lone(const SourceMesh& mesh, uint32_t t) {
+  const auto& v = mesh.triangles[t];
+  return SourcePrimitive{{v[0], v[1], v[2], v[2]}, {t, kNoTriangle}, mesh.triangle_material[t]};
+}
+
+}  // namespace
+
+QuadPairing lone_triangles(const SourceMesh& mesh) {
+  QuadPairing out;
+  out.primitives.reserve(mesh.triangles.size());
+  for (uint32_t t = 0; t < mesh.triangles.size(); ++t) out.primitives.push_back(lone(mesh, t));
+  out.lone_triangles = mesh.triangles.size();
+  return out;
+}
+
+QuadPairing pair_triangles(const SourceMesh& mesh) {
+  const uint32_t n = uint32_t(mesh.triangles.size());
+  TriMesh tm;
+  tm.reserve(mesh.positions.size(), 3 * mesh.triangles.size() / 2, mesh.triangles.size());
+  std::vector<TriMesh::VertexHandle> vh(mesh.positions.size());
+  for (size_t i = 0; i < mesh.positions.size(); ++i) vh[i] = tm.add_vertex(TriMesh::Point(0, 0, 0));
+
+  // OpenMesh refuses faces that would make an edge non-manifold or repeat a vertex; those
+  // triangles cannot take part in pairing and stay alone.
+  std::vector<uint32_t> triangle_of_face;
+  triangle_of_face.reserve(n);
+  std::vector<uint8_t> in_mesh(n, 0);
+  {
+    // OpenMesh prints a warning per refused face; they are counted instead.
+    omerr().disable();
+    for (uint32_t t = 0; t < n; ++t) {
+      const auto& v = mesh.triangles[t];
+      const TriMesh::FaceHandle f = tm.add_face(vh[v[0]], vh[v[1]], vh[v[2]]);
+      if (f.is_valid()) {
+        triangle_of_face.push_back(t);
+        in_mesh[t] = 1;
+      }
+    }
+    omerr().enable();
+  }
+
+  std::vector<Candidate> candidates;
+  candidates.reserve(tm.n_edges());
+  for (const auto e : tm.edges()) {
+    if (e.is_boundary()) continue;
+    const auto h0 = e.h0(), h1 = e.h1();
+    const uint32_t t0 = triangle_of_face[h0.face().idx()], t1 = triangle_of_face[h1.face().idx()];
+    if (mesh.triangle_material[t0] != mesh.triangle_material[t1]) continue;
+    const auto& p0 = mesh.positions[h0.next().to().idx()];
+    const auto& p1 = mesh.positions[h1.next().to().idx()];
+    const auto& a = mesh.positions[h0.from().idx()];
+    const auto& b = mesh.positions[h0.to().idx()];
+    // The quad's outline: the four edges other than the shared diagonal a-b.
+    const double perimeter = distance(a, p0) + distance(p0, b) + distance(b, p1) + distance(p1, a);
+    candidates.push_back(Candidate{perimeter, uint32_t(e.idx())});
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& x, const Candidate& y) {
+    return x.perimeter < y.perimeter || (x.perimeter == y.perimeter && x.edge < y.edge);
+  });
+
+  QuadPairing out;
+  std::vector<uint8_t> paired(n, 0);
+  for (const Candidate& c : candidates) {
+    const auto e = tm.edge_handle(int(c.edge));
+    const auto h0 = tm.halfedge_handle(e, 0), h1 = tm.halfedge_handle(e, 1);
+    const uint32_t t0 = triangle_of_face[tm.face_handle(h0).idx()];
+    const uint32_t t1 = triangle_of_face[tm.face_handle(h1).idx()];
+    if (paired[t0] || paired[t1]) continue;
+    paired[t0] = paired[t1] = 1;
+    // Triangle t0 is (s0, s1, o0) for its half-edge s0 -> s1, and t1 is (s1, s0, o1). The quad
+    // (s1, o0, s0, o1) gives back both with their winding: (v0, v1, v2) = t0, (v0, v2, v3) = t1.
+    const uint32_t s0 = uint32_t(tm.from_vertex_handle(h0).idx());
+    const uint32_t s1 = uint32_t(tm.to_vertex_handle(h0).idx());
+    const uint32_t o0 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h0)).idx());
+    const uint32_t o1 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h1)).idx());
+    out.primitives.push_back(
+        SourcePrimitive{{s1, o0, s0, o1}, {t0, t1}, mesh.triangle_material[t0]});
+    ++out.quads;
+  }
+  for (uint32_t t = 0; t < n; ++t) {
+    if (paired[t]) continue;
+    out.primitives.push_back(lone(mesh, t));
+    ++out.lone_triangles;
+    if (!in_mesh[t]) ++out.unpairable_triangles;
+  }
+  return out;
+}
+
+}  // namespace qbvh16::compiler

@@ -1,0 +1,41 @@
+// quads.h - pairing triangles into quads (the paper's first step).
+//
+// Two triangles that share an edge and a material become one quad; candidates are taken
+// greedily, smallest quad perimeter first, so that quads stay compact and their leaves small.
+// Triangles left without a partner are stored alone.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "import/source_mesh.h"
+
+namespace qbvh16::compiler {
+
+constexpr uint32_t kNoTriangle = 0xFFFFFFFFu;
+
+// A quad (v0, v1, v2, v3), traced as triangles (v0, v1, v2) and (v0, v2, v3) with the shared
+// edge as diagonal v0-v2, or a lone triangle (v0, v1, v2) with v3 == v2.
+struct SourcePrimitive {
+  std::array<uint32_t, 4> vertex;          // indices into SourceMesh::positions
+  std::array<uint32_t, 2> source_triangle;  // [1] is kNoTriangle for a lone triangle
+  uint32_t material;
+
+  bool lone() const { return source_triangle[1] == kNoTriangle; }
+};
+
+struct QuadPairing {
+  std::vector<SourcePrimitive> primitives;  // quads and lone triangles, in a fixed order
+  uint64_t quads = 0;
+  uint64_t lone_triangles = 0;
+  uint64_t unpairable_triangles = 0;  // degenerate or non-manifold: kept alone by necessity
+};
+
+// Pairs the mesh's triangles with OpenMesh's connectivity.
+QuadPairing pair_triangles(const SourceMesh& mesh);
+
+// One primitive per triangle, no pairing: the layout of float mode.
+QuadPairing lone_triangles(const SourceMesh& mesh);
+
+}  // namespace qbvh16::compiler

@@ -1,0 +1,29 @@
+// quantize.h - from a built BVH to the file's node pairs, leaves and primitives.
+//
+// Paper mode quantizes each leaf's vertices to 16 bits in the leaf's bounding cube
+// (vertex = centre + q * scale), then derives every node box from the *decoded* vertices and
+// rounds it outward onto the global 16-bit grid, so boxes are conservative for exactly the
+// geometry the runtimes intersect. Float mode stores vertices rounded to float.
+#pragma once
+
+#include "encoded_scene.h"
+#include "import/source_mesh.h"
+#include "quads.h"
+#include "sah_builder.h"
+
+namespace qbvh16::compiler {
+
+struct QuantizeReport {
+  double max_vertex_error = 0;  // largest distance between a source and a decoded vertex
+  double sah_cost = 0;          // SAH of the written tree, decoded boxes, relative to the root
+};
+
+EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& primitives, const Bvh& bvh,
+                      Mode mode, unsigned threads, QuantizeReport* report);
+
+// The smallest q in [0, kQuantizedBoxMax] with decode(q) >= x, and the largest with
+// decode(q) <= x: the outward rounding of a box's hi and lo. Exposed for tests.
+uint16_t quantize_box_hi(float origin, float step, float x);
+uint16_t quantize_box_lo(float origin, float step, float x);
+
+}  // namespace qbvh16::compiler

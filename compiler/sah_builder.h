@@ -1,0 +1,39 @@
+// sah_builder.h - binary BVH over primitive boxes by the surface area heuristic.
+//
+// Binned SAH (Wald 2007) over all three axes. A node becomes a leaf once it holds at most
+// `max_leaf` primitives: fat leaves are what make the per-leaf quantization pay, so leaves are
+// filled as far as the limit allows rather than cut where the SAH alone would stop.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "aabb.h"
+
+namespace qbvh16::compiler {
+
+struct BuildOptions {
+  uint32_t max_leaf = 16;
+  unsigned threads = 1;
+  uint32_t bins = 32;
+};
+
+// Nodes are stored depth-first, children of node i after it; node 0 is the root.
+struct BuildNode {
+  Aabb box;  // box of the primitives' build boxes (the writer recomputes boxes after decode)
+  uint32_t child[2] = {0, 0};  // inner node: node indices
+  uint32_t first = 0;          // leaf: range in Bvh::order
+  uint32_t count = 0;          // 0 for an inner node
+  bool leaf() const { return count != 0; }
+};
+
+struct Bvh {
+  std::vector<BuildNode> nodes;
+  std::vector<uint32_t> order;  // primitive indices, leaf by leaf
+  uint32_t depth = 0;           // levels, root = 1
+};
+
+// Deterministic: the same boxes give the same tree for every thread count.
+Bvh build_sah(const std::vector<Aabb>& primitive_boxes, const BuildOptions& options);
+
+}  // namespace qbvh16::compiler

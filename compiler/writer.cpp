@@ -1,0 +1,136 @@
+// writer.cpp - header, section table and 64-byte aligned sections; limits as hard errors.
+#include "writer.h"
+
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "qbvh16/crc32.h"
+#include "qbvh16/file_check.h"
+
+namespace qbvh16::compiler {
+namespace {
+
+struct PendingSection {
+  SectionType type;
+  bool required;
+  const void* data;
+  uint64_t size;
+};
+
+template <class T>
+PendingSection section(SectionType type, bool required, const std::vector<T>& v) {
+  return PendingSection{type, required, v.data(), uint64_t(v.size()) * sizeof(T)};
+}
+
+uint64_t align_up(uint64_t x) { return (x + kSectionAlignment - 1) / kSectionAlignment * kSectionAlignment; }
+
+void check_limits(const EncodedScene& s) {
+  const std::string limit = "format limit exceeded: ";
+  if (s.primitive_count() == 0) throw WriteError("the scene has no primitives");
+  if (s.primitive_count() > kMaxPrimitives)
+    throw WriteError(limit + std::to_string(s.primitive_count()) + " primitives, at most " +
+                     std::to_string(kMaxPrimitives));
+  if (s.leaf_count() > kMaxLeaves)
+    throw WriteError(limit + std::to_string(s.leaf_count()) + " leaves, at most " + std::to_string(kMaxLeaves));
+  if (s.node_pair_count() > kMaxNodePairs)
+    throw WriteError(limit + std::to_string(s.node_pair_count()) + " node pairs, at most " +
+                     std::to_string(kMaxNodePairs));
+  if (s.max_leaf_primitives < 1 || s.max_leaf_primitives > kMaxLeafPrimitives)
+    throw WriteError(limit + "a leaf of " + std::to_string(s.max_leaf_primitives) +
+                     " primitives, at most " + std::to_string(kMaxLeafPrimitives));
+  if (s.tree_depth < 1 || s.tree_depth > kMaxTreeDepth)
+    throw WriteError(limit + "tree depth " + std::to_string(s.tree_depth) + ", at most " +
+                     std::to_string(kMaxTreeDepth));
+  if (!s.material_ids.empty() && s.material_ids.size() != s.primitive_count())
+    throw WriteError("material ids do not match the primitives");
+}
+
+}  // namespace
+
+std::vector<uint8_t> serialize(const EncodedScene& s) {
+  check_limits(s);
+  const bool paper = s.mode == Mode::Paper;
+  std::vector<PendingSection> sections;
+  if (paper) {
+    sections.push_back(section(SectionType::NodePairsQ16, true, s.pairs_q16));
+    sections.push_back(section(SectionType::LeafDecodeQ16, true, s.leaf_decode));
+    sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
+    sections.push_back(section(SectionType::QuadsQ16, true, s.quads));
+  } else {
+    sections.push_back(section(SectionType::NodePairsF32, true, s.pairs_f32));
+    sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
+    sections.push_back(section(SectionType::TrianglesF32, true, s.triangles));
+  }
+  if (!s.material_ids.empty()) sections.push_back(section(SectionType::MaterialIds, false, s.material_ids));
+  if (!s.metadata.empty())
+    sections.push_back(PendingSection{SectionType::Metadata, false, s.metadata.data(), s.metadata.size()});
+
+  FileHeader h{};
+  std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.version_major = kVersionMajor;
+  h.version_minor = kVersionMinor;
+  h.header_size = sizeof(FileHeader);
+  h.feature_flags = paper ? uint32_t{kFeatureQuantized} : uint32_t{0};
+  h.section_count = uint32_t(sections.size());
+  h.section_table_offset = sizeof(FileHeader);
+  for (int a = 0; a < 3; ++a) {
+    h.scene_min[a] = s.scene_min[a];
+    h.scene_max[a] = s.scene_max[a];
+    h.box_grid_origin[a] = s.grid_origin[a];
+  }
+  h.box_grid_step = s.grid_step;
+  h.triangle_count = s.triangle_count;
+  h.primitive_count = s.primitive_count();
+  h.node_pair_count = uint32_t(s.node_pair_count());
+  h.leaf_count = uint32_t(s.leaf_count());
+  h.max_leaf_primitives = s.max_leaf_primitives;
+  h.tree_depth = s.tree_depth;
+
+  std::vector<SectionEntry> table(sections.size());
+  uint64_t offset = align_up(sizeof(FileHeader) + sections.size() * sizeof(SectionEntry));
+  for (size_t i = 0; i < sections.size(); ++i) {
+    table[i] = SectionEntry{uint32_t(sections[i].type), sections[i].required ? uint32_t{kSectionRequired} : uint32_t{0},
+                            offset, sections[i].size, crc32(sections[i].data, sections[i].size), 0};
+    offset = align_up(offset + sections[i].size);
+  }
+  // The file ends with the last payload; only the gaps between sections are padded.
+  h.file_size = sections.empty() ? offset : table.back().offset + table.back().size;
+  h.header_crc = header_checksum(h, table.data(), uint32_t(table.size()));
+
+  std::vector<uint8_t> bytes(h.file_size, 0);
+  std::memcpy(bytes.data(), &h, sizeof h);
+  std::memcpy(bytes.data() + sizeof h, table.data(), table.size() * sizeof(SectionEntry));
+  for (size_t i = 0; i < sections.size(); ++i)
+    if (sections[i].size) std::memcpy(bytes.data() + table[i].offset, sections[i].data, sections[i].size);
+  return bytes;
+}
+
+void write_file(const std::vector<uint8_t>& bytes, const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  fs::path temp = target;
+  temp += ".tmp-qbvh16";
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) throw WriteError(path + ": cannot create " + temp.string());
+    out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ignored;
+      fs::remove(temp, ignored);
+      throw WriteError(path + ": write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(temp, target, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temp, ignored);
+    throw WriteError(path + ": cannot rename the finished file into place: " + ec.message());
+  }
+}
+
+}  // namespace qbvh16::compiler

@@ -1,0 +1,26 @@
+// writer.h - serialization of an EncodedScene as a .qbvh16 file (spec/qbvh16.md).
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "encoded_scene.h"
+
+namespace qbvh16::compiler {
+
+// A limit of the format would be exceeded, or the output cannot be written. what() says which.
+class WriteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The bytes of the file. Checks every limit of the format first (WriteError).
+std::vector<uint8_t> serialize(const EncodedScene& scene);
+
+// Writes atomically: to a temporary file beside `path`, renamed over it only once complete,
+// so a failure never leaves a partial file behind.
+void write_file(const std::vector<uint8_t>& bytes, const std::string& path);
+
+}  // namespace qbvh16::compiler

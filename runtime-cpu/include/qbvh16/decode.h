@@ -1,0 +1,44 @@
+// decode.h - the normative decode of quantized boxes and vertices (spec/qbvh16.md, "Decode").
+//
+// Each formula is one product rounded to float and one sum rounded to float; never fused.
+#pragma once
+
+#include <cstdint>
+
+#include "qbvh16/format.h"
+#include "qbvh16/host_device.h"
+
+namespace qbvh16 {
+
+// Box grid coordinate: origin + float(q) * step. Monotone in q, which is what lets the writer
+// round boxes outward by picking the right q.
+QBVH16_HD float decode_box_coordinate(float origin, float step, uint16_t q) {
+  const float offset = static_cast<float>(q) * step;
+  return origin + offset;
+}
+
+QBVH16_HD void decode_box(const BoxQ16& box, const float origin[3], float step, float lo[3],
+                          float hi[3]) {
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = decode_box_coordinate(origin[a], step, box.lo[a]);
+    hi[a] = decode_box_coordinate(origin[a], step, box.hi[a]);
+  }
+}
+
+// Quantized vertex coordinate: centre + float(q) * scale. float(q) is exact for 16-bit q.
+QBVH16_HD float decode_vertex_coordinate(float centre, float scale, int16_t q) {
+  const float offset = static_cast<float>(q) * scale;
+  return centre + offset;
+}
+
+QBVH16_HD void decode_vertex(const LeafDecodeQ16& leaf, const int16_t q[3], float out[3]) {
+  for (int a = 0; a < 3; ++a) out[a] = decode_vertex_coordinate(leaf.centre[a], leaf.scale, q[a]);
+}
+
+// A stored quad is a lone triangle when v3 repeats v2.
+QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
+  return quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&
+         quad.v[3][2] == quad.v[2][2];
+}
+
+}  // namespace qbvh16

@@ -1,0 +1,51 @@
+// file_check.h - the structural checks every reader runs before it trusts a file.
+//
+// Host code, standard library only, shared by the CPU runtime, the CUDA runtime's loader and
+// the validator. After check_file() succeeds, every index in the file is in range, the tree is
+// a tree (each pair and leaf referenced once, children after parents, so no cycles) no deeper
+// than kMaxTreeDepth, and the SceneView it fills points at sections of the right sizes: the
+// traversal may then follow indices without further checks. Whether boxes are conservative
+// is the validator's question, not a safety one.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "qbvh16/format.h"
+#include "qbvh16/scene_view.h"
+
+namespace qbvh16 {
+
+struct CheckOptions {
+  bool verify_checksums = true;  // CRC-32 of header, table and every section
+};
+
+struct SectionInfo {
+  SectionEntry entry;
+  bool known;  // a section type this reader understands
+};
+
+struct FileCheck {
+  std::vector<std::string> problems;  // empty when the file is usable
+  FileHeader header{};                // valid when the header could be read
+  std::vector<SectionInfo> sections;  // the section table as read
+  SceneView view;                     // valid only when problems is empty
+  const uint8_t* metadata = nullptr;  // optional Metadata section, else null
+  uint64_t metadata_size = 0;
+  const uint32_t* material_ids = nullptr;  // optional MaterialIds section, else null
+
+  bool ok() const { return problems.empty(); }
+};
+
+// Checks the file image [data, data + size), which must be 8-byte aligned (64 for the
+// section alignment to mean anything to a GPU upload). Collects every problem it can find;
+// stops early only where going on would mean reading outside the file.
+FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& options = {});
+
+// The header CRC as the spec defines it: the header with header_crc = 0, then the table.
+uint32_t header_checksum(const FileHeader& header, const SectionEntry* table, uint32_t count);
+
+const char* section_type_name(uint32_t type);
+
+}  // namespace qbvh16

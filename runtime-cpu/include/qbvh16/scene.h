@@ -1,0 +1,67 @@
+// scene.h - the CPU runtime's public interface: load a .qbvh16 file and trace rays against it.
+//
+//   qbvh16::Scene scene = qbvh16::Scene::load("model.qbvh16");   // throws qbvh16::LoadError
+//   qbvh16::Hit hit = scene.intersect(ray);                      // closest hit
+//
+// A Scene owns one 64-byte-aligned copy of the file and is immutable after loading, so any
+// number of threads may trace against it at once.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "qbvh16/file_buffer.h"
+#include "qbvh16/file_check.h"
+#include "qbvh16/format.h"
+#include "qbvh16/ray.h"
+#include "qbvh16/scene_view.h"
+
+namespace qbvh16 {
+
+// The file could not be used; what() names the file and the first problem found.
+class LoadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Triangle {
+  float p[3][3];
+};
+
+class Scene {
+ public:
+  static Scene load(const std::string& path, const CheckOptions& options = {});
+  // Takes the bytes of a file; `name` is used in error messages.
+  static Scene from_bytes(const void* bytes, uint64_t size, const std::string& name,
+                          const CheckOptions& options = {});
+
+  Hit intersect(const Ray& ray) const;  // closest hit
+  Hit occluded(const Ray& ray) const;   // any hit: the first one found
+  // Traces rays[0..count) into hits, split over `threads` threads (0: all cores). The result
+  // does not depend on the thread count.
+  void trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit, unsigned threads) const;
+
+  // The decoded triangle of a hit id, as the traversal intersected it.
+  Triangle triangle(uint32_t id) const;
+  // The triangle ids a file can return: 2 * primitive_count (quantized) or primitive_count.
+  uint64_t id_count() const;
+
+  const FileHeader& header() const { return check_.header; }
+  const SceneView& view() const { return check_.view; }
+  const std::vector<SectionInfo>& sections() const { return check_.sections; }
+  std::string metadata() const;  // the Metadata section's JSON, empty if absent
+  const uint32_t* material_ids() const { return check_.material_ids; }
+  uint64_t file_size() const { return bytes_.size(); }
+  const uint8_t* file_bytes() const { return bytes_.data(); }
+
+ private:
+  static Scene adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options);
+
+  FileBuffer bytes_;
+  FileCheck check_;
+};
+
+}  // namespace qbvh16

@@ -1,0 +1,29 @@
+// scene_view.h - a loaded file seen through typed pointers, as the traversal reads it.
+//
+// Plain data, no ownership: the CPU runtime points it into its file buffer, the CUDA runtime
+// into device memory. Filled only by check_file() (file_check.h), which is what makes it safe
+// for the traversal to follow indices without bounds checks.
+#pragma once
+
+#include <cstdint>
+
+#include "qbvh16/format.h"
+
+namespace qbvh16 {
+
+struct SceneView {
+  bool quantized = false;
+  uint32_t node_pair_count = 0;
+  uint32_t leaf_count = 0;
+  uint64_t primitive_count = 0;
+  float grid_origin[3] = {0, 0, 0};
+  float grid_step = 0;
+  const NodePairQ16* pairs_q16 = nullptr;     // quantized mode
+  const LeafDecodeQ16* leaf_decode = nullptr;  // quantized mode
+  const QuadQ16* quads = nullptr;              // quantized mode
+  const NodePairF32* pairs_f32 = nullptr;     // float mode
+  const TriangleF32* triangles = nullptr;      // float mode
+  const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries
+};
+
+}  // namespace qbvh16

@@ -1,0 +1,167 @@
+// traverse.h - closest-hit and any-hit traversal of a qbvh16 BVH, for the CPU and CUDA runtimes.
+//
+// One stack-based loop serves both layouts (quantized and float) and both queries: the layout
+// supplies how a sibling pair's boxes are decoded and how a leaf's triangles are produced, the
+// query decides what happens on a hit. The result of a closest-hit query does not depend on the
+// visiting order: a hit replaces the best one only if it is nearer, or equally near with a
+// smaller id, and a box is skipped only when it starts strictly beyond the best hit.
+#pragma once
+
+#include <cstdint>
+
+#include "qbvh16/decode.h"
+#include "qbvh16/format.h"
+#include "qbvh16/host_device.h"
+#include "qbvh16/intersect.h"
+#include "qbvh16/ray.h"
+#include "qbvh16/scene_view.h"
+
+namespace qbvh16 {
+
+// What the traversal does with each candidate triangle; returns true to stop (any-hit).
+struct HitRecorder {
+  bool any_hit;
+  Hit best;
+  float tmax;  // the ray's tmax, then the best hit's distance
+
+  QBVH16_HD bool record(const RayPrecomp& r, const float* p0, const float* p1, const float* p2,
+                        uint32_t id) {
+    TriangleHit h;
+    if (!intersect_triangle(r, p0, p1, p2, tmax, &h)) return false;
+    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
+      best.t = h.t;
+      best.u = h.u;
+      best.v = h.v;
+      best.prim = id;
+      tmax = h.t;
+    }
+    return any_hit;
+  }
+};
+
+struct QuantizedLayout {
+  QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
+                                  float hi[2][3], NodeInfo info[2]) {
+    const NodePairQ16& p = s.pairs_q16[pair];
+    for (int c = 0; c < 2; ++c) {
+      decode_box(p.box[c], s.grid_origin, s.grid_step, lo[c], hi[c]);
+      info[c] = p.info[c];
+    }
+  }
+
+  QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
+                                       HitRecorder& rec) {
+    const LeafDecodeQ16 decode = s.leaf_decode[leaf];
+    const uint32_t end = s.leaf_begin[leaf + 1];
+    for (uint32_t q = s.leaf_begin[leaf]; q < end; ++q) {
+      const QuadQ16& quad = s.quads[q];
+      float p[4][3];
+      for (int k = 0; k < 4; ++k) decode_vertex(decode, quad.v[k], p[k]);
+      if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
+      if (!is_lone_triangle(quad) && rec.record(r, p[0], p[2], p[3], 2 * q + 1)) return true;
+    }
+    return false;
+  }
+};
+
+struct FloatLayout {
+  QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
+                                  float hi[2][3], NodeInfo info[2]) {
+    const NodePairF32& p = s.pairs_f32[pair];
+    for (int c = 0; c < 2; ++c) {
+      for (int a = 0; a < 3; ++a) {
+        lo[c][a] = p.box[c].lo[a];
+        hi[c][a] = p.box[c].hi[a];
+      }
+      info[c] = p.info[c];
+    }
+  }
+
+  QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
+                                       HitRecorder& rec) {
+    const uint32_t end = s.leaf_begin[leaf + 1];
+    for (uint32_t i = s.leaf_begin[leaf]; i < end; ++i) {
+      const TriangleF32& tri = s.triangles[i];
+      if (rec.record(r, tri.v[0], tri.v[1], tri.v[2], i)) return true;
+    }
+    return false;
+  }
+};
+
+// Visits the children of each pair nearest first; leaves are intersected as soon as their box
+// is hit, inner children go on a stack of at most kMaxTreeDepth entries (check_file() bounds
+// the depth).
+template <class Layout>
+QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
+  HitRecorder rec{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax};
+  RayPrecomp r;
+  if (!prepare_ray(ray, &r)) return rec.best;
+
+  struct StackEntry {
+    uint32_t pair;
+    float t_entry;
+  };
+  StackEntry stack[kMaxTreeDepth];
+  int stack_size = 0;
+  uint32_t pair = 0;
+  for (;;) {
+    float lo[2][3], hi[2][3];
+    NodeInfo info[2];
+    Layout::load_pair(s, pair, lo, hi, info);
+
+    uint32_t inner[2];
+    float inner_t[2];
+    int inner_count = 0;
+    for (int c = 0; c < 2; ++c) {
+      float t_entry;
+      if (info[c] == kEmptyNode || !intersect_box(r, lo[c], hi[c], rec.tmax, &t_entry)) continue;
+      if (info[c] & kLeafBit) {
+        if (Layout::intersect_leaf(s, info[c] & kNodeIndexMask, r, rec)) return rec.best;
+      } else {
+        inner[inner_count] = info[c];
+        inner_t[inner_count] = t_entry;
+        ++inner_count;
+      }
+    }
+    // A leaf just hit may have moved tmax in front of an inner child.
+    int kept = 0;
+    for (int i = 0; i < inner_count; ++i) {
+      if (inner_t[i] <= rec.tmax) {
+        inner[kept] = inner[i];
+        inner_t[kept] = inner_t[i];
+        ++kept;
+      }
+    }
+    inner_count = kept;
+
+    if (inner_count == 2) {
+      const int near = inner_t[1] < inner_t[0] ? 1 : 0;
+      stack[stack_size++] = StackEntry{inner[1 - near], inner_t[1 - near]};
+      pair = inner[near];
+      continue;
+    }
+    if (inner_count == 1) {
+      pair = inner[0];
+      continue;
+    }
+    // Nothing to descend into: pop the nearest pending subtree that can still hold a hit.
+    bool found = false;
+    while (stack_size > 0) {
+      const StackEntry e = stack[--stack_size];
+      if (e.t_entry <= rec.tmax) {
+        pair = e.pair;
+        found = true;
+        break;
+      }
+    }
+    if (!found) return rec.best;
+  }
+}
+
+// Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true).
+QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
+  return s.quantized ? trace_layout<QuantizedLayout>(s, ray, any_hit)
+                     : trace_layout<FloatLayout>(s, ray, any_hit);
+}
+
+}  // namespace qbvh16

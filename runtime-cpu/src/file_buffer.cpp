@@ -1,0 +1,41 @@
+// file_buffer.cpp - reading with the standard library only (no mmap: the runtime stays
+// portable, and the checks read every byte anyway).
+#include "qbvh16/file_buffer.h"
+
+#include <cstring>
+#include <fstream>
+#include <new>
+
+#include "qbvh16/format.h"
+#include "qbvh16/scene.h"
+
+namespace qbvh16 {
+
+void FileBuffer::Free::operator()(uint8_t* p) const {
+  ::operator delete(p, std::align_val_t(kSectionAlignment));
+}
+
+FileBuffer::FileBuffer(uint64_t size) : size_(size) {
+  // One extra block so that an empty file still gets a valid pointer.
+  data_.reset(static_cast<uint8_t*>(::operator new(size + kSectionAlignment, std::align_val_t(kSectionAlignment))));
+}
+
+FileBuffer FileBuffer::copy(const void* bytes, uint64_t size) {
+  FileBuffer b(size);
+  if (size) std::memcpy(b.data(), bytes, size);
+  return b;
+}
+
+FileBuffer FileBuffer::read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw LoadError(path + ": cannot open file");
+  const std::streamoff end = in.tellg();
+  if (end < 0) throw LoadError(path + ": cannot read the file's size");
+  FileBuffer b{uint64_t(end)};
+  in.seekg(0);
+  if (end > 0 && !in.read(reinterpret_cast<char*>(b.data()), std::streamsize(end)))
+    throw LoadError(path + ": read error");
+  return b;
+}
+
+}  // namespace qbvh16

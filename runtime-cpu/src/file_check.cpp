@@ -1,0 +1,402 @@
+// file_check.cpp - structural checks of a .qbvh16 image (spec/qbvh16.md, "Reader checks").
+//
+// Written for hostile input: every size is checked before it is multiplied or added, every
+// offset before it is dereferenced, and every loop is bounded by a count already checked
+// against the file size.
+#include "qbvh16/file_check.h"
+
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "qbvh16/crc32.h"
+
+namespace qbvh16 {
+namespace {
+
+std::string str(uint64_t v) { return std::to_string(v); }
+
+bool is_known_type(uint32_t type) {
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::Metadata);
+}
+
+struct Checker {
+  const uint8_t* data;
+  uint64_t size;
+  FileCheck& out;
+
+  void fail(std::string problem) { out.problems.push_back(std::move(problem)); }
+
+  // The one section of each known type, or null.
+  const SectionEntry* find(SectionType type) const {
+    for (const SectionInfo& s : out.sections)
+      if (s.entry.type == uint32_t(type)) return &s.entry;
+    return nullptr;
+  }
+
+  // A required section of exactly count * element bytes.
+  template <class T>
+  const T* require(SectionType type, uint64_t count) {
+    const SectionEntry* e = find(type);
+    if (!e) {
+      fail(std::string("missing required section ") + section_type_name(uint32_t(type)));
+      return nullptr;
+    }
+    if (count > e->size / sizeof(T) || e->size != count * sizeof(T)) {
+      fail(std::string("section ") + section_type_name(e->type) + " holds " + str(e->size) +
+           " bytes, expected " + str(count) + " x " + str(sizeof(T)));
+      return nullptr;
+    }
+    return reinterpret_cast<const T*>(data + e->offset);
+  }
+
+  void forbid(SectionType type, const char* mode) {
+    if (find(type))
+      fail(std::string("section ") + section_type_name(uint32_t(type)) + " has no place in a " +
+           mode + " file");
+  }
+
+  bool read_header() {
+    FileHeader& h = out.header;
+    if (size < sizeof(FileHeader)) {
+      fail("file is " + str(size) + " bytes, shorter than the " + str(sizeof(FileHeader)) +
+           "-byte header");
+      return false;
+    }
+    std::memcpy(&h, data, sizeof(FileHeader));
+    if (std::memcmp(h.magic, kMagic, sizeof(kMagic)) != 0) {
+      fail("not a qbvh16 file (wrong magic bytes)");
+      return false;
+    }
+    if (h.version_major != kVersionMajor) {
+      fail("format version " + str(h.version_major) + "." + str(h.version_minor) +
+           " is not supported by this reader (major version " + str(kVersionMajor) + ")");
+      return false;
+    }
+    if (h.header_size != sizeof(FileHeader)) {
+      fail("header_size is " + str(h.header_size) + ", expected " + str(sizeof(FileHeader)));
+      return false;
+    }
+    if (h.file_size != size)
+      fail("header says the file has " + str(h.file_size) + " bytes, it has " + str(size) +
+           " (truncated or padded)");
+    const uint32_t unknown = h.feature_flags & kRequiredFeatureMask & ~kKnownRequiredFeatures;
+    if (unknown) {
+      fail("file needs unknown required features (flags 0x" + std::to_string(unknown) + ")");
+      return false;
+    }
+    if (h.section_table_offset != sizeof(FileHeader)) {
+      fail("section table offset " + str(h.section_table_offset) + ", expected " +
+           str(sizeof(FileHeader)));
+      return false;
+    }
+    const uint64_t table_bytes = uint64_t(h.section_count) * sizeof(SectionEntry);
+    if (h.section_count > 1024 || table_bytes > size - sizeof(FileHeader)) {
+      fail("section table of " + str(h.section_count) + " entries runs past the end of the file");
+      return false;
+    }
+    const auto* table = reinterpret_cast<const SectionEntry*>(data + sizeof(FileHeader));
+    if (h.reserved != 0) fail("header reserved field is not zero");
+    if (header_checksum(h, table, h.section_count) != h.header_crc)
+      fail("header checksum mismatch (header or section table damaged)");
+    return true;
+  }
+
+  void read_sections() {
+    const FileHeader& h = out.header;
+    const auto* table = reinterpret_cast<const SectionEntry*>(data + sizeof(FileHeader));
+    const uint64_t table_end = sizeof(FileHeader) + uint64_t(h.section_count) * sizeof(SectionEntry);
+    uint64_t previous_end = table_end;
+    for (uint32_t i = 0; i < h.section_count; ++i) {
+      SectionEntry e;
+      std::memcpy(&e, &table[i], sizeof e);
+      const std::string name = std::string("section ") + str(i) + " (" + section_type_name(e.type) + ")";
+      const bool known = is_known_type(e.type);
+      if (e.offset % kSectionAlignment != 0) {
+        fail(name + " offset " + str(e.offset) + " is not 64-byte aligned");
+        continue;
+      }
+      if (e.offset > size || e.size > size - e.offset) {
+        fail(name + " [" + str(e.offset) + ", +" + str(e.size) + ") runs past the end of the file");
+        continue;
+      }
+      // Sections are stored in table order without overlap, after the table.
+      if (e.offset < previous_end) {
+        fail(name + " overlaps the header, the table or the previous section");
+        continue;
+      }
+      previous_end = e.offset + e.size;
+      if (!known) {
+        if (e.flags & kSectionRequired)
+          fail(name + ": unknown section type " + str(e.type) + " is marked required");
+        out.sections.push_back(SectionInfo{e, false});
+        continue;
+      }
+      bool duplicate = false;
+      for (const SectionInfo& s : out.sections) duplicate = duplicate || s.entry.type == e.type;
+      if (duplicate) {
+        fail(name + " appears twice");
+        continue;
+      }
+      if (options_verify && crc32(data + e.offset, e.size) != e.crc32) {
+        fail(name + " checksum mismatch (payload damaged)");
+      }
+      out.sections.push_back(SectionInfo{e, true});
+    }
+  }
+
+  bool options_verify = true;
+
+  // The tree: each pair and leaf referenced exactly once, children after parents, so that a
+  // single forward pass finds every depth and no cycle can exist.
+  template <class Pair>
+  void check_tree(const Pair* pairs) {
+    const FileHeader& h = out.header;
+    std::vector<uint8_t> depth(h.node_pair_count, 0);  // 0 = not referenced (yet)
+    std::vector<uint8_t> leaf_seen(h.leaf_count, 0);
+    depth[0] = 1;
+    uint32_t max_depth = 1;
+    size_t reported = out.problems.size();
+    auto fail_limited = [&](std::string p) {
+      if (out.problems.size() < reported + 20) fail(std::move(p));
+    };
+    for (uint32_t i = 0; i < h.node_pair_count; ++i) {
+      if (depth[i] == 0) {
+        fail_limited("node pair " + str(i) + " is not referenced by any node");
+        continue;
+      }
+      for (int c = 0; c < 2; ++c) {
+        const NodeInfo info = pairs[i].info[c];
+        const std::string where = "node pair " + str(i) + " child " + str(c);
+        if (info == kEmptyNode) {
+          if (!(i == 0 && c == 1 && h.node_pair_count == 1 && h.leaf_count == 1))
+            fail_limited(where + " is empty (only a one-leaf scene may have an empty child)");
+          continue;
+        }
+        const uint32_t index = info & kNodeIndexMask;
+        if (info & kLeafBit) {
+          if (index >= h.leaf_count) {
+            fail_limited(where + " references leaf " + str(index) + " of " + str(h.leaf_count));
+          } else if (leaf_seen[index]++) {
+            fail_limited(where + " references leaf " + str(index) + " a second time");
+          }
+        } else if (index <= i || index >= h.node_pair_count) {
+          fail_limited(where + " references pair " + str(index) +
+                       " (must be after pair " + str(i) + " and below " + str(h.node_pair_count) + ")");
+        } else if (depth[index] != 0) {
+          fail_limited(where + " references pair " + str(index) + " a second time");
+        } else if (depth[i] >= kMaxTreeDepth) {
+          fail_limited(where + " is deeper than the limit of " + str(kMaxTreeDepth) + " levels");
+        } else {
+          depth[index] = uint8_t(depth[i] + 1);
+          if (depth[index] > max_depth) max_depth = depth[index];
+        }
+      }
+    }
+    for (uint32_t l = 0; l < h.leaf_count; ++l) {
+      if (!leaf_seen[l]) {
+        fail_limited("leaf " + str(l) + " is not referenced by any node");
+        break;
+      }
+    }
+    if (out.problems.size() == reported && max_depth != h.tree_depth)
+      fail("header tree_depth is " + str(h.tree_depth) + ", the tree has " + str(max_depth));
+  }
+
+  void check_leaf_ranges(const uint32_t* begin) {
+    const FileHeader& h = out.header;
+    if (begin[0] != 0) fail("leaf 0 does not start at primitive 0");
+    if (begin[h.leaf_count] != h.primitive_count)
+      fail("leaves end at primitive " + str(begin[h.leaf_count]) + ", the file has " +
+           str(h.primitive_count));
+    for (uint32_t l = 0; l < h.leaf_count; ++l) {
+      if (begin[l + 1] <= begin[l] || begin[l + 1] - begin[l] > h.max_leaf_primitives) {
+        fail("leaf " + str(l) + " holds primitives [" + str(begin[l]) + ", " + str(begin[l + 1]) +
+             "): each leaf holds 1.." + str(h.max_leaf_primitives));
+        return;
+      }
+    }
+  }
+
+  void check_counts() {
+    const FileHeader& h = out.header;
+    if (h.node_pair_count == 0 || h.node_pair_count > kMaxNodePairs)
+      fail("node_pair_count " + str(h.node_pair_count) + " is out of range");
+    if (h.leaf_count == 0 || h.leaf_count > kMaxLeaves)
+      fail("leaf_count " + str(h.leaf_count) + " is out of range");
+    if (h.primitive_count == 0 || h.primitive_count > kMaxPrimitives)
+      fail("primitive_count " + str(h.primitive_count) + " is out of range");
+    if (h.max_leaf_primitives == 0 || h.max_leaf_primitives > kMaxLeafPrimitives)
+      fail("max_leaf_primitives " + str(h.max_leaf_primitives) + " is out of range 1.." +
+           str(kMaxLeafPrimitives));
+    if (h.tree_depth == 0 || h.tree_depth > kMaxTreeDepth)
+      fail("tree_depth " + str(h.tree_depth) + " is out of range 1.." + str(kMaxTreeDepth));
+    // A binary tree with L leaves has L - 1 inner nodes, stored as L - 1 pairs (the root's
+    // children are pair 0); a one-leaf scene still stores pair 0.
+    const uint64_t expected_pairs = h.leaf_count > 1 ? uint64_t(h.leaf_count) - 1 : 1;
+    if (h.node_pair_count != expected_pairs)
+      fail("a tree of " + str(h.leaf_count) + " leaves has " + str(expected_pairs) +
+           " node pairs, the header says " + str(h.node_pair_count));
+    for (int a = 0; a < 3; ++a)
+      if (!(h.scene_min[a] <= h.scene_max[a]) || !std::isfinite(h.scene_min[a]) ||
+          !std::isfinite(h.scene_max[a]))
+        fail("scene bounds are not a finite box");
+  }
+
+  void check_quantized() {
+    const FileHeader& h = out.header;
+    SceneView& v = out.view;
+    v.quantized = true;
+    if (!(h.box_grid_step > 0.0f) || !std::isfinite(h.box_grid_step))
+      fail("box grid step is not a positive finite number");
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite(h.box_grid_origin[a])) fail("box grid origin is not finite");
+    forbid(SectionType::NodePairsF32, "quantized");
+    forbid(SectionType::TrianglesF32, "quantized");
+    v.pairs_q16 = require<NodePairQ16>(SectionType::NodePairsQ16, h.node_pair_count);
+    v.leaf_decode = require<LeafDecodeQ16>(SectionType::LeafDecodeQ16, h.leaf_count);
+    v.quads = require<QuadQ16>(SectionType::QuadsQ16, h.primitive_count);
+    if (!v.pairs_q16 || !v.leaf_decode || !v.quads) return;
+    for (uint32_t l = 0; l < h.leaf_count; ++l) {
+      const LeafDecodeQ16& d = v.leaf_decode[l];
+      bool finite = std::isfinite(d.scale) && d.scale > 0.0f;
+      for (int a = 0; a < 3; ++a) finite = finite && std::isfinite(d.centre[a]);
+      if (!finite) {
+        fail("leaf " + str(l) + " has a non-finite centre or a scale that is not positive");
+        break;
+      }
+    }
+    uint64_t triangles = 0;
+    for (uint64_t q = 0; q < h.primitive_count; ++q) {
+      bool in_range = true;
+      for (int k = 0; k < 4; ++k)
+        for (int a = 0; a < 3; ++a) in_range = in_range && v.quads[q].v[k][a] != -32768;
+      if (!in_range) {
+        fail("quad " + str(q) + " has the coordinate -32768, outside [-32767, 32767]");
+        break;
+      }
+      const QuadQ16& quad = v.quads[q];
+      const bool lone = quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&
+                        quad.v[3][2] == quad.v[2][2];
+      triangles += lone ? 1 : 2;
+    }
+    if (triangles != h.triangle_count)
+      fail("the quads hold " + str(triangles) + " triangles, the header says " +
+           str(h.triangle_count));
+    for (uint32_t i = 0; i < h.node_pair_count; ++i)
+      for (int c = 0; c < 2; ++c) {
+        const BoxQ16& b = v.pairs_q16[i].box[c];
+        if (v.pairs_q16[i].info[c] == kEmptyNode) continue;
+        if (b.lo[0] > b.hi[0] || b.lo[1] > b.hi[1] || b.lo[2] > b.hi[2]) {
+          fail("node pair " + str(i) + " child " + str(c) + " has an inverted box");
+          return;
+        }
+      }
+  }
+
+  void check_float() {
+    const FileHeader& h = out.header;
+    SceneView& v = out.view;
+    v.quantized = false;
+    forbid(SectionType::NodePairsQ16, "float");
+    forbid(SectionType::LeafDecodeQ16, "float");
+    forbid(SectionType::QuadsQ16, "float");
+    v.pairs_f32 = require<NodePairF32>(SectionType::NodePairsF32, h.node_pair_count);
+    v.triangles = require<TriangleF32>(SectionType::TrianglesF32, h.primitive_count);
+    if (!v.pairs_f32 || !v.triangles) return;
+    if (h.triangle_count != h.primitive_count)
+      fail("float file: triangle_count " + str(h.triangle_count) + " differs from primitive_count " +
+           str(h.primitive_count));
+    for (uint64_t t = 0; t < h.primitive_count; ++t) {
+      bool finite = true;
+      for (int k = 0; k < 3; ++k)
+        for (int a = 0; a < 3; ++a) finite = finite && std::isfinite(v.triangles[t].v[k][a]);
+      if (!finite) {
+        fail("triangle " + str(t) + " has a non-finite coordinate");
+        break;
+      }
+    }
+    for (uint32_t i = 0; i < h.node_pair_count; ++i)
+      for (int c = 0; c < 2; ++c) {
+        if (v.pairs_f32[i].info[c] == kEmptyNode) continue;
+        const BoxF32& b = v.pairs_f32[i].box[c];
+        bool ok = true;
+        for (int a = 0; a < 3; ++a) ok = ok && std::isfinite(b.lo[a]) && std::isfinite(b.hi[a]) && b.lo[a] <= b.hi[a];
+        if (!ok) {
+          fail("node pair " + str(i) + " child " + str(c) + " has a non-finite or inverted box");
+          return;
+        }
+      }
+  }
+
+  void run() {
+    if (reinterpret_cast<uintptr_t>(data) % 8 != 0) {
+      fail("file image is not 8-byte aligned in memory");
+      return;
+    }
+    if (!read_header()) return;
+    read_sections();
+    check_counts();
+    if (!out.problems.empty()) return;  // counts are not trustworthy enough to go on
+    const FileHeader& h = out.header;
+    SceneView& v = out.view;
+    v.node_pair_count = h.node_pair_count;
+    v.leaf_count = h.leaf_count;
+    v.primitive_count = h.primitive_count;
+    for (int a = 0; a < 3; ++a) v.grid_origin[a] = h.box_grid_origin[a];
+    v.grid_step = h.box_grid_step;
+    v.leaf_begin = require<uint32_t>(SectionType::LeafPrimitiveBegin, uint64_t(h.leaf_count) + 1);
+    if (h.feature_flags & kFeatureQuantized)
+      check_quantized();
+    else
+      check_float();
+    if (const SectionEntry* m = find(SectionType::MaterialIds)) {
+      out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
+      (void)m;
+    }
+    if (const SectionEntry* m = find(SectionType::Metadata)) {
+      out.metadata = data + m->offset;
+      out.metadata_size = m->size;
+    }
+    if (!out.problems.empty()) return;
+    check_leaf_ranges(v.leaf_begin);
+    if (v.quantized)
+      check_tree(v.pairs_q16);
+    else
+      check_tree(v.pairs_f32);
+  }
+};
+
+}  // namespace
+
+uint32_t header_checksum(const FileHeader& header, const SectionEntry* table, uint32_t count) {
+  FileHeader h = header;
+  h.header_crc = 0;
+  const uint32_t crc = crc32(&h, sizeof h);
+  return crc32(table, size_t(count) * sizeof(SectionEntry), crc);
+}
+
+const char* section_type_name(uint32_t type) {
+  switch (SectionType(type)) {
+    case SectionType::NodePairsQ16: return "NodePairsQ16";
+    case SectionType::NodePairsF32: return "NodePairsF32";
+    case SectionType::LeafDecodeQ16: return "LeafDecodeQ16";
+    case SectionType::LeafPrimitiveBegin: return "LeafPrimitiveBegin";
+    case SectionType::QuadsQ16: return "QuadsQ16";
+    case SectionType::TrianglesF32: return "TrianglesF32";
+    case SectionType::MaterialIds: return "MaterialIds";
+    case SectionType::Metadata: return "Metadata";
+  }
+  return "unknown";
+}
+
+FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& options) {
+  FileCheck out;
+  Checker checker{data, size, out};
+  checker.options_verify = options.verify_checksums;
+  checker.run();
+  if (!out.ok()) out.view = SceneView{};
+  return out;
+}
+
+}  // namespace qbvh16

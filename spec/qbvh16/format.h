@@ -1,0 +1,210 @@
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.0.
+//
+// This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
+// the normative prose around it and names these structures. Every part of the project
+// (compiler, both runtimes, validator) includes this file and nothing else defines the layout.
+// It depends on nothing but <cstdint> and compiles as C++17 and as CUDA.
+//
+// All multi-byte values are little-endian. All structures are plain data with no padding that
+// is not spelled out; the static_asserts at the end pin every size and offset to the spec.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace qbvh16 {
+
+// ---------------------------------------------------------------------------------------------
+// Version and identification
+
+// "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
+constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
+constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
+constexpr uint16_t kVersionMinor = 0;  // a reader accepts any minor version of its major
+
+// Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
+// to a GPU as one block with every section naturally aligned.
+constexpr uint64_t kSectionAlignment = 64;
+
+// ---------------------------------------------------------------------------------------------
+// Limits. The writer refuses to exceed any of them (a hard error, never truncation); the
+// loader rejects files that do.
+
+constexpr uint32_t kMaxLeafPrimitives = 32;          // primitives (quads or triangles) per leaf
+constexpr uint32_t kMaxTreeDepth = 64;               // pair levels below the root
+constexpr uint32_t kMaxNodePairs = 0x7FFFFFFEu;      // pair indices fit in 31 bits
+constexpr uint32_t kMaxLeaves = 0x7FFFFFFEu;         // leaf indices fit in 31 bits
+constexpr uint64_t kMaxPrimitives = 0x7FFFFFFEull;   // hit ids (2*quad+1) stay below kInvalidId
+constexpr uint32_t kQuantizedVertexMax = 32767;      // |q| of a quantized vertex coordinate
+constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box coordinate
+
+// ---------------------------------------------------------------------------------------------
+// Feature flags (FileHeader::feature_flags). Bits 0..15 are required features: a reader that
+// does not know a set bit there must reject the file. Bits 16..31 are optional hints that a
+// reader may ignore.
+
+enum FeatureFlag : uint32_t {
+  kFeatureQuantized = 1u << 0,  // "paper" mode: Q16 node boxes, Q16 quads, per-leaf decode
+};
+constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
+constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized;
+
+// ---------------------------------------------------------------------------------------------
+// Sections. Values are never reused; new sections get new numbers.
+
+enum class SectionType : uint32_t {
+  NodePairsQ16 = 1,         // NodePairQ16[node_pair_count]          (quantized mode)
+  NodePairsF32 = 2,         // NodePairF32[node_pair_count]          (float mode)
+  LeafDecodeQ16 = 3,        // LeafDecodeQ16[leaf_count]             (quantized mode)
+  LeafPrimitiveBegin = 4,   // uint32_t[leaf_count + 1]              (both modes)
+  QuadsQ16 = 5,             // QuadQ16[primitive_count]              (quantized mode)
+  TrianglesF32 = 6,         // TriangleF32[primitive_count]          (float mode)
+  MaterialIds = 7,          // uint32_t[primitive_count]             (optional)
+  Metadata = 8,             // UTF-8 JSON text, not NUL-terminated   (optional)
+};
+
+enum SectionFlag : uint32_t {
+  kSectionRequired = 1u << 0,  // a reader that does not know the type must reject the file
+};
+
+// ---------------------------------------------------------------------------------------------
+// File header, at offset 0.
+
+struct FileHeader {
+  uint8_t magic[8];               // kMagic
+  uint16_t version_major;         // kVersionMajor
+  uint16_t version_minor;         // kVersionMinor
+  uint32_t header_size;           // sizeof(FileHeader)
+  uint64_t file_size;             // total bytes, equal to the file's length
+  uint32_t feature_flags;         // FeatureFlag bits
+  uint32_t section_count;         // entries in the section table
+  uint64_t section_table_offset;  // sizeof(FileHeader): the table follows the header
+  double scene_min[3];            // bounds of the source triangles, before any quantization
+  double scene_max[3];
+  uint64_t triangle_count;        // source triangles the file holds
+  uint64_t primitive_count;       // quads (quantized mode) or triangles (float mode)
+  uint32_t node_pair_count;       // stored sibling pairs; pair 0 holds the root's children
+  uint32_t leaf_count;
+  float box_grid_origin[3];       // global box grid: coordinate(q) = origin + float(q) * step
+  float box_grid_step;            //   (quantized mode; all four are 0 in float mode)
+  uint32_t max_leaf_primitives;   // the largest leaf in the file, 1..kMaxLeafPrimitives
+  uint32_t tree_depth;            // pair levels (1 = only pair 0), 1..kMaxTreeDepth
+  uint32_t reserved;              // 0
+  uint32_t header_crc;            // CRC-32 of this header (with header_crc = 0) + section table
+};
+
+struct SectionEntry {
+  uint32_t type;    // SectionType
+  uint32_t flags;   // SectionFlag bits
+  uint64_t offset;  // from the start of the file, a multiple of kSectionAlignment
+  uint64_t size;    // bytes of payload (padding to the next section is not counted)
+  uint32_t crc32;   // CRC-32 of the payload
+  uint32_t reserved;  // 0
+};
+
+// ---------------------------------------------------------------------------------------------
+// BVH nodes. The tree is binary; siblings are stored together as a pair and the root is not
+// stored (its box is the box grid in quantized mode, the scene bounds in float mode).
+//
+// A NodeInfo word describes one child:
+//   bit 31 clear: inner node; bits 0..30 = index of the pair holding its two children, which
+//                 must be greater than the index of the pair holding this word;
+//   bit 31 set:   leaf; bits 0..30 = leaf index into LeafPrimitiveBegin (and LeafDecodeQ16);
+//   kEmptyNode:   no child (only a scene of one leaf has one: pair 0 slot 1). Its box is
+//                 empty (lo > hi on every axis) so no ray can enter it.
+
+using NodeInfo = uint32_t;
+constexpr NodeInfo kLeafBit = 0x80000000u;
+constexpr NodeInfo kNodeIndexMask = 0x7FFFFFFFu;
+constexpr NodeInfo kEmptyNode = 0xFFFFFFFFu;
+
+// 16-bit box on the global box grid, rounded outward when written.
+struct BoxQ16 {
+  uint16_t lo[3];
+  uint16_t hi[3];
+};
+
+struct NodePairQ16 {  // 32 bytes: two boxes and two NodeInfo words
+  BoxQ16 box[2];
+  NodeInfo info[2];
+};
+
+struct BoxF32 {
+  float lo[3];
+  float hi[3];
+};
+
+struct NodePairF32 {  // 64 bytes, the layout of the paper's uncompressed baseline
+  BoxF32 box[2];
+  NodeInfo info[2];
+  uint32_t reserved[2];  // 0
+};
+
+// ---------------------------------------------------------------------------------------------
+// Leaves and primitives.
+//
+// LeafPrimitiveBegin[i] is the first primitive of leaf i; leaf i holds primitives
+// [begin[i], begin[i+1]). begin[0] = 0, begin[leaf_count] = primitive_count, and every leaf
+// holds 1..max_leaf_primitives of them.
+
+// Per-leaf decode of quantized vertices: vertex = centre + float(q) * scale, per axis, in
+// IEEE single precision, the product rounded before the sum (no fused multiply-add).
+struct LeafDecodeQ16 {
+  float centre[3];
+  float scale;  // > 0, finite
+};
+
+// A quad of four 16-bit vertices, each coordinate in [-32767, 32767]. It is traced as the two
+// triangles (v0, v1, v2) and (v0, v2, v3), which share the diagonal v0-v2. A lone triangle is
+// stored with v3 equal to v2 (all three coordinates), and has no second triangle.
+struct QuadQ16 {
+  int16_t v[4][3];
+};
+
+struct TriangleF32 {
+  float v[3][3];
+};
+
+// Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
+// it is the triangle's index. kInvalidId marks a miss.
+constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
+
+// ---------------------------------------------------------------------------------------------
+// Layout checks: these numbers are the ones spec/qbvh16.md gives.
+
+static_assert(sizeof(FileHeader) == 144, "FileHeader size");
+static_assert(offsetof(FileHeader, version_major) == 8, "FileHeader layout");
+static_assert(offsetof(FileHeader, header_size) == 12, "FileHeader layout");
+static_assert(offsetof(FileHeader, file_size) == 16, "FileHeader layout");
+static_assert(offsetof(FileHeader, feature_flags) == 24, "FileHeader layout");
+static_assert(offsetof(FileHeader, section_count) == 28, "FileHeader layout");
+static_assert(offsetof(FileHeader, section_table_offset) == 32, "FileHeader layout");
+static_assert(offsetof(FileHeader, scene_min) == 40, "FileHeader layout");
+static_assert(offsetof(FileHeader, scene_max) == 64, "FileHeader layout");
+static_assert(offsetof(FileHeader, triangle_count) == 88, "FileHeader layout");
+static_assert(offsetof(FileHeader, primitive_count) == 96, "FileHeader layout");
+static_assert(offsetof(FileHeader, node_pair_count) == 104, "FileHeader layout");
+static_assert(offsetof(FileHeader, leaf_count) == 108, "FileHeader layout");
+static_assert(offsetof(FileHeader, box_grid_origin) == 112, "FileHeader layout");
+static_assert(offsetof(FileHeader, box_grid_step) == 124, "FileHeader layout");
+static_assert(offsetof(FileHeader, max_leaf_primitives) == 128, "FileHeader layout");
+static_assert(offsetof(FileHeader, tree_depth) == 132, "FileHeader layout");
+static_assert(offsetof(FileHeader, reserved) == 136, "FileHeader layout");
+static_assert(offsetof(FileHeader, header_crc) == 140, "FileHeader layout");
+
+static_assert(sizeof(SectionEntry) == 32, "SectionEntry size");
+static_assert(offsetof(SectionEntry, offset) == 8, "SectionEntry layout");
+static_assert(offsetof(SectionEntry, size) == 16, "SectionEntry layout");
+static_assert(offsetof(SectionEntry, crc32) == 24, "SectionEntry layout");
+
+static_assert(sizeof(BoxQ16) == 12, "BoxQ16 size");
+static_assert(sizeof(NodePairQ16) == 32, "NodePairQ16 size");
+static_assert(offsetof(NodePairQ16, info) == 24, "NodePairQ16 layout");
+static_assert(sizeof(BoxF32) == 24, "BoxF32 size");
+static_assert(sizeof(NodePairF32) == 64, "NodePairF32 size");
+static_assert(offsetof(NodePairF32, info) == 48, "NodePairF32 layout");
+static_assert(sizeof(LeafDecodeQ16) == 16, "LeafDecodeQ16 size");
+static_assert(sizeof(QuadQ16) == 24, "QuadQ16 size");
+static_assert(sizeof(TriangleF32) == 36, "TriangleF32 size");
+
+}  // namespace qbvh16

@@ -1,0 +1,34 @@
+# The test suite. Real data: CGAL's mesh set from Debian's libcgal-demo, unpacked into the
+# build tree at configure time (scripts/setup.sh installs the package).
+
+find_package(GTest CONFIG REQUIRED)
+include(GoogleTest)
+
+set(QBVH16_CGAL_ARCHIVE /usr/share/doc/libcgal-dev/data.tar.gz)
+set(QBVH16_CGAL_DATA ${CMAKE_BINARY_DIR}/cgal-data/data/meshes)
+if(NOT EXISTS ${QBVH16_CGAL_DATA}/bunny00.off)
+  if(NOT EXISTS ${QBVH16_CGAL_ARCHIVE})
+    message(FATAL_ERROR "${QBVH16_CGAL_ARCHIVE} is missing: run scripts/setup.sh (installs libcgal-demo)")
+  endif()
+  file(ARCHIVE_EXTRACT INPUT ${QBVH16_CGAL_ARCHIVE} DESTINATION ${CMAKE_BINARY_DIR}/cgal-data
+       PATTERNS data/meshes)
+endif()
+
+# qbvh16_add_test(NAME source... LIBS lib...): one GoogleTest executable, registered with CTest.
+function(qbvh16_add_test name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    QBVH16_CGAL_DATA="${QBVH16_CGAL_DATA}"
+    QBVH16_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+    QBVH16_CLI="$<TARGET_FILE:qbvh16>")
+  file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+# --- format, compiler, runtime, validator, program ---------------------------------------------
+set(QBVH16_CORE_LIBS qbvh16_compiler qbvh16_validate qbvh16_tools)
+qbvh16_add_test(runtime_test runtime_test.cpp LIBS ${QBVH16_CORE_LIBS})
+
+# --- importers ---------------------------------------------------------------------------------

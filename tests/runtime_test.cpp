@@ -1,0 +1,168 @@
+// runtime_test.cpp - the CPU traversal against brute force, to the bit, on real meshes.
+//
+// Brute force intersects every triangle the file holds, decoded by Scene::triangle(), with the
+// same triangle test and tie rule. The BVH may only prune: any difference in t, u, v or id is
+// a box that was not conservative or a traversal bug.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "qbvh16/decode.h"
+#include "qbvh16/intersect.h"
+#include "rays.h"
+#include "test_util.h"
+
+namespace qbvh16::test {
+namespace {
+
+Hit brute_force(const Scene& scene, const Ray& ray) {
+  Hit best{kInfinity, 0, 0, kInvalidId};
+  RayPrecomp r;
+  if (!prepare_ray(ray, &r)) return best;
+  float tmax = ray.tmax;
+  const uint64_t n = scene.id_count();
+  for (uint32_t id = 0; id < n; ++id) {
+    if (scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2])) continue;
+    const Triangle t = scene.triangle(id);
+    TriangleHit h;
+    if (!intersect_triangle(r, t.p[0], t.p[1], t.p[2], tmax, &h)) continue;
+    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
+      best = Hit{h.t, h.u, h.v, id};
+      tmax = h.t;
+    }
+  }
+  return best;
+}
+
+bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+// Rays aimed exactly at decoded vertices and edge midpoints: where cracks and rounding live.
+std::vector<Ray> feature_rays(const Scene& scene, uint64_t count) {
+  std::vector<Ray> rays;
+  const FileHeader& h = scene.header();
+  const std::vector<Ray> origins = tools::random_rays(h.scene_min, h.scene_max, count, 7);
+  for (uint64_t i = 0; i < count; ++i) {
+    const Triangle t = scene.triangle(uint32_t((i * 2654435761u) % scene.id_count()));
+    float target[3];
+    for (int a = 0; a < 3; ++a) target[a] = (i % 2) ? t.p[i % 3][a] : 0.5f * t.p[0][a] + 0.5f * t.p[1][a];
+    Ray r = origins[i];
+    for (int a = 0; a < 3; ++a) r.dir[a] = target[a] - r.org[a];
+    rays.push_back(r);
+  }
+  return rays;
+}
+
+struct Case {
+  compiler::Mode mode;
+  uint32_t leaf_size;
+};
+
+class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
+
+TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  const std::vector<uint8_t> bytes = compile_bytes(mesh, GetParam().mode, GetParam().leaf_size);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "fandisk");
+  const FileHeader& h = scene.header();
+  std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
+  const std::vector<Ray> random = tools::random_rays(h.scene_min, h.scene_max, 3000, 3);
+  const std::vector<Ray> features = feature_rays(scene, 3000);
+  rays.insert(rays.end(), random.begin(), random.end());
+  rays.insert(rays.end(), features.begin(), features.end());
+  uint64_t hits = 0, mismatches = 0;
+  for (const Ray& ray : rays) {
+    const Hit expected = brute_force(scene, ray);
+    const Hit got = scene.intersect(ray);
+    hits += expected.prim != kInvalidId;
+    if (!same_bits(expected, got) && ++mismatches <= 5)
+      ADD_FAILURE() << "ray (" << ray.org[0] << " " << ray.org[1] << " " << ray.org[2] << ") dir (" << ray.dir[0]
+                    << " " << ray.dir[1] << " " << ray.dir[2] << "): bvh t=" << got.t << " id=" << got.prim
+                    << ", brute force t=" << expected.t << " id=" << expected.prim;
+    // Any-hit finds a hit exactly when there is one, and what it reports is a real hit.
+    const Hit any = scene.occluded(ray);
+    ASSERT_EQ(any.prim == kInvalidId, expected.prim == kInvalidId);
+    if (any.prim != kInvalidId) ASSERT_GE(any.t, expected.t);
+  }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_GT(hits, rays.size() / 4) << "the ray sets should mostly hit the mesh";
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
+                         ::testing::Values(Case{compiler::Mode::Paper, 16}, Case{compiler::Mode::Paper, 1},
+                                           Case{compiler::Mode::Paper, 32}, Case{compiler::Mode::Float, 4},
+                                           Case{compiler::Mode::Float, 1}));
+
+compiler::SourceMesh two_triangles() {
+  compiler::SourceMesh m;
+  m.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.triangle_material = {0, 0};
+  return m;
+}
+
+TEST(Traversal, OneLeafSceneHasAnEmptySiblingAndTraces) {
+  const std::vector<uint8_t> bytes = compile_bytes(two_triangles(), compiler::Mode::Paper);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "quad");
+  EXPECT_EQ(scene.header().leaf_count, 1u);
+  EXPECT_EQ(scene.view().pairs_q16[0].info[1], kEmptyNode);
+  const Ray down{{0.25f, 0.75f, 1.0f}, 0.0f, {0.0f, 0.0f, -1.0f}, kInfinity};
+  const Hit hit = scene.intersect(down);
+  EXPECT_EQ(hit.t, 1.0f);
+  EXPECT_NE(hit.prim, kInvalidId);
+}
+
+TEST(Traversal, DegenerateRaysAreDefinedMisses) {
+  const std::vector<uint8_t> bytes = compile_bytes(two_triangles(), compiler::Mode::Float);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "quad");
+  const float nan = std::nanf("");
+  const Ray good{{0.25f, 0.75f, 1.0f}, 0.0f, {0.0f, 0.0f, -1.0f}, kInfinity};
+  ASSERT_NE(scene.intersect(good).prim, kInvalidId);
+  for (int field = 0; field < 8; ++field) {
+    Ray r = good;
+    reinterpret_cast<float*>(&r)[field] = nan;
+    const Hit h = scene.intersect(r);
+    EXPECT_EQ(h.prim, kInvalidId) << "NaN in field " << field;
+    EXPECT_TRUE(std::isinf(h.t));
+  }
+  Ray zero = good;
+  zero.dir[2] = 0.0f;
+  EXPECT_EQ(scene.intersect(zero).prim, kInvalidId);
+  Ray inverted = good;
+  inverted.tmin = 2.0f;
+  inverted.tmax = 1.0f;
+  EXPECT_EQ(scene.intersect(inverted).prim, kInvalidId);
+  Ray short_ray = good;
+  short_ray.tmax = 0.5f;
+  EXPECT_EQ(scene.intersect(short_ray).prim, kInvalidId);
+  Ray exact = good;  // tmin = tmax = the hit distance still hits
+  exact.tmin = exact.tmax = 1.0f;
+  EXPECT_EQ(scene.intersect(exact).t, 1.0f);
+}
+
+TEST(Traversal, SharedEdgeOfAQuadIsNotMissedAndTiesGoToTheSmallerId) {
+  const std::vector<uint8_t> bytes = compile_bytes(two_triangles(), compiler::Mode::Float);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "quad");
+  // Down the shared diagonal of the two triangles, axis-parallel with -0 components.
+  for (float s : {0.125f, 0.5f, 0.75f}) {
+    const Ray r{{s, s, 1.0f}, 0.0f, {-0.0f, 0.0f, -1.0f}, kInfinity};
+    const Hit h = scene.intersect(r);
+    ASSERT_NE(h.prim, kInvalidId) << "ray through the diagonal at " << s;
+    EXPECT_EQ(h.t, 1.0f);
+    EXPECT_EQ(h.prim, 0u) << "both triangles are hit at the same t: the smaller id wins";
+  }
+}
+
+TEST(Traversal, ThreadCountDoesNotChangeHits) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  const std::vector<uint8_t> bytes = compile_bytes(mesh, compiler::Mode::Paper);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "bunny");
+  const std::vector<Ray> rays = tools::random_rays(scene.header().scene_min, scene.header().scene_max, 50000, 11);
+  std::vector<Hit> one(rays.size()), two(rays.size());
+  scene.trace(rays.data(), one.data(), rays.size(), false, 1);
+  scene.trace(rays.data(), two.data(), rays.size(), false, 2);
+  EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(Hit)), 0);
+}
+
+}  // namespace
+}  // namespace qbvh16::test

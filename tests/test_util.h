@@ -1,0 +1,81 @@
+// test_util.h - shared helpers of the test suite: real meshes, compiled scenes, file surgery.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "compile.h"
+#include "import/import.h"
+#include "qbvh16/crc32.h"
+#include "qbvh16/file_check.h"
+#include "qbvh16/format.h"
+#include "qbvh16/scene.h"
+
+namespace qbvh16::test {
+
+inline std::string cgal_mesh(const std::string& name) { return std::string(QBVH16_CGAL_DATA) + "/" + name; }
+inline std::string tmp_path(const std::string& name) { return std::string(QBVH16_TEST_TMP) + "/" + name; }
+
+// The CGAL meshes of the acceptance list.
+inline std::vector<std::string> acceptance_meshes() {
+  return {"armadillo.off", "bunny00.off", "refined_elephant.off", "fandisk_large.off", "ChineseDragon-10kv.off"};
+}
+
+inline std::vector<uint8_t> compile_bytes(const compiler::SourceMesh& mesh, compiler::Mode mode,
+                                          uint32_t leaf_size = 0, unsigned threads = 2,
+                                          compiler::CompileStats* stats = nullptr) {
+  compiler::CompileOptions o;
+  o.mode = mode;
+  o.leaf_size = leaf_size;
+  o.threads = threads;
+  o.source_name = "test";
+  return compiler::compile_mesh(mesh, o, stats);
+}
+
+template <class T>
+T read_at(const std::vector<uint8_t>& b, uint64_t offset) {
+  T v;
+  std::memcpy(&v, b.data() + offset, sizeof v);
+  return v;
+}
+
+template <class T>
+void write_at(std::vector<uint8_t>& b, uint64_t offset, const T& v) {
+  std::memcpy(b.data() + offset, &v, sizeof v);
+}
+
+inline FileHeader header_of(const std::vector<uint8_t>& b) { return read_at<FileHeader>(b, 0); }
+
+inline SectionEntry section_entry(const std::vector<uint8_t>& b, SectionType type) {
+  const FileHeader h = header_of(b);
+  for (uint32_t i = 0; i < h.section_count; ++i) {
+    const auto e = read_at<SectionEntry>(b, sizeof(FileHeader) + i * sizeof(SectionEntry));
+    if (e.type == uint32_t(type)) return e;
+  }
+  return SectionEntry{};
+}
+
+// After planting a change: recompute every section CRC and the header CRC, so that only the
+// planted property is wrong.
+inline void refresh_checksums(std::vector<uint8_t>& b) {
+  FileHeader h = header_of(b);
+  std::vector<SectionEntry> table(h.section_count);
+  std::memcpy(table.data(), b.data() + sizeof(FileHeader), table.size() * sizeof(SectionEntry));
+  for (SectionEntry& e : table)
+    if (e.offset + e.size <= b.size()) e.crc32 = crc32(b.data() + e.offset, e.size);
+  h.header_crc = header_checksum(h, table.data(), uint32_t(table.size()));
+  std::memcpy(b.data(), &h, sizeof h);
+  std::memcpy(b.data() + sizeof(FileHeader), table.data(), table.size() * sizeof(SectionEntry));
+}
+
+// check_file wants an aligned image; a std::vector's buffer may not be 64-aligned.
+inline FileCheck check_bytes(const std::vector<uint8_t>& b) {
+  const FileBuffer copy = FileBuffer::copy(b.data(), b.size());
+  FileCheck c = check_file(copy.data(), copy.size());
+  c.view = SceneView{};  // it pointed into the copy
+  return c;
+}
+
+}  // namespace qbvh16::test

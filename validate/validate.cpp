@@ -1,0 +1,173 @@
+// validate.cpp - integrity and exact conservativeness checks.
+#include "validate.h"
+
+#include <cstring>
+
+#include "qbvh16/decode.h"
+#include "qbvh16/file_buffer.h"
+#include "qbvh16/file_check.h"
+#include "qbvh16/scene.h"
+#include "qbvh16/format.h"
+
+namespace qbvh16::validate {
+namespace {
+
+struct Box {
+  float lo[3], hi[3];
+};
+
+bool contains(const Box& outer, const Box& inner) {
+  for (int a = 0; a < 3; ++a)
+    if (!(outer.lo[a] <= inner.lo[a] && inner.hi[a] <= outer.hi[a])) return false;
+  return true;
+}
+
+bool contains(const Box& outer, const float p[3]) {
+  for (int a = 0; a < 3; ++a)
+    if (!(outer.lo[a] <= p[a] && p[a] <= outer.hi[a])) return false;
+  return true;
+}
+
+std::string str(uint64_t v) { return std::to_string(v); }
+
+class Checker {
+ public:
+  Checker(const FileCheck& check, Report& report) : c_(check), v_(check.view), r_(report) {}
+
+  void run() {
+    const FileHeader& h = c_.header;
+    Box root{};
+    if (v_.quantized) {
+      for (int a = 0; a < 3; ++a) {
+        root.lo[a] = decode_box_coordinate(v_.grid_origin[a], v_.grid_step, 0);
+        root.hi[a] = decode_box_coordinate(v_.grid_origin[a], v_.grid_step, kQuantizedBoxMax);
+      }
+    } else {
+      for (int a = 0; a < 3; ++a) {
+        root.lo[a] = -__builtin_huge_valf();
+        root.hi[a] = __builtin_huge_valf();
+      }
+    }
+    reached_.assign(h.primitive_count, 0);
+    walk(0, root, 1);
+    uint64_t unreached = 0;
+    for (uint8_t n : reached_) unreached += n == 0;
+    if (unreached) fail(str(unreached) + " primitives are not reachable from the root");
+  }
+
+ private:
+  void fail(std::string s) {
+    if (r_.failures.size() < 100) r_.failures.push_back(std::move(s));
+  }
+
+  Box child_box(uint32_t pair, int c) const {
+    Box b{};
+    if (v_.quantized) {
+      decode_box(v_.pairs_q16[pair].box[c], v_.grid_origin, v_.grid_step, b.lo, b.hi);
+    } else {
+      std::memcpy(b.lo, v_.pairs_f32[pair].box[c].lo, sizeof b.lo);
+      std::memcpy(b.hi, v_.pairs_f32[pair].box[c].hi, sizeof b.hi);
+    }
+    return b;
+  }
+
+  NodeInfo info(uint32_t pair, int c) const {
+    return v_.quantized ? v_.pairs_q16[pair].info[c] : v_.pairs_f32[pair].info[c];
+  }
+
+  // Depth is bounded by check_file (kMaxTreeDepth), so the recursion is too.
+  void walk(uint32_t pair, const Box& parent, uint32_t depth) {
+    for (int c = 0; c < 2; ++c) {
+      const NodeInfo i = info(pair, c);
+      if (i == kEmptyNode) continue;
+      const Box box = child_box(pair, c);
+      ++r_.boxes_checked;
+      const std::string where = "node pair " + str(pair) + " child " + str(c);
+      if (!contains(parent, box)) fail(where + ": box is not inside its parent's box");
+      if (i & kLeafBit)
+        check_leaf(i & kNodeIndexMask, box, where);
+      else if (depth < kMaxTreeDepth)
+        walk(i, box, depth + 1);
+    }
+  }
+
+  void check_leaf(uint32_t leaf, const Box& box, const std::string& where) {
+    uint64_t outside = 0;
+    for (uint32_t p = v_.leaf_begin[leaf]; p < v_.leaf_begin[leaf + 1]; ++p) {
+      if (reached_[p]++) fail("primitive " + str(p) + " is reached more than once");
+      ++r_.primitives_reached;
+      if (v_.quantized) {
+        for (int k = 0; k < 4; ++k) {
+          float q[3];
+          decode_vertex(v_.leaf_decode[leaf], v_.quads[p].v[k], q);
+          outside += !contains(box, q);
+          ++r_.vertices_checked;
+        }
+      } else {
+        for (int k = 0; k < 3; ++k) {
+          outside += !contains(box, v_.triangles[p].v[k]);
+          ++r_.vertices_checked;
+        }
+      }
+    }
+    if (outside)
+      fail(where + " (leaf " + str(leaf) + "): " + str(outside) + " decoded vertices lie outside its box");
+  }
+
+  const FileCheck& c_;
+  const SceneView& v_;
+  Report& r_;
+  std::vector<uint8_t> reached_;
+};
+
+// Problems that mean the bytes are not a qbvh16 file of a version we can read at all.
+bool is_unusable(const std::string& problem) {
+  return problem.rfind("file is ", 0) == 0 || problem.rfind("not a qbvh16 file", 0) == 0 ||
+         problem.rfind("format version", 0) == 0;
+}
+
+}  // namespace
+
+nlohmann::json Report::to_json() const {
+  nlohmann::json j;
+  j["file"] = file;
+  j["valid"] = valid();
+  j["usable"] = usable;
+  j["failures"] = failures;
+  j["checked"] = {{"node_pairs", node_pairs},     {"leaves", leaves},
+                  {"primitives", primitives},     {"triangles", triangles},
+                  {"boxes", boxes_checked},       {"vertices", vertices_checked},
+                  {"primitives_reached", primitives_reached}};
+  j["cracks"] = nullptr;  // measured against the source mesh with --source (not yet available)
+  return j;
+}
+
+Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& name) {
+  Report r;
+  r.file = name;
+  const FileCheck check = check_file(data, size);
+  r.usable = !(check.problems.size() == 1 && is_unusable(check.problems.front()));
+  for (const std::string& p : check.problems) r.failures.push_back(p);
+  if (!r.usable || !check.ok()) return r;
+  r.node_pairs = check.header.node_pair_count;
+  r.leaves = check.header.leaf_count;
+  r.primitives = check.header.primitive_count;
+  r.triangles = check.header.triangle_count;
+  Checker(check, r).run();
+  return r;
+}
+
+Report validate_file(const std::string& path) {
+  FileBuffer buffer;
+  try {
+    buffer = FileBuffer::read(path);
+  } catch (const LoadError& e) {
+    Report r;
+    r.file = path;
+    r.failures.push_back(e.what());
+    return r;
+  }
+  return validate_bytes(buffer.data(), buffer.size(), path);
+}
+
+}  // namespace qbvh16::validate

@@ -27,6 +27,17 @@ target_include_directories(qbvh16_spec INTERFACE
 add_subdirectory(runtime-cpu)
 
 if(QBVH16_BUILD_COMPILER)
+  # Every dependency of the tools, found once here so that all folders see the same targets.
+  # Order matters: OpenMesh before CGAL, which ships a FindOpenMesh of its own.
+  find_package(OpenMesh CONFIG REQUIRED)
+  find_package(CGAL CONFIG REQUIRED)
+  find_package(draco CONFIG REQUIRED)
+  find_package(nlohmann_json CONFIG REQUIRED)
+  find_package(CLI11 CONFIG REQUIRED)
+  find_package(OpenEXR 3.1 CONFIG REQUIRED)
+  find_package(Threads REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
   add_subdirectory(compiler)
   add_subdirectory(validate)
   add_subdirectory(cli)

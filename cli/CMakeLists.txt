@@ -1,8 +1,4 @@
 # The qbvh16 program and the tool code it shares with the tests (npy files, rays, images).
-find_package(CLI11 CONFIG REQUIRED)
-find_package(OpenEXR 3.1 CONFIG REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 
 add_library(qbvh16_tools STATIC npy.cpp rays.cpp image.cpp)
 target_include_directories(qbvh16_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

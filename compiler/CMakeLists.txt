@@ -1,10 +1,5 @@
 # The scene compiler: import -> quads -> SAH build -> quantize -> write.
 
-find_package(OpenMesh CONFIG REQUIRED)   # before CGAL anywhere: CGAL ships a FindOpenMesh
-find_package(draco CONFIG REQUIRED)
-find_package(nlohmann_json CONFIG REQUIRED)
-find_package(PkgConfig REQUIRED)
-find_package(Threads REQUIRED)
 
 add_subdirectory(import)
 

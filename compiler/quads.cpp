@@ -87,30 +87,84 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
     return x.perimeter < y.perimeter || (x.perimeter == y.perimeter && x.edge < y.edge);
   });
 
-  QuadPairing out;
-  std::vector<uint8_t> paired(n, 0);
+  // Greedy matching, smallest perimeter first.
+  std::vector<uint32_t> partner(n, kNoTriangle);
   for (const Candidate& c : candidates) {
     const auto e = tm.edge_handle(int(c.edge));
-    const auto h0 = tm.halfedge_handle(e, 0), h1 = tm.halfedge_handle(e, 1);
-    const uint32_t t0 = triangle_of_face[tm.face_handle(h0).idx()];
-    const uint32_t t1 = triangle_of_face[tm.face_handle(h1).idx()];
-    if (paired[t0] || paired[t1]) continue;
-    paired[t0] = paired[t1] = 1;
-    // Triangle t0 is (s0, s1, o0) for its half-edge s0 -> s1, and t1 is (s1, s0, o1). The quad
-    // (s1, o0, s0, o1) gives back both with their winding: (v0, v1, v2) = t0, (v0, v2, v3) = t1.
-    const uint32_t s0 = uint32_t(tm.from_vertex_handle(h0).idx());
-    const uint32_t s1 = uint32_t(tm.to_vertex_handle(h0).idx());
-    const uint32_t o0 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h0)).idx());
-    const uint32_t o1 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h1)).idx());
-    out.primitives.push_back(
-        SourcePrimitive{{s1, o0, s0, o1}, {t0, t1}, mesh.triangle_material[t0]});
-    ++out.quads;
+    const uint32_t t0 = triangle_of_face[tm.face_handle(tm.halfedge_handle(e, 0)).idx()];
+    const uint32_t t1 = triangle_of_face[tm.face_handle(tm.halfedge_handle(e, 1)).idx()];
+    if (partner[t0] != kNoTriangle || partner[t1] != kNoTriangle) continue;
+    partner[t0] = t1;
+    partner[t1] = t0;
   }
-  for (uint32_t t = 0; t < n; ++t) {
-    if (paired[t]) continue;
-    out.primitives.push_back(lone(mesh, t));
-    ++out.lone_triangles;
-    if (!in_mesh[t]) ++out.unpairable_triangles;
+
+  // Greedy leaves lone triangles that a local exchange can still pair: for a lone t next to a
+  // quad (a, b) where b has a lone neighbour t2, the two quads (t, a) and (b, t2) replace one.
+  // Each exchange adds a quad, so the passes end; the perimeter order keeps its say for all
+  // triangles that were never lone.
+  std::vector<TriMesh::FaceHandle> face_of_triangle(n);
+  for (const auto f : tm.faces()) face_of_triangle[triangle_of_face[f.idx()]] = f;
+  auto neighbours = [&](uint32_t t, uint32_t out[3]) {
+    int k = 0;
+    for (const auto h : tm.fh_range(face_of_triangle[t])) {
+      const auto g = tm.opposite_halfedge_handle(h);
+      out[k++] = tm.is_boundary(g) ? kNoTriangle : triangle_of_face[tm.face_handle(g).idx()];
+    }
+  };
+  for (bool improved = true; improved;) {
+    improved = false;
+    for (uint32_t t = 0; t < n; ++t) {
+      if (!in_mesh[t] || partner[t] != kNoTriangle) continue;
+      uint32_t around_t[3];
+      neighbours(t, around_t);
+      for (uint32_t a : around_t) {
+        if (a == kNoTriangle || mesh.triangle_material[a] != mesh.triangle_material[t]) continue;
+        const uint32_t b = partner[a];
+        if (b == kNoTriangle) continue;
+        uint32_t around_b[3];
+        neighbours(b, around_b);
+        uint32_t t2 = kNoTriangle;
+        for (uint32_t c : around_b)
+          if (c != kNoTriangle && c != a && c != t && partner[c] == kNoTriangle &&
+              mesh.triangle_material[c] == mesh.triangle_material[b]) {
+            t2 = c;
+            break;
+          }
+        if (t2 == kNoTriangle) continue;
+        partner[t] = a;
+        partner[a] = t;
+        partner[b] = t2;
+        partner[t2] = b;
+        improved = true;
+        break;
+      }
+    }
+  }
+
+  QuadPairing out;
+  for (uint32_t t0 = 0; t0 < n; ++t0) {
+    const uint32_t t1 = partner[t0];
+    if (t1 == kNoTriangle) {
+      out.primitives.push_back(lone(mesh, t0));
+      ++out.lone_triangles;
+      if (!in_mesh[t0]) ++out.unpairable_triangles;
+      continue;
+    }
+    if (t1 < t0) continue;  // emitted with its partner
+    // The half-edge s0 -> s1 of t0 whose twin lies in t1. Triangle t0 is (s0, s1, o0) and t1 is
+    // (s1, s0, o1); the quad (s1, o0, s0, o1) gives back both with their winding:
+    // (v0, v1, v2) = t0 and (v0, v2, v3) = t1.
+    for (const auto h0 : tm.fh_range(face_of_triangle[t0])) {
+      const auto h1 = tm.opposite_halfedge_handle(h0);
+      if (tm.is_boundary(h1) || triangle_of_face[tm.face_handle(h1).idx()] != t1) continue;
+      const uint32_t s0 = uint32_t(tm.from_vertex_handle(h0).idx());
+      const uint32_t s1 = uint32_t(tm.to_vertex_handle(h0).idx());
+      const uint32_t o0 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h0)).idx());
+      const uint32_t o1 = uint32_t(tm.to_vertex_handle(tm.next_halfedge_handle(h1)).idx());
+      out.primitives.push_back(SourcePrimitive{{s1, o0, s0, o1}, {t0, t1}, mesh.triangle_material[t0]});
+      ++out.quads;
+      break;
+    }
   }
   return out;
 }

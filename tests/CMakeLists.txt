@@ -30,5 +30,8 @@ endfunction()
 # --- format, compiler, runtime, validator, program ---------------------------------------------
 set(QBVH16_CORE_LIBS qbvh16_compiler qbvh16_validate qbvh16_tools)
 qbvh16_add_test(runtime_test runtime_test.cpp LIBS ${QBVH16_CORE_LIBS})
+qbvh16_add_test(compile_test compile_test.cpp LIBS ${QBVH16_CORE_LIBS})
 
 # --- importers ---------------------------------------------------------------------------------
+qbvh16_add_test(import_test import_test.cpp
+  LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)

@@ -18,11 +18,21 @@
 
 namespace qbvh16 {
 
+// Boxes are culled against the best hit's distance plus this fraction of it. The slab
+// distances and the triangle's distance are rounded differently, so a box whose face holds the
+// hit point can appear to start an ulp or a few beyond the hit; without slack, a triangle in it
+// at an equal distance but with a smaller id would be skipped, and the result would depend on
+// the visiting order. The slack is far above those roundings and costs nothing measurable.
+constexpr float kCullSlack = 0x1.0p-12f;
+
+QBVH16_HD float cull_distance(float t) { return t + abs_float(t) * kCullSlack; }
+
 // What the traversal does with each candidate triangle; returns true to stop (any-hit).
 struct HitRecorder {
   bool any_hit;
   Hit best;
   float tmax;  // the ray's tmax, then the best hit's distance
+  float cull;  // cull_distance(tmax): boxes entered beyond it cannot hold a better hit
 
   QBVH16_HD bool record(const RayPrecomp& r, const float* p0, const float* p1, const float* p2,
                         uint32_t id) {
@@ -34,6 +44,7 @@ struct HitRecorder {
       best.v = h.v;
       best.prim = id;
       tmax = h.t;
+      cull = cull_distance(h.t);
     }
     return any_hit;
   }
@@ -93,7 +104,7 @@ struct FloatLayout {
 // the depth).
 template <class Layout>
 QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
-  HitRecorder rec{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax};
+  HitRecorder rec{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
   RayPrecomp r;
   if (!prepare_ray(ray, &r)) return rec.best;
 
@@ -114,7 +125,7 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
     int inner_count = 0;
     for (int c = 0; c < 2; ++c) {
       float t_entry;
-      if (info[c] == kEmptyNode || !intersect_box(r, lo[c], hi[c], rec.tmax, &t_entry)) continue;
+      if (info[c] == kEmptyNode || !intersect_box(r, lo[c], hi[c], rec.cull, &t_entry)) continue;
       if (info[c] & kLeafBit) {
         if (Layout::intersect_leaf(s, info[c] & kNodeIndexMask, r, rec)) return rec.best;
       } else {
@@ -123,10 +134,10 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
         ++inner_count;
       }
     }
-    // A leaf just hit may have moved tmax in front of an inner child.
+    // A leaf just hit may have moved the cull distance in front of an inner child.
     int kept = 0;
     for (int i = 0; i < inner_count; ++i) {
-      if (inner_t[i] <= rec.tmax) {
+      if (inner_t[i] <= rec.cull) {
         inner[kept] = inner[i];
         inner_t[kept] = inner_t[i];
         ++kept;
@@ -148,7 +159,7 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
     bool found = false;
     while (stack_size > 0) {
       const StackEntry e = stack[--stack_size];
-      if (e.t_entry <= rec.tmax) {
+      if (e.t_entry <= rec.cull) {
         pair = e.pair;
         found = true;
         break;

@@ -1,0 +1,24 @@
+// import.h - read a scene file into a SourceMesh.
+#pragma once
+
+#include <string>
+
+#include "source_mesh.h"
+
+namespace qbvh16::compiler {
+
+// Reads OBJ, PLY, OFF, STL (ASCII and binary), glTF, GLB (with KHR_draco_mesh_compression and
+// KHR_mesh_quantization) and Draco .drc files, chosen by extension (case-insensitive).
+// Polygons with more than three vertices are fan-triangulated. Degenerate input that is still
+// a triangle (zero area, repeated index) is kept; the compiler decides what to do with it.
+// Throws ImportError naming the file and the problem: unreadable or truncated file, unknown
+// extension, a face index out of range, non-finite coordinates, an unsupported required glTF
+// extension, a file with no triangles.
+SourceMesh import_mesh(const std::string& path);
+
+// Welds bit-identical positions (after transforms) and drops the vertices no triangle uses.
+// The vertex order is the order of first use by the triangles, so the result does not depend
+// on how the file ordered its vertex table. Used by every importer; exposed for tests.
+void weld_positions(SourceMesh& mesh);
+
+}  // namespace qbvh16::compiler

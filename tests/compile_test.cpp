@@ -1,0 +1,173 @@
+// compile_test.cpp - the acceptance properties on CGAL's meshes: size, validity,
+// determinism, and agreement of paper and float modes within the reported decode error.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "qbvh16/decode.h"
+#include "quads.h"
+#include "quantize.h"
+#include "rays.h"
+#include "reference_surface.h"
+#include "test_util.h"
+#include "validate.h"
+
+namespace qbvh16::test {
+namespace {
+
+uint64_t ray_count() {
+  const char* env = std::getenv("QBVH16_TEST_RAYS");  // the closing-note figures use 1000000
+  return env ? std::strtoull(env, nullptr, 10) : 100000;
+}
+
+class AcceptanceMesh : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(AcceptanceMesh, SizesValidityDeterminismAndModeAgreement) {
+  const std::string name = GetParam();
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh(name));
+  compiler::CompileStats paper_stats, float_stats;
+  const std::vector<uint8_t> paper = compile_bytes(mesh, compiler::Mode::Paper, 16, 2, &paper_stats);
+  const std::vector<uint8_t> flt = compile_bytes(mesh, compiler::Mode::Float, 4, 2, &float_stats);
+
+  // Size: the paper's 15.5 bytes/triangle, and the uncompressed baseline near its ~60.
+  EXPECT_LE(paper_stats.bytes_per_triangle(), 15.5) << name;
+  EXPECT_GT(float_stats.bytes_per_triangle(), 45.0) << name;
+  EXPECT_LT(float_stats.bytes_per_triangle(), 75.0) << name;
+  EXPECT_GT(paper_stats.quad_share(), 0.5) << name;
+  EXPECT_EQ(paper_stats.triangles, mesh.triangles.size());
+
+  // Both validate.
+  for (const auto* bytes : {&paper, &flt}) {
+    const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes->data(), bytes->size()).data(),
+                                                        bytes->size(), name);
+    EXPECT_TRUE(r.valid()) << name << ": " << (r.failures.empty() ? "" : r.failures.front());
+    EXPECT_EQ(r.primitives_reached, r.primitives);
+  }
+
+  // Same bytes whatever the thread count.
+  EXPECT_EQ(compile_bytes(mesh, compiler::Mode::Paper, 16, 1), paper) << name;
+
+  // Closest hits of the two modes agree within the decode errors the compiler reports.
+  const Scene ps = Scene::from_bytes(paper.data(), paper.size(), name);
+  const Scene fs = Scene::from_bytes(flt.data(), flt.size(), name);
+  const FileHeader& h = ps.header();
+  const uint64_t n = ray_count();
+  const int side = int(std::sqrt(double(n) / 2));  // half camera rays, half random rays
+  std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), side, side);
+  const std::vector<Ray> random = tools::random_rays(h.scene_min, h.scene_max, n - rays.size(), 5);
+  rays.insert(rays.end(), random.begin(), random.end());
+  std::vector<Hit> ph(rays.size()), fh(rays.size());
+  ps.trace(rays.data(), ph.data(), rays.size(), false, 2);
+  fs.trace(rays.data(), fh.data(), rays.size(), false, 2);
+
+  const double diagonal = paper_stats.scene_diagonal;
+  const double slack = 1e-6 * diagonal;  // float rounding of t and of the hit point
+  const double budget = paper_stats.max_vertex_error + float_stats.max_vertex_error + slack;
+  uint64_t both = 0, hit_miss = 0, far_apart = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const bool p_hit = ph[i].prim != kInvalidId, f_hit = fh[i].prim != kInvalidId;
+    if (p_hit != f_hit) {
+      ++hit_miss;
+      continue;
+    }
+    if (!p_hit) continue;
+    ++both;
+    // The surfaces are at most `budget` apart; along the ray that is budget / |cos|.
+    const Triangle t = fs.triangle(fh[i].prim);
+    double e1[3], e2[3], nrm[3], d[3];
+    for (int a = 0; a < 3; ++a) {
+      e1[a] = double(t.p[1][a]) - t.p[0][a];
+      e2[a] = double(t.p[2][a]) - t.p[0][a];
+      d[a] = rays[i].dir[a];
+    }
+    nrm[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    nrm[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    nrm[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    const double nl = std::sqrt(nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]);
+    const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    const double cosine = nl > 0 ? std::fabs(nrm[0] * d[0] + nrm[1] * d[1] + nrm[2] * d[2]) / (nl * dl) : 0.0;
+    const double apart = std::fabs(double(ph[i].t) - double(fh[i].t)) * dl;
+    far_apart += apart > budget / std::max(cosine, 1e-3) + slack;
+  }
+  std::printf("%s: %zu rays, %llu hit in both modes, %llu hit in one only, %llu farther apart than the error "
+              "allows; paper %.2f B/tri, float %.2f B/tri, max error paper %.3g float %.3g (diag %.3g)\n",
+              name.c_str(), rays.size(), (unsigned long long)both, (unsigned long long)hit_miss,
+              (unsigned long long)far_apart, paper_stats.bytes_per_triangle(), float_stats.bytes_per_triangle(),
+              paper_stats.max_vertex_error, float_stats.max_vertex_error, diagonal);
+  EXPECT_GT(both, rays.size() / 20) << "the ray sets should hit the mesh often";
+  // Disagreement is confined to silhouettes, where a shift of one decode error changes what a
+  // grazing ray meets: a tiny fraction of the rays.
+  EXPECT_LE(hit_miss, rays.size() / 1000) << name;
+  EXPECT_LE(far_apart, both / 1000) << name;
+
+  // Every paper-mode hit lies on the source surface within the reported decode error.
+  std::vector<std::array<validate::ReferenceSurface::Point, 3>> source;
+  for (const auto& tri : mesh.triangles)
+    source.push_back({mesh.positions[tri[0]], mesh.positions[tri[1]], mesh.positions[tri[2]]});
+  const validate::ReferenceSurface surface(source);
+  double worst = 0;
+  for (size_t i = 0; i < rays.size(); i += 7) {
+    if (ph[i].prim == kInvalidId) continue;
+    const Triangle t = ps.triangle(ph[i].prim);
+    const double u = ph[i].u, v = ph[i].v;
+    validate::ReferenceSurface::Point p;
+    for (int a = 0; a < 3; ++a) p[a] = (1 - u - v) * t.p[0][a] + u * t.p[1][a] + v * t.p[2][a];
+    worst = std::max(worst, surface.distance(p));
+  }
+  EXPECT_LE(worst, paper_stats.max_vertex_error + slack) << name;
+}
+
+INSTANTIATE_TEST_SUITE_P(Cgal, AcceptanceMesh, ::testing::ValuesIn(acceptance_meshes()),
+                         [](const auto& info) {
+                           std::string s = info.param.substr(0, info.param.find('.'));
+                           for (char& c : s)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return s;
+                         });
+
+TEST(Compile, BoxRoundingIsOutwardAndTight) {
+  const float origin = -3.25f, step = 0.0078125f * 1.1f;
+  for (float x : {-3.25f, -3.0f, 0.0f, 1.2345f, 100.0f * step - 3.25f}) {
+    const uint16_t lo = compiler::quantize_box_lo(origin, step, x);
+    const uint16_t hi = compiler::quantize_box_hi(origin, step, x);
+    EXPECT_LE(decode_box_coordinate(origin, step, lo), x);
+    EXPECT_GE(decode_box_coordinate(origin, step, hi), x);
+    if (lo < kQuantizedBoxMax) {
+      EXPECT_GT(decode_box_coordinate(origin, step, uint16_t(lo + 1)), x);
+    }
+    if (hi > 0) {
+      EXPECT_LT(decode_box_coordinate(origin, step, uint16_t(hi - 1)), x);
+    }
+  }
+}
+
+TEST(Compile, QuadsKeepBothSourceTrianglesWithTheirWinding) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  const compiler::QuadPairing pairing = compiler::pair_triangles(mesh);
+  EXPECT_EQ(2 * pairing.quads + pairing.lone_triangles, mesh.triangles.size());
+  std::vector<int> seen(mesh.triangles.size(), 0);
+  auto same_cycle = [](std::array<uint32_t, 3> a, std::array<uint32_t, 3> b) {
+    for (int r = 0; r < 3; ++r) {
+      if (a == b) return true;
+      std::rotate(b.begin(), b.begin() + 1, b.end());
+    }
+    return false;
+  };
+  for (const compiler::SourcePrimitive& p : pairing.primitives) {
+    const auto& v = p.vertex;
+    ASSERT_TRUE(same_cycle({v[0], v[1], v[2]}, mesh.triangles[p.source_triangle[0]]));
+    ++seen[p.source_triangle[0]];
+    if (!p.lone()) {
+      ASSERT_TRUE(same_cycle({v[0], v[2], v[3]}, mesh.triangles[p.source_triangle[1]]));
+      ++seen[p.source_triangle[1]];
+    }
+  }
+  for (int s : seen) ASSERT_EQ(s, 1);
+}
+
+}  // namespace
+}  // namespace qbvh16::test

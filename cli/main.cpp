@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   std::vector<std::pair<CLI::App*, Command>> commands;
   auto add = [&](const char* name, const char* help, Command (*make)(CLI::App&, const GlobalOptions&)) {
     CLI::App* sub = app.add_subcommand(name, help);
+    sub->fallthrough();  // global flags such as --quiet may follow the subcommand
     commands.emplace_back(sub, make(*sub, global));
   };
   add("compile", "Compile a mesh (OBJ, PLY, OFF, STL, glTF, GLB, DRC) into a .qbvh16 file", add_compile);

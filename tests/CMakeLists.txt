@@ -31,6 +31,10 @@ endfunction()
 set(QBVH16_CORE_LIBS qbvh16_compiler qbvh16_validate qbvh16_tools)
 qbvh16_add_test(runtime_test runtime_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(compile_test compile_test.cpp LIBS ${QBVH16_CORE_LIBS})
+qbvh16_add_test(format_test format_test.cpp LIBS ${QBVH16_CORE_LIBS})
+qbvh16_add_test(validate_test validate_test.cpp LIBS ${QBVH16_CORE_LIBS})
+qbvh16_add_test(cli_test cli_test.cpp LIBS ${QBVH16_CORE_LIBS})
+add_dependencies(cli_test qbvh16)
 
 # --- importers ---------------------------------------------------------------------------------
 qbvh16_add_test(import_test import_test.cpp

@@ -64,7 +64,7 @@ inline void refresh_checksums(std::vector<uint8_t>& b) {
   std::vector<SectionEntry> table(h.section_count);
   std::memcpy(table.data(), b.data() + sizeof(FileHeader), table.size() * sizeof(SectionEntry));
   for (SectionEntry& e : table)
-    if (e.offset + e.size <= b.size()) e.crc32 = crc32(b.data() + e.offset, e.size);
+    if (e.offset <= b.size() && e.size <= b.size() - e.offset) e.crc32 = crc32(b.data() + e.offset, e.size);
   h.header_crc = header_checksum(h, table.data(), uint32_t(table.size()));
   std::memcpy(b.data(), &h, sizeof h);
   std::memcpy(b.data() + sizeof(FileHeader), table.data(), table.size() * sizeof(SectionEntry));

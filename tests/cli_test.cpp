@@ -1,0 +1,157 @@
+// cli_test.cpp - the qbvh16 program end to end, as a build pipeline would drive it: exit codes,
+// JSON on stdout, errors naming the file, and no output file when a command fails.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "npy.h"
+#include "test_util.h"
+
+namespace qbvh16::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+CliRun run(const std::string& args) {
+  const std::string err_path = tmp_path("cli_stderr.txt");
+  const std::string cmd = std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
+  CliRun r{};
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_path);
+  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+  return r;
+}
+
+std::vector<uint8_t> read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(Cli, CompileValidateInfoRaysTraceRender) {
+  const std::string out = tmp_path("cli_bunny.qbvh16");
+  fs::remove(out);
+  CliRun r = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --json --threads 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto stats = nlohmann::json::parse(r.out);
+  for (const char* key : {"triangles", "quads", "lone_triangles", "nodes", "leaves", "sah_cost", "bytes_total",
+                          "bytes_per_triangle", "bytes_by_section", "max_vertex_error", "max_vertex_error_relative",
+                          "seconds"})
+    EXPECT_TRUE(stats.contains(key)) << key;
+  EXPECT_EQ(stats["triangles"], 75408);
+  EXPECT_EQ(stats["bytes_total"].get<uint64_t>(), fs::file_size(out));
+
+  r = run("validate " + out + " --json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["valid"], true);
+
+  r = run("info " + out + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto info = nlohmann::json::parse(r.out);
+  EXPECT_EQ(info["mode"], "paper");
+  EXPECT_EQ(info["triangles"], 75408);
+  EXPECT_GE(info["sections"].size(), 4u);
+
+  const std::string rays = tmp_path("cli_rays.npy"), hits = tmp_path("cli_hits.npy");
+  ASSERT_EQ(run("rays " + out + " --kind random --count 20000 -o " + rays).code, 0);
+  r = run("trace " + out + " --rays " + rays + " --out " + hits + " --threads 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The program's hits are the library's hits.
+  const Scene scene = Scene::load(out);
+  const std::vector<Ray> ray_list = tools::read_rays_npy(rays);
+  std::vector<Hit> expected(ray_list.size());
+  scene.trace(ray_list.data(), expected.data(), ray_list.size(), false, 1);
+  const std::vector<Hit> got = tools::parse_hits_npy(read_bytes(hits), hits);
+  ASSERT_EQ(got.size(), expected.size());
+  EXPECT_EQ(std::memcmp(got.data(), expected.data(), got.size() * sizeof(Hit)), 0);
+  ASSERT_EQ(run("trace " + out + " --any-hit --rays " + rays + " --out " + hits).code, 0);
+
+  const std::string png = tmp_path("cli_bunny.png"), exr = tmp_path("cli_bunny.exr");
+  ASSERT_EQ(run("render " + out + " -o " + png + " --width 160 --height 120").code, 0);
+  ASSERT_EQ(run("render " + out + " -o " + exr + " --width 160 --height 120").code, 0);
+  const std::vector<uint8_t> p = read_bytes(png), e = read_bytes(exr);
+  ASSERT_GT(p.size(), 8u);
+  EXPECT_EQ(std::memcmp(p.data(), "\x89PNG\r\n\x1a\n", 8), 0);
+  ASSERT_GT(e.size(), 4u);
+  EXPECT_EQ(std::memcmp(e.data(), "\x76\x2f\x31\x01", 4), 0);
+}
+
+TEST(Cli, OutputIsTheSameForEveryThreadCount) {
+  const std::string a = tmp_path("cli_t1.qbvh16"), b = tmp_path("cli_t2.qbvh16");
+  ASSERT_EQ(run("compile " + cgal_mesh("armadillo.off") + " -o " + a + " --threads 1 -q").code, 0);
+  ASSERT_EQ(run("compile " + cgal_mesh("armadillo.off") + " -o " + b + " --threads 2 -q").code, 0);
+  EXPECT_EQ(read_bytes(a), read_bytes(b));
+}
+
+TEST(Cli, BadInputNamesTheFileExitsTwoAndWritesNothing) {
+  const std::string out = tmp_path("cli_never.qbvh16");
+  fs::remove(out);
+  const std::string bad = tmp_path("cli_truncated.off");
+  {
+    std::ofstream f(bad);
+    f << "OFF\n100 50 0\n0 0 0\n";
+  }
+  for (const std::string& input : {bad, tmp_path("cli_missing.obj")}) {
+    const CliRun r = run("compile " + input + " -o " + out);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find(input), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(out + ".tmp-qbvh16"));
+  }
+  EXPECT_EQ(run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --leaf-size 33").code, 2);
+  EXPECT_FALSE(fs::exists(out));
+
+  // A damaged file: validate says invalid (1); trace refuses it (2); garbage is unusable (2).
+  const std::string good = tmp_path("cli_damaged.qbvh16");
+  ASSERT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o " + good + " -q").code, 0);
+  std::vector<uint8_t> bytes = read_bytes(good);
+  bytes[bytes.size() / 2] ^= 0x40;
+  std::ofstream(good, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  CliRun r = run("validate " + good + " --json");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["valid"], false);
+  EXPECT_FALSE(nlohmann::json::parse(r.out)["failures"].empty());
+  const std::string rays = tmp_path("cli_rays_bad.npy");
+  std::ofstream(rays) << "not an npy file";
+  r = run("info " + good);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(good), std::string::npos);
+  EXPECT_NE(r.err.find("checksum mismatch"), std::string::npos) << r.err;
+  r = run("validate " + rays);
+  EXPECT_EQ(r.code, 2);
+  // Rays that are not (N, 8) float32.
+  ASSERT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o " + good + " -q").code, 0);
+  r = run("trace " + good + " --rays " + rays + " --out " + tmp_path("cli_hits_never.npy"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(rays), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp_path("cli_hits_never.npy")));
+}
+
+TEST(Cli, UsageErrorsAndHelp) {
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("frobnicate").code, 2);
+  EXPECT_EQ(run("compile").code, 2);
+  const CliRun help = run("compile --help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("--leaf-size"), std::string::npos);
+  const CliRun version = run("--version");
+  EXPECT_EQ(version.code, 0);
+  EXPECT_NE(version.out.find("qbvh16 1."), std::string::npos);
+}
+
+}  // namespace
+}  // namespace qbvh16::test

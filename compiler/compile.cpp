@@ -8,6 +8,7 @@
 
 #include "import/import.h"
 #include "qbvh16/file_check.h"
+#include "progress.h"
 #include "quads.h"
 #include "quantize.h"
 #include "sah_builder.h"
@@ -22,12 +23,11 @@ class StageTimer {
   void begin(const char* stage) {
     stage_ = stage;
     start_ = std::chrono::steady_clock::now();
-    if (progress_) std::fprintf(stderr, "qbvh16: %-9s ...", stage);
   }
   void end() {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     if (stats_) stats_->seconds.emplace_back(stage_, s);
-    if (progress_) std::fprintf(stderr, " %.3f s\n", s);
+    if (progress_) std::fprintf(stderr, "qbvh16: %-9s %.3f s\n", stage_, s);
   }
 
  private:
@@ -97,7 +97,12 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
   BuildOptions build;
   build.max_leaf = leaf_size;
   build.threads = options.threads;
-  const Bvh bvh = build_sah(primitive_boxes(mesh, pairing), build);
+  Bvh bvh;
+  {
+    Progress bar("build", pairing.primitives.size(), options.progress);
+    build.progress = &bar;
+    bvh = build_sah(primitive_boxes(mesh, pairing), build);
+  }
   timer.end();
 
   timer.begin("quantize");

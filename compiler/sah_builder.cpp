@@ -15,9 +15,11 @@ namespace {
 
 // Below this many primitives a subtree is built by the thread that reached it.
 constexpr uint32_t kParallelGrain = 1u << 16;
-// From this depth on, splits are object medians: each level then halves the primitives, so
-// any input fits within the format's depth limit (kMaxTreeDepth), whatever its distribution.
-constexpr uint32_t kMedianSplitDepth = kMaxTreeDepth - 24;
+// From this node depth on (root = 1), splits are object medians: each level then halves the
+// primitives, and a subtree of at most kMaxPrimitives < 2^31 of them needs at most 31 more
+// levels, so leaves end at node depth 64 or above, pair level 63 or above: within the format's
+// kMaxTreeDepth whatever the distribution of the input.
+constexpr uint32_t kMedianSplitDepth = kMaxTreeDepth - 32;
 
 struct Builder {
   const std::vector<Aabb>& boxes;
@@ -126,6 +128,7 @@ struct Builder {
     if (end - begin <= options.max_leaf) {
       nodes[self].first = begin;
       nodes[self].count = end - begin;
+      if (options.progress) options.progress->advance(end - begin);
       return 1;
     }
     const uint32_t mid = split(begin, end, depth);

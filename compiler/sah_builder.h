@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "aabb.h"
+#include "progress.h"
 
 namespace qbvh16::compiler {
 
@@ -16,6 +17,7 @@ struct BuildOptions {
   uint32_t max_leaf = 16;
   unsigned threads = 1;
   uint32_t bins = 32;
+  Progress* progress = nullptr;  // advanced by the primitives of each leaf made
 };
 
 // Nodes are stored depth-first, children of node i after it; node 0 is the root.

@@ -82,7 +82,9 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
     // Any-hit finds a hit exactly when there is one, and what it reports is a real hit.
     const Hit any = scene.occluded(ray);
     ASSERT_EQ(any.prim == kInvalidId, expected.prim == kInvalidId);
-    if (any.prim != kInvalidId) ASSERT_GE(any.t, expected.t);
+    if (any.prim != kInvalidId) {
+      ASSERT_GE(any.t, expected.t);
+    }
   }
   EXPECT_EQ(mismatches, 0u);
   EXPECT_GT(hits, rays.size() / 4) << "the ray sets should mostly hit the mesh";

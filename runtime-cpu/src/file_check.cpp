@@ -6,6 +6,7 @@
 #include "qbvh16/file_check.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string>
 
@@ -82,7 +83,9 @@ struct Checker {
            " (truncated or padded)");
     const uint32_t unknown = h.feature_flags & kRequiredFeatureMask & ~kKnownRequiredFeatures;
     if (unknown) {
-      fail("file needs unknown required features (flags 0x" + std::to_string(unknown) + ")");
+      char flags[16];
+      std::snprintf(flags, sizeof flags, "0x%08x", unknown);
+      fail(std::string("file needs unknown required features (flags ") + flags + ")");
       return false;
     }
     if (h.section_table_offset != sizeof(FileHeader)) {
@@ -91,7 +94,7 @@ struct Checker {
       return false;
     }
     const uint64_t table_bytes = uint64_t(h.section_count) * sizeof(SectionEntry);
-    if (h.section_count > 1024 || table_bytes > size - sizeof(FileHeader)) {
+    if (h.section_count > kMaxSections || table_bytes > size - sizeof(FileHeader)) {
       fail("section table of " + str(h.section_count) + " entries runs past the end of the file");
       return false;
     }

@@ -35,6 +35,7 @@ constexpr uint32_t kMaxTreeDepth = 64;               // pair levels below the ro
 constexpr uint32_t kMaxNodePairs = 0x7FFFFFFEu;      // pair indices fit in 31 bits
 constexpr uint32_t kMaxLeaves = 0x7FFFFFFEu;         // leaf indices fit in 31 bits
 constexpr uint64_t kMaxPrimitives = 0x7FFFFFFEull;   // hit ids (2*quad+1) stay below kInvalidId
+constexpr uint32_t kMaxSections = 1024;             // entries in the section table
 constexpr uint32_t kQuantizedVertexMax = 32767;      // |q| of a quantized vertex coordinate
 constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box coordinate
 
@@ -104,7 +105,7 @@ struct SectionEntry {
 
 // ---------------------------------------------------------------------------------------------
 // BVH nodes. The tree is binary; siblings are stored together as a pair and the root is not
-// stored (its box is the box grid in quantized mode, the scene bounds in float mode).
+// stored and never tested: traversal starts with the two boxes of pair 0.
 //
 // A NodeInfo word describes one child:
 //   bit 31 clear: inner node; bits 0..30 = index of the pair holding its two children, which

@@ -18,7 +18,9 @@
 namespace qbvh16 {
 
 struct CheckOptions {
-  bool verify_checksums = true;  // CRC-32 of header, table and every section
+  // CRC-32 of every section's payload. The header CRC (header and table) is always checked:
+  // it is cheap, and the structure cannot be trusted without it.
+  bool verify_checksums = true;
 };
 
 struct SectionInfo {

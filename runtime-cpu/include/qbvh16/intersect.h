@@ -17,9 +17,10 @@ namespace qbvh16 {
 constexpr float kInfinity = __builtin_huge_valf();
 
 // Ize's bound for a robust slab test (pbrt-v4, "Robust ray-bounds intersection"): the far
-// distance is scaled by at least 1 + 2 gamma(3) = 1 + 6 * 2^-24 (plus rounding), so that
-// rounding in the slab distances never rejects a box the ray touches. 1 + 2^-21 is above that.
-constexpr float kSlabFarScale = 0x1.000008p+0f;
+// distance is pushed out by at least 2 gamma(3) = 6 * 2^-24 of its magnitude (plus rounding),
+// so that rounding in the slab distances never rejects a box the ray touches. 2^-21 is above
+// that. Added as a fraction of |t_far| so that it widens negative distances too.
+constexpr float kSlabFarSlack = 0x1.0p-21f;
 
 QBVH16_HD float min_float(float a, float b) { return b < a ? b : a; }
 QBVH16_HD float max_float(float a, float b) { return b > a ? b : a; }
@@ -85,7 +86,7 @@ QBVH16_HD bool intersect_box(const RayPrecomp& r, const float lo[3], const float
       t_near = t_far;
       t_far = swap;
     }
-    t_far = t_far * kSlabFarScale;
+    t_far = t_far + abs_float(t_far) * kSlabFarSlack;
     t0 = t_near > t0 ? t_near : t0;
     t1 = t_far < t1 ? t_far : t1;
   }

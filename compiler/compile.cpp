@@ -97,6 +97,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
   BuildOptions build;
   build.max_leaf = leaf_size;
   build.threads = options.threads;
+  build.bins = options.sah_bins;
   Bvh bvh;
   {
     Progress bar("build", pairing.primitives.size(), options.progress);

@@ -17,6 +17,7 @@ struct CompileOptions {
   Mode mode = Mode::Paper;
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   unsigned threads = 1;
+  uint32_t sah_bins = 32;  // 0: full sweep SAH
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 

@@ -67,6 +67,8 @@ struct Builder {
       return mid;
     }
 
+    if (options.bins == 0) return sweep_split(begin, end);
+
     const uint32_t bins = options.bins;
     struct Bin {
       Aabb box;
@@ -118,6 +120,40 @@ struct Builder {
       return std::min(bins - 1, uint32_t((double(c[p]) - lo) * k)) <= best_bin;
     });
     return uint32_t(mid - order.begin());
+  }
+
+  // Full sweep SAH: every object partition along every axis, in centroid order. Exact where
+  // binning approximates; O(n log n) per node. Kept to measure what binning costs (README).
+  uint32_t sweep_split(uint32_t begin, uint32_t end) {
+    const uint32_t n = end - begin;
+    std::vector<uint32_t> sorted[3];
+    std::vector<double> right_cost(n);
+    double best_cost = std::numeric_limits<double>::infinity();
+    int best_axis = 0;
+    uint32_t best_left = n / 2;
+    for (int a = 0; a < 3; ++a) {
+      const std::vector<float>& c = centroid[a];
+      sorted[a].assign(order.begin() + begin, order.begin() + end);
+      std::sort(sorted[a].begin(), sorted[a].end(),
+                [&](uint32_t x, uint32_t y) { return c[x] < c[y] || (c[x] == c[y] && x < y); });
+      Aabb right;
+      for (uint32_t i = n; i-- > 1;) {
+        right.grow(boxes[sorted[a][i]]);
+        right_cost[i] = right.half_area() * (n - i);
+      }
+      Aabb left;
+      for (uint32_t i = 1; i < n; ++i) {
+        left.grow(boxes[sorted[a][i - 1]]);
+        const double cost = left.half_area() * i + right_cost[i];
+        if (cost < best_cost) {
+          best_cost = cost;
+          best_axis = a;
+          best_left = i;
+        }
+      }
+    }
+    std::copy(sorted[best_axis].begin(), sorted[best_axis].end(), order.begin() + begin);
+    return begin + best_left;
   }
 
   // Appends the subtree over order[begin, end) to `nodes` depth-first; returns its depth.

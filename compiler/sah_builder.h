@@ -1,6 +1,6 @@
 // sah_builder.h - binary BVH over primitive boxes by the surface area heuristic.
 //
-// Binned SAH (Wald 2007) over all three axes. A node becomes a leaf once it holds at most
+// Binned SAH (Wald 2007) over all three axes, or a full sweep (bins = 0) for comparison. A node becomes a leaf once it holds at most
 // `max_leaf` primitives: fat leaves are what make the per-leaf quantization pay, so leaves are
 // filled as far as the limit allows rather than cut where the SAH alone would stop.
 #pragma once
@@ -16,7 +16,7 @@ namespace qbvh16::compiler {
 struct BuildOptions {
   uint32_t max_leaf = 16;
   unsigned threads = 1;
-  uint32_t bins = 32;
+  uint32_t bins = 32;             // 0: full sweep SAH instead of binning
   Progress* progress = nullptr;  // advanced by the primitives of each leaf made
 };
 

@@ -171,3 +171,27 @@ TEST(Compile, QuadsKeepBothSourceTrianglesWithTheirWinding) {
 
 }  // namespace
 }  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+TEST(Compile, SweepSahBuildsValidDeterministicFiles) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  compiler::CompileOptions o;
+  o.sah_bins = 0;
+  compiler::CompileStats sweep, binned;
+  o.threads = 1;
+  const std::vector<uint8_t> one = compiler::compile_mesh(mesh, o, &sweep);
+  o.threads = 2;
+  EXPECT_EQ(compiler::compile_mesh(mesh, o, nullptr), one);
+  const validate::Report r = validate::validate_bytes(FileBuffer::copy(one.data(), one.size()).data(), one.size(), "sweep");
+  EXPECT_TRUE(r.valid());
+  o.sah_bins = 32;
+  compiler::compile_mesh(mesh, o, &binned);
+  // Binning approximates the sweep; on a real mesh it stays within a few percent of it.
+  EXPECT_LT(binned.sah_cost, 1.05 * sweep.sah_cost);
+  EXPECT_GT(binned.sah_cost, 0.95 * sweep.sah_cost);
+}
+
+}  // namespace
+}  // namespace qbvh16::test

@@ -12,10 +12,15 @@ endif()
 
 option(QBVH16_BUILD_COMPILER "Build the compiler, validator and qbvh16 program" ON)
 option(QBVH16_BUILD_TESTS "Build the test suite" ON)
+set(QBVH16_CUDA AUTO CACHE STRING "Build runtime-cuda: AUTO (when nvcc is found), ON (required), OFF")
+set_property(CACHE QBVH16_CUDA PROPERTY STRINGS AUTO ON OFF)
 
 # Numerical rules (spec/qbvh16.md, "Arithmetic"): the CPU and GPU runtimes must agree to
 # the bit, so no fast-math and no silent FMA contraction anywhere in the project.
-add_compile_options(-ffp-contract=off -fno-fast-math -Wall -Wextra)
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>
+                    $<$<COMPILE_LANGUAGE:CXX>:-fno-fast-math>
+                    $<$<COMPILE_LANGUAGE:CXX>:-Wall>
+                    $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
 
 include(GNUInstallDirs)
 
@@ -25,6 +30,28 @@ target_include_directories(qbvh16_spec INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/spec>)
 
 add_subdirectory(runtime-cpu)
+
+# The CUDA runtime needs nvcc to build, never a GPU: configuring and compiling work anywhere.
+set(QBVH16_HAVE_CUDA OFF)
+if(NOT QBVH16_CUDA STREQUAL "OFF")
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 90)  # sm_90 machine code plus compute_90 PTX
+    endif()
+    enable_language(CUDA)
+    set(CMAKE_CUDA_STANDARD 17)
+    set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+    find_package(CUDAToolkit REQUIRED)
+    set(QBVH16_HAVE_CUDA ON)
+    add_subdirectory(runtime-cuda)
+  elseif(QBVH16_CUDA STREQUAL "ON")
+    message(FATAL_ERROR "QBVH16_CUDA=ON but no CUDA compiler was found (set CUDACXX or put nvcc on PATH)")
+  else()
+    message(STATUS "qbvh16: nvcc not found, runtime-cuda is skipped")
+  endif()
+endif()
 
 if(QBVH16_BUILD_COMPILER)
   # Every dependency of the tools, found once here so that all folders see the same targets.
@@ -46,4 +73,7 @@ endif()
 if(QBVH16_BUILD_TESTS AND QBVH16_BUILD_COMPILER)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(QBVH16_BUILD_TESTS AND QBVH16_HAVE_CUDA)
+  add_subdirectory(tests/gpu)
 endif()

@@ -37,6 +37,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     uint32_t leaf_size = 0;
     unsigned threads = 0;
     uint32_t sah_bins = 32;
+    unsigned subdivide = 0;
     bool json = false;
   };
   auto args = std::make_shared<Args>();
@@ -50,12 +51,16 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
   app.add_option("--sah-bins", args->sah_bins, "SAH bins per axis (default 32); 0 sweeps every object split exactly")
       ->check(CLI::Range(0, 4096));
+  app.add_option("--subdivide", args->subdivide,
+                 "Generate a larger scene: split every triangle into 4 at its edge midpoints, this many times")
+      ->check(CLI::Range(0, 10));
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     compiler::CompileOptions o;
     o.mode = args->mode == "float" ? compiler::Mode::Float : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
     o.sah_bins = args->sah_bins;
+    o.subdivide = args->subdivide;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     const compiler::CompileStats stats = compiler::compile_file(args->input, args->output, o);

@@ -4,10 +4,14 @@
 #include <thread>
 
 #include "commands.h"
-#include "npy.h"
+#include "qbvh16/npy.h"
 #include "qbvh16/scene.h"
 #include "rays.h"
 #include "writer.h"
+
+#if QBVH16_WITH_CUDA
+#include "qbvh16/cuda/device_scene.h"
+#endif
 
 namespace qbvh16::cli {
 
@@ -16,21 +20,34 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
     std::string file, rays, out;
     bool any_hit = false;
     unsigned threads = 0;
+    std::string device = "cpu";
   };
   auto args = std::make_shared<Args>();
   app.add_option("file", args->file, ".qbvh16 scene")->required();
+  app.add_option("--device", args->device, "cpu (default) or cuda (GPU 0; identical hits)")
+      ->check(CLI::IsMember({"cpu", "cuda"}));
   app.add_option("--rays", args->rays, "Rays: float32 .npy of shape (N, 8): ox oy oz tmin dx dy dz tmax")->required();
   app.add_option("--out", args->out, "Hits: .npy records (t f4, u f4, v f4, prim u4)")->required();
   app.add_flag("--any-hit", args->any_hit, "Stop at the first hit found (shadow rays)");
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
     const Scene scene = Scene::load(args->file);
-    const std::vector<Ray> rays = tools::read_rays_npy(args->rays);
+    const std::vector<Ray> rays = read_rays_npy(args->rays);
     std::vector<Hit> hits(rays.size());
-    const auto t0 = std::chrono::steady_clock::now();
-    scene.trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
+    auto t0 = std::chrono::steady_clock::now();
+    if (args->device == "cuda") {
+#if QBVH16_WITH_CUDA
+      const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+      t0 = std::chrono::steady_clock::now();  // the time of copies in and out and the trace
+      hits = device.trace(rays, args->any_hit);
+#else
+      throw std::runtime_error("this qbvh16 was built without the CUDA runtime (configure with -DQBVH16_CUDA=ON)");
+#endif
+    } else {
+      scene.trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
+    }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    compiler::write_file(tools::hits_npy_bytes(hits), args->out);
+    compiler::write_file(hits_npy_bytes(hits), args->out);
     if (!global.quiet) {
       uint64_t hit_count = 0;
       for (const Hit& h : hits) hit_count += h.prim != kInvalidId;
@@ -50,8 +67,11 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
   auto args = std::make_shared<Args>();
   app.add_option("file", args->file, ".qbvh16 scene (its bounds place the rays)")->required();
   app.add_option("-o,--out", args->out, "Output .npy ray file")->required();
-  app.add_option("--kind", args->kind, "camera (the render camera, WIDTH x HEIGHT rays) or random")
-      ->check(CLI::IsMember({"camera", "random"}));
+  app.add_option("--kind", args->kind,
+                 "camera: the render camera, WIDTH x HEIGHT rays; random: COUNT rays through the scene box; "
+                 "diffuse / shadow: COUNT bounce or light rays from the camera rays' hits; "
+                 "edges: COUNT rays aimed at vertices and edge midpoints")
+      ->check(CLI::IsMember({"camera", "random", "diffuse", "shadow", "edges"}));
   app.add_option("--width", args->width, "Camera rays: image width")->check(CLI::Range(1, 1 << 15));
   app.add_option("--height", args->height, "Camera rays: image height")->check(CLI::Range(1, 1 << 15));
   app.add_option("--count", args->count, "Random rays: how many");
@@ -59,10 +79,18 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
   return [args, &global] {
     const Scene scene = Scene::load(args->file);
     const FileHeader& h = scene.header();
-    const std::vector<Ray> rays =
-        args->kind == "camera" ? tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), args->width, args->height)
-                               : tools::random_rays(h.scene_min, h.scene_max, args->count, args->seed);
-    compiler::write_file(tools::rays_npy_bytes(rays), args->out);
+    std::vector<Ray> rays;
+    if (args->kind == "camera")
+      rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), args->width, args->height);
+    else if (args->kind == "random")
+      rays = tools::random_rays(h.scene_min, h.scene_max, args->count, args->seed);
+    else if (args->kind == "diffuse")
+      rays = tools::diffuse_rays(scene, args->width, args->height, args->count, args->seed);
+    else if (args->kind == "shadow")
+      rays = tools::shadow_rays(scene, args->width, args->height, args->count, args->seed);
+    else
+      rays = tools::feature_rays(scene, args->count, args->seed);
+    compiler::write_file(rays_npy_bytes(rays), args->out);
     if (!global.quiet) std::fprintf(stderr, "%s: %zu %s rays\n", args->out.c_str(), rays.size(), args->kind.c_str());
     return 0;
   };

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "qbvh16/decode.h"
+
 namespace qbvh16::tools {
 namespace {
 
@@ -29,6 +31,43 @@ struct SplitMix64 {
   }
   double uniform() { return double(next() >> 11) * 0x1.0p-53; }  // [0, 1)
 };
+
+double diagonal(const double lo[3], const double hi[3]) {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+  return std::sqrt(d2);
+}
+
+// Hit point and unit geometric normal facing the ray's origin, of each camera ray that hit.
+struct SurfacePoint {
+  float p[3], n[3];
+};
+
+std::vector<SurfacePoint> camera_hits(const Scene& scene, int width, int height) {
+  const FileHeader& h = scene.header();
+  const std::vector<Ray> rays = camera_rays(auto_camera(h.scene_min, h.scene_max), width, height);
+  std::vector<Hit> hits(rays.size());
+  scene.trace(rays.data(), hits.data(), rays.size(), false, 0);
+  std::vector<SurfacePoint> out;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    if (hits[i].prim == kInvalidId) continue;
+    const Triangle t = scene.triangle(hits[i].prim);
+    float e1[3], e2[3];
+    SurfacePoint s;
+    for (int a = 0; a < 3; ++a) {
+      e1[a] = t.p[1][a] - t.p[0][a];
+      e2[a] = t.p[2][a] - t.p[0][a];
+      s.p[a] = rays[i].org[a] + hits[i].t * rays[i].dir[a];
+    }
+    cross(e1, e2, s.n);
+    if (!(s.n[0] * s.n[0] + s.n[1] * s.n[1] + s.n[2] * s.n[2] > 0)) continue;
+    normalize(s.n);
+    if (s.n[0] * rays[i].dir[0] + s.n[1] * rays[i].dir[1] + s.n[2] * rays[i].dir[2] > 0)
+      for (float& c : s.n) c = -c;
+    out.push_back(s);
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -93,6 +132,78 @@ std::vector<Ray> random_rays(const double lo[3], const double hi[3], uint64_t co
     r.dir[2] = float(z);
     r.tmin = 0.0f;
     r.tmax = INFINITY;
+  }
+  return rays;
+}
+
+std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed) {
+  const std::vector<SurfacePoint> points = camera_hits(scene, width, height);
+  std::vector<Ray> rays;
+  if (points.empty()) return rays;
+  const float tmin = float(1e-5 * diagonal(scene.header().scene_min, scene.header().scene_max));
+  SplitMix64 rng{seed};
+  rays.resize(count);
+  for (uint64_t i = 0; i < count; ++i) {
+    const SurfacePoint& s = points[i % points.size()];
+    // Cosine-weighted hemisphere about n, from an orthonormal frame (Duff et al. 2017).
+    const float sign = s.n[2] >= 0 ? 1.0f : -1.0f;
+    const float a = -1.0f / (sign + s.n[2]), b = s.n[0] * s.n[1] * a;
+    const float t1[3] = {1.0f + sign * s.n[0] * s.n[0] * a, sign * b, -sign * s.n[0]};
+    const float t2[3] = {b, sign + s.n[1] * s.n[1] * a, -s.n[1]};
+    const double r = std::sqrt(rng.uniform()), phi = 2.0 * 3.141592653589793 * rng.uniform();
+    const float x = float(r * std::cos(phi)), y = float(r * std::sin(phi)), z = float(std::sqrt(std::max(0.0, 1.0 - r * r)));
+    Ray& ray = rays[i];
+    for (int k = 0; k < 3; ++k) {
+      ray.org[k] = s.p[k];
+      ray.dir[k] = x * t1[k] + y * t2[k] + z * s.n[k];
+    }
+    ray.tmin = tmin;
+    ray.tmax = INFINITY;
+  }
+  return rays;
+}
+
+std::vector<Ray> shadow_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed) {
+  const std::vector<SurfacePoint> points = camera_hits(scene, width, height);
+  std::vector<Ray> rays;
+  if (points.empty()) return rays;
+  const FileHeader& h = scene.header();
+  const double diag = diagonal(h.scene_min, h.scene_max);
+  const float tmin = float(1e-5 * diag);
+  SplitMix64 rng{seed};
+  rays.resize(count);
+  for (uint64_t i = 0; i < count; ++i) {
+    const SurfacePoint& s = points[i % points.size()];
+    // A small square light above the scene, sampled per ray: soft shadows.
+    const float light[3] = {float(0.5 * (h.scene_min[0] + h.scene_max[0]) + (rng.uniform() - 0.5) * 0.2 * diag),
+                            float(h.scene_max[1] + 0.75 * diag),
+                            float(0.5 * (h.scene_min[2] + h.scene_max[2]) + (rng.uniform() - 0.5) * 0.2 * diag)};
+    Ray& ray = rays[i];
+    for (int k = 0; k < 3; ++k) {
+      ray.org[k] = s.p[k];
+      ray.dir[k] = light[k] - s.p[k];
+    }
+    const float length = std::sqrt(ray.dir[0] * ray.dir[0] + ray.dir[1] * ray.dir[1] + ray.dir[2] * ray.dir[2]);
+    ray.tmin = length > 0 ? tmin / length : 0.0f;  // the same world-space offset as diffuse rays
+    ray.tmax = 1.0f;
+  }
+  return rays;
+}
+
+std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed) {
+  const FileHeader& h = scene.header();
+  std::vector<Ray> rays = random_rays(h.scene_min, h.scene_max, count, seed);
+  SplitMix64 rng{seed ^ 0x5EEDull};
+  const uint64_t ids = scene.id_count();
+  for (uint64_t i = 0; i < count; ++i) {
+    uint32_t id = uint32_t(rng.next() % ids);
+    if (scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2])) --id;
+    const Triangle t = scene.triangle(id);
+    const uint64_t pick = rng.next() % 6;  // three vertices, three edge midpoints
+    float target[3];
+    for (int a = 0; a < 3; ++a)
+      target[a] = pick < 3 ? t.p[pick][a] : 0.5f * t.p[pick - 3][a] + 0.5f * t.p[(pick - 2) % 3][a];
+    for (int a = 0; a < 3; ++a) rays[i].dir[a] = target[a] - rays[i].org[a];
   }
   return rays;
 }

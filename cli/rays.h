@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "qbvh16/ray.h"
+#include "qbvh16/scene.h"
 
 namespace qbvh16::tools {
 
@@ -24,5 +25,17 @@ std::vector<Ray> camera_rays(const Camera& camera, int width, int height);
 // Origins uniform in the box grown by a quarter of its diagonal on every side, directions
 // uniform on the sphere, tmin = 0, tmax = +inf. The same seed gives the same rays anywhere.
 std::vector<Ray> random_rays(const double lo[3], const double hi[3], uint64_t count, uint64_t seed);
+
+// The secondary rays of a path tracer, from where the camera rays of a width x height image hit
+// (cycling over those hits until `count` rays are made). Origins are the hit points; tmin is
+// 1e-5 of the scene diagonal, so a ray does not find the surface it starts on.
+//   diffuse: cosine-weighted directions about the geometric normal, on the camera's side;
+//   shadow:  towards a point light above the scene, tmax = 1 (the light itself is not hit).
+std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed);
+std::vector<Ray> shadow_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed);
+
+// Rays from random origins aimed exactly at decoded vertices and edge midpoints of the file's
+// triangles, where cracks and rounding show; tmax = +inf.
+std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed);
 
 }  // namespace qbvh16::tools

@@ -12,6 +12,7 @@
 #include "quads.h"
 #include "quantize.h"
 #include "sah_builder.h"
+#include "subdivide.h"
 #include "writer.h"
 
 namespace qbvh16::compiler {
@@ -153,8 +154,17 @@ CompileStats compile_file(const std::string& input, const std::string& output, c
   CompileStats stats;
   StageTimer timer(&stats, options.progress);
   timer.begin("import");
-  const SourceMesh mesh = import_mesh(input);
+  SourceMesh mesh = import_mesh(input);
   timer.end();
+  if (options.subdivide) {
+    timer.begin("subdivide");
+    try {
+      subdivide(mesh, options.subdivide);
+    } catch (const std::invalid_argument& e) {
+      throw WriteError(input + ": " + e.what());
+    }
+    timer.end();
+  }
   CompileOptions named = options;
   if (named.source_name.empty()) named.source_name = std::filesystem::path(input).filename().string();
   std::vector<uint8_t> bytes;

@@ -18,6 +18,7 @@ struct CompileOptions {
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
+  unsigned subdivide = 0;  // compile_file: midpoint subdivision levels applied after import
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 

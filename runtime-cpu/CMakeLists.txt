@@ -5,6 +5,7 @@ add_library(qbvh16_runtime_cpu STATIC
   src/crc32.cpp
   src/file_buffer.cpp
   src/file_check.cpp
+  src/npy.cpp
   src/scene.cpp
 )
 target_include_directories(qbvh16_runtime_cpu PUBLIC

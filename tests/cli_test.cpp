@@ -9,7 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "npy.h"
+#include "qbvh16/npy.h"
 #include "test_util.h"
 
 namespace qbvh16::test {
@@ -72,10 +72,10 @@ TEST(Cli, CompileValidateInfoRaysTraceRender) {
   ASSERT_EQ(r.code, 0) << r.err;
   // The program's hits are the library's hits.
   const Scene scene = Scene::load(out);
-  const std::vector<Ray> ray_list = tools::read_rays_npy(rays);
+  const std::vector<Ray> ray_list = read_rays_npy(rays);
   std::vector<Hit> expected(ray_list.size());
   scene.trace(ray_list.data(), expected.data(), ray_list.size(), false, 1);
-  const std::vector<Hit> got = tools::parse_hits_npy(read_bytes(hits), hits);
+  const std::vector<Hit> got = parse_hits_npy(read_bytes(hits), hits);
   ASSERT_EQ(got.size(), expected.size());
   EXPECT_EQ(std::memcmp(got.data(), expected.data(), got.size() * sizeof(Hit)), 0);
   ASSERT_EQ(run("trace " + out + " --any-hit --rays " + rays + " --out " + hits).code, 0);

@@ -37,22 +37,6 @@ Hit brute_force(const Scene& scene, const Ray& ray) {
 
 bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-// Rays aimed exactly at decoded vertices and edge midpoints: where cracks and rounding live.
-std::vector<Ray> feature_rays(const Scene& scene, uint64_t count) {
-  std::vector<Ray> rays;
-  const FileHeader& h = scene.header();
-  const std::vector<Ray> origins = tools::random_rays(h.scene_min, h.scene_max, count, 7);
-  for (uint64_t i = 0; i < count; ++i) {
-    const Triangle t = scene.triangle(uint32_t((i * 2654435761u) % scene.id_count()));
-    float target[3];
-    for (int a = 0; a < 3; ++a) target[a] = (i % 2) ? t.p[i % 3][a] : 0.5f * t.p[0][a] + 0.5f * t.p[1][a];
-    Ray r = origins[i];
-    for (int a = 0; a < 3; ++a) r.dir[a] = target[a] - r.org[a];
-    rays.push_back(r);
-  }
-  return rays;
-}
-
 struct Case {
   compiler::Mode mode;
   uint32_t leaf_size;
@@ -67,7 +51,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   const FileHeader& h = scene.header();
   std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
   const std::vector<Ray> random = tools::random_rays(h.scene_min, h.scene_max, 3000, 3);
-  const std::vector<Ray> features = feature_rays(scene, 3000);
+  const std::vector<Ray> features = tools::feature_rays(scene, 3000, 7);
   rays.insert(rays.end(), random.begin(), random.end());
   rays.insert(rays.end(), features.begin(), features.end());
   uint64_t hits = 0, mismatches = 0;

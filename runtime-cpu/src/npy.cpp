@@ -1,11 +1,11 @@
 // npy.cpp - NumPy's .npy format, versions 1.0 to 3.0, for the two array types we exchange.
-#include "npy.h"
+#include "qbvh16/npy.h"
 
 #include <cstring>
 #include <fstream>
 #include <regex>
 
-namespace qbvh16::tools {
+namespace qbvh16 {
 namespace {
 
 const char kMagic[] = "\x93NUMPY";
@@ -109,4 +109,4 @@ std::vector<Hit> parse_hits_npy(const std::vector<uint8_t>& b, const std::string
   return hits;
 }
 
-}  // namespace qbvh16::tools
+}  // namespace qbvh16

@@ -1,4 +1,5 @@
-// npy.h - the ray and hit files of `qbvh16 trace` (spec/qbvh16.md, "Ray and hit files").
+// npy.h - the ray and hit files of the spec (spec/qbvh16.md, "Ray and hit files"), as
+// NumPy .npy arrays: what `qbvh16 trace` reads and writes, and what apps may exchange.
 //
 // Rays: a float32 array of shape (N, 8), C order: ox, oy, oz, tmin, dx, dy, dz, tmax.
 // Hits: a structured array of shape (N,) with fields t '<f4', u '<f4', v '<f4', prim '<u4'.
@@ -10,7 +11,7 @@
 
 #include "qbvh16/ray.h"
 
-namespace qbvh16::tools {
+namespace qbvh16 {
 
 class NpyError : public std::runtime_error {
  public:
@@ -22,4 +23,4 @@ std::vector<uint8_t> rays_npy_bytes(const std::vector<Ray>& rays);
 std::vector<uint8_t> hits_npy_bytes(const std::vector<Hit>& hits);
 std::vector<Hit> parse_hits_npy(const std::vector<uint8_t>& bytes, const std::string& name);
 
-}  // namespace qbvh16::tools
+}  // namespace qbvh16

@@ -1,0 +1,11 @@
+# The CUDA runtime: upload of a checked file and the shared traversal as a kernel.
+# Depends on the CPU runtime (host-side checks, the shared headers) and CUDA only.
+
+add_library(qbvh16_runtime_cuda STATIC src/device_scene.cu)
+target_include_directories(qbvh16_runtime_cuda PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(qbvh16_runtime_cuda PUBLIC qbvh16_runtime_cpu CUDA::cudart_static)
+# Bit-exact with the CPU: no FMA contraction, IEEE division and square root, no flush to zero.
+target_compile_options(qbvh16_runtime_cuda PUBLIC
+  $<$<COMPILE_LANGUAGE:CUDA>:-fmad=false --prec-div=true --prec-sqrt=true --ftz=false -Xcompiler=-ffp-contract=off>)
+set_target_properties(qbvh16_runtime_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)

@@ -1,0 +1,10 @@
+// device_trace.cuh - the traversal as a __device__ function, for an app's own kernels.
+//
+// qbvh16::trace(view, ray, any_hit) is the very function the CPU runtime calls: decode, slab
+// test and watertight triangle test are compiled from the same headers for both, which is why
+// the hits agree to the bit. Compile the kernel with -fmad=false and without --use_fast_math
+// (the qbvh16::runtime_cuda target carries these flags): a fused multiply-add rounds
+// differently from the CPU's separate multiply and add.
+#pragma once
+
+#include "qbvh16/traverse.h"

@@ -1,0 +1,125 @@
+// gpu_compare.cu - traces one ray file with both runtimes, compares the hits byte for byte, and
+// times the GPU. Run by tests/gpu/run_gpu_checks.sh on the GPU machine; compiled everywhere.
+//
+//   qbvh16_gpu_compare FILE.qbvh16 RAYS.npy [--any-hit] [--repeat N] [--label TEXT]
+//
+// Prints every differing ray (up to 20) with both hits, then one line
+//   RESULT label=... rays=N differ=K gpu_mrays=... cpu_mrays=... device_bytes=... triangles=...
+// Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "qbvh16/cuda/device_scene.h"
+#include "qbvh16/npy.h"
+#include "qbvh16/scene.h"
+
+using namespace qbvh16;
+
+namespace {
+
+struct Args {
+  std::string file, rays, label = "-";
+  bool any_hit = false;
+  int repeat = 10;
+};
+
+Args parse(int argc, char** argv) {
+  Args a;
+  std::vector<std::string> positional;
+  for (int i = 1; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "--any-hit") {
+      a.any_hit = true;
+    } else if (s == "--repeat" && i + 1 < argc) {
+      a.repeat = std::max(1, std::atoi(argv[++i]));
+    } else if (s == "--label" && i + 1 < argc) {
+      a.label = argv[++i];
+    } else {
+      positional.push_back(s);
+    }
+  }
+  if (positional.size() != 2) throw std::invalid_argument("usage: qbvh16_gpu_compare FILE RAYS.npy [--any-hit] [--repeat N] [--label L]");
+  a.file = positional[0];
+  a.rays = positional[1];
+  return a;
+}
+
+void print_hit(const char* who, const Hit& h) {
+  std::printf("    %s t=%a u=%a v=%a prim=%u\n", who, double(h.t), double(h.u), double(h.v), h.prim);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Args a = parse(argc, argv);
+    const Scene scene = Scene::load(a.file);
+    const std::vector<Ray> rays = read_rays_npy(a.rays);
+    const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+
+    // CPU reference, all cores.
+    std::vector<Hit> cpu(rays.size());
+    const auto c0 = std::chrono::steady_clock::now();
+    scene.trace(rays.data(), cpu.data(), rays.size(), a.any_hit, 0);
+    const double cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+
+    // GPU: one warm-up, then the median of `repeat` timed launches.
+    Ray* d_rays = nullptr;
+    Hit* d_hits = nullptr;
+    cuda::check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc rays");
+    cuda::check(cudaMalloc(&d_hits, rays.size() * sizeof(Hit)), "cudaMalloc hits");
+    cuda::check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
+    cuda::check(cudaMemset(d_hits, 0xA5, rays.size() * sizeof(Hit)), "poison hits");
+    device.trace(d_rays, d_hits, rays.size(), a.any_hit);
+    cuda::check(cudaDeviceSynchronize(), "warm-up trace");
+    std::vector<Hit> gpu(rays.size());
+    cuda::check(cudaMemcpy(gpu.data(), d_hits, gpu.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
+    cudaEvent_t start, stop;
+    cuda::check(cudaEventCreate(&start), "event");
+    cuda::check(cudaEventCreate(&stop), "event");
+    std::vector<float> ms;
+    for (int r = 0; r < a.repeat; ++r) {
+      cuda::check(cudaEventRecord(start), "record");
+      device.trace(d_rays, d_hits, rays.size(), a.any_hit);
+      cuda::check(cudaEventRecord(stop), "record");
+      cuda::check(cudaEventSynchronize(stop), "trace");
+      float t = 0;
+      cuda::check(cudaEventElapsedTime(&t, start, stop), "elapsed");
+      ms.push_back(t);
+    }
+    std::sort(ms.begin(), ms.end());
+    const double median_ms = ms[ms.size() / 2];
+    cudaFree(d_rays);
+    cudaFree(d_hits);
+
+    uint64_t differ = 0, hits = 0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      hits += cpu[i].prim != kInvalidId;
+      if (std::memcmp(&cpu[i], &gpu[i], sizeof(Hit)) == 0) continue;
+      if (++differ <= 20) {
+        const Ray& r = rays[i];
+        std::printf("  ray %zu: org (%a %a %a) dir (%a %a %a) tmin %a tmax %a\n", i, double(r.org[0]), double(r.org[1]),
+                    double(r.org[2]), double(r.dir[0]), double(r.dir[1]), double(r.dir[2]), double(r.tmin), double(r.tmax));
+        print_hit("cpu", cpu[i]);
+        print_hit("gpu", gpu[i]);
+      }
+    }
+    cudaDeviceProp prop{};
+    cuda::check(cudaGetDeviceProperties(&prop, 0), "device properties");
+    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
+                "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f\n",
+                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ, median_ms,
+                rays.size() / (median_ms * 1e3), rays.size() / cpu_s * 1e-6, std::thread::hardware_concurrency(),
+                (unsigned long long)device.device_bytes(), (unsigned long long)scene.header().triangle_count,
+                double(device.device_bytes()) / double(scene.header().triangle_count));
+    return differ ? 1 : 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "qbvh16_gpu_compare: error: %s\n", e.what());
+    return 2;
+  }
+}

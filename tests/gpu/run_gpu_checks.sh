@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# On the GPU machine: builds the runtimes with its own CUDA, generates scenes and rays with the
+# carried qbvh16 program (tests/gpu/package_tools.sh), traces every ray set with both runtimes
+# and compares the hits byte for byte. Any differing hit fails the run, printed with its ray.
+#
+#   tests/gpu/run_gpu_checks.sh [OUT_DIR]     (OUT_DIR defaults to gpu-results)
+#
+# Cases: CGAL armadillo and bunny00, refined_elephant subdivided to 5.7M triangles; paper and
+# float modes; 1M camera, 1M diffuse bounce, 1M shadow (any-hit) and 1M edge/vertex rays each.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-gpu-results}
+mkdir -p "$out" work-gpu
+
+cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON \
+  -DCMAKE_CUDA_ARCHITECTURES=90 >"$out/configure.log"
+cmake --build build-gpu -j "$(nproc)" >"$out/build.log"
+compare=build-gpu/tests/gpu/qbvh16_gpu_compare
+
+export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+q=gpu-tools/bin/qbvh16
+(nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || true) | tee "$out/gpu.txt"
+
+scenes=("armadillo 0" "bunny00 0" "refined_elephant 3")
+failed=0
+: >"$out/results.txt"
+for entry in "${scenes[@]}"; do
+  read -r mesh levels <<<"$entry"
+  for mode in paper float; do
+    name="$mesh-s$levels-$mode"
+    file="work-gpu/$name.qbvh16"
+    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" --json -q >"$out/$name.compile.json"
+    $q validate "$file" -q
+    for kind in camera diffuse shadow edges; do
+      rays="work-gpu/$mesh-s$levels-$kind.npy"
+      # Rays depend on the scene's geometry only through the paper-mode file, made first, so
+      # both modes trace the same rays.
+      if [ ! -f "$rays" ]; then
+        case $kind in
+          camera) $q rays "$file" --kind camera --width 1000 --height 1000 -o "$rays" -q ;;
+          *) $q rays "$file" --kind "$kind" --count 1000000 --width 1000 --height 1000 -o "$rays" -q ;;
+        esac
+      fi
+      any=(); [ "$kind" = shadow ] && any=(--any-hit)
+      if ! $compare "$file" "$rays" "${any[@]}" --label "$name-$kind" >"$out/$name-$kind.log" 2>&1; then failed=1; fi
+      grep RESULT "$out/$name-$kind.log" | tee -a "$out/results.txt" || echo "NO RESULT for $name-$kind: $(tail -1 "$out/$name-$kind.log")"
+    done
+  done
+done
+[ "$failed" = 0 ] && echo "gpu checks: all hits identical" || echo "gpu checks: DIFFERENCES (see $out/*.log)"
+exit "$failed"

@@ -9,11 +9,14 @@ namespace {
 
 constexpr int kBlockSize = 128;
 
+// One kernel per layout: with both inlined into one, each would keep its own traversal stack
+// in the thread's local memory.
+template <class Layout>
 __global__ void trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
                              uint64_t count, bool any_hit) {
   const uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x;
   if (i >= count) return;
-  hits[i] = trace(scene, rays[i], any_hit);
+  hits[i] = trace_layout<Layout>(scene, rays[i], any_hit);
 }
 
 // The same pointer, moved from the host image to the device copy.
@@ -70,7 +73,10 @@ void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count
                         cudaStream_t stream) const {
   if (count == 0) return;
   const uint64_t blocks = (count + kBlockSize - 1) / kBlockSize;
-  trace_kernel<<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+  if (view_.quantized)
+    trace_kernel<QuantizedLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+  else
+    trace_kernel<FloatLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
   check(cudaGetLastError(), "trace kernel launch");
 }
 

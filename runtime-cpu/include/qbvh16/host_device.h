@@ -9,6 +9,8 @@
 
 #if defined(__CUDACC__)
 #define QBVH16_HD __host__ __device__ __forceinline__
+#define QBVH16_UNROLL _Pragma("unroll")
 #else
 #define QBVH16_HD inline
+#define QBVH16_UNROLL
 #endif

@@ -27,6 +27,10 @@ QBVH16_HD float max_float(float a, float b) { return b > a ? b : a; }
 QBVH16_HD float abs_float(float a) { return a < 0.0f ? -a : a; }
 QBVH16_HD bool is_nan(float a) { return !(a == a); }
 
+// v[k] for a run-time k, by selection: a GPU keeps v in registers this way, where indexing
+// with a run-time k would move it to local memory. The value is the same either way.
+QBVH16_HD float component(const float v[3], int k) { return k == 0 ? v[0] : (k == 1 ? v[1] : v[2]); }
+
 // Per-ray constants, computed once before traversal.
 struct RayPrecomp {
   float org[3];
@@ -103,10 +107,11 @@ struct TriangleHit {
 QBVH16_HD bool intersect_triangle(const RayPrecomp& r, const float p0[3], const float p1[3],
                                   const float p2[3], float tmax, TriangleHit* hit) {
   const int kx = r.kx, ky = r.ky, kz = r.kz;
-  // Vertices relative to the origin.
-  const float a_x = p0[kx] - r.org[kx], a_y = p0[ky] - r.org[ky], a_z = p0[kz] - r.org[kz];
-  const float b_x = p1[kx] - r.org[kx], b_y = p1[ky] - r.org[ky], b_z = p1[kz] - r.org[kz];
-  const float c_x = p2[kx] - r.org[kx], c_y = p2[ky] - r.org[ky], c_z = p2[kz] - r.org[kz];
+  // Vertices relative to the origin, in the permuted axes.
+  const float ox = component(r.org, kx), oy = component(r.org, ky), oz = component(r.org, kz);
+  const float a_x = component(p0, kx) - ox, a_y = component(p0, ky) - oy, a_z = component(p0, kz) - oz;
+  const float b_x = component(p1, kx) - ox, b_y = component(p1, ky) - oy, b_z = component(p1, kz) - oz;
+  const float c_x = component(p2, kx) - ox, c_y = component(p2, ky) - oy, c_z = component(p2, kz) - oz;
   // Shear so the ray runs along +z.
   const float ax = a_x - r.sx * a_z, ay = a_y - r.sy * a_z;
   const float bx = b_x - r.sx * b_z, by = b_y - r.sy * b_z;

@@ -120,39 +120,35 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
     NodeInfo info[2];
     Layout::load_pair(s, pair, lo, hi, info);
 
-    uint32_t inner[2];
-    float inner_t[2];
-    int inner_count = 0;
+    // Each child: a leaf is intersected at once, an inner node becomes a candidate. The small
+    // arrays are indexed only by the unrolled c, so a GPU keeps them in registers.
+    bool take[2] = {false, false};
+    uint32_t next[2] = {0, 0};
+    float next_t[2] = {0.0f, 0.0f};
+    QBVH16_UNROLL
     for (int c = 0; c < 2; ++c) {
       float t_entry;
       if (info[c] == kEmptyNode || !intersect_box(r, lo[c], hi[c], rec.cull, &t_entry)) continue;
       if (info[c] & kLeafBit) {
         if (Layout::intersect_leaf(s, info[c] & kNodeIndexMask, r, rec)) return rec.best;
       } else {
-        inner[inner_count] = info[c];
-        inner_t[inner_count] = t_entry;
-        ++inner_count;
+        take[c] = true;
+        next[c] = info[c];
+        next_t[c] = t_entry;
       }
     }
     // A leaf just hit may have moved the cull distance in front of an inner child.
-    int kept = 0;
-    for (int i = 0; i < inner_count; ++i) {
-      if (inner_t[i] <= rec.cull) {
-        inner[kept] = inner[i];
-        inner_t[kept] = inner_t[i];
-        ++kept;
-      }
-    }
-    inner_count = kept;
+    take[0] = take[0] && next_t[0] <= rec.cull;
+    take[1] = take[1] && next_t[1] <= rec.cull;
 
-    if (inner_count == 2) {
-      const int near = inner_t[1] < inner_t[0] ? 1 : 0;
-      stack[stack_size++] = StackEntry{inner[1 - near], inner_t[1 - near]};
-      pair = inner[near];
+    if (take[0] && take[1]) {  // nearer first; on a tie, slot 0
+      const bool second_nearer = next_t[1] < next_t[0];
+      stack[stack_size++] = second_nearer ? StackEntry{next[0], next_t[0]} : StackEntry{next[1], next_t[1]};
+      pair = second_nearer ? next[1] : next[0];
       continue;
     }
-    if (inner_count == 1) {
-      pair = inner[0];
+    if (take[0] || take[1]) {
+      pair = take[0] ? next[0] : next[1];
       continue;
     }
     // Nothing to descend into: pop the nearest pending subtree that can still hold a hit.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -23,7 +24,9 @@ struct CliRun {
 };
 
 CliRun run(const std::string& args) {
-  const std::string err_path = tmp_path("cli_stderr.txt");
+  // One file per call: CTest runs the tests of this file in parallel processes.
+  static int calls = 0;
+  const std::string err_path = tmp_path("cli_stderr." + std::to_string(getpid()) + "." + std::to_string(calls++));
   const std::string cmd = std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
   CliRun r{};
   FILE* p = popen(cmd.c_str(), "r");
@@ -32,8 +35,11 @@ CliRun run(const std::string& args) {
   while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
   const int status = pclose(p);
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_path);
-  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+  {
+    std::ifstream e(err_path);
+    r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+  }
+  fs::remove(err_path);
   return r;
 }
 

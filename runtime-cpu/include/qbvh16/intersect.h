@@ -27,9 +27,16 @@ QBVH16_HD float max_float(float a, float b) { return b > a ? b : a; }
 QBVH16_HD float abs_float(float a) { return a < 0.0f ? -a : a; }
 QBVH16_HD bool is_nan(float a) { return !(a == a); }
 
-// v[k] for a run-time k, by selection: a GPU keeps v in registers this way, where indexing
-// with a run-time k would move it to local memory. The value is the same either way.
-QBVH16_HD float component(const float v[3], int k) { return k == 0 ? v[0] : (k == 1 ? v[1] : v[2]); }
+// v[k] for a run-time k. On the GPU by selection, which keeps v in registers where indexing
+// would move it to local memory; on the CPU by indexing, which is faster there. The value is
+// the same either way: only how it is fetched differs.
+QBVH16_HD float component(const float v[3], int k) {
+#if defined(__CUDA_ARCH__)
+  return k == 0 ? v[0] : (k == 1 ? v[1] : v[2]);
+#else
+  return v[k];
+#endif
+}
 
 // Per-ray constants, computed once before traversal.
 struct RayPrecomp {

@@ -43,8 +43,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   auto args = std::make_shared<Args>();
   app.add_option("input", args->input, "Mesh file: .obj .ply .off .stl .gltf .glb .drc")->required();
   app.add_option("-o,--output", args->output, "Output .qbvh16 file")->required();
-  app.add_option("--mode", args->mode, "paper (16-bit quantized, the default) or float (uncompressed)")
-      ->check(CLI::IsMember({"paper", "float"}));
+  app.add_option("--mode", args->mode,
+                 "paper (16-bit per-leaf cubes, the default), watertight (16-bit on one global lattice: "
+                 "shared vertices decode identically) or float (uncompressed)")
+      ->check(CLI::IsMember({"paper", "watertight", "float"}));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
                  "Primitives per leaf, 1..32: quads in paper mode (default 16), triangles in float mode (default 4)")
       ->check(CLI::Range(1, 32));
@@ -57,7 +59,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     compiler::CompileOptions o;
-    o.mode = args->mode == "float" ? compiler::Mode::Float : compiler::Mode::Paper;
+    o.mode = args->mode == "float" ? compiler::Mode::Float
+             : args->mode == "watertight" ? compiler::Mode::Watertight
+                                          : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;

@@ -23,7 +23,8 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     nlohmann::json j;
     j["file"] = args->file;
     j["version"] = std::to_string(h.version_major) + "." + std::to_string(h.version_minor);
-    j["mode"] = (h.feature_flags & kFeatureQuantized) ? "paper" : "float";
+    j["mode"] = (h.feature_flags & kFeatureWatertight) ? "watertight"
+                : (h.feature_flags & kFeatureQuantized) ? "paper" : "float";
     j["bytes_total"] = scene.file_size();
     j["triangles"] = h.triangle_count;
     j["bytes_per_triangle"] = h.triangle_count ? double(scene.file_size()) / double(h.triangle_count) : 0.0;

@@ -50,7 +50,14 @@ std::vector<Aabb> primitive_boxes(const SourceMesh& mesh, const QuadPairing& pai
 
 }  // namespace
 
-const char* mode_name(Mode mode) { return mode == Mode::Paper ? "paper" : "float"; }
+const char* mode_name(Mode mode) {
+  switch (mode) {
+    case Mode::Paper: return "paper";
+    case Mode::Float: return "float";
+    case Mode::Watertight: return "watertight";
+  }
+  return "unknown";
+}
 
 nlohmann::json CompileStats::to_json() const {
   nlohmann::json j;
@@ -91,7 +98,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
   StageTimer timer(stats, options.progress);
 
   timer.begin("quads");
-  const QuadPairing pairing = options.mode == Mode::Paper ? pair_triangles(mesh) : lone_triangles(mesh);
+  const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh) : lone_triangles(mesh);
   timer.end();
 
   timer.begin("build");

@@ -22,7 +22,7 @@ struct CompileOptions {
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 
-  uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (mode == Mode::Paper ? 16 : 4); }
+  uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (is_quantized(mode) ? 16 : 4); }
 };
 
 struct CompileStats {

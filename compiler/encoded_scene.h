@@ -12,20 +12,25 @@ namespace qbvh16::compiler {
 enum class Mode {
   Paper,  // quantized: Q16 boxes on a global grid, Q16 quads per leaf (the paper's method)
   Float,  // uncompressed: float boxes and float triangles (the paper's baseline)
+  Watertight,  // quantized like Paper, vertices on one global lattice: shared vertices agree
 };
+
+inline bool is_quantized(Mode m) { return m != Mode::Float; }
 
 struct EncodedScene {
   Mode mode = Mode::Paper;
   double scene_min[3] = {0, 0, 0};
   double scene_max[3] = {0, 0, 0};
   uint64_t triangle_count = 0;
-  float grid_origin[3] = {0, 0, 0};  // paper mode
-  float grid_step = 0;               // paper mode
+  float grid_origin[3] = {0, 0, 0};  // quantized modes
+  float grid_step = 0;               // quantized modes
   uint32_t max_leaf_primitives = 0;  // largest leaf actually written
   uint32_t tree_depth = 0;           // pair levels
 
   std::vector<NodePairQ16> pairs_q16;         // paper mode
   std::vector<LeafDecodeQ16> leaf_decode;     // paper mode
+  VertexLattice lattice{};                    // watertight mode
+  std::vector<LeafDecodeLattice> leaf_lattice;  // watertight mode
   std::vector<QuadQ16> quads;                 // paper mode
   std::vector<NodePairF32> pairs_f32;         // float mode
   std::vector<TriangleF32> triangles;         // float mode
@@ -33,10 +38,10 @@ struct EncodedScene {
   std::vector<uint32_t> material_ids;         // per primitive; empty for a one-material scene
   std::string metadata;                       // JSON; empty for none
 
-  uint64_t primitive_count() const { return mode == Mode::Paper ? quads.size() : triangles.size(); }
+  uint64_t primitive_count() const { return is_quantized(mode) ? quads.size() : triangles.size(); }
   uint64_t leaf_count() const { return leaf_begin.empty() ? 0 : leaf_begin.size() - 1; }
   uint64_t node_pair_count() const {
-    return mode == Mode::Paper ? pairs_q16.size() : pairs_f32.size();
+    return is_quantized(mode) ? pairs_q16.size() : pairs_f32.size();
   }
 };
 

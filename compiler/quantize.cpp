@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "lattice.h"
 #include "parallel.h"
 #include "qbvh16/decode.h"
 
@@ -105,7 +106,8 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   const std::vector<SourcePrimitive>& prims = pairing.primitives;
   EncodedScene out;
   out.mode = mode;
-  const bool paper = mode == Mode::Paper;
+  const bool paper = is_quantized(mode);  // Q16 boxes and quads: paper and watertight modes
+  const bool watertight = mode == Mode::Watertight;
 
   // Leaves in depth-first order, which is the node order; primitives follow their leaves.
   std::vector<uint32_t> leaf_nodes;
@@ -128,7 +130,13 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   // Encode each leaf and keep the box of what it decodes to.
   std::vector<Aabb> leaf_box(leaf_count);
   std::vector<double> leaf_error(leaf_count, 0.0);
-  if (paper) {
+  LatticePlan lattice;
+  if (watertight) {
+    lattice = plan_lattice(mesh, prims, bvh, leaf_nodes);
+    out.lattice = lattice.lattice;
+    out.leaf_lattice = lattice.leaves;
+    out.quads.resize(prims.size());
+  } else if (paper) {
     out.leaf_decode.resize(leaf_count);
     out.quads.resize(prims.size());
   } else {
@@ -139,7 +147,21 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
     const uint32_t* order = bvh.order.data() + node.first;
     Aabb box;
     double error = 0;
-    if (paper) {
+    if (watertight) {
+      const LeafDecodeLattice& d = out.leaf_lattice[l];
+      for (uint32_t i = 0; i < node.count; ++i) {
+        QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
+        for (int k = 0; k < 4; ++k) {
+          const uint32_t v = prims[order[i]].vertex[k];
+          // Exact: the snapped point and the base are both multiples of the leaf's step.
+          for (int a = 0; a < 3; ++a) quad.v[k][a] = int16_t((lattice.point[v][a] - d.base[a]) / (int32_t(1) << d.shift));
+          float decoded[3];
+          decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
+          box.grow(decoded);
+          error = std::max(error, distance(mesh.positions[v].data(), decoded));
+        }
+      }
+    } else if (paper) {
       const LeafDecodeQ16 d = leaf_cube(mesh, prims, order, node.count);
       out.leaf_decode[l] = d;
       for (uint32_t i = 0; i < node.count; ++i) {

@@ -1,6 +1,7 @@
 // quantize.h - from a built BVH to the file's node pairs, leaves and primitives.
 //
-// Paper mode quantizes each leaf's vertices to 16 bits in the leaf's bounding cube
+// Watertight mode does the same with vertices on one global lattice (lattice.h). Paper mode
+// quantizes each leaf's vertices to 16 bits in the leaf's bounding cube
 // (vertex = centre + q * scale), then derives every node box from the *decoded* vertices and
 // rounds it outward onto the global 16-bit grid, so boxes are conservative for exactly the
 // geometry the runtimes intersect. Float mode stores vertices rounded to float.

@@ -51,11 +51,18 @@ void check_limits(const EncodedScene& s) {
 
 std::vector<uint8_t> serialize(const EncodedScene& s) {
   check_limits(s);
-  const bool paper = s.mode == Mode::Paper;
+  const bool paper = is_quantized(s.mode);
+  const bool watertight = s.mode == Mode::Watertight;
+  const std::vector<VertexLattice> lattice = {s.lattice};
   std::vector<PendingSection> sections;
   if (paper) {
     sections.push_back(section(SectionType::NodePairsQ16, true, s.pairs_q16));
-    sections.push_back(section(SectionType::LeafDecodeQ16, true, s.leaf_decode));
+    if (watertight) {
+      sections.push_back(section(SectionType::VertexLattice, true, lattice));
+      sections.push_back(section(SectionType::LeafDecodeLattice, true, s.leaf_lattice));
+    } else {
+      sections.push_back(section(SectionType::LeafDecodeQ16, true, s.leaf_decode));
+    }
     sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
     sections.push_back(section(SectionType::QuadsQ16, true, s.quads));
   } else {
@@ -72,7 +79,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   h.version_major = kVersionMajor;
   h.version_minor = kVersionMinor;
   h.header_size = sizeof(FileHeader);
-  h.feature_flags = paper ? uint32_t{kFeatureQuantized} : uint32_t{0};
+  h.feature_flags = (paper ? uint32_t{kFeatureQuantized} : uint32_t{0}) |
+                    (watertight ? uint32_t{kFeatureWatertight} : uint32_t{0});
   h.section_count = uint32_t(sections.size());
   h.section_table_offset = sizeof(FileHeader);
   for (int a = 0; a < 3; ++a) {

@@ -40,8 +40,13 @@ TEST_P(AcceptanceMesh, SizesValidityDeterminismAndModeAgreement) {
   EXPECT_GT(paper_stats.quad_share(), 0.5) << name;
   EXPECT_EQ(paper_stats.triangles, mesh.triangles.size());
 
-  // Both validate.
-  for (const auto* bytes : {&paper, &flt}) {
+  // Watertight mode costs next to nothing over paper mode (the issue allows 5%).
+  compiler::CompileStats tight_stats;
+  const std::vector<uint8_t> tight = compile_bytes(mesh, compiler::Mode::Watertight, 16, 2, &tight_stats);
+  EXPECT_LE(tight_stats.bytes_per_triangle(), 1.05 * paper_stats.bytes_per_triangle()) << name;
+
+  // All validate.
+  for (const auto* bytes : {&paper, &flt, &tight}) {
     const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes->data(), bytes->size()).data(),
                                                         bytes->size(), name);
     EXPECT_TRUE(r.valid()) << name << ": " << (r.failures.empty() ? "" : r.failures.front());

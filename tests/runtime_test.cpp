@@ -76,6 +76,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
 
 INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                          ::testing::Values(Case{compiler::Mode::Paper, 16}, Case{compiler::Mode::Paper, 1},
+                                           Case{compiler::Mode::Watertight, 16}, Case{compiler::Mode::Watertight, 2},
                                            Case{compiler::Mode::Paper, 32}, Case{compiler::Mode::Float, 4},
                                            Case{compiler::Mode::Float, 1}));
 

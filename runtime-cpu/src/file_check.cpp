@@ -18,7 +18,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::Metadata);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::LeafDecodeLattice);
 }
 
 struct Checker {
@@ -257,10 +257,21 @@ struct Checker {
     forbid(SectionType::NodePairsF32, "quantized");
     forbid(SectionType::TrianglesF32, "quantized");
     v.pairs_q16 = require<NodePairQ16>(SectionType::NodePairsQ16, h.node_pair_count);
-    v.leaf_decode = require<LeafDecodeQ16>(SectionType::LeafDecodeQ16, h.leaf_count);
     v.quads = require<QuadQ16>(SectionType::QuadsQ16, h.primitive_count);
-    if (!v.pairs_q16 || !v.leaf_decode || !v.quads) return;
-    for (uint32_t l = 0; l < h.leaf_count; ++l) {
+    v.watertight = (h.feature_flags & kFeatureWatertight) != 0;
+    if (v.watertight) {
+      forbid(SectionType::LeafDecodeQ16, "watertight");
+      v.lattice = require<VertexLattice>(SectionType::VertexLattice, 1);
+      v.leaf_lattice = require<LeafDecodeLattice>(SectionType::LeafDecodeLattice, h.leaf_count);
+      if (!v.pairs_q16 || !v.quads || !v.lattice || !v.leaf_lattice) return;
+      check_lattice(*v.lattice, v.leaf_lattice, h.leaf_count);
+    } else {
+      forbid(SectionType::VertexLattice, "paper-mode");
+      forbid(SectionType::LeafDecodeLattice, "paper-mode");
+      v.leaf_decode = require<LeafDecodeQ16>(SectionType::LeafDecodeQ16, h.leaf_count);
+      if (!v.pairs_q16 || !v.leaf_decode || !v.quads) return;
+    }
+    for (uint32_t l = 0; !v.watertight && l < h.leaf_count; ++l) {
       const LeafDecodeQ16& d = v.leaf_decode[l];
       bool finite = std::isfinite(d.scale) && d.scale > 0.0f;
       for (int a = 0; a < 3; ++a) finite = finite && std::isfinite(d.centre[a]);
@@ -297,6 +308,27 @@ struct Checker {
       }
   }
 
+  void check_lattice(const VertexLattice& lattice, const LeafDecodeLattice* leaves, uint32_t count) {
+    int exponent = 0;
+    const bool power_of_two = std::isfinite(lattice.step) && lattice.step > 0.0f &&
+                              std::frexp(lattice.step, &exponent) == 0.5f;
+    if (!power_of_two) fail("vertex lattice step is not a positive power of two");
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite(lattice.origin[a])) fail("vertex lattice origin is not finite");
+    for (uint32_t l = 0; l < count; ++l) {
+      const LeafDecodeLattice& d = leaves[l];
+      bool ok = d.shift <= kMaxLatticeShift;
+      for (int a = 0; ok && a < 3; ++a)
+        ok = d.base[a] >= -kMaxLatticeBase && d.base[a] <= kMaxLatticeBase &&
+             d.base[a] % (int32_t(1) << d.shift) == 0;
+      if (!ok) {
+        fail("leaf " + str(l) + " has a lattice shift above " + str(kMaxLatticeShift) +
+             " or a base out of range or off its step");
+        return;
+      }
+    }
+  }
+
   void check_float() {
     const FileHeader& h = out.header;
     SceneView& v = out.view;
@@ -304,6 +336,9 @@ struct Checker {
     forbid(SectionType::NodePairsQ16, "float");
     forbid(SectionType::LeafDecodeQ16, "float");
     forbid(SectionType::QuadsQ16, "float");
+    forbid(SectionType::VertexLattice, "float");
+    forbid(SectionType::LeafDecodeLattice, "float");
+    if (h.feature_flags & kFeatureWatertight) fail("the watertight feature needs the quantized one");
     v.pairs_f32 = require<NodePairF32>(SectionType::NodePairsF32, h.node_pair_count);
     v.triangles = require<TriangleF32>(SectionType::TrianglesF32, h.primitive_count);
     if (!v.pairs_f32 || !v.triangles) return;
@@ -389,6 +424,8 @@ const char* section_type_name(uint32_t type) {
     case SectionType::TrianglesF32: return "TrianglesF32";
     case SectionType::MaterialIds: return "MaterialIds";
     case SectionType::Metadata: return "Metadata";
+    case SectionType::VertexLattice: return "VertexLattice";
+    case SectionType::LeafDecodeLattice: return "LeafDecodeLattice";
   }
   return "unknown";
 }

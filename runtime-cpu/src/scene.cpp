@@ -78,7 +78,7 @@ Triangle Scene::triangle(uint32_t id) const {
                                  v.leaf_begin) - 1;
   const QuadQ16& quad = v.quads[q];
   const int corners[2][3] = {{0, 1, 2}, {0, 2, 3}};
-  for (int k = 0; k < 3; ++k) decode_vertex(v.leaf_decode[leaf], quad.v[corners[id & 1][k]], out.p[k]);
+  for (int k = 0; k < 3; ++k) decode_quad_vertex(v, leaf, quad.v[corners[id & 1][k]], out.p[k]);
   return out;
 }
 

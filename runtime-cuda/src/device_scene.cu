@@ -47,6 +47,8 @@ DeviceScene DeviceScene::upload(const Scene& scene) {
   d.view_.pairs_f32 = rebase(h.pairs_f32, host_base, device_base);
   d.view_.triangles = rebase(h.triangles, host_base, device_base);
   d.view_.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
+  d.view_.lattice = rebase(h.lattice, host_base, device_base);
+  d.view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
   return d;
 }
 
@@ -73,7 +75,9 @@ void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count
                         cudaStream_t stream) const {
   if (count == 0) return;
   const uint64_t blocks = (count + kBlockSize - 1) / kBlockSize;
-  if (view_.quantized)
+  if (view_.quantized && view_.watertight)
+    trace_kernel<WatertightLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+  else if (view_.quantized)
     trace_kernel<QuantizedLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
   else
     trace_kernel<FloatLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);

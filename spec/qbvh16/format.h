@@ -20,7 +20,8 @@ namespace qbvh16 {
 // "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
 constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
 constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
-constexpr uint16_t kVersionMinor = 0;  // a reader accepts any minor version of its major
+constexpr uint16_t kVersionMinor = 1;  // a reader accepts any minor version of its major
+                                       // 1.1 adds watertight mode (kFeatureWatertight)
 
 // Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
 // to a GPU as one block with every section naturally aligned.
@@ -38,6 +39,9 @@ constexpr uint64_t kMaxPrimitives = 0x7FFFFFFEull;   // hit ids (2*quad+1) stay 
 constexpr uint32_t kMaxSections = 1024;             // entries in the section table
 constexpr uint32_t kQuantizedVertexMax = 32767;      // |q| of a quantized vertex coordinate
 constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box coordinate
+constexpr uint32_t kMaxLatticeShift = 14;            // leaf step of 2^shift lattice cells
+constexpr int32_t kMaxLatticeBase = 1 << 25;         // |LeafDecodeLattice::base|
+constexpr int32_t kLatticeCells = 1 << 24;           // lattice coordinates of vertices: 0..2^24
 
 // ---------------------------------------------------------------------------------------------
 // Feature flags (FileHeader::feature_flags). Bits 0..15 are required features: a reader that
@@ -45,10 +49,12 @@ constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box co
 // reader may ignore.
 
 enum FeatureFlag : uint32_t {
-  kFeatureQuantized = 1u << 0,  // "paper" mode: Q16 node boxes, Q16 quads, per-leaf decode
+  kFeatureQuantized = 1u << 0,  // Q16 node boxes and Q16 quads (paper and watertight modes)
+  kFeatureWatertight = 1u << 1, // with kFeatureQuantized: quads decode on the global vertex
+                                // lattice (LeafDecodeLattice), so shared vertices agree
 };
 constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
-constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized;
+constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight;
 
 // ---------------------------------------------------------------------------------------------
 // Sections. Values are never reused; new sections get new numbers.
@@ -62,6 +68,8 @@ enum class SectionType : uint32_t {
   TrianglesF32 = 6,         // TriangleF32[primitive_count]          (float mode)
   MaterialIds = 7,          // uint32_t[primitive_count]             (optional)
   Metadata = 8,             // UTF-8 JSON text, not NUL-terminated   (optional)
+  VertexLattice = 9,        // VertexLattice (one)                   (watertight mode)
+  LeafDecodeLattice = 10,   // LeafDecodeLattice[leaf_count]         (watertight mode)
 };
 
 enum SectionFlag : uint32_t {
@@ -166,6 +174,23 @@ struct TriangleF32 {
   float v[3][3];
 };
 
+// Watertight mode. Every vertex lies on one global lattice: world = float(n) * step + origin,
+// with integer lattice coordinates n in [0, kLatticeCells], so float(n) is exact, and step a
+// power of two, so the product is exact too; only the final sum rounds. A leaf stores its
+// quads' QuadQ16 values as offsets on its own coarser step of 2^shift cells from a base point:
+//   n = base + q * 2^shift   (32-bit integer arithmetic, exact within the limits)
+// The writer snaps a vertex shared by leaves of different shift to the coarsest of their
+// steps, so every leaf holding it computes the same n, hence the bit-identical float triple.
+struct VertexLattice {
+  float origin[3];  // finite
+  float step;       // a positive power of two
+};
+
+struct LeafDecodeLattice {
+  int32_t base[3];  // lattice coordinates, |base| <= kMaxLatticeBase, multiples of 2^shift
+  uint32_t shift;   // 0..kMaxLatticeShift
+};
+
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.
 constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
@@ -207,5 +232,11 @@ static_assert(offsetof(NodePairF32, info) == 48, "NodePairF32 layout");
 static_assert(sizeof(LeafDecodeQ16) == 16, "LeafDecodeQ16 size");
 static_assert(sizeof(QuadQ16) == 24, "QuadQ16 size");
 static_assert(sizeof(TriangleF32) == 36, "TriangleF32 size");
+static_assert(sizeof(VertexLattice) == 16, "VertexLattice size");
+static_assert(sizeof(LeafDecodeLattice) == 16, "LeafDecodeLattice size");
+static_assert(offsetof(LeafDecodeLattice, shift) == 12, "LeafDecodeLattice layout");
+// The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
+static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),
+              "lattice limits overflow int32");
 
 }  // namespace qbvh16

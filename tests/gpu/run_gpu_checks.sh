@@ -5,8 +5,8 @@
 #
 #   tests/gpu/run_gpu_checks.sh [OUT_DIR]     (OUT_DIR defaults to gpu-results)
 #
-# Cases: CGAL armadillo and bunny00, refined_elephant subdivided to 5.7M triangles; paper and
-# float modes; 1M camera, 1M diffuse bounce, 1M shadow (any-hit) and 1M edge/vertex rays each.
+# Cases: CGAL armadillo and bunny00, refined_elephant subdivided to 5.7M triangles; paper,
+# watertight and float modes; 1M camera, 1M diffuse bounce, 1M shadow (any-hit) and 1M edge/vertex rays each.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-gpu-results}
@@ -26,7 +26,7 @@ failed=0
 : >"$out/results.txt"
 for entry in "${scenes[@]}"; do
   read -r mesh levels <<<"$entry"
-  for mode in paper float; do
+  for mode in paper watertight float; do
     name="$mesh-s$levels-$mode"
     file="work-gpu/$name.qbvh16"
     $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" --json -q >"$out/$name.compile.json"

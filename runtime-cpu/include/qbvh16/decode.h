@@ -35,6 +35,21 @@ QBVH16_HD void decode_vertex(const LeafDecodeQ16& leaf, const int16_t q[3], floa
   for (int a = 0; a < 3; ++a) out[a] = decode_vertex_coordinate(leaf.centre[a], leaf.scale, q[a]);
 }
 
+// Watertight mode: lattice coordinate, then world coordinate. The product by a power of two
+// is exact and float(n) is exact for |n| <= 2^24, so the result depends on n alone: every leaf
+// holding a vertex computes the same bits.
+QBVH16_HD float decode_lattice_coordinate(const VertexLattice& lattice, const LeafDecodeLattice& leaf, int axis,
+                                          int16_t q) {
+  const int32_t n = leaf.base[axis] + int32_t(q) * (int32_t(1) << leaf.shift);
+  const float scaled = static_cast<float>(n) * lattice.step;
+  return lattice.origin[axis] + scaled;
+}
+
+QBVH16_HD void decode_lattice_vertex(const VertexLattice& lattice, const LeafDecodeLattice& leaf,
+                                     const int16_t q[3], float out[3]) {
+  for (int a = 0; a < 3; ++a) out[a] = decode_lattice_coordinate(lattice, leaf, a, q[a]);
+}
+
 // A stored quad is a lone triangle when v3 repeats v2.
 QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
   return quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&

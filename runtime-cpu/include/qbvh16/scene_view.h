@@ -13,6 +13,7 @@ namespace qbvh16 {
 
 struct SceneView {
   bool quantized = false;
+  bool watertight = false;                    // with quantized: lattice decode
   uint32_t node_pair_count = 0;
   uint32_t leaf_count = 0;
   uint64_t primitive_count = 0;
@@ -21,6 +22,8 @@ struct SceneView {
   const NodePairQ16* pairs_q16 = nullptr;     // quantized mode
   const LeafDecodeQ16* leaf_decode = nullptr;  // quantized mode
   const QuadQ16* quads = nullptr;              // quantized mode
+  const VertexLattice* lattice = nullptr;              // watertight mode
+  const LeafDecodeLattice* leaf_lattice = nullptr;     // watertight mode (leaf_decode is null)
   const NodePairF32* pairs_f32 = nullptr;     // float mode
   const TriangleF32* triangles = nullptr;      // float mode
   const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries

@@ -50,7 +50,19 @@ struct HitRecorder {
   }
 };
 
-struct QuantizedLayout {
+// A quad vertex of leaf `leaf`, decoded as the file's mode says: per-leaf cube (paper) or
+// global lattice (watertight). For code outside the traversal loop, which is specialised.
+QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, const int16_t q[3], float out[3]) {
+  if (s.watertight)
+    decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], q, out);
+  else
+    decode_vertex(s.leaf_decode[leaf], q, out);
+}
+
+// Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
+// mode) or on the global vertex lattice (kLattice = true, watertight mode).
+template <bool kLattice>
+struct QuantizedLayoutT {
   QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
                                   float hi[2][3], NodeInfo info[2]) {
     const NodePairQ16& p = s.pairs_q16[pair];
@@ -62,18 +74,32 @@ struct QuantizedLayout {
 
   QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
                                        HitRecorder& rec) {
-    const LeafDecodeQ16 decode = s.leaf_decode[leaf];
     const uint32_t end = s.leaf_begin[leaf + 1];
+    LeafDecodeQ16 cube;
+    LeafDecodeLattice on_lattice;
+    if (kLattice)
+      on_lattice = s.leaf_lattice[leaf];
+    else
+      cube = s.leaf_decode[leaf];
     for (uint32_t q = s.leaf_begin[leaf]; q < end; ++q) {
       const QuadQ16& quad = s.quads[q];
       float p[4][3];
-      for (int k = 0; k < 4; ++k) decode_vertex(decode, quad.v[k], p[k]);
+      QBVH16_UNROLL
+      for (int k = 0; k < 4; ++k) {
+        if (kLattice)
+          decode_lattice_vertex(*s.lattice, on_lattice, quad.v[k], p[k]);
+        else
+          decode_vertex(cube, quad.v[k], p[k]);
+      }
       if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
       if (!is_lone_triangle(quad) && rec.record(r, p[0], p[2], p[3], 2 * q + 1)) return true;
     }
     return false;
   }
 };
+
+using QuantizedLayout = QuantizedLayoutT<false>;
+using WatertightLayout = QuantizedLayoutT<true>;
 
 struct FloatLayout {
   QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
@@ -167,8 +193,9 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
 
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true).
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
-  return s.quantized ? trace_layout<QuantizedLayout>(s, ray, any_hit)
-                     : trace_layout<FloatLayout>(s, ray, any_hit);
+  if (!s.quantized) return trace_layout<FloatLayout>(s, ray, any_hit);
+  return s.watertight ? trace_layout<WatertightLayout>(s, ray, any_hit)
+                      : trace_layout<QuantizedLayout>(s, ray, any_hit);
 }
 
 }  // namespace qbvh16

@@ -1,0 +1,130 @@
+// lattice.cpp - the global lattice, then a fixed point: leaf shifts only grow, so it ends.
+#include "lattice.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace qbvh16::compiler {
+namespace {
+
+// Vertices are kept this many cells inside [0, kLatticeCells], so that snapping to any step
+// up to 2^kMaxLatticeShift stays within the range where float(n) is exact.
+constexpr int64_t kMargin = int64_t(1) << kMaxLatticeShift;
+
+int64_t round_to_multiple(double x, int64_t step) { return int64_t(std::llround(x / double(step))) * step; }
+
+// Largest offset in steps of 2^shift that a quad coordinate can hold.
+constexpr int64_t kReach = 32767;
+
+VertexLattice make_lattice(const SourceMesh& mesh) {
+  double lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::numeric_limits<double>::infinity();
+    hi[a] = -std::numeric_limits<double>::infinity();
+  }
+  for (const auto& p : mesh.positions)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], p[a]);
+      hi[a] = std::max(hi[a], p[a]);
+    }
+  double extent = 0;
+  for (int a = 0; a < 3; ++a) extent = std::max(extent, hi[a] - lo[a]);
+  // The smallest power of two that fits the scene into the cells left after the margins.
+  const double usable = double(kLatticeCells - 4 * kMargin);
+  int exponent = 0;
+  std::frexp(std::max(extent / usable, double(std::numeric_limits<float>::min())), &exponent);
+  float step = std::ldexp(1.0f, exponent);  // >= extent / usable
+  VertexLattice l{};
+  l.step = step;
+  for (int a = 0; a < 3; ++a) {
+    // Origin a margin below the scene, on the float grid (rounded down).
+    float o = float(lo[a] - double(kMargin) * step);
+    if (double(o) > lo[a] - double(kMargin) * step) o = std::nextafter(o, -std::numeric_limits<float>::infinity());
+    l.origin[a] = o;
+  }
+  for (int a = 0; a < 3; ++a)
+    if ((hi[a] - l.origin[a]) / step > double(kLatticeCells - kMargin))
+      throw std::logic_error("vertex lattice does not cover the scene");
+  return l;
+}
+
+}  // namespace
+
+LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& prims, const Bvh& bvh,
+                         const std::vector<uint32_t>& leaf_nodes) {
+  LatticePlan plan;
+  plan.lattice = make_lattice(mesh);
+  const VertexLattice& l = plan.lattice;
+  const size_t vertex_count = mesh.positions.size();
+  const size_t leaf_count = leaf_nodes.size();
+
+  // Exact lattice coordinates (in cells, not yet integers) of every vertex.
+  std::vector<std::array<double, 3>> cell(vertex_count);
+  for (size_t v = 0; v < vertex_count; ++v)
+    for (int a = 0; a < 3; ++a) cell[v][a] = (mesh.positions[v][a] - double(l.origin[a])) / double(l.step);
+
+  auto for_each_vertex = [&](size_t leaf, auto&& f) {
+    const BuildNode& node = bvh.nodes[leaf_nodes[leaf]];
+    for (uint32_t i = 0; i < node.count; ++i)
+      for (uint32_t v : prims[bvh.order[node.first + i]].vertex) f(v);
+  };
+
+  // Start each leaf at the step its own extent needs (with room for the base's rounding); the
+  // loop below then only raises the steps that snapping to neighbours' steps pushes over.
+  std::vector<uint32_t> shift(leaf_count, 0);
+  for (size_t leaf = 0; leaf < leaf_count; ++leaf) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for_each_vertex(leaf, [&](uint32_t v) {
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], cell[v][a]);
+        hi[a] = std::max(hi[a], cell[v][a]);
+      }
+    });
+    double extent = 0;
+    for (int a = 0; a < 3; ++a) extent = std::max(extent, hi[a] - lo[a]);
+    while (shift[leaf] < kMaxLatticeShift && extent + 4.0 * double(int64_t(1) << shift[leaf]) >
+                                                   2.0 * double(kReach) * double(int64_t(1) << shift[leaf]))
+      ++shift[leaf];
+  }
+  std::vector<uint32_t> vertex_shift(vertex_count, 0);
+  plan.point.assign(vertex_count, {0, 0, 0});
+  plan.leaves.resize(leaf_count);
+  for (bool changed = true; changed;) {
+    changed = false;
+    // A vertex takes the coarsest step of the leaves that hold it...
+    std::fill(vertex_shift.begin(), vertex_shift.end(), 0);
+    for (size_t leaf = 0; leaf < leaf_count; ++leaf)
+      for_each_vertex(leaf, [&](uint32_t v) { vertex_shift[v] = std::max(vertex_shift[v], shift[leaf]); });
+    for (size_t v = 0; v < vertex_count; ++v)
+      for (int a = 0; a < 3; ++a)
+        plan.point[v][a] = int32_t(round_to_multiple(cell[v][a], int64_t(1) << vertex_shift[v]));
+    // ...and a leaf whose snapped vertices no longer fit its offsets takes the next step up.
+    for (size_t leaf = 0; leaf < leaf_count; ++leaf) {
+      int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
+      for_each_vertex(leaf, [&](uint32_t v) {
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::min<int64_t>(lo[a], plan.point[v][a]);
+          hi[a] = std::max<int64_t>(hi[a], plan.point[v][a]);
+        }
+      });
+      const int64_t unit = int64_t(1) << shift[leaf];
+      bool fits = true;
+      LeafDecodeLattice& d = plan.leaves[leaf];
+      d.shift = shift[leaf];
+      for (int a = 0; a < 3; ++a) {
+        d.base[a] = int32_t(round_to_multiple(0.5 * double(lo[a] + hi[a]), unit));
+        fits = fits && hi[a] - d.base[a] <= kReach * unit && d.base[a] - lo[a] <= kReach * unit;
+      }
+      if (!fits) {
+        if (shift[leaf] == kMaxLatticeShift) throw std::logic_error("a leaf exceeds the lattice's largest step");
+        ++shift[leaf];
+        changed = true;
+      }
+    }
+  }
+  return plan;
+}
+
+}  // namespace qbvh16::compiler

@@ -1,0 +1,33 @@
+// lattice.h - watertight mode's vertex encoding: one global lattice, a power-of-two step per
+// leaf, and vertices snapped so that every leaf holding one computes the same lattice point.
+//
+// Paper mode quantizes each leaf in its own cube, so a vertex shared by two leaves decodes to
+// two different points and a crack can open between them. Here every vertex is first put on
+// one global integer lattice; a leaf stores offsets on a coarser step of 2^shift cells from a
+// base point on that step; and a vertex held by leaves of different shifts is snapped to the
+// coarsest of them, which every one of those leaves can express exactly. The same lattice
+// point decodes to the same float triple (decode.h), so shared vertices are bit-identical.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "import/source_mesh.h"
+#include "qbvh16/format.h"
+#include "quads.h"
+#include "sah_builder.h"
+
+namespace qbvh16::compiler {
+
+struct LatticePlan {
+  VertexLattice lattice{};
+  std::vector<std::array<int32_t, 3>> point;  // per source vertex: its snapped lattice point
+  std::vector<LeafDecodeLattice> leaves;       // per leaf, in the order of `leaf_nodes`
+};
+
+// leaf_nodes: the BVH's leaf nodes in file order.
+LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& primitives, const Bvh& bvh,
+                         const std::vector<uint32_t>& leaf_nodes);
+
+}  // namespace qbvh16::compiler

@@ -38,6 +38,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     unsigned threads = 0;
     uint32_t sah_bins = 32;
     unsigned subdivide = 0;
+    bool keep_ids = false;
     bool json = false;
   };
   auto args = std::make_shared<Args>();
@@ -56,6 +57,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--subdivide", args->subdivide,
                  "Generate a larger scene: split every triangle into 4 at its edge midpoints, this many times")
       ->check(CLI::Range(0, 10));
+  app.add_flag("--keep-ids", args->keep_ids,
+               "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     compiler::CompileOptions o;
@@ -65,6 +68,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.leaf_size = args->leaf_size;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
+    o.keep_ids = args->keep_ids;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     const compiler::CompileStats stats = compiler::compile_file(args->input, args->output, o);

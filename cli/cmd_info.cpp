@@ -44,7 +44,8 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
       sections.push_back({{"type", section_type_name(s.entry.type)},
                           {"required", bool(s.entry.flags & kSectionRequired)},
                           {"offset", s.entry.offset},
-                          {"size", s.entry.size}});
+                          {"size", s.entry.size},
+                          {"purpose", section_purpose(s.entry.type)}});
     j["sections"] = sections;
     const std::string meta = scene.metadata();
     if (!meta.empty()) j["metadata"] = nlohmann::json::parse(meta, nullptr, false);
@@ -62,8 +63,8 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     std::printf("  size      %llu bytes, %.2f bytes/triangle\n", (unsigned long long)scene.file_size(),
                 j["bytes_per_triangle"].get<double>());
     for (const SectionInfo& s : scene.sections())
-      std::printf("    %-20s %12llu bytes at %llu%s\n", section_type_name(s.entry.type), (unsigned long long)s.entry.size,
-                  (unsigned long long)s.entry.offset, (s.entry.flags & kSectionRequired) ? "" : " (optional)");
+      std::printf("    %-20s %12llu bytes %-10s %s\n", section_type_name(s.entry.type), (unsigned long long)s.entry.size,
+                  (s.entry.flags & kSectionRequired) ? "required" : "optional", section_purpose(s.entry.type));
     if (!meta.empty()) std::printf("  metadata  %s\n", meta.c_str());
     return 0;
   };

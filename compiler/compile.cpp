@@ -116,7 +116,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
 
   timer.begin("quantize");
   QuantizeReport report;
-  EncodedScene scene = quantize(mesh, pairing, bvh, options.mode, options.threads, &report);
+  EncodedScene scene = quantize(mesh, pairing, bvh, options.mode, options.threads, options.keep_ids, &report);
   nlohmann::json meta;
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);

@@ -19,6 +19,7 @@ struct CompileOptions {
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
   unsigned subdivide = 0;  // compile_file: midpoint subdivision levels applied after import
+  bool keep_ids = false;   // write the hit id -> source triangle map (SourceTriangleIds)
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 

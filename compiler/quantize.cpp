@@ -102,7 +102,7 @@ uint16_t quantize_box_hi(float origin, float step, float x) {
 }
 
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const Bvh& bvh,
-                      Mode mode, unsigned threads, QuantizeReport* report) {
+                      Mode mode, unsigned threads, bool keep_ids, QuantizeReport* report) {
   const std::vector<SourcePrimitive>& prims = pairing.primitives;
   EncodedScene out;
   out.mode = mode;
@@ -200,6 +200,20 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
       const BuildNode& node = bvh.nodes[leaf_nodes[l]];
       for (uint32_t i = 0; i < node.count; ++i)
         out.material_ids[out.leaf_begin[l] + i] = prims[bvh.order[node.first + i]].material;
+    }
+  }
+
+  if (keep_ids) {
+    // Hit id k of primitive p is 2p + k in the quantized modes, p in float mode.
+    const uint32_t per_primitive = paper ? 2 : 1;
+    out.source_triangle_ids.resize(prims.size() * per_primitive);
+    for (uint64_t l = 0; l < leaf_count; ++l) {
+      const BuildNode& node = bvh.nodes[leaf_nodes[l]];
+      for (uint32_t i = 0; i < node.count; ++i) {
+        const SourcePrimitive& p = prims[bvh.order[node.first + i]];
+        for (uint32_t k = 0; k < per_primitive; ++k)
+          out.source_triangle_ids[(out.leaf_begin[l] + i) * per_primitive + k] = p.source_triangle[k];
+      }
     }
   }
 

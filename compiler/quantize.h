@@ -19,8 +19,9 @@ struct QuantizeReport {
   double sah_cost = 0;          // SAH of the written tree, decoded boxes, relative to the root
 };
 
+// keep_ids: also fill EncodedScene::source_triangle_ids.
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& primitives, const Bvh& bvh,
-                      Mode mode, unsigned threads, QuantizeReport* report);
+                      Mode mode, unsigned threads, bool keep_ids, QuantizeReport* report);
 
 // The smallest q in [0, kQuantizedBoxMax] with decode(q) >= x, and the largest with
 // decode(q) <= x: the outward rounding of a box's hi and lo. Exposed for tests.

@@ -45,6 +45,9 @@ void check_limits(const EncodedScene& s) {
                      std::to_string(kMaxTreeDepth));
   if (!s.material_ids.empty() && s.material_ids.size() != s.primitive_count())
     throw WriteError("material ids do not match the primitives");
+  const uint64_t ids = is_quantized(s.mode) ? 2 * s.primitive_count() : s.primitive_count();
+  if (!s.source_triangle_ids.empty() && s.source_triangle_ids.size() != ids)
+    throw WriteError("source triangle ids do not match the hit ids");
 }
 
 }  // namespace
@@ -71,6 +74,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
     sections.push_back(section(SectionType::TrianglesF32, true, s.triangles));
   }
   if (!s.material_ids.empty()) sections.push_back(section(SectionType::MaterialIds, false, s.material_ids));
+  if (!s.source_triangle_ids.empty())
+    sections.push_back(section(SectionType::SourceTriangleIds, false, s.source_triangle_ids));
   if (!s.metadata.empty())
     sections.push_back(PendingSection{SectionType::Metadata, false, s.metadata.data(), s.metadata.size()});
 

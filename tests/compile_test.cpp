@@ -200,3 +200,47 @@ TEST(Compile, SweepSahBuildsValidDeterministicFiles) {
 
 }  // namespace
 }  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// --keep-ids: every hit id maps to the source triangle whose corners it decodes (within the
+// reported error, in some rotation); without it, the section is absent.
+TEST(Compile, KeepIdsMapsHitIdsToSourceTriangles) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  for (auto mode : {compiler::Mode::Paper, compiler::Mode::Watertight, compiler::Mode::Float}) {
+    compiler::CompileOptions o;
+    o.mode = mode;
+    const std::vector<uint8_t> plain = compiler::compile_mesh(mesh, o, nullptr);
+    EXPECT_EQ(Scene::from_bytes(plain.data(), plain.size(), "plain").source_triangle_ids(), nullptr);
+    o.keep_ids = true;
+    compiler::CompileStats stats;
+    const std::vector<uint8_t> kept = compiler::compile_mesh(mesh, o, &stats);
+    const Scene scene = Scene::from_bytes(kept.data(), kept.size(), "kept");
+    const uint32_t* ids = scene.source_triangle_ids();
+    ASSERT_NE(ids, nullptr);
+    std::vector<int> seen(mesh.triangles.size(), 0);
+    for (uint32_t id = 0; id < scene.id_count(); ++id) {
+      if (ids[id] == kInvalidId) continue;
+      ASSERT_LT(ids[id], mesh.triangles.size());
+      ++seen[ids[id]];
+      const Triangle t = scene.triangle(id);
+      double best = INFINITY;
+      for (int r = 0; r < 3; ++r) {
+        double worst = 0;
+        for (int k = 0; k < 3; ++k) {
+          const auto& p = mesh.positions[mesh.triangles[ids[id]][(k + r) % 3]];
+          double d2 = 0;
+          for (int a = 0; a < 3; ++a) d2 += (p[a] - t.p[k][a]) * (p[a] - t.p[k][a]);
+          worst = std::max(worst, std::sqrt(d2));
+        }
+        best = std::min(best, worst);
+      }
+      ASSERT_LE(best, stats.max_vertex_error * (1 + 1e-9)) << "hit id " << id;
+    }
+    for (int s : seen) ASSERT_EQ(s, 1) << "every source triangle appears once";
+  }
+}
+
+}  // namespace
+}  // namespace qbvh16::test

@@ -18,7 +18,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::LeafDecodeLattice);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::SourceTriangleIds);
 }
 
 struct Checker {
@@ -392,6 +392,10 @@ struct Checker {
       out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
       (void)m;
     }
+    if (find(SectionType::SourceTriangleIds)) {
+      const uint64_t ids = (h.feature_flags & kFeatureQuantized) ? 2 * h.primitive_count : h.primitive_count;
+      out.source_triangle_ids = require<uint32_t>(SectionType::SourceTriangleIds, ids);
+    }
     if (const SectionEntry* m = find(SectionType::Metadata)) {
       out.metadata = data + m->offset;
       out.metadata_size = m->size;
@@ -426,8 +430,26 @@ const char* section_type_name(uint32_t type) {
     case SectionType::Metadata: return "Metadata";
     case SectionType::VertexLattice: return "VertexLattice";
     case SectionType::LeafDecodeLattice: return "LeafDecodeLattice";
+    case SectionType::SourceTriangleIds: return "SourceTriangleIds";
   }
   return "unknown";
+}
+
+const char* section_purpose(uint32_t type) {
+  switch (SectionType(type)) {
+    case SectionType::NodePairsQ16: return "BVH node boxes, 16-bit on the global grid";
+    case SectionType::NodePairsF32: return "BVH node boxes, float";
+    case SectionType::LeafDecodeQ16: return "per-leaf cube to decode the quads (paper mode)";
+    case SectionType::LeafPrimitiveBegin: return "which primitives each leaf holds";
+    case SectionType::QuadsQ16: return "the geometry: quads of 16-bit vertices";
+    case SectionType::TrianglesF32: return "the geometry: float triangles";
+    case SectionType::MaterialIds: return "material per primitive: the scene has several";
+    case SectionType::Metadata: return "provenance: generator, mode, options, source name";
+    case SectionType::VertexLattice: return "the global vertex lattice (watertight mode)";
+    case SectionType::LeafDecodeLattice: return "per-leaf lattice base and step (watertight mode)";
+    case SectionType::SourceTriangleIds: return "hit id to source triangle, asked for with --keep-ids";
+  }
+  return "unknown to this reader: skipped";
 }
 
 FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& options) {

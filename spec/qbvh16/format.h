@@ -70,6 +70,7 @@ enum class SectionType : uint32_t {
   Metadata = 8,             // UTF-8 JSON text, not NUL-terminated   (optional)
   VertexLattice = 9,        // VertexLattice (one)                   (watertight mode)
   LeafDecodeLattice = 10,   // LeafDecodeLattice[leaf_count]         (watertight mode)
+  SourceTriangleIds = 11,   // uint32_t[hit id count]                (optional, --keep-ids)
 };
 
 enum SectionFlag : uint32_t {

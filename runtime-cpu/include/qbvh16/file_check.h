@@ -36,6 +36,9 @@ struct FileCheck {
   const uint8_t* metadata = nullptr;  // optional Metadata section, else null
   uint64_t metadata_size = 0;
   const uint32_t* material_ids = nullptr;  // optional MaterialIds section, else null
+  // Optional SourceTriangleIds: per hit id, the index of the source triangle it came from
+  // (kInvalidId for the absent second triangle of a lone quad), else null.
+  const uint32_t* source_triangle_ids = nullptr;
 
   bool ok() const { return problems.empty(); }
 };
@@ -49,5 +52,7 @@ FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& opt
 uint32_t header_checksum(const FileHeader& header, const SectionEntry* table, uint32_t count);
 
 const char* section_type_name(uint32_t type);
+// Why a section of this type is in a file, in a few words (for `qbvh16 info`).
+const char* section_purpose(uint32_t type);
 
 }  // namespace qbvh16

@@ -54,6 +54,8 @@ class Scene {
   const std::vector<SectionInfo>& sections() const { return check_.sections; }
   std::string metadata() const;  // the Metadata section's JSON, empty if absent
   const uint32_t* material_ids() const { return check_.material_ids; }
+  // Hit id -> source triangle index, when the file was compiled with --keep-ids; else null.
+  const uint32_t* source_triangle_ids() const { return check_.source_triangle_ids; }
   uint64_t file_size() const { return bytes_.size(); }
   const uint8_t* file_bytes() const { return bytes_.data(); }
 

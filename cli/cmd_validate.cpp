@@ -1,27 +1,52 @@
-// cmd_validate.cpp - `qbvh16 validate FILE [--json]`: exit 0 valid, 1 invalid, 2 unusable.
+// cmd_validate.cpp - `qbvh16 validate FILE [--source MESH [--leak-rays N]] [--json]`:
+// exit 0 valid, 1 invalid, 2 unusable (the file, or the source mesh).
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "commands.h"
+#include "import/import.h"
 #include "validate.h"
 
 namespace qbvh16::cli {
+namespace {
+
+void print_cracks(const std::string& file, const validate::CrackReport& c) {
+  std::printf("%s: cracks: %llu of %llu shared vertices have gaps (max gap %.3g, %.3g of the diagonal); "
+              "%llu of %llu rays leak\n",
+              file.c_str(), (unsigned long long)c.gaps, (unsigned long long)c.shared_vertices, c.max_gap,
+              c.max_gap_relative, (unsigned long long)c.leaks, (unsigned long long)c.rays_tested);
+}
+
+}  // namespace
 
 Command add_validate(CLI::App& app, const GlobalOptions& global) {
   struct Args {
     std::string file, source;
+    uint64_t leak_rays = validate::CrackOptions{}.leak_rays;
     bool json = false;
   };
   auto args = std::make_shared<Args>();
   app.add_option("file", args->file, ".qbvh16 file to check")->required();
-  app.add_option("--source", args->source, "Source mesh, for crack measurement (not available yet in 1.0)");
-  app.add_flag("--json", args->json, "One JSON object on stdout: valid, failures, what was checked");
+  app.add_option("--source", args->source,
+                 "The mesh the file was compiled from: also measure cracks (gaps at shared vertices, leaking rays)");
+  app.add_option("--leak-rays", args->leak_rays, "With --source: rays aimed at shared edges and vertices")
+      ->capture_default_str();
+  app.add_flag("--json", args->json, "One JSON object on stdout: valid, failures, what was checked, cracks");
   return [args, &global] {
+    std::optional<compiler::SourceMesh> source;
     if (!args->source.empty()) {
-      std::fprintf(stderr, "qbvh16 validate: --source (crack measurement) is not implemented in this version\n");
-      return 2;
+      try {
+        source = compiler::import_mesh(args->source);
+      } catch (const compiler::ImportError& e) {
+        std::fprintf(stderr, "qbvh16 validate: %s\n", e.what());  // what() names the file
+        return 2;
+      }
     }
-    const validate::Report r = validate::validate_file(args->file);
+    validate::CrackOptions options;
+    options.leak_rays = args->leak_rays;
+    const validate::Report r =
+        source ? validate::validate_file(args->file, *source, options) : validate::validate_file(args->file);
     if (args->json) {
       std::cout << r.to_json().dump(2) << std::endl;
     } else {
@@ -33,6 +58,7 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
                       (unsigned long long)r.primitives_reached);
         else
           std::printf("%s: %s (%zu failures)\n", args->file.c_str(), r.usable ? "INVALID" : "UNUSABLE", r.failures.size());
+        if (r.cracks) print_cracks(args->file, *r.cracks);
       }
     }
     return r.exit_code();

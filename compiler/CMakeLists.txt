@@ -5,6 +5,7 @@ add_subdirectory(import)
 
 add_library(qbvh16_compiler STATIC
   quads.cpp
+  manifold_filter.cpp
   sah_builder.cpp
   quantize.cpp
   writer.cpp

@@ -1,6 +1,8 @@
 // quads.cpp - greedy smallest-perimeter pairing over OpenMesh's half-edge connectivity.
 #include "quads.h"
 
+#include "manifold_filter.h"
+
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <algorithm>
 #include <cmath>
@@ -49,8 +51,9 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
   std::vector<TriMesh::VertexHandle> vh(mesh.positions.size());
   for (size_t i = 0; i < mesh.positions.size(); ++i) vh[i] = tm.add_vertex(TriMesh::Point(0, 0, 0));
 
-  // OpenMesh refuses faces that would make an edge non-manifold or repeat a vertex; those
-  // triangles cannot take part in pairing and stay alone.
+  // Only a manifold subset goes into OpenMesh (manifold_filter.h says why); OpenMesh may still
+  // refuse a face, which then stays alone too.
+  const std::vector<uint8_t> insertable = manifold_triangles(mesh);
   std::vector<uint32_t> triangle_of_face;
   triangle_of_face.reserve(n);
   std::vector<uint8_t> in_mesh(n, 0);
@@ -58,6 +61,7 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
     // OpenMesh prints a warning per refused face; they are counted instead.
     omerr().disable();
     for (uint32_t t = 0; t < n; ++t) {
+      if (!insertable[t]) continue;
       const auto& v = mesh.triangles[t];
       const TriMesh::FaceHandle f = tm.add_face(vh[v[0]], vh[v[1]], vh[v[2]]);
       if (f.is_valid()) {

@@ -85,6 +85,11 @@ uint16_t quantize_box_lo(float origin, float step, float x) {
   uint32_t k = uint32_t(q);
   while (k > 0 && decode_box_coordinate(origin, step, uint16_t(k)) > x) --k;
   while (k < kQuantizedBoxMax && decode_box_coordinate(origin, step, uint16_t(k + 1)) <= x) ++k;
+  // Where the step is below the float spacing of the coordinates, several q decode to the same
+  // value; take the smallest of them, as quantize_box_hi does, so that lo <= hi also holds for
+  // the integers of a box that is flat on this axis.
+  while (k > 0 && decode_box_coordinate(origin, step, uint16_t(k - 1)) == decode_box_coordinate(origin, step, uint16_t(k)))
+    --k;
   if (decode_box_coordinate(origin, step, uint16_t(k)) > x)
     throw std::logic_error("box grid does not cover a box (lo)");
   return uint16_t(k);

@@ -39,3 +39,4 @@ add_dependencies(cli_test qbvh16)
 # --- importers ---------------------------------------------------------------------------------
 qbvh16_add_test(import_test import_test.cpp
   LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)
+qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})

@@ -244,3 +244,27 @@ TEST(Compile, KeepIdsMapsHitIdsToSourceTriangles) {
 
 }  // namespace
 }  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// Regression: armadillo moved 1e7 from the origin and read as float (as OpenMesh's readers do)
+// collapses neighbouring vertices; welding then makes non-manifold vertices, on which OpenMesh's
+// add_face used to abort the process. Now those triangles stay lone and the file is valid.
+TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
+  compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
+  for (auto& p : mesh.positions)
+    for (double& c : p) c = double(float(c + 1e7));
+  compiler::weld_positions(mesh);
+  const compiler::QuadPairing pairing = compiler::pair_triangles(mesh);
+  EXPECT_GT(pairing.unpairable_triangles, 0u) << "the case must exercise the filter";
+  for (auto mode : {compiler::Mode::Paper, compiler::Mode::Watertight}) {
+    const std::vector<uint8_t> bytes = compile_bytes(mesh, mode);
+    const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(),
+                                                        bytes.size(), "armadillo+1e7");
+    EXPECT_TRUE(r.valid()) << (r.failures.empty() ? "" : r.failures.front());
+  }
+}
+
+}  // namespace
+}  // namespace qbvh16::test

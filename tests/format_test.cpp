@@ -102,7 +102,8 @@ TEST(Reader, NamesTheProblem) {
   h.version_major = 2;
   write_at(b, 0, h);
   refresh_checksums(b);
-  EXPECT_NE(load_error(b).find("version 2.0 is not supported"), std::string::npos) << load_error(b);
+  EXPECT_NE(load_error(b).find("version 2." + std::to_string(kVersionMinor) + " is not supported"), std::string::npos)
+      << load_error(b);
 
   b = fandisk(compiler::Mode::Paper);
   const SectionEntry quads = section_entry(b, SectionType::QuadsQ16);

@@ -1,12 +1,14 @@
 // validate.cpp - integrity and exact conservativeness checks.
 #include "validate.h"
 
+#include <cstdio>
 #include <cstring>
 
 #include "qbvh16/decode.h"
 #include "qbvh16/file_buffer.h"
 #include "qbvh16/file_check.h"
 #include "qbvh16/scene.h"
+#include "qbvh16/traverse.h"
 #include "qbvh16/format.h"
 
 namespace qbvh16::validate {
@@ -99,7 +101,7 @@ class Checker {
       if (v_.quantized) {
         for (int k = 0; k < 4; ++k) {
           float q[3];
-          decode_vertex(v_.leaf_decode[leaf], v_.quads[p].v[k], q);
+          decode_quad_vertex(v_, leaf, v_.quads[p].v[k], q);
           outside += !contains(box, q);
           ++r_.vertices_checked;
         }
@@ -126,6 +128,20 @@ bool is_unusable(const std::string& problem) {
          problem.rfind("format version", 0) == 0;
 }
 
+// THE place where cracks become failures: only a file that claims to be watertight promises
+// that shared vertices decode to one point. Paper mode is known to crack, float mode cannot.
+void apply_watertight_claim(Report& r) {
+  if (!r.watertight_claimed || !r.cracks) return;
+  const CrackReport& c = *r.cracks;
+  char gap[32];
+  std::snprintf(gap, sizeof gap, "%.9g", c.max_gap);
+  if (c.gaps > 0)
+    r.failures.push_back(str(c.gaps) + " shared vertices decode to different points (max gap " + gap + ")");
+  if (c.leaks > 0)
+    r.failures.push_back(str(c.leaks) + " of " + str(c.rays_tested) +
+                         " rays aimed at shared edges and vertices leak through");
+}
+
 }  // namespace
 
 nlohmann::json Report::to_json() const {
@@ -138,7 +154,16 @@ nlohmann::json Report::to_json() const {
                   {"primitives", primitives},     {"triangles", triangles},
                   {"boxes", boxes_checked},       {"vertices", vertices_checked},
                   {"primitives_reached", primitives_reached}};
-  j["cracks"] = nullptr;  // measured against the source mesh with --source (not yet available)
+  j["watertight_claimed"] = watertight_claimed;
+  j["cracks"] = nullptr;  // measured against the source mesh (qbvh16 validate --source)
+  if (cracks) {
+    j["cracks"] = cracks->to_json();
+    // The headline figures, at the top level too.
+    j["gaps"] = cracks->gaps;
+    j["max_gap"] = cracks->max_gap;
+    j["leaks"] = cracks->leaks;
+    j["rays_tested"] = cracks->rays_tested;
+  }
   return j;
 }
 
@@ -153,6 +178,7 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
   r.leaves = check.header.leaf_count;
   r.primitives = check.header.primitive_count;
   r.triangles = check.header.triangle_count;
+  r.watertight_claimed = (check.header.feature_flags & kFeatureWatertight) != 0;
   Checker(check, r).run();
   return r;
 }
@@ -168,6 +194,29 @@ Report validate_file(const std::string& path) {
     return r;
   }
   return validate_bytes(buffer.data(), buffer.size(), path);
+}
+
+Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& name,
+                      const compiler::SourceMesh& source, const CrackOptions& options) {
+  Report r = validate_bytes(data, size, name);
+  // Decoding a damaged file says nothing about cracks; its failures are the report.
+  if (!r.valid()) return r;
+  r.cracks = measure_cracks(Scene::from_bytes(data, size, name), source, options);
+  apply_watertight_claim(r);
+  return r;
+}
+
+Report validate_file(const std::string& path, const compiler::SourceMesh& source, const CrackOptions& options) {
+  FileBuffer buffer;
+  try {
+    buffer = FileBuffer::read(path);
+  } catch (const LoadError& e) {
+    Report r;
+    r.file = path;
+    r.failures.push_back(e.what());
+    return r;
+  }
+  return validate_bytes(buffer.data(), buffer.size(), path, source, options);
 }
 
 }  // namespace qbvh16::validate

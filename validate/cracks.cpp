@@ -1,0 +1,673 @@
+// cracks.cpp - gaps at shared vertices and leaking rays, measured against the source mesh.
+#include "cracks.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <unordered_map>
+
+#include "qbvh16/decode.h"
+
+namespace qbvh16::validate {
+namespace {
+
+using Vec = std::array<double, 3>;
+constexpr uint32_t kNone = 0xFFFFFFFFu;
+constexpr double kPi = 3.14159265358979323846;
+
+Vec sub(const Vec& a, const Vec& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+Vec add(const Vec& a, const Vec& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+Vec scale(const Vec& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+double dot(const Vec& a, const Vec& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double length(const Vec& a) { return std::sqrt(dot(a, a)); }
+Vec cross(const Vec& a, const Vec& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+Vec to_vec(const float p[3]) { return {p[0], p[1], p[2]}; }
+Vec unit_normal(const Vec& p0, const Vec& p1, const Vec& p2) {
+  const Vec n = cross(sub(p1, p0), sub(p2, p0));
+  const double len = length(n);
+  return len > 0 ? scale(n, 1 / len) : Vec{0, 0, 0};  // 0: degenerate
+}
+bool same_bits(const float a[3], const float b[3]) { return std::memcmp(a, b, 3 * sizeof(float)) == 0; }
+
+// SplitMix64, mapped to doubles by hand: <random>'s distributions differ between standard
+// libraries, and the rays must be the same everywhere.
+struct SplitMix64 {
+  uint64_t state;
+  uint64_t next() {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return double(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  uint64_t below(uint64_t n) { return uint64_t(uniform() * double(n)); }
+  Vec unit_vector() {  // uniform on the sphere (Archimedes: z is uniform)
+    const double z = 2 * uniform() - 1, phi = 2 * kPi * uniform();
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    return {r * std::cos(phi), r * std::sin(phi), z};
+  }
+};
+
+// --- The source mesh's topology --------------------------------------------------------------
+
+struct Edge {
+  uint32_t a, b;        // a < b
+  uint32_t tri[2];      // its two source triangles
+};
+
+struct Topology {
+  std::vector<uint32_t> uses;                   // source triangles using each vertex
+  std::vector<uint32_t> fan_begin, fan;         // vertex -> its triangles (CSR)
+  std::vector<Edge> interior_edges;             // edges of exactly two triangles
+  std::vector<uint32_t> interior_vertices;      // shared vertices all of whose edges are interior
+};
+
+// The distinct corners of a triangle (a repeated index counts its vertex once).
+int distinct_corners(const std::array<uint32_t, 3>& tri, uint32_t out[3]) {
+  int n = 0;
+  for (int k = 0; k < 3; ++k)
+    if (std::find(out, out + n, tri[k]) == out + n) out[n++] = tri[k];
+  return n;
+}
+
+Topology source_topology(const compiler::SourceMesh& m) {
+  Topology t;
+  const size_t nv = m.positions.size();
+  t.uses.assign(nv, 0);
+  uint32_t corners[3];
+  for (const auto& tri : m.triangles)
+    for (int k = 0, n = distinct_corners(tri, corners); k < n; ++k) ++t.uses[corners[k]];
+  t.fan_begin.assign(nv + 1, 0);
+  for (size_t v = 0; v < nv; ++v) t.fan_begin[v + 1] = t.fan_begin[v] + t.uses[v];
+  t.fan.resize(t.fan_begin[nv]);
+  std::vector<uint32_t> fill(t.fan_begin.begin(), t.fan_begin.end() - 1);
+  for (uint32_t i = 0; i < m.triangles.size(); ++i) {
+    const auto& tri = m.triangles[i];
+    for (int k = 0, n = distinct_corners(tri, corners); k < n; ++k) t.fan[fill[corners[k]]++] = i;
+  }
+
+  // Edges as (a << 32 | b, triangle), sorted: each run is one edge and its triangles.
+  std::vector<std::pair<uint64_t, uint32_t>> edges;
+  edges.reserve(3 * m.triangles.size());
+  std::vector<uint8_t> on_open_edge(nv, 0);  // boundary, non-manifold or degenerate
+  for (uint32_t i = 0; i < m.triangles.size(); ++i) {
+    const auto& tri = m.triangles[i];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = std::min(tri[k], tri[(k + 1) % 3]), b = std::max(tri[k], tri[(k + 1) % 3]);
+      if (a == b)
+        on_open_edge[a] = 1;
+      else
+        edges.emplace_back(uint64_t(a) << 32 | b, i);
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i;
+    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+    const uint32_t a = uint32_t(edges[i].first >> 32), b = uint32_t(edges[i].first);
+    if (j - i == 2 && edges[i].second != edges[i + 1].second)
+      t.interior_edges.push_back({a, b, {edges[i].second, edges[i + 1].second}});
+    else
+      on_open_edge[a] = on_open_edge[b] = 1;
+    i = j;
+  }
+  for (uint32_t v = 0; v < nv; ++v)
+    if (t.uses[v] >= 2 && !on_open_edge[v]) t.interior_vertices.push_back(v);
+  return t;
+}
+
+// --- Nearest source vertex -------------------------------------------------------------------
+//
+// A uniform grid hashed by cell, rather than CGAL's kd-tree: the queries are points a decode
+// error away from a vertex, so one cell and its neighbours almost always settle them, and the
+// grid keeps CGAL out of this file (its headers cost more compile time than this whole file).
+// Cell size 2 * diagonal / sqrt(vertices): a surface's vertices spread over about diagonal^2 of
+// area, so their spacing is about diagonal / sqrt(vertices) and a cell holds a few of them.
+// Ties go to the lower vertex index, so the answer is deterministic.
+
+class NearestVertex {
+ public:
+  NearestVertex(const std::vector<Vec>& points, const Vec& lo, const Vec& hi) : points_(points), lo_(lo) {
+    const double diag = length(sub(hi, lo));
+    cell_ = diag > 0 ? 2 * diag / std::sqrt(double(std::max<size_t>(points.size(), 1))) : 1.0;
+    for (int a = 0; a < 3; ++a) {
+      // At most 2^20 cells an axis, so a cell key packs into 64 bits.
+      cell_ = std::max(cell_, (hi[a] - lo[a]) / double(1 << 20));
+    }
+    for (int a = 0; a < 3; ++a) cells_[a] = int64_t(std::floor((hi[a] - lo[a]) / cell_)) + 1;
+    std::vector<std::pair<uint64_t, uint32_t>> keyed(points.size());
+    for (uint32_t i = 0; i < points.size(); ++i) {
+      const auto c = cell_of(points[i]);
+      keyed[i] = {key(c[0], c[1], c[2]), i};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    order_.resize(keyed.size());
+    for (size_t i = 0; i < keyed.size(); ++i) {
+      order_[i] = keyed[i].second;
+      if (i == 0 || keyed[i].first != keyed[i - 1].first) ranges_[keyed[i].first] = {uint32_t(i), uint32_t(i)};
+      ranges_[keyed[i].first].second = uint32_t(i + 1);
+    }
+  }
+
+  // The index of the source vertex nearest to p (a decoded float point), and its distance.
+  uint32_t find(const Vec& p, double* distance) const {
+    const auto c = cell_of(p);
+    int64_t last_ring = 0;  // beyond it every cell lies outside the grid
+    for (int a = 0; a < 3; ++a) last_ring = std::max({last_ring, std::abs(c[a]), std::abs(c[a] - (cells_[a] - 1))});
+    // A vertex that rounds to p exactly lies within half a float step of p on every axis.
+    const double step = std::ldexp(1.0, std::ilogb(std::max({std::abs(p[0]), std::abs(p[1]), std::abs(p[2]), 1e-30})) - 23);
+    Best best;
+    best.exact_reach2 = 3 * step * step;
+    for (int64_t r = 0; r <= last_ring; ++r) {
+      scan_ring(p, c, r, best);
+      // Every cell of a later ring is at least r cells away from p's cell, so at least r * cell.
+      if (best.v != kNone && std::sqrt(best.reach2()) <= double(r) * cell_) break;
+    }
+    *distance = std::sqrt(best.d2);
+    return best.v;
+  }
+
+ private:
+  // The candidate so far. A vertex whose float rounding IS the point beats any other: that is
+  // how a float-mode file stores it, so the copy is that vertex's (or one indistinguishable from
+  // it in float) even where the mesh is finer than float steps and a neighbour is nearer.
+  // Otherwise the nearer wins, then the lower index.
+  struct Best {
+    uint32_t v = kNone;
+    bool exact = false;
+    double d2 = std::numeric_limits<double>::infinity();
+    double exact_reach2 = 0;
+    bool beaten_by(bool exact_c, double d2_c, uint32_t v_c) const {
+      if (exact_c != exact) return exact_c;
+      return d2_c < d2 || (d2_c == d2 && v_c < v);
+    }
+    // How far a candidate that could still win may be (squared).
+    double reach2() const { return exact ? d2 : std::max(d2, exact_reach2); }
+  };
+
+  std::array<int64_t, 3> cell_of(const Vec& p) const {
+    std::array<int64_t, 3> c;
+    for (int a = 0; a < 3; ++a) {
+      const double x = std::floor((p[a] - lo_[a]) / cell_);
+      c[a] = int64_t(std::clamp(x, -double(1 << 22), double(1 << 22)));
+    }
+    return c;
+  }
+
+  static uint64_t key(int64_t x, int64_t y, int64_t z) {
+    return uint64_t(x) << 42 | uint64_t(y) << 21 | uint64_t(z);
+  }
+
+  void scan_ring(const Vec& p, const std::array<int64_t, 3>& c, int64_t r, Best& best) const {
+    for (int64_t dx = -r; dx <= r; ++dx)
+      for (int64_t dy = -r; dy <= r; ++dy)
+        for (int64_t dz = -r; dz <= r; ++dz) {
+          if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;  // inner rings: done
+          const int64_t x = c[0] + dx, y = c[1] + dy, z = c[2] + dz;
+          if (x < 0 || y < 0 || z < 0 || x >= cells_[0] || y >= cells_[1] || z >= cells_[2]) continue;
+          if (box_distance2(p, x, y, z) > best.reach2()) continue;
+          const auto it = ranges_.find(key(x, y, z));
+          if (it == ranges_.end()) continue;
+          for (uint32_t i = it->second.first; i < it->second.second; ++i) {
+            const uint32_t v = order_[i];
+            const Vec& q = points_[v];
+            const Vec d = sub(q, p);
+            const double d2 = dot(d, d);
+            const bool exact = float(q[0]) == float(p[0]) && float(q[1]) == float(p[1]) && float(q[2]) == float(p[2]);
+            if (best.beaten_by(exact, d2, v)) best.v = v, best.exact = exact, best.d2 = d2;
+          }
+        }
+  }
+
+  double box_distance2(const Vec& p, int64_t x, int64_t y, int64_t z) const {
+    const int64_t c[3] = {x, y, z};
+    double d2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const double lo = lo_[a] + double(c[a]) * cell_, hi = lo + cell_;
+      const double d = p[a] < lo ? lo - p[a] : (p[a] > hi ? p[a] - hi : 0.0);
+      d2 += d * d;
+    }
+    return d2;
+  }
+
+  const std::vector<Vec>& points_;
+  Vec lo_;
+  double cell_ = 1;
+  int64_t cells_[3] = {1, 1, 1};
+  std::vector<uint32_t> order_;  // vertex indices sorted by cell
+  std::unordered_map<uint64_t, std::pair<uint32_t, uint32_t>> ranges_;  // cell -> [begin, end) of order_
+};
+
+// --- Matching decoded copies to source vertices ----------------------------------------------
+//
+// The file does not say which source vertex a copy came from, so a copy goes to its NEAREST
+// source vertex (one that rounds to the copy exactly first, see NearestVertex::Best). The
+// caveat: where two source vertices are closer together than the decode error, copies of one
+// may be taken for the other, and a gap may be reported where there is none, or hidden.
+// max_match_distance in the report shows how far the matches reached, and the report says
+// "matching": "nearest source vertex".
+
+struct Copy {
+  uint32_t vertex;
+  float p[3];
+};
+
+bool skipped(const Scene& scene, uint32_t id) {
+  // The second triangle of a lone quad repeats v2: it is not a triangle of the source.
+  return scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2]);
+}
+
+struct Matching {
+  std::vector<Copy> copies;                         // sorted by vertex, then bits; unique
+  std::vector<std::array<uint32_t, 3>> corners;     // per triangle id: source vertices, kNone if skipped
+  double max_distance = 0;
+  uint64_t copy_count = 0;
+};
+
+Matching match_copies(const Scene& scene, const NearestVertex& grid) {
+  Matching m;
+  const uint32_t ids = uint32_t(scene.id_count());
+  m.corners.assign(ids, {kNone, kNone, kNone});
+  m.copies.reserve(size_t(ids) * 3);
+  // The two triangles of a quad share v0 and v2, bit for bit: remember the last triangle's
+  // matches instead of searching again.
+  Triangle last{};
+  std::array<uint32_t, 3> last_match{kNone, kNone, kNone};
+  for (uint32_t id = 0; id < ids; ++id) {
+    if (skipped(scene, id)) continue;
+    const Triangle t = scene.triangle(id);
+    for (int k = 0; k < 3; ++k) {
+      uint32_t v = kNone;
+      for (int j = 0; j < 3 && v == kNone; ++j)
+        if (last_match[j] != kNone && same_bits(t.p[k], last.p[j])) v = last_match[j];
+      if (v == kNone) {
+        double d = 0;
+        v = grid.find(to_vec(t.p[k]), &d);
+        m.max_distance = std::max(m.max_distance, d);
+      }
+      m.corners[id][k] = v;
+      Copy c{v, {}};
+      std::memcpy(c.p, t.p[k], sizeof c.p);
+      m.copies.push_back(c);
+    }
+    last = t;
+    last_match = m.corners[id];
+  }
+  m.copy_count = m.copies.size();
+  auto bits = [](const Copy& c) {
+    std::array<uint32_t, 3> b;
+    std::memcpy(b.data(), c.p, sizeof c.p);
+    return b;
+  };
+  std::sort(m.copies.begin(), m.copies.end(), [&](const Copy& a, const Copy& b) {
+    return a.vertex != b.vertex ? a.vertex < b.vertex : bits(a) < bits(b);
+  });
+  m.copies.erase(std::unique(m.copies.begin(), m.copies.end(),
+                             [](const Copy& a, const Copy& b) { return a.vertex == b.vertex && same_bits(a.p, b.p); }),
+                 m.copies.end());
+  return m;
+}
+
+// Groups the distinct copies by source vertex: gaps and the largest one. Also returns, per
+// source vertex, the index of its first distinct copy (kNone if it has none).
+std::vector<uint32_t> measure_gaps(const Matching& m, const Topology& topo, CrackReport& r) {
+  std::vector<uint32_t> first_copy(topo.uses.size(), kNone);
+  for (uint32_t v = 0; v < topo.uses.size(); ++v) r.shared_vertices += topo.uses[v] >= 2;
+  for (size_t i = 0; i < m.copies.size();) {
+    size_t j = i;
+    while (j < m.copies.size() && m.copies[j].vertex == m.copies[i].vertex) ++j;
+    const uint32_t v = m.copies[i].vertex;
+    first_copy[v] = uint32_t(i);
+    if (j - i > 1 && topo.uses[v] >= 2) {
+      ++r.gaps;
+      for (size_t a = i; a < j; ++a)
+        for (size_t b = a + 1; b < j; ++b)
+          r.max_gap = std::max(r.max_gap, length(sub(to_vec(m.copies[a].p), to_vec(m.copies[b].p))));
+    }
+    i = j;
+  }
+  return first_copy;
+}
+
+// --- Leaking rays ------------------------------------------------------------------------------
+//
+// The rule: a ray aimed at a point ON the decoded surface must hit the surface at or before
+// that point, closed mesh or not, wherever it starts. With dir = target - org the target is at
+// t = 1, so a ray leaks when it misses, or when its closest hit is at t > 1 + slack.
+//
+// The slack is 1e-4 plus what float rounding alone can move the hit. The ray's t = 1 point
+// (org + dir, exactly) misses the exact target by the rounding of the target (an edge point)
+// and of dir: that miss is computed per ray. The intersection test works on coordinates
+// relative to the origin, so its own rounding is a few float steps of |dir| plus the triangle's
+// size. Along a ray that meets the surface's planes at a cosine c, a distance d is worth
+// d / (|dir| c) in t. Without this, a scene far from the origin "leaks" in float mode.
+//
+// Only rays that cross the surface at the target are shot: every incident triangle seen from
+// the same side, none within kMinCosine of grazing, and the miss small enough that the ray
+// crosses those triangles and no others. A ray that merely touches the surface there (a
+// silhouette seen along it) can pass beside it by rounding alone, and near grazing rounding is
+// worth arbitrarily much t; neither says anything about the file.
+//
+// Targets are interior edges (two triangles) and interior vertices (every edge interior):
+// a ray aimed at a point of the mesh's boundary may pass beside it by rounding, crack or not.
+
+constexpr int kFarRaysPerTarget = 6, kNearRaysPerTarget = 2;  // near: one on each side
+constexpr double kMinCosine = 0.05;
+constexpr double kSlack = 1e-4;
+constexpr double kNearOffset = 1e-3;  // of the diagonal
+constexpr size_t kMaxExamples = 10;
+
+struct Target {
+  Vec exact;          // on a decoded triangle, in double
+  float p[3];         // the float point rays are aimed at
+  Vec normal;         // mean of the incident triangles' normals
+  std::vector<Vec> planes;  // their unit normals, for the crossing test and the slack
+  double reach = 0;         // a ray crossing the planes nearer the target crosses these triangles
+  uint64_t stream = 0;      // which random stream its rays draw from
+};
+
+class LeakTester {
+ public:
+  LeakTester(const Scene& scene, const Vec& lo, const Vec& hi, CrackReport& r) : scene_(scene), r_(r) {
+    centre_ = scale(add(lo, hi), 0.5);
+    diag_ = length(sub(hi, lo));
+    radius_ = 0.55 * diag_ + 1e-6 * std::max(1.0, length(centre_));  // outside the bounding sphere
+  }
+
+  // Shoots up to `budget` rays at t. Each target draws from its own stream, so its rays do not
+  // depend on which rays other targets could shoot: a float and a paper file of one mesh get
+  // the same targets and the same directions.
+  void shoot_at(const Target& t, uint64_t seed, uint64_t budget) {
+    SplitMix64 rng{seed ^ (0xD1B54A32D192ED03ull * (t.stream + 1))};
+    uint64_t shot = 0;
+    for (int i = 0; i < kFarRaysPerTarget && shot < budget; ++i)
+      for (int attempt = 0; attempt < 8; ++attempt)  // redraw a direction that would not cross squarely
+        if (shoot(t, add(centre_, scale(rng.unit_vector(), radius_)))) {
+          ++shot;
+          break;
+        }
+    const double offset = kNearOffset * diag_;
+    for (int side = 0; side < kNearRaysPerTarget && shot < budget; ++side)
+      if (length(t.normal) > 0 && shoot(t, add(t.exact, scale(t.normal, side == 0 ? offset : -offset)))) ++shot;
+  }
+
+ private:
+  // How squarely the ray crosses the surface at the target: the smallest |cosine| between it
+  // and the incident triangles' planes, or 0 when it meets them from different sides (then the
+  // target is on a silhouette seen along the ray, which the ray only touches: rounding may let
+  // it pass beside the surface however closed the surface is).
+  static double crossing_cosine(const Target& t, const Vec& dir, double dir_len) {
+    double cosine = 1;
+    int sides = 0;  // bit 0: some plane faces the ray, bit 1: some plane faces away
+    for (const Vec& n : t.planes) {
+      const double c = dot(dir, n) / dir_len;
+      sides |= c < 0 ? 1 : 2;
+      cosine = std::min(cosine, std::abs(c));
+    }
+    return sides == 3 || t.planes.empty() ? 0 : cosine;
+  }
+
+  // False when the ray would not cross the surface squarely at the target and was not shot.
+  bool shoot(const Target& t, const Vec& origin) {
+    Ray ray{};
+    for (int a = 0; a < 3; ++a) {
+      ray.org[a] = float(origin[a]);
+      ray.dir[a] = t.p[a] - ray.org[a];
+    }
+    ray.tmin = 0;
+    ray.tmax = std::numeric_limits<float>::infinity();
+    const Vec dir = to_vec(ray.dir);
+    const double dir_len = length(dir);
+    if (!(dir_len > 0)) return false;
+    const double cosine = crossing_cosine(t, dir, dir_len);
+    if (cosine < kMinCosine) return false;
+
+    // Where the ray crosses the planes is within miss / cosine of the target; beyond reach it
+    // could cross other triangles, seen from any side.
+    const double rounding = 16 * 0x1p-24 * (dir_len + diag_);  // the intersection test's own
+    const double miss = length(sub(add(to_vec(ray.org), dir), t.exact)) + rounding;
+    if (miss / cosine > 0.5 * t.reach) return false;
+    const double slack = kSlack + miss / (dir_len * cosine);
+    const Hit hit = scene_.intersect(ray);
+    ++r_.rays_tested;
+    if (hit.prim != kInvalidId && double(hit.t) <= 1 + slack) return true;
+    ++r_.leaks;
+    if (r_.leak_examples.size() < kMaxExamples) {
+      LeakExample e{};
+      std::memcpy(e.org, ray.org, sizeof e.org);
+      std::memcpy(e.dir, ray.dir, sizeof e.dir);
+      std::memcpy(e.target, t.p, sizeof e.target);
+      e.t = hit.t;
+      e.prim = hit.prim;
+      r_.leak_examples.push_back(e);
+    }
+    return true;
+  }
+
+  const Scene& scene_;
+  CrackReport& r_;
+  Vec centre_{};
+  double diag_ = 0, radius_ = 0;
+};
+
+// Source triangle -> the file's triangle with the same three source vertices. The rays meet
+// the decoded triangles, whose planes may differ from the source's by far more than rounding
+// (a float file far from the origin, a coarse paper leaf), so the crossing test uses theirs.
+class DecodedTriangles {
+ public:
+  DecodedTriangles(const Scene& scene, const Matching& m) : scene_(scene) {
+    for (uint32_t id = 0; id < m.corners.size(); ++id)
+      if (m.corners[id][0] != kNone) by_corners_.emplace_back(sorted(m.corners[id]), id);
+    std::sort(by_corners_.begin(), by_corners_.end());  // equal corners: the lowest id first
+  }
+
+  // The corners of source triangle `tri` as the file decodes them; false when no triangle of
+  // the file was matched to it (the compiler dropped it, or matching mistook a vertex).
+  bool corners(const compiler::SourceMesh& source, uint32_t tri, std::array<Vec, 3>& out) const {
+    const std::array<uint32_t, 3> key = sorted(source.triangles[tri]);
+    const auto it = std::lower_bound(by_corners_.begin(), by_corners_.end(), std::make_pair(key, 0u));
+    if (it == by_corners_.end() || it->first != key) return false;
+    const Triangle t = scene_.triangle(it->second);
+    out = {to_vec(t.p[0]), to_vec(t.p[1]), to_vec(t.p[2])};
+    return true;
+  }
+
+ private:
+  static std::array<uint32_t, 3> sorted(std::array<uint32_t, 3> c) {
+    std::sort(c.begin(), c.end());
+    return c;
+  }
+
+  const Scene& scene_;
+  std::vector<std::pair<std::array<uint32_t, 3>, uint32_t>> by_corners_;
+};
+
+double distance_to_line(const Vec& p, const Vec& a, const Vec& b) {
+  const Vec ab = sub(b, a);
+  const double len = length(ab);
+  return len > 0 ? length(cross(sub(p, a), ab)) / len : length(sub(p, a));
+}
+
+// The planes of the given source triangles as decoded (degenerate ones left out: they cover
+// nothing), their mean normal, and how far the target is from the edges that do not hold it:
+// a ray that crosses the planes nearer than that crosses these triangles. False when the
+// decoded surface around the target is not known: then no ray is aimed at it.
+bool set_planes(const compiler::SourceMesh& source, const DecodedTriangles& decoded, const uint32_t* tris,
+                size_t count, bool on_edge, Target& t) {
+  Vec sum{0, 0, 0};
+  t.reach = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < count; ++i) {
+    std::array<Vec, 3> c;
+    if (!decoded.corners(source, tris[i], c)) {
+      const auto& v = source.triangles[tris[i]];
+      const Vec n = unit_normal(source.positions[v[0]], source.positions[v[1]], source.positions[v[2]]);
+      if (length(n) == 0) continue;  // degenerate at the source too: dropped, covers nothing
+      return false;
+    }
+    const Vec n = unit_normal(c[0], c[1], c[2]);
+    if (length(n) == 0) continue;
+    t.planes.push_back(n);
+    sum = add(sum, n);
+    double d[3];
+    for (int k = 0; k < 3; ++k) d[k] = distance_to_line(t.exact, c[k], c[(k + 1) % 3]);
+    std::sort(d, d + 3);
+    t.reach = std::min(t.reach, on_edge ? d[1] : d[2]);  // an edge target lies on one, a vertex on two
+  }
+  const double len = length(sum);
+  t.normal = len > 0 ? scale(sum, 1 / len) : Vec{0, 0, 0};
+  return !t.planes.empty();
+}
+
+void set_point(const Vec& exact, Target& t) {
+  t.exact = exact;
+  for (int a = 0; a < 3; ++a) t.p[a] = float(exact[a]);
+}
+
+// Edge targets: a point at s = 0.5 or a random s between the decoded copies of the edge's
+// endpoints, both taken from ONE decoded triangle that holds the edge (the first by id).
+std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo,
+                                 const Matching& m, const DecodedTriangles& decoded, SplitMix64& rng, size_t count) {
+  if (topo.interior_edges.empty()) return {};
+  struct Pick {
+    uint32_t edge;
+    double s;
+    uint32_t id = kNone;
+    int ka = 0, kb = 0;
+  };
+  std::vector<Pick> picks(count);
+  std::unordered_map<uint64_t, std::vector<uint32_t>> wanted;  // edge key -> picks
+  for (size_t i = 0; i < count; ++i) {
+    picks[i].edge = uint32_t(rng.below(topo.interior_edges.size()));
+    picks[i].s = (i % 2 == 0) ? 0.5 : rng.uniform();
+    const Edge& e = topo.interior_edges[picks[i].edge];
+    wanted[uint64_t(e.a) << 32 | e.b].push_back(uint32_t(i));
+  }
+  for (uint32_t id = 0; id < m.corners.size() && !wanted.empty(); ++id) {
+    const auto& c = m.corners[id];
+    if (c[0] == kNone) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int ka = k, kb = (k + 1) % 3;
+      if (c[ka] == c[kb]) continue;
+      const uint64_t key = uint64_t(std::min(c[ka], c[kb])) << 32 | std::max(c[ka], c[kb]);
+      const auto it = wanted.find(key);
+      if (it == wanted.end()) continue;
+      for (uint32_t p : it->second) {
+        picks[p].id = id;
+        picks[p].ka = c[ka] < c[kb] ? ka : kb;  // the copy of the lower-numbered endpoint
+        picks[p].kb = c[ka] < c[kb] ? kb : ka;
+      }
+      wanted.erase(it);
+    }
+  }
+  std::vector<Target> targets;
+  for (const Pick& p : picks) {
+    if (p.id == kNone) continue;  // no decoded triangle holds it (dropped as degenerate)
+    const Triangle tri = scene.triangle(p.id);
+    const Vec a = to_vec(tri.p[p.ka]), b = to_vec(tri.p[p.kb]);
+    Target t;
+    t.stream = 2 * uint64_t(&p - picks.data());
+    set_point(add(a, scale(sub(b, a), p.s)), t);
+    if (set_planes(source, decoded, topo.interior_edges[p.edge].tri, 2, true, t)) targets.push_back(std::move(t));
+  }
+  return targets;
+}
+
+// Vertex targets: one decoded copy (the first by bits) of an interior source vertex.
+std::vector<Target> vertex_targets(const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
+                                   const DecodedTriangles& decoded, const std::vector<uint32_t>& first_copy,
+                                   SplitMix64& rng, size_t count) {
+  std::vector<Target> targets;
+  if (topo.interior_vertices.empty()) return targets;
+  for (size_t i = 0; i < count; ++i) {
+    const uint32_t v = topo.interior_vertices[rng.below(topo.interior_vertices.size())];
+    if (first_copy[v] == kNone) continue;
+    Target t;
+    t.stream = 2 * i + 1;
+    set_point(to_vec(m.copies[first_copy[v]].p), t);
+    if (set_planes(source, decoded, topo.fan.data() + topo.fan_begin[v], topo.fan_begin[v + 1] - topo.fan_begin[v],
+                   false, t))
+      targets.push_back(std::move(t));
+  }
+  return targets;
+}
+
+void measure_leaks(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
+                   const std::vector<uint32_t>& first_copy, const Vec& lo, const Vec& hi, const CrackOptions& options,
+                   CrackReport& r) {
+  if (options.leak_rays == 0) return;
+  SplitMix64 rng{options.seed};
+  // Half the targets edges, half vertices; spare targets for those the file holds no known
+  // copy of, or whose rays would not cross the surface squarely.
+  const uint64_t per_target = kFarRaysPerTarget + kNearRaysPerTarget;
+  const size_t wanted = size_t(options.leak_rays / per_target + 1);
+  const size_t spare = wanted / 2 + 16;
+  const bool both = !topo.interior_edges.empty() && !topo.interior_vertices.empty();
+  const size_t per_kind = both ? (wanted + spare) / 2 + 1 : wanted + spare;
+  const DecodedTriangles decoded(scene, m);
+  const std::vector<Target> edges = edge_targets(scene, source, topo, m, decoded, rng, per_kind);
+  const std::vector<Target> vertices = vertex_targets(source, topo, m, decoded, first_copy, rng, per_kind);
+  LeakTester tester(scene, lo, hi, r);
+  // Alternate edge and vertex targets until the budget is spent.
+  for (size_t i = 0; r.rays_tested < options.leak_rays && (i < edges.size() || i < vertices.size()); ++i) {
+    if (i < edges.size()) tester.shoot_at(edges[i], options.seed, options.leak_rays - r.rays_tested);
+    if (i < vertices.size() && r.rays_tested < options.leak_rays)
+      tester.shoot_at(vertices[i], options.seed, options.leak_rays - r.rays_tested);
+  }
+}
+
+nlohmann::json vec_json(const float p[3]) { return {p[0], p[1], p[2]}; }
+
+}  // namespace
+
+nlohmann::json CrackReport::to_json() const {
+  nlohmann::json examples = nlohmann::json::array();
+  for (const LeakExample& e : leak_examples)
+    examples.push_back({{"org", vec_json(e.org)},
+                        {"dir", vec_json(e.dir)},
+                        {"target", vec_json(e.target)},
+                        {"t", std::isfinite(e.t) ? nlohmann::json(e.t) : nlohmann::json(nullptr)},  // null: a miss
+                        {"prim", e.prim == kInvalidId ? nlohmann::json(nullptr) : nlohmann::json(e.prim)}});
+  return {{"matching", "nearest source vertex"},
+          {"scene_diagonal", scene_diagonal},
+          {"decoded_copies", decoded_copies},
+          {"max_match_distance", max_match_distance},
+          {"shared_vertices", shared_vertices},
+          {"gaps", gaps},
+          {"max_gap", max_gap},
+          {"max_gap_relative", max_gap_relative},
+          {"interior_edges", interior_edges},
+          {"interior_vertices", interior_vertices},
+          {"rays_tested", rays_tested},
+          {"leaks", leaks},
+          {"leak_rule", "a ray that crosses the decoded surface at a point of an interior edge or vertex misses, "
+                        "or first hits beyond that point (t > 1 + 1e-4 + float rounding)"},
+          {"leak_examples", examples}};
+}
+
+CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& source, const CrackOptions& options) {
+  CrackReport r;
+  if (source.positions.empty()) return r;
+  Vec lo = source.positions.front(), hi = lo;
+  for (const Vec& p : source.positions)
+    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p[a]), hi[a] = std::max(hi[a], p[a]);
+  r.scene_diagonal = length(sub(hi, lo));
+
+  const Topology topo = source_topology(source);
+  r.interior_edges = topo.interior_edges.size();
+  r.interior_vertices = topo.interior_vertices.size();
+  const NearestVertex grid(source.positions, lo, hi);
+  const Matching m = match_copies(scene, grid);
+  r.decoded_copies = m.copy_count;
+  r.max_match_distance = m.max_distance;
+
+  const std::vector<uint32_t> first_copy = measure_gaps(m, topo, r);
+  r.max_gap_relative = r.scene_diagonal > 0 ? r.max_gap / r.scene_diagonal : 0;
+  measure_leaks(scene, source, topo, m, first_copy, lo, hi, options, r);
+  return r;
+}
+
+}  // namespace qbvh16::validate

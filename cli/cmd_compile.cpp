@@ -24,6 +24,10 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
                 s.triangles ? double(bytes) / double(s.triangles) : 0.0);
   std::printf("  max vertex error %.3g (%.3g of the scene diagonal)\n", s.max_vertex_error,
               s.max_vertex_error_relative);
+  if (s.wide_leaves)
+    std::printf("  error budget     %llu leaves keep 32-bit offsets, %llu bytes (%.2f B/tri)\n",
+                (unsigned long long)s.wide_leaves, (unsigned long long)s.wide_bytes,
+                s.triangles ? double(s.wide_bytes) / double(s.triangles) : 0.0);
   std::printf("  seconds         ");
   for (const auto& [stage, t] : s.seconds) std::printf(" %s %.3f", stage.c_str(), t);
   std::printf("\n");
@@ -39,6 +43,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     uint32_t sah_bins = 32;
     unsigned subdivide = 0;
     bool keep_ids = false;
+    double max_error = 0, max_error_relative = 0;
     bool json = false;
   };
   auto args = std::make_shared<Args>();
@@ -57,6 +62,13 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--subdivide", args->subdivide,
                  "Generate a larger scene: split every triangle into 4 at its edge midpoints, this many times")
       ->check(CLI::Range(0, 10));
+  app.add_option("--max-error", args->max_error,
+                 "Watertight mode: largest decode error allowed, in world units; leaves that cannot meet it with "
+                 "16-bit offsets keep 32-bit ones")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--max-error-relative", args->max_error_relative,
+                 "The same budget as a fraction of the scene diagonal")
+      ->check(CLI::PositiveNumber);
   app.add_flag("--keep-ids", args->keep_ids,
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
@@ -69,6 +81,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;
+    o.max_error = args->max_error;
+    o.max_error_relative = args->max_error_relative;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     const compiler::CompileStats stats = compiler::compile_file(args->input, args->output, o);

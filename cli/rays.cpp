@@ -197,7 +197,7 @@ std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed)
   const uint64_t ids = scene.id_count();
   for (uint64_t i = 0; i < count; ++i) {
     uint32_t id = uint32_t(rng.next() % ids);
-    if (scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2])) --id;
+    if (scene.is_absent(id)) --id;
     const Triangle t = scene.triangle(id);
     const uint64_t pick = rng.next() % 6;  // three vertices, three edge midpoints
     float target[3];

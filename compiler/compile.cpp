@@ -2,6 +2,7 @@
 #include "compile.h"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include "import/import.h"
 #include "qbvh16/file_check.h"
 #include "progress.h"
+#include "lattice.h"
 #include "quads.h"
 #include "quantize.h"
 #include "sah_builder.h"
@@ -78,6 +80,8 @@ nlohmann::json CompileStats::to_json() const {
   j["max_vertex_error"] = max_vertex_error;
   j["max_vertex_error_relative"] = max_vertex_error_relative;
   j["scene_diagonal"] = scene_diagonal;
+  j["wide_leaves"] = wide_leaves;
+  j["wide_bytes"] = wide_bytes;
   nlohmann::json s = nlohmann::json::object();
   double total = 0;
   for (const auto& [stage, t] : seconds) {
@@ -116,7 +120,32 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
 
   timer.begin("quantize");
   QuantizeReport report;
-  EncodedScene scene = quantize(mesh, pairing, bvh, options.mode, options.threads, options.keep_ids, &report);
+  QuantizeOptions quantize_options;
+  quantize_options.mode = options.mode;
+  quantize_options.threads = options.threads;
+  quantize_options.keep_ids = options.keep_ids;
+  double budget = options.max_error;
+  if (options.max_error_relative > 0) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY}, d2 = 0;
+    for (const auto& p : mesh.positions)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], p[a]);
+        hi[a] = std::max(hi[a], p[a]);
+      }
+    for (int a = 0; a < 3; ++a) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+    const double relative = options.max_error_relative * std::sqrt(d2);
+    budget = budget > 0 ? std::min(budget, relative) : relative;
+  }
+  if (budget > 0) {
+    if (options.mode != Mode::Watertight)
+      throw WriteError("an error budget (--max-error) needs --mode watertight");
+    try {
+      quantize_options.max_lattice_shift = shift_for_error(mesh, budget);
+    } catch (const std::invalid_argument& e) {
+      throw WriteError(e.what());
+    }
+  }
+  EncodedScene scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   nlohmann::json meta;
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);
@@ -152,6 +181,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
     for (int a = 0; a < 3; ++a) d2 += (scene.scene_max[a] - scene.scene_min[a]) * (scene.scene_max[a] - scene.scene_min[a]);
     stats->scene_diagonal = std::sqrt(d2);
     stats->max_vertex_error = report.max_vertex_error;
+    stats->wide_leaves = report.wide_leaves;
+    stats->wide_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_wide_begin.size() * 4;
     stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
   }
   return bytes;

@@ -20,6 +20,8 @@ struct CompileOptions {
   uint32_t sah_bins = 32;  // 0: full sweep SAH
   unsigned subdivide = 0;  // compile_file: midpoint subdivision levels applied after import
   bool keep_ids = false;   // write the hit id -> source triangle map (SourceTriangleIds)
+  double max_error = 0;    // watertight: decode error budget in world units (0 = none)
+  double max_error_relative = 0;  // the same relative to the scene diagonal (0 = none)
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 
@@ -42,6 +44,8 @@ struct CompileStats {
   double max_vertex_error = 0;
   double max_vertex_error_relative = 0;
   double scene_diagonal = 0;
+  uint64_t wide_leaves = 0;  // leaves at 32-bit precision to meet --max-error
+  uint64_t wide_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
   std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order
 
   double quad_share() const { return triangles ? double(2 * quads) / double(triangles) : 0.0; }

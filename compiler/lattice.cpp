@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 namespace qbvh16::compiler {
 namespace {
@@ -52,8 +54,21 @@ VertexLattice make_lattice(const SourceMesh& mesh) {
 
 }  // namespace
 
+uint32_t shift_for_error(const SourceMesh& mesh, double max_error) {
+  const double cell = make_lattice(mesh).step;
+  const double bound = 0.5 * std::sqrt(3.0) * cell;  // the snapping error of shift 0
+  if (!(max_error >= bound)) {
+    char text[160];
+    std::snprintf(text, sizeof text, "error budget %.3g is below the vertex lattice's resolution %.3g", max_error, bound);
+    throw std::invalid_argument(text);
+  }
+  uint32_t shift = 0;
+  while (shift < kMaxLatticeShift && bound * double(int64_t(2) << shift) <= max_error) ++shift;
+  return shift;
+}
+
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& prims, const Bvh& bvh,
-                         const std::vector<uint32_t>& leaf_nodes) {
+                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift) {
   LatticePlan plan;
   plan.lattice = make_lattice(mesh);
   const VertexLattice& l = plan.lattice;
@@ -88,6 +103,12 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
                                                    2.0 * double(kReach) * double(int64_t(1) << shift[leaf]))
       ++shift[leaf];
   }
+  plan.wide.assign(leaf_count, 0);
+  for (size_t leaf = 0; leaf < leaf_count; ++leaf)
+    if (shift[leaf] > max_shift) {
+      shift[leaf] = max_shift;
+      plan.wide[leaf] = 1;
+    }
   std::vector<uint32_t> vertex_shift(vertex_count, 0);
   plan.point.assign(vertex_count, {0, 0, 0});
   plan.leaves.resize(leaf_count);
@@ -117,9 +138,12 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
         d.base[a] = int32_t(round_to_multiple(0.5 * double(lo[a] + hi[a]), unit));
         fits = fits && hi[a] - d.base[a] <= kReach * unit && d.base[a] - lo[a] <= kReach * unit;
       }
-      if (!fits) {
-        if (shift[leaf] == kMaxLatticeShift) throw std::logic_error("a leaf exceeds the lattice's largest step");
-        ++shift[leaf];
+      if (!fits && !plan.wide[leaf]) {  // a wide leaf's 32-bit offsets reach the whole lattice
+        if (shift[leaf] == max_shift) {
+          plan.wide[leaf] = 1;
+        } else {
+          ++shift[leaf];
+        }
         changed = true;
       }
     }

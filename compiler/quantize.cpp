@@ -107,7 +107,10 @@ uint16_t quantize_box_hi(float origin, float step, float x) {
 }
 
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const Bvh& bvh,
-                      Mode mode, unsigned threads, bool keep_ids, QuantizeReport* report) {
+                      const QuantizeOptions& options, QuantizeReport* report) {
+  const Mode mode = options.mode;
+  const unsigned threads = options.threads;
+  const bool keep_ids = options.keep_ids;
   const std::vector<SourcePrimitive>& prims = pairing.primitives;
   EncodedScene out;
   out.mode = mode;
@@ -137,10 +140,25 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   std::vector<double> leaf_error(leaf_count, 0.0);
   LatticePlan lattice;
   if (watertight) {
-    lattice = plan_lattice(mesh, prims, bvh, leaf_nodes);
+    lattice = plan_lattice(mesh, prims, bvh, leaf_nodes, options.max_lattice_shift);
     out.lattice = lattice.lattice;
     out.leaf_lattice = lattice.leaves;
     out.quads.resize(prims.size());
+    // Wide leaves' high halves, compact in leaf order.
+    uint32_t wide_count = 0;
+    for (uint64_t l = 0; l < leaf_count; ++l)
+      if (lattice.wide[l]) wide_count += bvh.nodes[leaf_nodes[l]].count;
+    if (wide_count) {
+      out.leaf_wide_begin.assign(leaf_count, kInvalidId);
+      out.quads_high.resize(wide_count);
+      uint32_t next = 0;
+      for (uint64_t l = 0; l < leaf_count; ++l)
+        if (lattice.wide[l]) {
+          out.leaf_wide_begin[l] = next;
+          next += bvh.nodes[leaf_nodes[l]].count;
+        }
+    }
+    if (report) report->wide_leaves = std::count(lattice.wide.begin(), lattice.wide.end(), uint8_t(1));
   } else if (paper) {
     out.leaf_decode.resize(leaf_count);
     out.quads.resize(prims.size());
@@ -154,14 +172,23 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
     double error = 0;
     if (watertight) {
       const LeafDecodeLattice& d = out.leaf_lattice[l];
+      const bool wide = lattice.wide[l];
       for (uint32_t i = 0; i < node.count; ++i) {
         QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
+        QuadQ16* high = wide ? &out.quads_high[out.leaf_wide_begin[l] + i] : nullptr;
         for (int k = 0; k < 4; ++k) {
           const uint32_t v = prims[order[i]].vertex[k];
           // Exact: the snapped point and the base are both multiples of the leaf's step.
-          for (int a = 0; a < 3; ++a) quad.v[k][a] = int16_t((lattice.point[v][a] - d.base[a]) / (int32_t(1) << d.shift));
+          for (int a = 0; a < 3; ++a) {
+            const int32_t offset = (lattice.point[v][a] - d.base[a]) / (int32_t(1) << d.shift);
+            quad.v[k][a] = int16_t(uint16_t(uint32_t(offset) & 0xFFFFu));
+            if (high) high->v[k][a] = int16_t(uint16_t(uint32_t(offset) >> 16));
+          }
           float decoded[3];
-          decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
+          if (high)
+            decode_wide_lattice_vertex(out.lattice, d, quad.v[k], high->v[k], decoded);
+          else
+            decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
           box.grow(decoded);
           error = std::max(error, distance(mesh.positions[v].data(), decoded));
         }
@@ -246,8 +273,14 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   // Triangles as stored: a quad whose v3 quantized onto v2 keeps only its first triangle (the
   // second had collapsed to zero area), and the file counts it so.
   out.triangle_count = 0;
+  auto lone = [&](uint64_t leaf, uint64_t q) {
+    if (!is_lone_triangle(out.quads[q])) return false;
+    return out.leaf_wide_begin.empty() || out.leaf_wide_begin[leaf] == kInvalidId ||
+           is_lone_triangle(out.quads_high[out.leaf_wide_begin[leaf] + (q - out.leaf_begin[leaf])]);
+  };
   if (paper) {
-    for (const QuadQ16& q : out.quads) out.triangle_count += is_lone_triangle(q) ? 1 : 2;
+    for (uint64_t l = 0; l < leaf_count; ++l)
+      for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q) out.triangle_count += lone(l, q) ? 1 : 2;
   } else {
     out.triangle_count = out.triangles.size();
   }
@@ -335,7 +368,7 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
           const uint32_t l = info & kNodeIndexMask;
           uint32_t triangles = 0;
           for (uint32_t i = out.leaf_begin[l]; i < out.leaf_begin[l + 1]; ++i)
-            triangles += paper ? (is_lone_triangle(out.quads[i]) ? 1 : 2) : 1;
+            triangles += paper ? (lone(l, i) ? 1 : 2) : 1;
           cost += decoded_area(p, slot) * triangles;
         } else {
           cost += decoded_area(p, slot);

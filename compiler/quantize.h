@@ -14,14 +14,21 @@
 
 namespace qbvh16::compiler {
 
+struct QuantizeOptions {
+  Mode mode = Mode::Paper;
+  unsigned threads = 1;
+  bool keep_ids = false;                       // also fill EncodedScene::source_triangle_ids
+  uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go wide
+};
+
 struct QuantizeReport {
   double max_vertex_error = 0;  // largest distance between a source and a decoded vertex
   double sah_cost = 0;          // SAH of the written tree, decoded boxes, relative to the root
+  uint64_t wide_leaves = 0;     // watertight leaves stored with 32-bit offsets (error budget)
 };
 
-// keep_ids: also fill EncodedScene::source_triangle_ids.
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& primitives, const Bvh& bvh,
-                      Mode mode, unsigned threads, bool keep_ids, QuantizeReport* report);
+                      const QuantizeOptions& options, QuantizeReport* report);
 
 // The smallest q in [0, kQuantizedBoxMax] with decode(q) >= x, and the largest with
 // decode(q) <= x: the outward rounding of a box's hi and lo. Exposed for tests.

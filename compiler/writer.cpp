@@ -63,6 +63,10 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
     if (watertight) {
       sections.push_back(section(SectionType::VertexLattice, true, lattice));
       sections.push_back(section(SectionType::LeafDecodeLattice, true, s.leaf_lattice));
+      if (!s.leaf_wide_begin.empty()) {
+        sections.push_back(section(SectionType::LeafWideBegin, true, s.leaf_wide_begin));
+        sections.push_back(section(SectionType::QuadsHigh16, true, s.quads_high));
+      }
     } else {
       sections.push_back(section(SectionType::LeafDecodeQ16, true, s.leaf_decode));
     }

@@ -104,6 +104,7 @@ TEST(Cracks, FarFromTheOrigin) {
     const compiler::SourceMesh far = moved(mesh("armadillo.off"), scale, by);
     const std::string what = "armadillo x" + std::to_string(int(scale)) + " + " + std::to_string(by);
     expect_closed(what + " float", measure(far, compiler::Mode::Float));
+    expect_closed(what + " watertight", measure(far, compiler::Mode::Watertight));
     // Paper mode's leaf grids are finer than the float steps here, so most leaves decode a
     // shared vertex to the same float: gaps are rare, but never beyond the decode error.
     const Measured paper = measure(far, compiler::Mode::Paper);
@@ -112,6 +113,77 @@ TEST(Cracks, FarFromTheOrigin) {
     EXPECT_LE(paper.cracks.max_match_distance, paper.stats.max_vertex_error) << what;
     EXPECT_EQ(paper.cracks.rays_tested, validate::CrackOptions{}.leak_rays) << what;
   }
+}
+
+// A closed box whose top is a fine grid and whose sides are fans of long slivers from a bottom
+// corner to every vertex of the top edge: leaves of very different size share the top edge's
+// vertices, and the slivers cross many leaves. The two hardest crack cases in one mesh.
+compiler::SourceMesh grid_top_box(int n, double size) {
+  compiler::SourceMesh m;
+  auto vertex = [&](double x, double y, double z) {
+    m.positions.push_back({x * size, y * size, z * size});
+    return uint32_t(m.positions.size() - 1);
+  };
+  std::vector<uint32_t> top((n + 1) * (n + 1));
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) top[j * (n + 1) + i] = vertex(double(i) / n, double(j) / n, 1.0);
+  const uint32_t b00 = vertex(0, 0, 0), b10 = vertex(1, 0, 0), b11 = vertex(1, 1, 0), b01 = vertex(0, 1, 0);
+  auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
+    // Outward winding: the normal points away from the box's centre.
+    double e1[3], e2[3], nrm[3], out[3];
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = m.positions[b][k] - m.positions[a][k];
+      e2[k] = m.positions[c][k] - m.positions[a][k];
+      out[k] = (m.positions[a][k] + m.positions[b][k] + m.positions[c][k]) / 3 - 0.5 * size;
+    }
+    nrm[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    nrm[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    nrm[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    if (nrm[0] * out[0] + nrm[1] * out[1] + nrm[2] * out[2] < 0) std::swap(b, c);
+    m.triangles.push_back({a, b, c});
+    m.triangle_material.push_back(0);
+  };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const uint32_t v00 = top[j * (n + 1) + i], v10 = top[j * (n + 1) + i + 1];
+      const uint32_t v01 = top[(j + 1) * (n + 1) + i], v11 = top[(j + 1) * (n + 1) + i + 1];
+      add(v00, v10, v11);
+      add(v00, v11, v01);
+    }
+  add(b00, b10, b11);
+  add(b00, b11, b01);
+  // Each side: the two bottom corners and the top edge's n + 1 vertices, fanned from one corner.
+  auto side = [&](uint32_t corner0, uint32_t corner1, auto top_vertex) {
+    add(corner0, corner1, top_vertex(n));
+    for (int i = 0; i < n; ++i) add(corner0, top_vertex(i + 1), top_vertex(i));
+  };
+  side(b00, b10, [&](int i) { return top[i]; });
+  side(b01, b11, [&](int i) { return top[n * (n + 1) + i]; });
+  side(b00, b01, [&](int i) { return top[i * (n + 1)]; });
+  side(b10, b11, [&](int i) { return top[i * (n + 1) + n]; });
+  compiler::weld_positions(m);
+  return m;
+}
+
+TEST(Cracks, CoarseSliversNextToAFineGrid) {
+  const compiler::SourceMesh box = grid_top_box(64, 100.0);
+  ASSERT_EQ(box.triangles.size(), 2u * 64 * 64 + 2 + 4 * 65);
+  expect_closed("box float", measure(box, compiler::Mode::Float));
+  expect_closed("box watertight", measure(box, compiler::Mode::Watertight));
+  expect_gaps_within_decode_error("box paper", measure(box, compiler::Mode::Paper));
+}
+
+TEST(Cracks, WatertightUnderAnErrorBudgetIsStillClosed) {
+  compiler::CompileOptions o;
+  o.mode = compiler::Mode::Watertight;
+  o.max_error_relative = 4e-7;
+  Measured m;
+  const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh("armadillo.off"), o, &m.stats);
+  ASSERT_GT(m.stats.wide_leaves, 0u);
+  EXPECT_LE(m.stats.max_vertex_error_relative, 4e-7);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "budget.qbvh16");
+  m.cracks = validate::measure_cracks(scene, mesh("armadillo.off"), {});
+  expect_closed("armadillo watertight, budget 4e-7", m);
 }
 
 TEST(Cracks, DeterministicAndCountsTheRaysAskedFor) {

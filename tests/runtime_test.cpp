@@ -23,7 +23,7 @@ Hit brute_force(const Scene& scene, const Ray& ray) {
   float tmax = ray.tmax;
   const uint64_t n = scene.id_count();
   for (uint32_t id = 0; id < n; ++id) {
-    if (scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2])) continue;
+    if (scene.is_absent(id)) continue;
     const Triangle t = scene.triangle(id);
     TriangleHit h;
     if (!intersect_triangle(r, t.p[0], t.p[1], t.p[2], tmax, &h)) continue;
@@ -40,13 +40,23 @@ bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a
 struct Case {
   compiler::Mode mode;
   uint32_t leaf_size;
+  double max_error_relative = 0;  // watertight: a budget tight enough to make wide leaves
 };
 
 class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
 
 TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
-  const std::vector<uint8_t> bytes = compile_bytes(mesh, GetParam().mode, GetParam().leaf_size);
+  compiler::CompileOptions o;
+  o.mode = GetParam().mode;
+  o.leaf_size = GetParam().leaf_size;
+  o.max_error_relative = GetParam().max_error_relative;
+  compiler::CompileStats stats;
+  const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
+  if (o.max_error_relative > 0) {
+    EXPECT_GT(stats.wide_leaves, 0u) << "the budget should force some leaves wide";
+    EXPECT_LE(stats.max_vertex_error_relative, o.max_error_relative);
+  }
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "fandisk");
   const FileHeader& h = scene.header();
   std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
@@ -77,6 +87,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
 INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                          ::testing::Values(Case{compiler::Mode::Paper, 16}, Case{compiler::Mode::Paper, 1},
                                            Case{compiler::Mode::Watertight, 16}, Case{compiler::Mode::Watertight, 2},
+                                           Case{compiler::Mode::Watertight, 16, 4e-7},
                                            Case{compiler::Mode::Paper, 32}, Case{compiler::Mode::Float, 4},
                                            Case{compiler::Mode::Float, 1}));
 

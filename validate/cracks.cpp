@@ -258,7 +258,7 @@ struct Copy {
 
 bool skipped(const Scene& scene, uint32_t id) {
   // The second triangle of a lone quad repeats v2: it is not a triangle of the source.
-  return scene.view().quantized && (id & 1) && is_lone_triangle(scene.view().quads[id / 2]);
+  return scene.is_absent(id);
 }
 
 struct Matching {

@@ -101,7 +101,7 @@ class Checker {
       if (v_.quantized) {
         for (int k = 0; k < 4; ++k) {
           float q[3];
-          decode_quad_vertex(v_, leaf, v_.quads[p].v[k], q);
+          decode_quad_vertex(v_, leaf, p, k, q);
           outside += !contains(box, q);
           ++r_.vertices_checked;
         }

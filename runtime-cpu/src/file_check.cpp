@@ -11,6 +11,7 @@
 #include <string>
 
 #include "qbvh16/crc32.h"
+#include "qbvh16/traverse.h"
 
 namespace qbvh16 {
 namespace {
@@ -18,7 +19,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::SourceTriangleIds);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::QuadsHigh16);
 }
 
 struct Checker {
@@ -265,7 +266,24 @@ struct Checker {
       v.leaf_lattice = require<LeafDecodeLattice>(SectionType::LeafDecodeLattice, h.leaf_count);
       if (!v.pairs_q16 || !v.quads || !v.lattice || !v.leaf_lattice) return;
       check_lattice(*v.lattice, v.leaf_lattice, h.leaf_count);
+      const SectionEntry* wide = find(SectionType::LeafWideBegin);
+      const SectionEntry* high = find(SectionType::QuadsHigh16);
+      if (bool(wide) != bool(high)) {
+        fail("sections LeafWideBegin and QuadsHigh16 come together or not at all");
+        return;
+      }
+      if (wide) {
+        v.leaf_wide_begin = require<uint32_t>(SectionType::LeafWideBegin, h.leaf_count);
+        v.quads_high = reinterpret_cast<const QuadQ16*>(data + high->offset);
+        if (!v.leaf_wide_begin || high->size % sizeof(QuadQ16) != 0) {
+          fail("section QuadsHigh16 is not a whole number of quads");
+          return;
+        }
+        wide_quads_ = high->size / sizeof(QuadQ16);
+      }
     } else {
+      forbid(SectionType::LeafWideBegin, "paper-mode");
+      forbid(SectionType::QuadsHigh16, "paper-mode");
       forbid(SectionType::VertexLattice, "paper-mode");
       forbid(SectionType::LeafDecodeLattice, "paper-mode");
       v.leaf_decode = require<LeafDecodeQ16>(SectionType::LeafDecodeQ16, h.leaf_count);
@@ -280,23 +298,15 @@ struct Checker {
         break;
       }
     }
-    uint64_t triangles = 0;
     for (uint64_t q = 0; q < h.primitive_count; ++q) {
       bool in_range = true;
       for (int k = 0; k < 4; ++k)
         for (int a = 0; a < 3; ++a) in_range = in_range && v.quads[q].v[k][a] != -32768;
-      if (!in_range) {
+      if (!in_range && !v.leaf_wide_begin) {  // a wide leaf's low halves use all 16 bits
         fail("quad " + str(q) + " has the coordinate -32768, outside [-32767, 32767]");
         break;
       }
-      const QuadQ16& quad = v.quads[q];
-      const bool lone = quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&
-                        quad.v[3][2] == quad.v[2][2];
-      triangles += lone ? 1 : 2;
     }
-    if (triangles != h.triangle_count)
-      fail("the quads hold " + str(triangles) + " triangles, the header says " +
-           str(h.triangle_count));
     for (uint32_t i = 0; i < h.node_pair_count; ++i)
       for (int c = 0; c < 2; ++c) {
         const BoxQ16& b = v.pairs_q16[i].box[c];
@@ -329,6 +339,48 @@ struct Checker {
     }
   }
 
+  // Wide leaves, once the leaf ranges are known good: their high halves follow one another in
+  // leaf order, cover QuadsHigh16 exactly, and keep every offset * 2^shift inside int32.
+  void check_wide_leaves() {
+    const SceneView& v = out.view;
+    uint64_t next = 0;
+    for (uint32_t l = 0; l < v.leaf_count; ++l) {
+      const uint32_t w = v.leaf_wide_begin[l];
+      if (w == kInvalidId) continue;
+      const uint32_t count = v.leaf_begin[l + 1] - v.leaf_begin[l];
+      if (w != next || count > wide_quads_ - next) {
+        fail("leaf " + str(l) + ": wide offsets at " + str(w) + " out of order or past QuadsHigh16");
+        return;
+      }
+      const int64_t limit = (int64_t(1) << 30) >> v.leaf_lattice[l].shift;
+      for (uint32_t i = 0; i < count; ++i)
+        for (int k = 0; k < 4; ++k)
+          for (int a = 0; a < 3; ++a) {
+            const uint32_t bits = uint32_t(uint16_t(v.quads_high[w + i].v[k][a])) << 16 |
+                                  uint16_t(v.quads[v.leaf_begin[l] + i].v[k][a]);
+            const int64_t offset = int32_t(bits);
+            if (offset > limit || offset < -limit) {
+              fail("leaf " + str(l) + " has a wide offset that overflows the lattice arithmetic");
+              return;
+            }
+          }
+      next += count;
+    }
+    if (next != wide_quads_) fail("QuadsHigh16 holds " + str(wide_quads_) + " quads, the wide leaves " + str(next));
+  }
+
+  // Triangles as the traversal sees them (is_lone_primitive), against the header's count.
+  void count_triangles() {
+    const SceneView& v = out.view;
+    uint64_t triangles = 0;
+    for (uint32_t l = 0; l < v.leaf_count; ++l)
+      for (uint32_t q = v.leaf_begin[l]; q < v.leaf_begin[l + 1]; ++q) triangles += is_lone_primitive(v, l, q) ? 1 : 2;
+    if (triangles != out.header.triangle_count)
+      fail("the quads hold " + str(triangles) + " triangles, the header says " + str(out.header.triangle_count));
+  }
+
+  uint64_t wide_quads_ = 0;
+
   void check_float() {
     const FileHeader& h = out.header;
     SceneView& v = out.view;
@@ -338,6 +390,8 @@ struct Checker {
     forbid(SectionType::QuadsQ16, "float");
     forbid(SectionType::VertexLattice, "float");
     forbid(SectionType::LeafDecodeLattice, "float");
+    forbid(SectionType::LeafWideBegin, "float");
+    forbid(SectionType::QuadsHigh16, "float");
     if (h.feature_flags & kFeatureWatertight) fail("the watertight feature needs the quantized one");
     v.pairs_f32 = require<NodePairF32>(SectionType::NodePairsF32, h.node_pair_count);
     v.triangles = require<TriangleF32>(SectionType::TrianglesF32, h.primitive_count);
@@ -402,6 +456,9 @@ struct Checker {
     }
     if (!out.problems.empty()) return;
     check_leaf_ranges(v.leaf_begin);
+    if (!out.problems.empty()) return;
+    if (v.leaf_wide_begin) check_wide_leaves();
+    if (v.quantized && out.problems.empty()) count_triangles();
     if (v.quantized)
       check_tree(v.pairs_q16);
     else
@@ -431,6 +488,8 @@ const char* section_type_name(uint32_t type) {
     case SectionType::VertexLattice: return "VertexLattice";
     case SectionType::LeafDecodeLattice: return "LeafDecodeLattice";
     case SectionType::SourceTriangleIds: return "SourceTriangleIds";
+    case SectionType::LeafWideBegin: return "LeafWideBegin";
+    case SectionType::QuadsHigh16: return "QuadsHigh16";
   }
   return "unknown";
 }
@@ -448,6 +507,8 @@ const char* section_purpose(uint32_t type) {
     case SectionType::VertexLattice: return "the global vertex lattice (watertight mode)";
     case SectionType::LeafDecodeLattice: return "per-leaf lattice base and step (watertight mode)";
     case SectionType::SourceTriangleIds: return "hit id to source triangle, asked for with --keep-ids";
+    case SectionType::LeafWideBegin: return "which leaves keep 32-bit offsets to meet the error budget";
+    case SectionType::QuadsHigh16: return "high halves of those leaves' 32-bit offsets";
   }
   return "unknown to this reader: skipped";
 }

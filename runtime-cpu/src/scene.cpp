@@ -65,6 +65,14 @@ uint64_t Scene::id_count() const {
   return view().quantized ? 2 * view().primitive_count : view().primitive_count;
 }
 
+bool Scene::is_absent(uint32_t id) const {
+  const SceneView& v = view();
+  if (!v.quantized || !(id & 1)) return false;
+  const uint32_t q = id / 2;
+  const uint32_t leaf = uint32_t(std::upper_bound(v.leaf_begin, v.leaf_begin + v.leaf_count + 1, q) - v.leaf_begin) - 1;
+  return is_lone_primitive(v, leaf, q);
+}
+
 Triangle Scene::triangle(uint32_t id) const {
   if (id >= id_count()) throw std::out_of_range("triangle id " + std::to_string(id) + " out of range");
   const SceneView& v = view();
@@ -78,7 +86,7 @@ Triangle Scene::triangle(uint32_t id) const {
                                  v.leaf_begin) - 1;
   const QuadQ16& quad = v.quads[q];
   const int corners[2][3] = {{0, 1, 2}, {0, 2, 3}};
-  for (int k = 0; k < 3; ++k) decode_quad_vertex(v, leaf, quad.v[corners[id & 1][k]], out.p[k]);
+  for (int k = 0; k < 3; ++k) decode_quad_vertex(v, leaf, q, corners[id & 1][k], out.p[k]);
   return out;
 }
 

@@ -42,6 +42,7 @@ constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box co
 constexpr uint32_t kMaxLatticeShift = 14;            // leaf step of 2^shift lattice cells
 constexpr int32_t kMaxLatticeBase = 1 << 25;         // |LeafDecodeLattice::base|
 constexpr int32_t kLatticeCells = 1 << 24;           // lattice coordinates of vertices: 0..2^24
+constexpr int32_t kMaxWideOffset = 1 << 25;          // |offset| of a wide leaf's vertex
 
 // ---------------------------------------------------------------------------------------------
 // Feature flags (FileHeader::feature_flags). Bits 0..15 are required features: a reader that
@@ -71,6 +72,8 @@ enum class SectionType : uint32_t {
   VertexLattice = 9,        // VertexLattice (one)                   (watertight mode)
   LeafDecodeLattice = 10,   // LeafDecodeLattice[leaf_count]         (watertight mode)
   SourceTriangleIds = 11,   // uint32_t[hit id count]                (optional, --keep-ids)
+  LeafWideBegin = 12,       // uint32_t[leaf_count]                  (watertight, error budget)
+  QuadsHigh16 = 13,         // QuadQ16[wide primitives]              (watertight, error budget)
 };
 
 enum SectionFlag : uint32_t {
@@ -191,6 +194,13 @@ struct LeafDecodeLattice {
   int32_t base[3];  // lattice coordinates, |base| <= kMaxLatticeBase, multiples of 2^shift
   uint32_t shift;   // 0..kMaxLatticeShift
 };
+
+// Wide leaves (watertight mode under an error budget). A leaf whose 16-bit offsets would need a
+// step too coarse for the budget stores 32-bit offsets instead: QuadsQ16 holds their low 16
+// bits (as int16 bit patterns) and QuadsHigh16, at LeafWideBegin[leaf] + (primitive - first
+// primitive of the leaf), their high 16 bits. LeafWideBegin is kInvalidId for a 16-bit leaf.
+//   offset = int32(uint32(uint16(high)) << 16 | uint16(low)),   n = base + offset * 2^shift
+// The writer keeps |n| within kLatticeCells, so no arithmetic overflows.
 
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.

@@ -50,6 +50,18 @@ QBVH16_HD void decode_lattice_vertex(const VertexLattice& lattice, const LeafDec
   for (int a = 0; a < 3; ++a) out[a] = decode_lattice_coordinate(lattice, leaf, a, q[a]);
 }
 
+// A wide leaf's vertex: 32-bit offsets split into a low and a high 16-bit half (format.h).
+QBVH16_HD void decode_wide_lattice_vertex(const VertexLattice& lattice, const LeafDecodeLattice& leaf,
+                                          const int16_t low[3], const int16_t high[3], float out[3]) {
+  for (int a = 0; a < 3; ++a) {
+    const uint32_t bits = uint32_t(uint16_t(high[a])) << 16 | uint32_t(uint16_t(low[a]));
+    const int32_t offset = int32_t(bits);
+    const int32_t n = leaf.base[a] + offset * (int32_t(1) << leaf.shift);
+    const float scaled = static_cast<float>(n) * lattice.step;
+    out[a] = lattice.origin[a] + scaled;
+  }
+}
+
 // A stored quad is a lone triangle when v3 repeats v2.
 QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
   return quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&

@@ -46,6 +46,8 @@ class Scene {
 
   // The decoded triangle of a hit id, as the traversal intersected it.
   Triangle triangle(uint32_t id) const;
+  // Whether hit id `id` names no triangle: the second of a lone quad (quantized modes).
+  bool is_absent(uint32_t id) const;
   // The triangle ids a file can return: 2 * primitive_count (quantized) or primitive_count.
   uint64_t id_count() const;
 

@@ -50,13 +50,34 @@ struct HitRecorder {
   }
 };
 
-// A quad vertex of leaf `leaf`, decoded as the file's mode says: per-leaf cube (paper) or
-// global lattice (watertight). For code outside the traversal loop, which is specialised.
-QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, const int16_t q[3], float out[3]) {
-  if (s.watertight)
-    decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], q, out);
+// Where a leaf's high offset halves start, or kInvalidId for a 16-bit leaf (watertight mode).
+QBVH16_HD uint32_t wide_begin(const SceneView& s, uint32_t leaf) {
+  return s.leaf_wide_begin ? s.leaf_wide_begin[leaf] : kInvalidId;
+}
+
+// Whether quad `prim` of leaf `leaf` is a lone triangle: v3 repeats v2, in both offset halves
+// for a wide leaf.
+QBVH16_HD bool is_lone_primitive(const SceneView& s, uint32_t leaf, uint32_t prim) {
+  if (!is_lone_triangle(s.quads[prim])) return false;
+  const uint32_t wide = s.watertight ? wide_begin(s, leaf) : kInvalidId;
+  return wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (prim - s.leaf_begin[leaf])]);
+}
+
+// Corner k of quad `prim` of leaf `leaf`, decoded as the file's mode says: per-leaf cube
+// (paper) or global lattice (watertight, 16-bit or wide leaf). For code outside the traversal
+// loop, which is specialised.
+QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t prim, int k, float out[3]) {
+  const QuadQ16& quad = s.quads[prim];
+  if (!s.watertight) {
+    decode_vertex(s.leaf_decode[leaf], quad.v[k], out);
+    return;
+  }
+  const uint32_t wide = wide_begin(s, leaf);
+  if (wide == kInvalidId)
+    decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k], out);
   else
-    decode_vertex(s.leaf_decode[leaf], q, out);
+    decode_wide_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k],
+                               s.quads_high[wide + (prim - s.leaf_begin[leaf])].v[k], out);
 }
 
 // Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
@@ -75,24 +96,32 @@ struct QuantizedLayoutT {
   QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
                                        HitRecorder& rec) {
     const uint32_t end = s.leaf_begin[leaf + 1];
+    const uint32_t begin = s.leaf_begin[leaf];
     LeafDecodeQ16 cube;
     LeafDecodeLattice on_lattice;
-    if (kLattice)
+    uint32_t wide = kInvalidId;
+    if (kLattice) {
       on_lattice = s.leaf_lattice[leaf];
-    else
+      wide = wide_begin(s, leaf);
+    } else {
       cube = s.leaf_decode[leaf];
-    for (uint32_t q = s.leaf_begin[leaf]; q < end; ++q) {
+    }
+    for (uint32_t q = begin; q < end; ++q) {
       const QuadQ16& quad = s.quads[q];
       float p[4][3];
       QBVH16_UNROLL
       for (int k = 0; k < 4; ++k) {
-        if (kLattice)
+        if (!kLattice)
+          decode_vertex(cube, quad.v[k], p[k]);
+        else if (wide == kInvalidId)
           decode_lattice_vertex(*s.lattice, on_lattice, quad.v[k], p[k]);
         else
-          decode_vertex(cube, quad.v[k], p[k]);
+          decode_wide_lattice_vertex(*s.lattice, on_lattice, quad.v[k], s.quads_high[wide + (q - begin)].v[k], p[k]);
       }
       if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
-      if (!is_lone_triangle(quad) && rec.record(r, p[0], p[2], p[3], 2 * q + 1)) return true;
+      const bool lone = is_lone_triangle(quad) &&
+                        (wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (q - begin)]));
+      if (!lone && rec.record(r, p[0], p[2], p[3], 2 * q + 1)) return true;
     }
     return false;
   }

@@ -249,27 +249,7 @@ TEST(Cracks, AWatertightFileWithAPlantedGapIsInvalid) {
 
 // --- the program ---------------------------------------------------------------------------------
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-
-CliRun run(const std::string& args) {
-  static int calls = 0;
-  const std::string err_path = tmp_path("cracks_stderr." + std::to_string(getpid()) + "." + std::to_string(calls++));
-  const std::string cmd = std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
-  CliRun r{};
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_path);
-  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
-  std::remove(err_path.c_str());
-  return r;
-}
+CliRun run(const std::string& args) { return run_cli(args); }
 
 TEST(Cracks, CliReportsCracksForAPaperFile) {
   const std::string file = tmp_path("cracks_bunny.qbvh16"), source = cgal_mesh("bunny00.off");

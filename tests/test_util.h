@@ -1,8 +1,14 @@
 // test_util.h - shared helpers of the test suite: real meshes, compiled scenes, file surgery.
 #pragma once
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -14,6 +20,34 @@
 #include "qbvh16/scene.h"
 
 namespace qbvh16::test {
+
+// A run of the qbvh16 program: exit code, stdout and stderr.
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+inline std::string tmp_path(const std::string& name);
+
+inline CliRun run_cli(const std::string& args) {
+  // One stderr file per call: CTest runs tests in parallel processes.
+  static int calls = 0;
+  const std::string err_path = tmp_path("cli_stderr." + std::to_string(getpid()) + "." + std::to_string(calls++));
+  const std::string cmd = std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
+  CliRun r{};
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  {
+    std::ifstream e(err_path);
+    r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
+  }
+  std::remove(err_path.c_str());
+  return r;
+}
 
 inline std::string cgal_mesh(const std::string& name) { return std::string(QBVH16_CGAL_DATA) + "/" + name; }
 inline std::string tmp_path(const std::string& name) { return std::string(QBVH16_TEST_TMP) + "/" + name; }

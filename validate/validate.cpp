@@ -183,7 +183,11 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
   return r;
 }
 
-Report validate_file(const std::string& path) {
+namespace {
+
+// Reads the file and hands its bytes to `check`; a file that cannot be read is unusable.
+template <class Check>
+Report with_file(const std::string& path, const Check& check) {
   FileBuffer buffer;
   try {
     buffer = FileBuffer::read(path);
@@ -193,7 +197,13 @@ Report validate_file(const std::string& path) {
     r.failures.push_back(e.what());
     return r;
   }
-  return validate_bytes(buffer.data(), buffer.size(), path);
+  return check(buffer);
+}
+
+}  // namespace
+
+Report validate_file(const std::string& path) {
+  return with_file(path, [&](const FileBuffer& b) { return validate_bytes(b.data(), b.size(), path); });
 }
 
 Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& name,
@@ -207,16 +217,7 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
 }
 
 Report validate_file(const std::string& path, const compiler::SourceMesh& source, const CrackOptions& options) {
-  FileBuffer buffer;
-  try {
-    buffer = FileBuffer::read(path);
-  } catch (const LoadError& e) {
-    Report r;
-    r.file = path;
-    r.failures.push_back(e.what());
-    return r;
-  }
-  return validate_bytes(buffer.data(), buffer.size(), path, source, options);
+  return with_file(path, [&](const FileBuffer& b) { return validate_bytes(b.data(), b.size(), path, source, options); });
 }
 
 }  // namespace qbvh16::validate

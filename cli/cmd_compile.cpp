@@ -37,7 +37,7 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
-    std::string input, output, mode = "paper";
+    std::string input, output, mode = "watertight";
     uint32_t leaf_size = 0;
     unsigned threads = 0;
     uint32_t sah_bins = 32;
@@ -50,8 +50,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("input", args->input, "Mesh file: .obj .ply .off .stl .gltf .glb .drc")->required();
   app.add_option("-o,--output", args->output, "Output .qbvh16 file")->required();
   app.add_option("--mode", args->mode,
-                 "paper (16-bit per-leaf cubes, the default), watertight (16-bit on one global lattice: "
-                 "shared vertices decode identically) or float (uncompressed)")
+                 "watertight (the default: 16-bit offsets on one global lattice, shared vertices decode "
+                 "identically), paper (16-bit per-leaf cubes, as in the paper; cracks can open between leaves) "
+                 "or float (uncompressed)")
       ->check(CLI::IsMember({"paper", "watertight", "float"}));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
                  "Primitives per leaf, 1..32: quads in paper mode (default 16), triangles in float mode (default 4)")

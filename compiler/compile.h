@@ -14,7 +14,7 @@
 namespace qbvh16::compiler {
 
 struct CompileOptions {
-  Mode mode = Mode::Paper;
+  Mode mode = Mode::Watertight;  // the default: as small as paper mode, and crack-free
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH

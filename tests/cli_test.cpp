@@ -45,7 +45,7 @@ TEST(Cli, CompileValidateInfoRaysTraceRender) {
   r = run("info " + out + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto info = nlohmann::json::parse(r.out);
-  EXPECT_EQ(info["mode"], "paper");
+  EXPECT_EQ(info["mode"], "watertight") << "the default mode";
   EXPECT_EQ(info["triangles"], 75408);
   EXPECT_GE(info["sections"].size(), 4u);
 

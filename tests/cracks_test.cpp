@@ -253,7 +253,7 @@ CliRun run(const std::string& args) { return run_cli(args); }
 
 TEST(Cracks, CliReportsCracksForAPaperFile) {
   const std::string file = tmp_path("cracks_bunny.qbvh16"), source = cgal_mesh("bunny00.off");
-  ASSERT_EQ(run("compile " + source + " -o " + file + " -q").code, 0);
+  ASSERT_EQ(run("compile " + source + " -o " + file + " --mode paper -q").code, 0);
   CliRun r = run("validate " + file + " --source " + source + " --json");
   ASSERT_EQ(r.code, 0) << r.err;  // paper mode cracks: a measurement, not a failure
   const auto j = nlohmann::json::parse(r.out);

@@ -21,7 +21,8 @@ export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 q=gpu-tools/bin/qbvh16
 (nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || true) | tee "$out/gpu.txt"
 
-scenes=("armadillo 0" "bunny00 0" "refined_elephant 3")
+# QBVH16_GPU_SCENES="mesh levels;mesh levels" narrows the run (a short lease); default: all.
+IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;bunny00 0;refined_elephant 3}"
 failed=0
 : >"$out/results.txt"
 for entry in "${scenes[@]}"; do

@@ -1,10 +1,11 @@
 // traverse.h - closest-hit and any-hit traversal of a qbvh16 BVH, for the CPU and CUDA runtimes.
 //
-// One stack-based loop serves both layouts (quantized and float) and both queries: the layout
-// supplies how a sibling pair's boxes are decoded and how a leaf's triangles are produced, the
-// query decides what happens on a hit. The result of a closest-hit query does not depend on the
-// visiting order: a hit replaces the best one only if it is nearer, or equally near with a
-// smaller id, and a box is skipped only when it starts strictly beyond the best hit.
+// One stack-based loop serves the three layouts (paper, watertight, float) and both queries: the
+// layout supplies how a sibling pair's boxes are decoded and how a leaf's triangles are
+// produced, the query decides what happens on a hit. The result of a closest-hit query does not
+// depend on the visiting order: a hit replaces the best one only if it is nearer, or equally
+// near with a smaller id, and a box is skipped only when it starts beyond the best hit plus a
+// slack (kCullSlack) larger than the rounding of the distances.
 #pragma once
 
 #include <cstdint>

@@ -1,11 +1,12 @@
-// rays.cpp - camera and random rays. The random numbers come from SplitMix64 mapped to
-// floats by hand, not from <random>'s distributions, whose outputs differ between libraries.
+// rays.cpp - camera and random rays. The random numbers come from SplitMix64 (splitmix64.h),
+// not from <random>'s distributions, whose outputs differ between libraries.
 #include "rays.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "qbvh16/decode.h"
+#include "qbvh16/splitmix64.h"
 
 namespace qbvh16::tools {
 namespace {
@@ -20,17 +21,6 @@ void cross(const float a[3], const float b[3], float out[3]) {
   out[1] = a[2] * b[0] - a[0] * b[2];
   out[2] = a[0] * b[1] - a[1] * b[0];
 }
-
-struct SplitMix64 {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return double(next() >> 11) * 0x1.0p-53; }  // [0, 1)
-};
 
 double diagonal(const double lo[3], const double hi[3]) {
   double d2 = 0;

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "qbvh16/decode.h"
+#include "qbvh16/splitmix64.h"
 
 namespace qbvh16::validate {
 namespace {
@@ -33,17 +34,9 @@ Vec unit_normal(const Vec& p0, const Vec& p1, const Vec& p2) {
 }
 bool same_bits(const float a[3], const float b[3]) { return std::memcmp(a, b, 3 * sizeof(float)) == 0; }
 
-// SplitMix64, mapped to doubles by hand: <random>'s distributions differ between standard
-// libraries, and the rays must be the same everywhere.
-struct SplitMix64 {
-  uint64_t state;
-  uint64_t next() {
-    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return double(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+// The project's generator (splitmix64.h) with the draws the leak rays need.
+struct Random : SplitMix64 {
+  explicit Random(uint64_t seed) : SplitMix64{seed} {}
   uint64_t below(uint64_t n) { return uint64_t(uniform() * double(n)); }
   Vec unit_vector() {  // uniform on the sphere (Archimedes: z is uniform)
     const double z = 2 * uniform() - 1, phi = 2 * kPi * uniform();
@@ -382,7 +375,7 @@ class LeakTester {
   // depend on which rays other targets could shoot: a float and a paper file of one mesh get
   // the same targets and the same directions.
   void shoot_at(const Target& t, uint64_t seed, uint64_t budget) {
-    SplitMix64 rng{seed ^ (0xD1B54A32D192ED03ull * (t.stream + 1))};
+    Random rng{seed ^ (0xD1B54A32D192ED03ull * (t.stream + 1))};
     uint64_t shot = 0;
     for (int i = 0; i < kFarRaysPerTarget && shot < budget; ++i)
       for (int attempt = 0; attempt < 8; ++attempt)  // redraw a direction that would not cross squarely
@@ -530,7 +523,7 @@ void set_point(const Vec& exact, Target& t) {
 // Edge targets: a point at s = 0.5 or a random s between the decoded copies of the edge's
 // endpoints, both taken from ONE decoded triangle that holds the edge (the first by id).
 std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo,
-                                 const Matching& m, const DecodedTriangles& decoded, SplitMix64& rng, size_t count) {
+                                 const Matching& m, const DecodedTriangles& decoded, Random& rng, size_t count) {
   if (topo.interior_edges.empty()) return {};
   struct Pick {
     uint32_t edge;
@@ -579,7 +572,7 @@ std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh&
 // Vertex targets: one decoded copy (the first by bits) of an interior source vertex.
 std::vector<Target> vertex_targets(const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
                                    const DecodedTriangles& decoded, const std::vector<uint32_t>& first_copy,
-                                   SplitMix64& rng, size_t count) {
+                                   Random& rng, size_t count) {
   std::vector<Target> targets;
   if (topo.interior_vertices.empty()) return targets;
   for (size_t i = 0; i < count; ++i) {
@@ -599,7 +592,7 @@ void measure_leaks(const Scene& scene, const compiler::SourceMesh& source, const
                    const std::vector<uint32_t>& first_copy, const Vec& lo, const Vec& hi, const CrackOptions& options,
                    CrackReport& r) {
   if (options.leak_rays == 0) return;
-  SplitMix64 rng{options.seed};
+  Random rng{options.seed};
   // Half the targets edges, half vertices; spare targets for those the file holds no known
   // copy of, or whose rays would not cross the surface squarely.
   const uint64_t per_target = kFarRaysPerTarget + kNearRaysPerTarget;

@@ -27,7 +27,9 @@ include(GNUInstallDirs)
 # The on-disk layout: one header, included by every part.
 add_library(qbvh16_spec INTERFACE)
 target_include_directories(qbvh16_spec INTERFACE
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/spec>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/spec>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(qbvh16_spec PROPERTIES EXPORT_NAME spec)
 
 add_subdirectory(runtime-cpu)
 
@@ -69,6 +71,8 @@ if(QBVH16_BUILD_COMPILER)
   add_subdirectory(validate)
   add_subdirectory(cli)
 endif()
+
+include(cmake/install.cmake)
 
 if(QBVH16_BUILD_TESTS AND QBVH16_BUILD_COMPILER)
   enable_testing()

@@ -9,7 +9,10 @@ add_library(qbvh16_runtime_cpu STATIC
   src/scene.cpp
 )
 target_include_directories(qbvh16_runtime_cpu PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(qbvh16_runtime_cpu PUBLIC qbvh16_spec)
 find_package(Threads REQUIRED)
-target_link_libraries(qbvh16_runtime_cpu PRIVATE Threads::Threads)
+# PUBLIC: a static library's users link its dependencies too.
+target_link_libraries(qbvh16_runtime_cpu PUBLIC Threads::Threads)
+set_target_properties(qbvh16_runtime_cpu PROPERTIES EXPORT_NAME runtime_cpu POSITION_INDEPENDENT_CODE ON)

@@ -3,7 +3,9 @@
 
 add_library(qbvh16_runtime_cuda STATIC src/device_scene.cu)
 target_include_directories(qbvh16_runtime_cuda PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(qbvh16_runtime_cuda PROPERTIES EXPORT_NAME runtime_cuda)
 target_link_libraries(qbvh16_runtime_cuda PUBLIC qbvh16_runtime_cpu CUDA::cudart_static)
 # Bit-exact with the CPU: no FMA contraction, IEEE division and square root, no flush to zero.
 target_compile_options(qbvh16_runtime_cuda PUBLIC

@@ -40,3 +40,9 @@ add_dependencies(cli_test qbvh16)
 qbvh16_add_test(import_test import_test.cpp
   LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
+
+# --- installation: an outside project consumes the installed package -------------------------
+add_test(NAME install_and_consume
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/install-scratch ${QBVH16_CGAL_DATA}/bunny00.off)
+set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)

@@ -1,0 +1,30 @@
+# Installation: headers, the runtime libraries, the qbvh16 program, a CMake package and a
+# pkg-config file, so that an app can say find_package(qbvh16) and link qbvh16::runtime_cpu
+# (and qbvh16::runtime_cuda when it was built).
+include(CMakePackageConfigHelpers)
+
+set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
+
+install(FILES spec/qbvh16/format.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qbvh16)
+install(DIRECTORY runtime-cpu/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(QBVH16_EXPORTED qbvh16_spec qbvh16_runtime_cpu)
+if(QBVH16_HAVE_CUDA)
+  install(DIRECTORY runtime-cuda/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  list(APPEND QBVH16_EXPORTED qbvh16_runtime_cuda)
+endif()
+install(TARGETS ${QBVH16_EXPORTED} EXPORT qbvh16Targets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT qbvh16Targets NAMESPACE qbvh16:: DESTINATION ${QBVH16_INSTALL_CMAKEDIR})
+
+configure_package_config_file(cmake/qbvh16Config.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/qbvh16Config.cmake
+                              INSTALL_DESTINATION ${QBVH16_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/qbvh16ConfigVersion.cmake
+                                 COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/qbvh16Config.cmake ${CMAKE_CURRENT_BINARY_DIR}/qbvh16ConfigVersion.cmake
+        DESTINATION ${QBVH16_INSTALL_CMAKEDIR})
+
+file(RELATIVE_PATH QBVH16_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+configure_file(cmake/qbvh16.pc.in ${CMAKE_CURRENT_BINARY_DIR}/qbvh16.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/qbvh16.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -6,6 +6,7 @@ include(CMakePackageConfigHelpers)
 set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
 
 install(FILES spec/qbvh16/format.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qbvh16)
+install(FILES runtime-cpu/include/qbvh16.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY runtime-cpu/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(QBVH16_EXPORTED qbvh16_spec qbvh16_runtime_cpu)
 if(QBVH16_HAVE_CUDA)

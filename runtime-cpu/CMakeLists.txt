@@ -2,6 +2,7 @@
 # Depends on the C++ standard library only, so that apps can embed it.
 
 add_library(qbvh16_runtime_cpu STATIC
+  src/c_api.cpp
   src/crc32.cpp
   src/file_buffer.cpp
   src/file_check.cpp

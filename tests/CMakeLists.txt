@@ -46,3 +46,10 @@ add_test(NAME install_and_consume
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/install-scratch ${QBVH16_CGAL_DATA}/bunny00.off)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
+
+# --- the C API, from C -------------------------------------------------------------------------
+add_executable(c_api_test c_api_test.c)
+target_link_libraries(c_api_test PRIVATE qbvh16_runtime_cpu m)
+set_target_properties(c_api_test PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99)
+add_test(NAME c_api
+         COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16")

@@ -72,6 +72,11 @@ if(QBVH16_BUILD_COMPILER)
   add_subdirectory(cli)
 endif()
 
+option(QBVH16_BUILD_EXAMPLES "Build the example apps" ON)
+if(QBVH16_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
 include(cmake/install.cmake)
 
 if(QBVH16_BUILD_TESTS AND QBVH16_BUILD_COMPILER)

@@ -53,3 +53,7 @@ target_link_libraries(c_api_test PRIVATE qbvh16_runtime_cpu m)
 set_target_properties(c_api_test PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99)
 add_test(NAME c_api
          COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16")
+
+# --- the CPU example app runs (the CUDA one is compiled only: no GPU here) ---------------------
+add_test(NAME example_render_cpu
+         COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 -q && $<TARGET_FILE:example_render_cpu> ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm 64 48 && head -c 2 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm | grep -q P6")

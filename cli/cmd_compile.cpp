@@ -48,7 +48,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   };
   auto args = std::make_shared<Args>();
   app.add_option("input", args->input, "Mesh file: .obj .ply .off .stl .gltf .glb .drc")->required();
-  app.add_option("-o,--output", args->output, "Output .qbvh16 file")->required();
+  app.add_option("-o,--output", args->output, "Output .qbvh16 file (- for stdout)")->required();
   app.add_option("--mode", args->mode,
                  "watertight (the default: 16-bit offsets on one global lattice, shared vertices decode "
                  "identically), paper (16-bit per-leaf cubes, as in the paper; cracks can open between leaves) "
@@ -74,6 +74,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
+    const bool to_stdout = args->output == "-";
+    if (to_stdout && args->json)
+      throw std::runtime_error("--json and -o - would both write to stdout; choose one");
     compiler::CompileOptions o;
     o.mode = args->mode == "float" ? compiler::Mode::Float
              : args->mode == "watertight" ? compiler::Mode::Watertight
@@ -94,7 +97,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
       j["mode"] = compiler::mode_name(o.mode);
       j["leaf_size"] = o.effective_leaf_size();
       std::cout << j.dump(2) << std::endl;
-    } else if (!global.quiet) {
+    } else if (!global.quiet && !to_stdout) {
       print_stats(stats, args->output, o.mode);
     }
     return 0;

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "io.h"
 #include "qbvh16/scene.h"
 
 namespace qbvh16::cli {
@@ -15,10 +16,10 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     bool json = false;
   };
   auto args = std::make_shared<Args>();
-  app.add_option("file", args->file, ".qbvh16 scene")->required();
+  app.add_option("file", args->file, ".qbvh16 scene (- for stdin)")->required();
   app.add_flag("--json", args->json, "One JSON object on stdout");
   return [args] {
-    const Scene scene = Scene::load(args->file);
+    const Scene scene = load_scene(args->file);
     const FileHeader& h = scene.header();
     nlohmann::json j;
     j["file"] = args->file;

@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "commands.h"
+#include "io.h"
 #include "image.h"
 #include "qbvh16/scene.h"
 #include "rays.h"
@@ -23,7 +24,7 @@ Command add_render(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--height", args->height, "Height in pixels")->check(CLI::Range(1, 1 << 15));
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
-    const Scene scene = Scene::load(args->file);
+    const Scene scene = load_scene(args->file);
     const FileHeader& h = scene.header();
     const std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), args->width, args->height);
     std::vector<Hit> hits(rays.size());

@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "commands.h"
+#include "io.h"
 #include "qbvh16/npy.h"
 #include "qbvh16/scene.h"
 #include "rays.h"
@@ -23,16 +24,17 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
     std::string device = "cpu";
   };
   auto args = std::make_shared<Args>();
-  app.add_option("file", args->file, ".qbvh16 scene")->required();
+  app.add_option("file", args->file, ".qbvh16 scene (- for stdin)")->required();
   app.add_option("--device", args->device, "cpu (default) or cuda (GPU 0; identical hits)")
       ->check(CLI::IsMember({"cpu", "cuda"}));
-  app.add_option("--rays", args->rays, "Rays: float32 .npy of shape (N, 8): ox oy oz tmin dx dy dz tmax")->required();
-  app.add_option("--out", args->out, "Hits: .npy records (t f4, u f4, v f4, prim u4)")->required();
+  app.add_option("--rays", args->rays, "Rays: float32 .npy of shape (N, 8): ox oy oz tmin dx dy dz tmax (- for stdin)")->required();
+  app.add_option("--out", args->out, "Hits: .npy records (t f4, u f4, v f4, prim u4) (- for stdout)")->required();
   app.add_flag("--any-hit", args->any_hit, "Stop at the first hit found (shadow rays)");
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
-    const Scene scene = Scene::load(args->file);
-    const std::vector<Ray> rays = read_rays_npy(args->rays);
+    const Scene scene = load_scene(args->file);
+    if (args->file == "-" && args->rays == "-") throw std::runtime_error("the scene and the rays cannot both come from stdin");
+    const std::vector<Ray> rays = parse_rays_npy(read_input(args->rays), display_name(args->rays));
     std::vector<Hit> hits(rays.size());
     auto t0 = std::chrono::steady_clock::now();
     if (args->device == "cuda") {
@@ -66,7 +68,7 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
   };
   auto args = std::make_shared<Args>();
   app.add_option("file", args->file, ".qbvh16 scene (its bounds place the rays)")->required();
-  app.add_option("-o,--out", args->out, "Output .npy ray file")->required();
+  app.add_option("-o,--out", args->out, "Output .npy ray file (- for stdout)")->required();
   app.add_option("--kind", args->kind,
                  "camera: the render camera, WIDTH x HEIGHT rays; random: COUNT rays through the scene box; "
                  "diffuse / shadow: COUNT bounce or light rays from the camera rays' hits; "
@@ -77,7 +79,7 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--count", args->count, "Random rays: how many");
   app.add_option("--seed", args->seed, "Random rays: seed");
   return [args, &global] {
-    const Scene scene = Scene::load(args->file);
+    const Scene scene = load_scene(args->file);
     const FileHeader& h = scene.header();
     std::vector<Ray> rays;
     if (args->kind == "camera")

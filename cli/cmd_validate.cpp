@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "commands.h"
+#include "io.h"
 #include "import/import.h"
 #include "validate.h"
 
@@ -27,7 +28,7 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
     bool json = false;
   };
   auto args = std::make_shared<Args>();
-  app.add_option("file", args->file, ".qbvh16 file to check")->required();
+  app.add_option("file", args->file, ".qbvh16 file to check (- for stdin)")->required();
   app.add_option("--source", args->source,
                  "The mesh the file was compiled from: also measure cracks (gaps at shared vertices, leaking rays)");
   app.add_option("--leak-rays", args->leak_rays, "With --source: rays aimed at shared edges and vertices")
@@ -45,8 +46,15 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
     }
     validate::CrackOptions options;
     options.leak_rays = args->leak_rays;
-    const validate::Report r =
-        source ? validate::validate_file(args->file, *source, options) : validate::validate_file(args->file);
+    validate::Report r;
+    if (args->file == "-") {  // the validator reads files; standard input is copied in first
+      const std::vector<uint8_t> bytes = read_input("-");
+      const FileBuffer image = FileBuffer::copy(bytes.data(), bytes.size());
+      r = source ? validate::validate_bytes(image.data(), image.size(), "<stdin>", *source, options)
+                 : validate::validate_bytes(image.data(), image.size(), "<stdin>");
+    } else {
+      r = source ? validate::validate_file(args->file, *source, options) : validate::validate_file(args->file);
+    }
     if (args->json) {
       std::cout << r.to_json().dump(2) << std::endl;
     } else {

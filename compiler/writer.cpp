@@ -126,6 +126,11 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
 
 void write_file(const std::vector<uint8_t>& bytes, const std::string& path) {
   namespace fs = std::filesystem;
+  if (path == "-") {
+    if (std::fwrite(bytes.data(), 1, bytes.size(), stdout) != bytes.size() || std::fflush(stdout) != 0)
+      throw WriteError("standard output: write failed");
+    return;
+  }
   const fs::path target(path);
   fs::path temp = target;
   temp += ".tmp-qbvh16";

@@ -20,7 +20,7 @@ class WriteError : public std::runtime_error {
 std::vector<uint8_t> serialize(const EncodedScene& scene);
 
 // Writes atomically: to a temporary file beside `path`, renamed over it only once complete,
-// so a failure never leaves a partial file behind.
+// so a failure never leaves a partial file behind. "-" writes to standard output.
 void write_file(const std::vector<uint8_t>& bytes, const std::string& path);
 
 }  // namespace qbvh16::compiler

@@ -124,6 +124,29 @@ TEST(Cli, BadInputNamesTheFileExitsTwoAndWritesNothing) {
   EXPECT_FALSE(fs::exists(tmp_path("cli_hits_never.npy")));
 }
 
+TEST(Cli, DashMeansStandardInputAndOutput) {
+  const std::string cli = QBVH16_CLI;
+  // compile to stdout, piped into info and validate reading stdin
+  CliRun r = run("compile " + cgal_mesh("fandisk.off") + " -o - | " + cli + " info - --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["triangles"], 12946);
+  r = run("compile " + cgal_mesh("fandisk.off") + " -o - | " + cli + " validate - --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["valid"], true);
+  // rays to stdout, piped into trace, hits to stdout: the same bytes as through files
+  const std::string scene = tmp_path("cli_dash.qbvh16"), rays = tmp_path("cli_dash_rays.npy"),
+                    hits = tmp_path("cli_dash_hits.npy");
+  ASSERT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o " + scene + " -q").code, 0);
+  ASSERT_EQ(run("rays " + scene + " --kind random --count 5000 -o " + rays + " -q").code, 0);
+  ASSERT_EQ(run("trace " + scene + " --rays " + rays + " --out " + hits + " -q").code, 0);
+  r = run("rays " + scene + " --kind random --count 5000 -o - -q | " + cli + " trace " + scene + " --rays - --out - -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<uint8_t> expected = read_bytes(hits);
+  EXPECT_EQ(std::vector<uint8_t>(r.out.begin(), r.out.end()), expected);
+  // both on stdout is refused
+  EXPECT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o - --json").code, 2);
+}
+
 TEST(Cli, UsageErrorsAndHelp) {
   EXPECT_EQ(run("").code, 2);
   EXPECT_EQ(run("frobnicate").code, 2);

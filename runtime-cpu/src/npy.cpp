@@ -75,8 +75,9 @@ std::vector<uint8_t> read_all(const std::string& path) {
 
 }  // namespace
 
-std::vector<Ray> read_rays_npy(const std::string& path) {
-  const std::vector<uint8_t> b = read_all(path);
+std::vector<Ray> read_rays_npy(const std::string& path) { return parse_rays_npy(read_all(path), path); }
+
+std::vector<Ray> parse_rays_npy(const std::vector<uint8_t>& b, const std::string& path) {
   const Parsed p = parse_header(b, path);
   if (p.descr != "'<f4'") throw NpyError(path + ": rays must be float32 ('<f4'), the file has " + p.descr);
   if (p.shape.size() != 2 || p.shape[1] != 8)

@@ -19,6 +19,7 @@ class NpyError : public std::runtime_error {
 };
 
 std::vector<Ray> read_rays_npy(const std::string& path);  // throws NpyError naming the file
+std::vector<Ray> parse_rays_npy(const std::vector<uint8_t>& bytes, const std::string& name);
 std::vector<uint8_t> rays_npy_bytes(const std::vector<Ray>& rays);
 std::vector<uint8_t> hits_npy_bytes(const std::vector<Hit>& hits);
 std::vector<Hit> parse_hits_npy(const std::vector<uint8_t>& bytes, const std::string& name);

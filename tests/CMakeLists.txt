@@ -57,3 +57,12 @@ add_test(NAME c_api
 # --- the CPU example app runs (the CUDA one is compiled only: no GPU here) ---------------------
 add_test(NAME example_render_cpu
          COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 -q && $<TARGET_FILE:example_render_cpu> ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm 64 48 && head -c 2 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm | grep -q P6")
+
+# --- the second reader, written from the spec alone, against the shared vectors -----------------
+find_program(QBVH16_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT QBVH16_PYTHON)
+  find_program(QBVH16_PYTHON NAMES python3 REQUIRED)
+endif()
+add_test(NAME python_reader
+         COMMAND ${QBVH16_PYTHON} -m unittest discover -s ${CMAKE_SOURCE_DIR}/python -v
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})

@@ -1,4 +1,4 @@
-// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.0.
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.1.
 //
 // This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
 // the normative prose around it and names these structures. Every part of the project
@@ -42,7 +42,6 @@ constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box co
 constexpr uint32_t kMaxLatticeShift = 14;            // leaf step of 2^shift lattice cells
 constexpr int32_t kMaxLatticeBase = 1 << 25;         // |LeafDecodeLattice::base|
 constexpr int32_t kLatticeCells = 1 << 24;           // lattice coordinates of vertices: 0..2^24
-constexpr int32_t kMaxWideOffset = 1 << 25;          // |offset| of a wide leaf's vertex
 
 // ---------------------------------------------------------------------------------------------
 // Feature flags (FileHeader::feature_flags). Bits 0..15 are required features: a reader that

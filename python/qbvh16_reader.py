@@ -1,0 +1,609 @@
+"""An independent reader of the .qbvh16 file format (version 1.x), written from spec/qbvh16.md.
+
+Only numpy and the standard library are used. Section numbers in comments (§n) and check
+numbers (Rn) refer to spec/qbvh16.md.
+
+    import qbvh16_reader
+    f = qbvh16_reader.read("scene.qbvh16")      # raises QbvhFormatError on any failed check
+    lo, hi = f.node_boxes()                      # (pairs, 2, 3) float32 each
+    tris, present = f.decoded_triangles()        # (hit ids, 3, 3) float32, (hit ids,) bool
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+# --------------------------------------------------------------------------------------------
+# §2 Constants and limits
+
+MAGIC = b"QBVH16\x1a\n"
+VERSION_MAJOR = 1
+HEADER_SIZE = 144
+SECTION_ENTRY_SIZE = 32
+SECTION_ALIGNMENT = 64
+MAX_SECTIONS = 1024
+MAX_LEAF_PRIMITIVES = 32
+MAX_TREE_DEPTH = 64
+MAX_COUNT = 0x7FFFFFFE  # kMaxNodePairs = kMaxLeaves = kMaxPrimitives
+MAX_LATTICE_SHIFT = 14
+MAX_LATTICE_BASE = 1 << 25
+LEAF_BIT = 0x80000000
+NODE_INDEX_MASK = 0x7FFFFFFF
+EMPTY_NODE = 0xFFFFFFFF
+INVALID_ID = 0xFFFFFFFF
+
+# §4.2 feature flags
+FEATURE_QUANTIZED = 1 << 0
+FEATURE_WATERTIGHT = 1 << 1
+REQUIRED_FEATURE_MASK = 0x0000FFFF
+KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT
+
+# §3.2 section flags
+SECTION_REQUIRED = 1 << 0
+
+# §3.3 section types
+NODE_PAIRS_Q16 = 1
+NODE_PAIRS_F32 = 2
+LEAF_DECODE_Q16 = 3
+LEAF_PRIMITIVE_BEGIN = 4
+QUADS_Q16 = 5
+TRIANGLES_F32 = 6
+MATERIAL_IDS = 7
+METADATA = 8
+VERTEX_LATTICE = 9
+LEAF_DECODE_LATTICE = 10
+SOURCE_TRIANGLE_IDS = 11
+LEAF_WIDE_BEGIN = 12
+QUADS_HIGH16 = 13
+SECTION_NAMES = {
+    1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
+    5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
+    10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
+}
+
+# --------------------------------------------------------------------------------------------
+# Layouts (§3.1, §3.2, §6), all little-endian
+
+HEADER_STRUCT = struct.Struct("<8sHHIQIIQ3d3dQQII3ffIIII")  # §3.1
+SECTION_STRUCT = struct.Struct("<IIQQII")  # §3.2
+assert HEADER_STRUCT.size == HEADER_SIZE and SECTION_STRUCT.size == SECTION_ENTRY_SIZE
+HEADER_CRC_OFFSET = 140
+
+NODE_PAIR_Q16 = np.dtype([("lo0", "<u2", 3), ("hi0", "<u2", 3), ("lo1", "<u2", 3),
+                          ("hi1", "<u2", 3), ("info", "<u4", 2)])  # §6.1
+NODE_PAIR_F32 = np.dtype([("lo0", "<f4", 3), ("hi0", "<f4", 3), ("lo1", "<f4", 3),
+                          ("hi1", "<f4", 3), ("info", "<u4", 2), ("reserved", "<u4", 2)])  # §6.2
+LEAF_DECODE_Q16_DT = np.dtype([("centre", "<f4", 3), ("scale", "<f4")])  # §6.4
+VERTEX_LATTICE_DT = np.dtype([("origin", "<f4", 3), ("step", "<f4")])  # §6.4b
+LEAF_DECODE_LATTICE_DT = np.dtype([("base", "<i4", 3), ("shift", "<u4")])  # §6.4b
+QUAD_Q16_DT = np.dtype(("<i2", (4, 3)))  # §6.6
+TRIANGLE_F32_DT = np.dtype(("<f4", (3, 3)))  # §6.7
+assert NODE_PAIR_Q16.itemsize == 32 and NODE_PAIR_F32.itemsize == 64
+assert QUAD_Q16_DT.itemsize == 24 and TRIANGLE_F32_DT.itemsize == 36
+
+
+class QbvhFormatError(ValueError):
+    """A file failed one of the reader checks of spec §11."""
+
+
+@dataclass(frozen=True)
+class Section:
+    """One SectionEntry (§3.2) and its position in the table."""
+    index: int
+    type: int
+    flags: int
+    offset: int
+    size: int
+    crc32: int
+    reserved: int
+
+    @property
+    def name(self) -> str:
+        return SECTION_NAMES.get(self.type, f"unknown type {self.type}")
+
+    @property
+    def required(self) -> bool:
+        return bool(self.flags & SECTION_REQUIRED)
+
+
+HEADER_FIELDS = ("magic", "version_major", "version_minor", "header_size", "file_size",
+                 "feature_flags", "section_count", "section_table_offset", "scene_min",
+                 "scene_max", "triangle_count", "primitive_count", "node_pair_count",
+                 "leaf_count", "box_grid_origin", "box_grid_step", "max_leaf_primitives",
+                 "tree_depth", "reserved", "header_crc")
+
+
+class QbvhFile:
+    """A .qbvh16 file that passed every reader check. Header fields are attributes."""
+
+    def __init__(self, data: bytes, name: str):
+        self.data = data
+        self.name = name
+        self.sections: list[Section] = []
+        self.known: dict[int, Section] = {}  # known section type -> its entry
+        self.wide_begin = self.quads_high = None  # §7.5 wide leaves (watertight only)
+
+    # -- helpers --------------------------------------------------------------------------
+    def fail(self, message: str):
+        raise QbvhFormatError(f"{self.name}: {message}" if self.name else message)
+
+    @property
+    def quantized(self) -> bool:
+        return bool(self.feature_flags & FEATURE_QUANTIZED)
+
+    @property
+    def watertight(self) -> bool:
+        return self.quantized and bool(self.feature_flags & FEATURE_WATERTIGHT)
+
+    @property
+    def mode(self) -> str:
+        return "watertight" if self.watertight else "paper" if self.quantized else "float"
+
+    @property
+    def hit_id_count(self) -> int:
+        """§8.1 hit ids: 2*quad + k in the quantized modes, the triangle index in float mode."""
+        return 2 * self.primitive_count if self.quantized else self.primitive_count
+
+    def payload(self, section_type: int) -> bytes | None:
+        s = self.known.get(section_type)
+        return None if s is None else self.data[s.offset:s.offset + s.size]
+
+    def array(self, section_type: int, dtype) -> np.ndarray | None:
+        p = self.payload(section_type)
+        return None if p is None else np.frombuffer(p, dtype=dtype)
+
+    # -- decoded values -------------------------------------------------------------------
+    def node_boxes(self):
+        """Decoded child boxes: (lo, hi), each float32 of shape (node_pair_count, 2, 3).
+
+        Quantized modes (§7.1): coord(q) = box_grid_origin[a] + float(q) * box_grid_step,
+        the product rounded to float32, then the sum rounded to float32. Float mode (§6.2): the
+        stored values. The empty child of a one-leaf scene (§6.3 rule 6) is decoded like any
+        other box; callers skip it by its NodeInfo (see node_info())."""
+        if self.quantized:
+            p = self.node_pairs
+            q_lo = np.stack([p["lo0"], p["lo1"]], axis=1).astype(np.float32)  # exact
+            q_hi = np.stack([p["hi0"], p["hi1"]], axis=1).astype(np.float32)
+            origin = np.array(self.box_grid_origin, dtype=np.float32)
+            step = np.float32(self.box_grid_step)
+            lo = origin + (q_lo * step)  # float32 product, then float32 sum (§7, §9)
+            hi = origin + (q_hi * step)
+            assert lo.dtype == np.float32 and hi.dtype == np.float32
+            return lo, hi
+        p = self.node_pairs
+        return (np.stack([p["lo0"], p["lo1"]], axis=1).astype(np.float32),
+                np.stack([p["hi0"], p["hi1"]], axis=1).astype(np.float32))
+
+    def node_info(self) -> np.ndarray:
+        """NodeInfo words (§6.3), uint32 of shape (node_pair_count, 2)."""
+        return np.array(self.node_pairs["info"], dtype=np.uint32)
+
+    def quad_offsets(self) -> np.ndarray:
+        """Quantized modes: int64 (primitive_count, 4, 3) offsets q of every quad vertex.
+
+        For a wide leaf (§7.5) the offset is i32(u16(high) << 16 | u16(low)); elsewhere it is
+        the i16 value of QuadsQ16."""
+        q = self.quads.astype(np.int64)
+        if self.wide_begin is not None:
+            for leaf in np.nonzero(self.wide_begin != INVALID_ID)[0]:
+                b, e = int(self.begin[leaf]), int(self.begin[leaf + 1])
+                w = int(self.wide_begin[leaf])
+                low = self.quads[b:e].view(np.uint16).astype(np.uint32)
+                high = self.quads_high[w:w + (e - b)].view(np.uint16).astype(np.uint32)
+                q[b:e] = ((high << np.uint32(16)) | low).view(np.int32).astype(np.int64)
+        return q
+
+    def primitive_leaf(self) -> np.ndarray:
+        """Leaf index of every primitive (§6.5)."""
+        counts = np.diff(self.begin.astype(np.int64))
+        return np.repeat(np.arange(self.leaf_count, dtype=np.int64), counts)
+
+    def decoded_vertices(self) -> np.ndarray:
+        """Quantized modes: float32 (primitive_count, 4, 3), the four decoded quad vertices."""
+        leaf = self.primitive_leaf()
+        if self.watertight:
+            # §7.5: n = base + q * 2^shift in int32 (exact within the checked limits),
+            # vertex = origin + float(n) * step, product then sum in float32.
+            dec = self.leaf_lattice[leaf]
+            base = dec["base"].astype(np.int64)[:, None, :]
+            shift = dec["shift"].astype(np.int64)[:, None, None]
+            n64 = base + self.quad_offsets() * (np.int64(1) << shift)
+            assert np.all(np.abs(n64) < 2**31)  # guaranteed by the §7.5 reader checks
+            n = n64.astype(np.int32)
+            origin = self.lattice["origin"][0].astype(np.float32)
+            step = np.float32(self.lattice["step"][0])
+            return origin + (n.astype(np.float32) * step)
+        # §7.2: vertex = centre + float(q) * scale
+        dec = self.leaf_decode[leaf]
+        centre = dec["centre"].astype(np.float32)[:, None, :]
+        scale = dec["scale"].astype(np.float32)[:, None, None]
+        return centre + (self.quads.astype(np.float32) * scale)
+
+    def lone(self) -> np.ndarray:
+        """Quantized modes: bool per quad, True for a lone triangle (v3 = v2, §6.6, §7.5)."""
+        q = self.quad_offsets()
+        return np.all(q[:, 3, :] == q[:, 2, :], axis=1)
+
+    def decoded_triangles(self):
+        """Every hit id's triangle, in hit-id order (§8.1).
+
+        Returns (tris, present): tris float32 (hit_id_count, 3, 3) as (p0, p1, p2) with the
+        barycentric convention of §8.1; present bool (hit_id_count,), False for the absent
+        second triangle of a lone quad (whose rows are NaN)."""
+        if not self.quantized:
+            tris = np.array(self.triangles, dtype=np.float32)
+            return tris, np.ones(len(tris), dtype=bool)
+        v = self.decoded_vertices()
+        tris = np.empty((2 * self.primitive_count, 3, 3), dtype=np.float32)
+        tris[0::2] = v[:, [0, 1, 2], :]  # id 2q: (v0, v1, v2)
+        tris[1::2] = v[:, [0, 2, 3], :]  # id 2q+1: (v0, v2, v3)
+        present = np.ones(2 * self.primitive_count, dtype=bool)
+        present[1::2] = ~self.lone()
+        tris[~present] = np.nan
+        return tris, present
+
+    def metadata(self):
+        """§6.9: the Metadata JSON object, or None."""
+        import json
+        p = self.payload(METADATA)
+        return None if p is None else json.loads(p.decode("utf-8"))
+
+    def check_tree(self) -> int:
+        """§6.3 structural rules as checked by R35; returns the largest depth."""
+        info = self.node_info().tolist()
+        n, leaves = self.node_pair_count, self.leaf_count
+        depth = [0] * n
+        depth[0] = 1
+        pair_referenced = [False] * n
+        leaf_referenced = [False] * leaves
+        for i in range(n):
+            if i > 0 and not pair_referenced[i]:
+                self.fail(f"R35: pair {i} is not referenced by an earlier pair")
+            for slot in (0, 1):
+                word = info[i][slot]
+                where = f"pair {i} slot {slot}"
+                if word == EMPTY_NODE:
+                    if not (i == 0 and slot == 1 and n == 1 and leaves == 1):
+                        self.fail(f"R35: empty node at {where} (only pair 0 slot 1 of a "
+                                  f"one-leaf scene may be empty)")
+                    continue
+                index = word & NODE_INDEX_MASK
+                if word & LEAF_BIT:
+                    if index >= leaves:
+                        self.fail(f"R35: {where} names leaf {index} >= leaf_count {leaves}")
+                    if leaf_referenced[index]:
+                        self.fail(f"R35: leaf {index} referenced twice ({where})")
+                    leaf_referenced[index] = True
+                else:
+                    if not i < index < n:
+                        self.fail(f"R35: {where} names pair {index}, not in ({i}, {n})")
+                    if pair_referenced[index]:
+                        self.fail(f"R35: pair {index} referenced twice ({where})")
+                    if depth[i] >= MAX_TREE_DEPTH:
+                        self.fail(f"R35: tree deeper than {MAX_TREE_DEPTH} at {where}")
+                    pair_referenced[index] = True
+                    depth[index] = depth[i] + 1
+        missing = [l for l in range(leaves) if not leaf_referenced[l]]
+        if missing:
+            self.fail(f"R35: leaf {missing[0]} is not referenced ({len(missing)} leaves unreferenced)")
+        largest = max(depth)
+        if largest != self.tree_depth:
+            self.fail(f"R35: tree_depth {self.tree_depth} but the largest depth is {largest}")
+        return largest
+
+
+# --------------------------------------------------------------------------------------------
+# §11 reader checks, one function per group. Each stops at the first failure (allowed by §11).
+
+def _check_header(f: QbvhFile):
+    """R1-R10 (§3.1, §4, §12)."""
+    data = f.data
+    if len(data) < HEADER_SIZE:  # R1
+        f.fail(f"R1: file is {len(data)} bytes, shorter than the {HEADER_SIZE}-byte header")
+    v = HEADER_STRUCT.unpack_from(data, 0)  # flat: the f64[3]/f32[3] fields are regrouped
+    grouped = list(v[:8]) + [v[8:11], v[11:14]] + list(v[14:18]) + [v[18:21]] + list(v[21:])
+    for name, value in zip(HEADER_FIELDS, grouped, strict=True):
+        setattr(f, name, value)
+    if f.magic != MAGIC:  # R2
+        f.fail(f"R2: bad magic {f.magic!r}, not a .qbvh16 file")
+    if f.version_major != VERSION_MAJOR:  # R3, §4.1
+        f.fail(f"R3: unsupported version {f.version_major}.{f.version_minor} "
+               f"(this reader reads major version {VERSION_MAJOR})")
+    if f.header_size != HEADER_SIZE:  # R4
+        f.fail(f"R4: header_size {f.header_size}, expected {HEADER_SIZE}")
+    if f.file_size != len(data):  # R5
+        f.fail(f"R5: file_size {f.file_size} but the file is {len(data)} bytes "
+               f"(truncated or padded)")
+    unknown = f.feature_flags & REQUIRED_FEATURE_MASK & ~KNOWN_REQUIRED_FEATURES
+    if unknown:  # R6, §4.2 (bits 16-31 are optional and ignored)
+        f.fail(f"R6: unknown required feature bits 0x{unknown:04x}")
+    if f.section_table_offset != HEADER_SIZE:  # R7
+        f.fail(f"R7: section_table_offset {f.section_table_offset}, expected {HEADER_SIZE}")
+    table_end = HEADER_SIZE + SECTION_ENTRY_SIZE * f.section_count
+    if f.section_count > MAX_SECTIONS or table_end > len(data):  # R8
+        f.fail(f"R8: section table of {f.section_count} entries does not fit "
+               f"(limit {MAX_SECTIONS}, file {len(data)} bytes)")
+    if f.reserved != 0:  # R9
+        f.fail(f"R9: header reserved word is 0x{f.reserved:08x}, not 0")
+    crc = header_crc(data, f.section_count)  # R10, §12
+    if crc != f.header_crc:
+        f.fail(f"R10: header CRC 0x{f.header_crc:08x}, computed 0x{crc:08x} "
+               f"(damaged header or section table)")
+
+
+def header_crc(data: bytes, section_count: int) -> int:
+    """§12: crc32(table, crc32(header with header_crc = 0))."""
+    header = bytearray(data[:HEADER_SIZE])
+    header[HEADER_CRC_OFFSET:HEADER_CRC_OFFSET + 4] = b"\0\0\0\0"
+    table = data[HEADER_SIZE:HEADER_SIZE + SECTION_ENTRY_SIZE * section_count]
+    return zlib.crc32(table, zlib.crc32(bytes(header)))
+
+
+def _check_section_table(f: QbvhFile, verify_checksums: bool):
+    """R11-R16 (§3.2, §3.3, §4.3), for each entry in table order."""
+    length = len(f.data)
+    prev_end = HEADER_SIZE + SECTION_ENTRY_SIZE * f.section_count
+    for i in range(f.section_count):
+        s = Section(i, *SECTION_STRUCT.unpack_from(f.data, HEADER_SIZE + SECTION_ENTRY_SIZE * i))
+        where = f"section {i} ({s.name})"
+        if s.offset % SECTION_ALIGNMENT:  # R11
+            f.fail(f"R11: {where} offset {s.offset} is not a multiple of {SECTION_ALIGNMENT}")
+        if s.offset > length or s.size > length - s.offset:  # R12 (Python ints: no overflow)
+            f.fail(f"R12: {where} [{s.offset}, +{s.size}) runs past the end ({length} bytes)")
+        if s.offset < prev_end:  # R13
+            f.fail(f"R13: {where} at {s.offset} overlaps the header, table or previous section "
+                   f"(which end at {prev_end}) or is out of order")
+        prev_end = s.offset + s.size
+        f.sections.append(s)
+        if s.type not in SECTION_NAMES:  # R14, §4.3
+            if s.required:
+                f.fail(f"R14: {where} is of unknown type {s.type} and marked required")
+            continue  # an unknown optional section is skipped (not checksummed)
+        if s.type in f.known:  # R15
+            f.fail(f"R15: {where} duplicates section {f.known[s.type].index}")
+        f.known[s.type] = s
+        if verify_checksums:  # R16
+            crc = zlib.crc32(f.data[s.offset:s.offset + s.size])
+            if crc != s.crc32:
+                f.fail(f"R16: {where} CRC 0x{s.crc32:08x}, computed 0x{crc:08x} "
+                       f"(damaged payload)")
+
+
+def _check_counts(f: QbvhFile):
+    """R17-R19."""
+    for name in ("node_pair_count", "leaf_count", "primitive_count"):  # R17
+        value = getattr(f, name)
+        if not 1 <= value <= MAX_COUNT:
+            f.fail(f"R17: {name} {value} is not in 1..{MAX_COUNT}")
+    if not 1 <= f.max_leaf_primitives <= MAX_LEAF_PRIMITIVES:
+        f.fail(f"R17: max_leaf_primitives {f.max_leaf_primitives} is not in "
+               f"1..{MAX_LEAF_PRIMITIVES}")
+    if not 1 <= f.tree_depth <= MAX_TREE_DEPTH:
+        f.fail(f"R17: tree_depth {f.tree_depth} is not in 1..{MAX_TREE_DEPTH}")
+    expected = f.leaf_count - 1 if f.leaf_count > 1 else 1  # R18, §6.3 rule 5
+    if f.node_pair_count != expected:
+        f.fail(f"R18: node_pair_count {f.node_pair_count} with {f.leaf_count} leaves "
+               f"(expected {expected})")
+    for a in range(3):  # R19
+        lo, hi = f.scene_min[a], f.scene_max[a]
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            f.fail(f"R19: scene bounds on axis {a} are [{lo}, {hi}]")
+
+
+def _section_of_size(f: QbvhFile, section_type: int, size: int, rule: str) -> np.ndarray | bytes:
+    """A required section, present with exactly `size` bytes."""
+    s = f.known.get(section_type)
+    if s is None:
+        f.fail(f"{rule}: required section {SECTION_NAMES[section_type]} is missing "
+               f"({f.mode} mode)")
+    if s.size != size:
+        f.fail(f"{rule}: section {SECTION_NAMES[section_type]} is {s.size} bytes, "
+               f"expected {size}")
+    return f.payload(section_type)
+
+
+def _forbid(f: QbvhFile, types, rule: str):
+    for t in types:
+        if t in f.known:
+            f.fail(f"{rule}: section {SECTION_NAMES[t]} must not be present in {f.mode} mode")
+
+
+def _check_mode_sections(f: QbvhFile):
+    """R20-R33, R33a, R33b: presence and sizes of the sections of each mode (§3.3, §5)."""
+    L, P = f.leaf_count, f.primitive_count
+    if f.feature_flags & FEATURE_WATERTIGHT and not f.quantized:  # R33a, §4.2
+        f.fail("R33a: feature bit 1 (watertight) set without bit 0 (quantized)")
+    _section_of_size(f, LEAF_PRIMITIVE_BEGIN, 4 * (L + 1), "R20")
+    f.begin = f.array(LEAF_PRIMITIVE_BEGIN, "<u4")
+    if f.quantized:
+        # R21
+        if not (math.isfinite(f.box_grid_step) and f.box_grid_step > 0):
+            f.fail(f"R21: box_grid_step {f.box_grid_step} is not finite and > 0")
+        if not all(math.isfinite(c) for c in f.box_grid_origin):
+            f.fail(f"R21: box_grid_origin {f.box_grid_origin} is not finite")
+        _forbid(f, (NODE_PAIRS_F32, TRIANGLES_F32), "R22")
+        _section_of_size(f, NODE_PAIRS_Q16, 32 * f.node_pair_count, "R23")
+        _section_of_size(f, QUADS_Q16, 24 * P, "R23")
+        f.node_pairs = f.array(NODE_PAIRS_Q16, NODE_PAIR_Q16)
+        f.quads = f.array(QUADS_Q16, QUAD_Q16_DT)
+        if f.watertight:
+            _forbid(f, (LEAF_DECODE_Q16,), "R33a")
+            _section_of_size(f, VERTEX_LATTICE, 16, "R33a")
+            _section_of_size(f, LEAF_DECODE_LATTICE, 16 * L, "R33a")
+            f.lattice = f.array(VERTEX_LATTICE, VERTEX_LATTICE_DT)
+            f.leaf_lattice = f.array(LEAF_DECODE_LATTICE, LEAF_DECODE_LATTICE_DT)
+            # §3.3, §7.5: sections 12 and 13 together or not at all
+            if (LEAF_WIDE_BEGIN in f.known) != (QUADS_HIGH16 in f.known):
+                f.fail("R33a: LeafWideBegin and QuadsHigh16 must appear together")
+            f.wide_begin = f.quads_high = None
+            if LEAF_WIDE_BEGIN in f.known:
+                _section_of_size(f, LEAF_WIDE_BEGIN, 4 * L, "R33a")
+                high = f.known[QUADS_HIGH16]
+                if high.size % 24:
+                    f.fail(f"R33a: QuadsHigh16 is {high.size} bytes, not a multiple of 24")
+                f.wide_begin = f.array(LEAF_WIDE_BEGIN, "<u4")
+                f.quads_high = f.array(QUADS_HIGH16, QUAD_Q16_DT)
+        else:
+            _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16),
+                    "R33a")
+            _section_of_size(f, LEAF_DECODE_Q16, 16 * L, "R23")
+            f.leaf_decode = f.array(LEAF_DECODE_Q16, LEAF_DECODE_Q16_DT)
+            f.wide_begin = f.quads_high = None
+    else:
+        _forbid(f, (NODE_PAIRS_Q16, LEAF_DECODE_Q16, QUADS_Q16), "R28")
+        _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16), "R33a")
+        _section_of_size(f, NODE_PAIRS_F32, 64 * f.node_pair_count, "R29")
+        _section_of_size(f, TRIANGLES_F32, 36 * P, "R29")
+        f.node_pairs = f.array(NODE_PAIRS_F32, NODE_PAIR_F32)
+        f.triangles = f.array(TRIANGLES_F32, TRIANGLE_F32_DT)
+        if f.triangle_count != P:  # R30
+            f.fail(f"R30: triangle_count {f.triangle_count} != primitive_count {P}")
+    if MATERIAL_IDS in f.known:  # R33
+        _section_of_size(f, MATERIAL_IDS, 4 * P, "R33")
+    if SOURCE_TRIANGLE_IDS in f.known:  # R33b, §3.3 type 11
+        _section_of_size(f, SOURCE_TRIANGLE_IDS, 4 * f.hit_id_count, "R33b")
+
+
+def _check_decode_parameters(f: QbvhFile):
+    """R24 (paper mode) and the lattice checks of §7.5 (watertight mode)."""
+    if not f.quantized:
+        return
+    if not f.watertight:  # R24
+        d = f.leaf_decode
+        bad = ~np.all(np.isfinite(d["centre"]), axis=1) | ~np.isfinite(d["scale"]) | \
+              ~(d["scale"] > 0)
+        if bad.any():
+            leaf = int(np.nonzero(bad)[0][0])
+            f.fail(f"R24: leaf {leaf} has centre {d['centre'][leaf].tolist()} scale "
+                   f"{float(d['scale'][leaf])} (centre finite, scale finite > 0 required)")
+        return
+    # §7.5: origin finite, step a positive finite power of two
+    origin = f.lattice["origin"][0]
+    step = float(f.lattice["step"][0])
+    if not np.all(np.isfinite(origin)):
+        f.fail(f"R33a: lattice origin {origin.tolist()} is not finite")
+    if not (math.isfinite(step) and step > 0 and math.frexp(step)[0] == 0.5):
+        f.fail(f"R33a: lattice step {step} is not a positive finite power of two")
+    # §7.5: per leaf shift <= 14, |base| <= 2^25, base a multiple of 2^shift
+    base = f.leaf_lattice["base"].astype(np.int64)
+    shift = f.leaf_lattice["shift"].astype(np.int64)
+    for leaf in range(f.leaf_count):
+        s = int(shift[leaf])
+        if s > MAX_LATTICE_SHIFT:
+            f.fail(f"R33a: leaf {leaf} shift {s} > {MAX_LATTICE_SHIFT}")
+        b = base[leaf].tolist()
+        if any(abs(c) > MAX_LATTICE_BASE for c in b):
+            f.fail(f"R33a: leaf {leaf} base {b} exceeds 2^25 in magnitude")
+        if any(c % (1 << s) for c in b):
+            f.fail(f"R33a: leaf {leaf} base {b} is not a multiple of 2^{s}")
+
+
+def _check_leaves(f: QbvhFile):
+    """R34 (§6.5)."""
+    begin = f.begin.astype(np.int64)
+    if begin[0] != 0:
+        f.fail(f"R34: begin[0] = {begin[0]}, not 0")
+    if begin[-1] != f.primitive_count:
+        f.fail(f"R34: begin[leaf_count] = {begin[-1]}, not primitive_count {f.primitive_count}")
+    sizes = np.diff(begin)
+    bad = (sizes < 1) | (sizes > f.max_leaf_primitives)
+    if bad.any():
+        leaf = int(np.nonzero(bad)[0][0])
+        f.fail(f"R34: leaf {leaf} holds {sizes[leaf]} primitives, not 1..{f.max_leaf_primitives}")
+
+
+def _check_wide_leaves(f: QbvhFile):
+    """§7.5 wide leaves: LeafWideBegin takes QuadsHigh16 entries in leaf order, covering the
+    section exactly, and |offset| <= 2^30 >> shift. Needs R34 (leaf sizes)."""
+    if f.wide_begin is None:
+        return
+    sizes = np.diff(f.begin.astype(np.int64))
+    next_entry = 0
+    for leaf in range(f.leaf_count):
+        w = int(f.wide_begin[leaf])
+        if w == INVALID_ID:
+            continue
+        if w != next_entry:
+            f.fail(f"R33a: LeafWideBegin[{leaf}] = {w}, expected {next_entry} (wide leaves "
+                   f"take QuadsHigh16 entries one after another in leaf order)")
+        next_entry += int(sizes[leaf])
+    if next_entry != len(f.quads_high):
+        f.fail(f"R33a: wide leaves use {next_entry} QuadsHigh16 entries, the section holds "
+               f"{len(f.quads_high)}")
+    offsets = f.quad_offsets()
+    shift = f.leaf_lattice["shift"].astype(np.int64)[f.primitive_leaf()]
+    limit = (np.int64(1) << 30) >> shift
+    wide = f.wide_begin[f.primitive_leaf()] != INVALID_ID
+    bad = wide & np.any(np.abs(offsets) > limit[:, None, None], axis=(1, 2))
+    if bad.any():
+        p = int(np.nonzero(bad)[0][0])
+        f.fail(f"R33a: quad {p} of a wide leaf has an offset beyond 2^30 >> shift")
+
+
+def _check_quads(f: QbvhFile):
+    """R25 and R26 (§6.6; in wide leaves the low halves may hold -32768, §7.5)."""
+    if not f.quantized:
+        return
+    has_min = np.any(f.quads == -32768, axis=(1, 2))
+    if f.wide_begin is not None:
+        has_min &= f.wide_begin[f.primitive_leaf()] == INVALID_ID
+    if has_min.any():
+        f.fail(f"R25: quad {int(np.nonzero(has_min)[0][0])} holds the coordinate -32768")
+    triangles = int(np.sum(np.where(f.lone(), 1, 2)))
+    if triangles != f.triangle_count:  # R26
+        f.fail(f"R26: triangle_count {f.triangle_count}, the quads hold {triangles}")
+
+
+def _check_boxes_and_triangles(f: QbvhFile):
+    """R27 (quantized), R31 and R32 (float)."""
+    info = f.node_info()
+    nonempty = info != EMPTY_NODE
+    p = f.node_pairs
+    lo = np.stack([p["lo0"], p["lo1"]], axis=1)
+    hi = np.stack([p["hi0"], p["hi1"]], axis=1)
+    if f.quantized:  # R27
+        bad = nonempty & ~np.all(lo <= hi, axis=2)
+        rule = "R27"
+    else:
+        if not np.all(np.isfinite(f.triangles)):  # R31
+            t = int(np.nonzero(~np.all(np.isfinite(f.triangles), axis=(1, 2)))[0][0])
+            f.fail(f"R31: triangle {t} has a non-finite coordinate")
+        ok = np.all(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi), axis=2)  # R32
+        bad = nonempty & ~ok
+        rule = "R32"
+    if bad.any():
+        i, slot = (int(x) for x in np.argwhere(bad)[0])
+        f.fail(f"{rule}: pair {i} slot {slot} box lo {lo[i, slot].tolist()} hi "
+               f"{hi[i, slot].tolist()} is not valid (lo <= hi on every axis)")
+
+
+def read(source, verify_checksums: bool = True) -> QbvhFile:
+    """Read and check a .qbvh16 file (a path, or the file's bytes); raise QbvhFormatError.
+
+    Performs every reader check of spec §11 (R1-R35) and the 1.1 checks of §7.5 (lattice,
+    wide leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if verify_checksums
+    is False."""
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        data, name = bytes(source), ""
+    else:
+        name = os.fspath(source)
+        with open(name, "rb") as fh:
+            data = fh.read()
+    f = QbvhFile(data, name)
+    _check_header(f)                         # R1-R10
+    _check_section_table(f, verify_checksums)  # R11-R16
+    _check_counts(f)                         # R17-R19
+    _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a, R33b
+    _check_decode_parameters(f)              # R24, §7.5 lattice
+    _check_leaves(f)                         # R34
+    _check_wide_leaves(f)                    # §7.5 wide leaves (needs R34)
+    _check_quads(f)                          # R25, R26
+    _check_boxes_and_triangles(f)            # R27, R31, R32
+    f.check_tree()                           # R35
+    return f

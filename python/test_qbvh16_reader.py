@@ -1,0 +1,495 @@
+"""Tests of python/qbvh16_reader.py against the shared vectors of spec/vectors/.
+
+Run from the repository root:  /usr/bin/python3 -m unittest discover -s python -v
+
+Also a helper for spec/vectors/regenerate.sh:
+    python3 python/test_qbvh16_reader.py --make-rays FILE.qbvh16 OUT.rays.npy
+"""
+
+import glob
+import json
+import os
+import random
+import struct
+import sys
+import unittest
+import zlib
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import qbvh16_reader as q  # noqa: E402
+
+VECTORS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "spec", "vectors")
+VECTOR_FILES = sorted(glob.glob(os.path.join(VECTORS, "*.qbvh16")))
+HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])  # §14
+
+
+def read_bytes(path):
+    with open(path, "rb") as fh:
+        return fh.read()
+
+
+def vector_bytes(name):
+    return read_bytes(os.path.join(VECTORS, name))
+
+
+def read_json(path):
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+# ----------------------------------------------------------------------------------------------
+# Rays aimed at every decoded triangle, and a float32 re-implementation of the §8.2/§8.3 test
+
+def aimed_rays(f):
+    """float32 (N, 8) rays, one per present hit id, from outside along the triangle's normal
+    towards its centroid (t = 1 at the centroid); and the aimed hit ids."""
+    tris, present = f.decoded_triangles()
+    ids = np.nonzero(present)[0]
+    t = tris[ids].astype(np.float64)
+    centroid = t.mean(axis=1)
+    normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    diag = float(np.linalg.norm(np.subtract(f.scene_max, f.scene_min)))
+    # Alternate the preferred side, so both windings of the two-sided test are exercised;
+    # take the other side where another triangle would be hit first (closed meshes).
+    preferred = np.where(ids % 2 == 0, 1.0, -1.0)
+    rays = None
+    for side in (preferred, -preferred):
+        origin = (centroid + side[:, None] * normal * diag).astype(np.float32)
+        direction = (centroid - origin.astype(np.float64)).astype(np.float32)
+        r = np.zeros((len(ids), 8), np.float32)
+        r[:, 0:3], r[:, 3], r[:, 4:7], r[:, 7] = origin, 0.0, direction, np.inf
+        if rays is None:
+            rays, clear = r, aimed_is_closest(r, ids, tris, present)
+        else:
+            rays[~clear] = r[~clear]
+    return rays, ids
+
+
+def aimed_is_closest(rays, ids, tris, present):
+    """Per ray: is the aimed id the unique closest hit among all present triangles?"""
+    out = np.zeros(len(rays), bool)
+    others = np.nonzero(present)[0]
+    for i, (ray, aim) in enumerate(zip(rays, ids)):
+        hit, t, _, _ = woop_intersect(np.repeat(ray[None], len(others), 0), tris[others])
+        t = np.where(hit, t, np.inf)
+        best = others[np.argmin(t)]
+        out[i] = best == aim and np.sum(t == t.min()) == 1
+    return out
+
+
+def woop_intersect(rays, tris):
+    """§8.2 ray set-up and §8.3 triangle test, one ray against one triangle per row, in float32
+    with every operation rounded (numpy never fuses). Returns (hit, t, u, v)."""
+    f32 = np.float32
+    org, d = rays[:, 0:3], rays[:, 4:7]
+    rows = np.arange(len(rays))
+    ad = np.abs(d)
+    kz = np.zeros(len(rays), np.int64)
+    kz = np.where(ad[rows, 1] > ad[rows, kz], 1, kz)
+    kz = np.where(ad[rows, 2] > ad[rows, kz], 2, kz)
+    kx = (kz + 1) % 3
+    ky = (kx + 1) % 3
+    neg = d[rows, kz] < 0
+    kx, ky = np.where(neg, ky, kx), np.where(neg, kx, ky)
+    dz = d[rows, kz]
+    sx, sy, sz = d[rows, kx] / dz, d[rows, ky] / dz, f32(1) / dz
+    rel = tris - org[:, None, :]  # A, B, C
+    Az, Bz, Cz = (rel[rows, i, kz] for i in range(3))
+    ax, ay = rel[rows, 0, kx] - sx * Az, rel[rows, 0, ky] - sy * Az
+    bx, by = rel[rows, 1, kx] - sx * Bz, rel[rows, 1, ky] - sy * Bz
+    cx, cy = rel[rows, 2, kx] - sx * Cz, rel[rows, 2, ky] - sy * Cz
+    U, V, W = cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax
+    zero = (U == 0) | (V == 0) | (W == 0)
+    if zero.any():  # the double fallback
+        g = np.float64
+        Ud = g(cx) * g(by) - g(cy) * g(bx)
+        Vd = g(ax) * g(cy) - g(ay) * g(cx)
+        Wd = g(bx) * g(ay) - g(by) * g(ax)
+        U = np.where(zero, Ud.astype(f32), U)
+        V = np.where(zero, Vd.astype(f32), V)
+        W = np.where(zero, Wd.astype(f32), W)
+    mixed = ((U < 0) | (V < 0) | (W < 0)) & ((U > 0) | (V > 0) | (W > 0))
+    det = (U + V) + W
+    T = (U * (sz * Az) + V * (sz * Bz)) + W * (sz * Cz)
+    with np.errstate(divide="ignore", invalid="ignore"):  # det = 0 rows are no hit anyway
+        inv_det = f32(1) / det
+        t = T * inv_det
+        hit = ~mixed & (det != 0) & (t >= rays[:, 3]) & (t <= rays[:, 7])
+        return hit, t, V * inv_det, W * inv_det
+
+
+# ----------------------------------------------------------------------------------------------
+# A writer of the §3 layout (§13.2), to make damaged files whose CRCs are right
+
+def rebuild(f, sections=None, **header_changes):
+    """The file `f` re-laid out from (type, flags, payload) triples (default: its sections)."""
+    if sections is None:
+        sections = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+    fields = {name: getattr(f, name) for name in q.HEADER_FIELDS}
+    fields.update(header_changes)
+    table_end = q.HEADER_SIZE + q.SECTION_ENTRY_SIZE * len(sections)
+    body, entries, pos = bytearray(), [], table_end
+    for stype, flags, payload in sections:
+        pos = -(-pos // 64) * 64
+        entries.append(q.SECTION_STRUCT.pack(stype, flags, pos, len(payload),
+                                             zlib.crc32(payload), 0))
+        body += b"\0" * (pos - table_end - len(body)) + payload
+        pos += len(payload)
+    fields["section_count"] = len(sections)
+    if "file_size" not in header_changes:
+        fields["file_size"] = table_end + len(body)
+    fields["header_crc"] = 0
+    values = [fields[n] for n in q.HEADER_FIELDS]
+    header = q.HEADER_STRUCT.pack(*[v for v in values[:8]], *values[8], *values[9],
+                                  *values[10:14], *values[14], *values[15:])
+    table = b"".join(entries)
+    if "header_crc" not in header_changes:
+        crc = zlib.crc32(table, zlib.crc32(header))
+        header = header[:140] + struct.pack("<I", crc)
+    return header + table + bytes(body)
+
+
+def with_payload(f, stype, payload):
+    return rebuild(f, [(s.type, s.flags, payload if s.type == stype
+                        else f.data[s.offset:s.offset + s.size]) for s in f.sections])
+
+
+def set_header(data, offset, fmt, value):
+    """Change one header field and recompute the header CRC as §12 defines it."""
+    b = bytearray(data)
+    struct.pack_into(fmt, b, offset, value)
+    count = struct.unpack_from("<I", b, 28)[0]
+    struct.pack_into("<I", b, 140, q.header_crc(bytes(b), count))
+    return bytes(b)
+
+
+# ----------------------------------------------------------------------------------------------
+
+class TestVectors(unittest.TestCase):
+    def test_vector_set_is_present(self):
+        self.assertGreaterEqual(len(VECTOR_FILES), 16)
+        modes = {q.read(p).mode for p in VECTOR_FILES}
+        self.assertEqual(modes, {"paper", "watertight", "float"})
+        self.assertTrue(any(q.SOURCE_TRIANGLE_IDS in q.read(p).known for p in VECTOR_FILES))
+        self.assertTrue(any(q.QUADS_HIGH16 in q.read(p).known for p in VECTOR_FILES))
+
+    def test_header_and_sections_match_cpp_info(self):
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                f = q.read(path)
+                e = read_json(path[:-len(".qbvh16")] + ".expected.json")
+                self.assertEqual(f"{f.version_major}.{f.version_minor}", e["version"])
+                self.assertEqual(f.mode, e["mode"])
+                self.assertEqual(f.leaf_count, e["leaves"])
+                self.assertEqual(f.node_pair_count, e["node_pairs"])
+                self.assertEqual(f.primitive_count, e["primitives"])
+                self.assertEqual(f.triangle_count, e["triangles"])
+                self.assertEqual(f.tree_depth, e["tree_depth"])
+                self.assertEqual(f.max_leaf_primitives, e["max_leaf_primitives"])
+                self.assertEqual(f.file_size, e["bytes_total"])
+                self.assertEqual(list(f.scene_min), e["scene_min"])
+                self.assertEqual(list(f.scene_max), e["scene_max"])
+                # float32 header values, bitwise: the JSON double is the float32 widened
+                self.assertEqual(np.float32(e.get("box_grid_step", 0)).tobytes(),
+                                 np.float32(f.box_grid_step).tobytes())
+                self.assertEqual(np.float32(e.get("box_grid_origin", [0, 0, 0])).tobytes(),
+                                 np.float32(f.box_grid_origin).tobytes())
+                self.assertEqual([(s.name, s.offset, s.size, s.required) for s in f.sections],
+                                 [(s["type"], s["offset"], s["size"], s["required"])
+                                  for s in e["sections"]])
+                self.assertEqual(f.metadata(), e.get("metadata"))
+                self.assertEqual(f.check_tree(), f.tree_depth)
+
+    def test_decode_is_stable(self):
+        """The stored rays were aimed from this reader's decode: recomputing them gives the
+        same bits, so the decode of every vector never changes."""
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                rays, _ = aimed_rays(q.read(path))
+                stored = np.load(path[:-len(".qbvh16")] + ".rays.npy")
+                self.assertEqual(rays.tobytes(), stored.tobytes())
+
+    def test_decode_matches_cpp_hits(self):
+        """The C++ runtime's hits for rays aimed at each decoded triangle: the aimed id is hit
+        with bit-identical t, u, v to the §8.3 test run on this reader's decoded triangle."""
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                f = q.read(path)
+                tris, present = f.decoded_triangles()
+                rays, ids = aimed_rays(f)
+                hits = np.load(path[:-len(".qbvh16")] + ".hits.npy")
+                self.assertEqual(hits.dtype, HIT_DTYPE)
+                self.assertEqual(hits.shape, (len(rays),))
+                self.assertTrue(np.all(hits["prim"] != q.INVALID_ID), "a ray missed")
+                self.assertTrue(np.all(present[hits["prim"]]), "an absent triangle was hit")
+                # every C++ hit lies on this reader's triangle of that id, at the C++ (u, v)
+                diag = float(np.linalg.norm(np.subtract(f.scene_max, f.scene_min)))
+                p = tris[hits["prim"]].astype(np.float64)
+                u, v = hits["u"].astype(np.float64), hits["v"].astype(np.float64)
+                bary = (1 - u - v)[:, None] * p[:, 0] + u[:, None] * p[:, 1] + v[:, None] * p[:, 2]
+                point = rays[:, 0:3] + hits["t"][:, None].astype(np.float64) * rays[:, 4:7]
+                self.assertLess(np.max(np.abs(bary - point)), 1e-5 * diag)
+                self.assertTrue(np.all((u >= -1e-6) & (v >= -1e-6) & (u + v <= 1 + 1e-6)))
+                # the aimed triangle is the one hit (ids never tie here), bit-exactly
+                self.assertEqual(hits["prim"].tolist(), ids.tolist())
+                hit, t, uu, vv = woop_intersect(rays, tris[ids])
+                self.assertTrue(np.all(hit))
+                for name, mine in (("t", t), ("u", uu), ("v", vv)):
+                    self.assertEqual(hits[name].tobytes(), mine.astype("<f4").tobytes(), name)
+
+    def test_node_boxes_contain_decoded_vertices(self):
+        """§13.4/§13.5 conservativeness, a check of both decodes: every decoded vertex of a
+        leaf lies inside that leaf's decoded box."""
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                f = q.read(path)
+                lo, hi = f.node_boxes()
+                self.assertEqual((lo.dtype, hi.dtype), (np.float32, np.float32))
+                tris, present = f.decoded_triangles()
+                info = f.node_info()
+                for pair, slot in zip(*np.nonzero((info != q.EMPTY_NODE) & (info >= q.LEAF_BIT))):
+                    leaf = int(info[pair, slot]) & q.NODE_INDEX_MASK
+                    b, e = int(f.begin[leaf]), int(f.begin[leaf + 1])
+                    ids = range(2 * b, 2 * e) if f.quantized else range(b, e)
+                    pts = tris[[i for i in ids if present[i]]].reshape(-1, 3)
+                    self.assertTrue(np.all(pts >= lo[pair, slot]) and np.all(pts <= hi[pair, slot]))
+
+    def test_quantized_decode_arithmetic(self):
+        """§7.4 worked example, with the float32 product-then-sum of this reader."""
+        scale = np.frombuffer(struct.pack("<I", 0x38980131), "<f4")[0]
+        centre = np.frombuffer(struct.pack("<3I", 0x41460000, 0xC0466666, 0x42C80000), "<f4")
+        got = centre + np.float32(-12345) * scale
+        self.assertEqual(got.view("<u4").tolist(), [0x4137AEF7, 0xC07FAA89, 0x42C635DF])
+        y = centre[1] + np.float32(-12314) * scale
+        self.assertEqual(int(np.float32(y).view("<u4")), 0xC07F85B8)
+        step = np.frombuffer(struct.pack("<I", 0x39A000A1), "<f4")[0]
+        origin = np.float32(-7.25)
+        self.assertEqual(int((origin + np.float32(40000) * step).view("<u4")), 0x409EA18A)
+
+    def test_source_ids(self):
+        for path in VECTOR_FILES:
+            f = q.read(path)
+            ids = f.array(q.SOURCE_TRIANGLE_IDS, "<u4")
+            if ids is None:
+                continue
+            with self.subTest(os.path.basename(path)):
+                _, present = f.decoded_triangles()
+                self.assertEqual(len(ids), f.hit_id_count)
+                self.assertTrue(np.all((ids == q.INVALID_ID) == ~present))
+                self.assertEqual(sorted(ids[present].tolist()), list(range(f.triangle_count)))
+
+
+class TestDamage(unittest.TestCase):
+    SAMPLE = ["strip.paper.qbvh16", "grid2x2.wide.qbvh16", "tetra.float.qbvh16",
+              "lone.watertight.qbvh16", "strip.watertight-ids.qbvh16"]
+
+    def assertRejected(self, data, *words):
+        with self.assertRaises(q.QbvhFormatError) as cm:
+            q.read(data)
+        for w in words:
+            self.assertIn(w, str(cm.exception))
+        return str(cm.exception)
+
+    def test_rebuild_reproduces_the_files(self):
+        """The §13.2 layout rules pin every byte: re-laying out the sections gives the file."""
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                data = read_bytes(path)
+                self.assertEqual(rebuild(q.read(data)), data)
+
+    def test_error_names_the_file(self):
+        path = os.path.join(VECTORS, self.SAMPLE[0])
+        f = q.read(path)
+        self.assertEqual(f.name, path)
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "bad.qbvh16")
+            with open(bad, "wb") as fh:
+                fh.write(f.data[:-1])
+            with self.assertRaises(q.QbvhFormatError) as cm:
+                q.read(bad)
+            self.assertIn(bad, str(cm.exception))
+
+    def test_truncation_at_section_boundaries(self):
+        for name in self.SAMPLE:
+            data = vector_bytes(name)
+            f = q.read(data)
+            cuts = {0, 8, 143, 144, 144 + 32 * f.section_count - 1, 144 + 32 * f.section_count}
+            for s in f.sections:
+                cuts |= {s.offset, s.offset + 1, s.offset + s.size - 1}
+                cuts.add(s.offset + s.size)
+            cuts.discard(len(data))
+            for cut in sorted(cuts):
+                with self.subTest(name, cut=cut):
+                    self.assertRejected(data[:cut])
+            self.assertRejected(data + b"\0", "R5")
+
+    def test_bit_flips_in_header_and_table(self):
+        rng = random.Random(1234)
+        for name in self.SAMPLE:
+            data = vector_bytes(name)
+            f = q.read(data)
+            end = 144 + 32 * f.section_count
+            for bit in rng.sample(range(8 * end), 80):
+                b = bytearray(data)
+                b[bit // 8] ^= 1 << (bit % 8)
+                with self.subTest(name, bit=bit):
+                    self.assertRejected(bytes(b))
+
+    def test_payload_bit_flips_fail_the_section_crc(self):
+        data = vector_bytes("grid2x2.paper.qbvh16")
+        for s in q.read(data).sections:
+            b = bytearray(data)
+            b[s.offset + s.size // 2] ^= 0x10
+            with self.subTest(s.name):
+                self.assertRejected(bytes(b), "R16", s.name)
+                if s.type == q.METADATA:  # R16 may be skipped at the user's request
+                    q.read(bytes(b), verify_checksums=False)
+
+    def test_bad_magic(self):
+        data = bytearray(vector_bytes(self.SAMPLE[0]))
+        data[0:8] = b"QBVH16\r\n"
+        self.assertRejected(bytes(data), "R2")
+
+    def test_versions(self):
+        data = vector_bytes(self.SAMPLE[0])
+        msg = self.assertRejected(set_header(data, 8, "<H", 2), "R3")
+        self.assertIn("2.", msg)  # names the version
+        self.assertRejected(set_header(data, 8, "<H", 0), "R3")
+        for minor in (0, 1, 7, 65535):  # every minor version of major 1 is read
+            q.read(set_header(data, 10, "<H", minor))
+
+    def test_feature_bits(self):
+        for name in self.SAMPLE:
+            data = vector_bytes(name)
+            flags = q.read(data).feature_flags
+            q.read(set_header(data, 24, "<I", flags | (1 << 16) | (1 << 31)))  # optional hints
+            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 2)), "R6")
+            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 15)), "R6")
+        # watertight without quantized
+        data = vector_bytes("tetra.float.qbvh16")
+        self.assertRejected(set_header(data, 24, "<I", q.FEATURE_WATERTIGHT))
+
+    def test_unknown_sections(self):
+        for name in self.SAMPLE:
+            f = q.read(vector_bytes(name))
+            base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+            for t in (0, 14, 99, 0xFFFFFFFF):
+                with self.subTest(name, type=t):
+                    extra = (t, 0, b"opaque payload")
+                    g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped
+                    self.assertEqual(len(g.sections), len(base) + 1)
+                    q.read(rebuild(f, base + [(t, 0x2, b"")]))  # other flag bits: still optional
+                    self.assertRejected(rebuild(f, base + [(t, 1, b"x")]), "R14", str(t))
+            # an unknown optional section is still subject to the bounds rules (§4.3)
+            bad = bytearray(rebuild(f, base + [(99, 0, b"abc")]))
+            struct.pack_into("<Q", bad, 144 + 32 * len(base) + 8, 1 << 40)
+            struct.pack_into("<I", bad, 140, q.header_crc(bytes(bad), len(base) + 1))
+            self.assertRejected(bytes(bad), "R12")
+
+    def test_duplicate_and_missing_sections(self):
+        f = q.read(vector_bytes("strip.paper.qbvh16"))
+        base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+        self.assertRejected(rebuild(f, base + [base[-1]]), "R15")
+        for i, (t, _, _) in enumerate(base):
+            if t != q.METADATA:
+                with self.subTest(type=t):
+                    self.assertRejected(rebuild(f, base[:i] + base[i + 1:]), "missing")
+        self.assertRejected(rebuild(f, base + [(q.VERTEX_LATTICE, 1, bytes(16))]), "R33a")
+        self.assertRejected(rebuild(f, base + [(q.TRIANGLES_F32, 1, bytes(36 * 3))]), "R22")
+        self.assertRejected(rebuild(f, base + [(q.MATERIAL_IDS, 0, bytes(4))]), "R33")
+
+    def test_semantic_damage(self):
+        f = q.read(vector_bytes("grid2x2.paper.qbvh16"))
+        self.assertRejected(rebuild(f, tree_depth=f.tree_depth + 1), "R35")
+        self.assertRejected(rebuild(f, tree_depth=65), "R17")
+        self.assertRejected(rebuild(f, triangle_count=f.triangle_count - 1), "R26")
+        self.assertRejected(rebuild(f, max_leaf_primitives=33), "R17")
+        self.assertRejected(rebuild(f, node_pair_count=f.node_pair_count + 1), "R18")
+        self.assertRejected(rebuild(f, scene_min=(0.0, float("nan"), 0.0)), "R19")
+        self.assertRejected(rebuild(f, box_grid_step=0.0), "R21")
+        self.assertRejected(rebuild(f, reserved=1), "R9")
+        quads = f.quads.copy()
+        quads[0, 0, 0] = -32768
+        self.assertRejected(with_payload(f, q.QUADS_Q16, quads.tobytes()), "R25")
+        dec = f.leaf_decode.copy()
+        dec["scale"][0] = 0
+        self.assertRejected(with_payload(f, q.LEAF_DECODE_Q16, dec.tobytes()), "R24")
+        pairs = f.node_pairs.copy()
+        pairs["lo0"][0, 0], pairs["hi0"][0, 0] = 65535, 0
+        self.assertRejected(with_payload(f, q.NODE_PAIRS_Q16, pairs.tobytes()), "R27")
+        for word, rule in ((pairs["info"][0, 1], "R35"), (0x80000000 | 99, "R35"),
+                           (0xFFFFFFFF, "R35"), (0, "R35")):
+            p = f.node_pairs.copy()
+            p["info"][0, 0] = word
+            self.assertRejected(with_payload(f, q.NODE_PAIRS_Q16, p.tobytes()), rule)
+        begin = f.begin.copy()
+        begin[1] = begin[2]
+        self.assertRejected(with_payload(f, q.LEAF_PRIMITIVE_BEGIN, begin.tobytes()), "R34")
+
+    def test_watertight_damage(self):
+        f = q.read(vector_bytes("strip.watertight.qbvh16"))
+        lat = f.lattice.copy()
+        lat["step"][0] *= np.float32(1.5)
+        self.assertRejected(with_payload(f, q.VERTEX_LATTICE, lat.tobytes()), "power of two")
+        for field, value, word in (("shift", 15, "shift"), ("base", 1 << 26, "2^25")):
+            d = f.leaf_lattice.copy()
+            d[field][0] = value
+            self.assertRejected(with_payload(f, q.LEAF_DECODE_LATTICE, d.tobytes()), word)
+        d = f.leaf_lattice.copy()
+        d["shift"][0], d["base"][0, 0] = 3, 4
+        self.assertRejected(with_payload(f, q.LEAF_DECODE_LATTICE, d.tobytes()), "multiple")
+
+    def test_wide_leaf_damage(self):
+        f = q.read(vector_bytes("strip.wide.qbvh16"))
+        self.assertGreater(int(np.sum(f.wide_begin != q.INVALID_ID)), 0)
+        base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+        no13 = [s for s in base if s[0] != q.QUADS_HIGH16]
+        self.assertRejected(rebuild(f, no13), "together")
+        w = f.wide_begin.copy()
+        w[np.nonzero(w != q.INVALID_ID)[0][-1]] += 1
+        self.assertRejected(with_payload(f, q.LEAF_WIDE_BEGIN, w.tobytes()), "LeafWideBegin")
+        extra = f.payload(q.QUADS_HIGH16) + bytes(24)
+        self.assertRejected(with_payload(f, q.QUADS_HIGH16, extra), "QuadsHigh16")
+        high = f.quads_high.copy()
+        high[0, 0, 0] = 0x4000  # offset 2^30 or more
+        self.assertRejected(with_payload(f, q.QUADS_HIGH16, high.tobytes()), "2^30")
+        # -32768 is allowed in the low half of a wide leaf
+        leaf = int(np.nonzero(f.wide_begin != q.INVALID_ID)[0][0])
+        p, e = int(f.begin[leaf]), int(f.wide_begin[leaf])
+        quads, high = f.quads.copy(), f.quads_high.copy()
+        quads[p, 0, 0], high[e, 0, 0] = -32768, 0
+        g = q.read(rebuild(f, [(t, fl, quads.tobytes() if t == q.QUADS_Q16 else
+                                high.tobytes() if t == q.QUADS_HIGH16 else pl)
+                               for t, fl, pl in base]))
+        self.assertEqual(int(g.quad_offsets()[p, 0, 0]), 32768)
+
+
+class TestCrc(unittest.TestCase):
+    def test_check_value(self):
+        self.assertEqual(zlib.crc32(b"123456789"), 0xCBF43926)  # §12
+
+    def test_crcs_of_every_vector(self):
+        for path in VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                data = read_bytes(path)
+                count = struct.unpack_from("<I", data, 28)[0]
+                header = data[:140] + b"\0\0\0\0"
+                table = data[144:144 + 32 * count]
+                stored = struct.unpack_from("<I", data, 140)[0]
+                self.assertEqual(zlib.crc32(table, zlib.crc32(header)), stored)
+                self.assertEqual(zlib.crc32(header + table), stored)
+                for i in range(count):
+                    _, _, off, size, crc, _ = struct.unpack_from("<IIQQII", table, 32 * i)
+                    self.assertEqual(zlib.crc32(data[off:off + size]), crc)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--make-rays":
+        rays, _ = aimed_rays(q.read(sys.argv[2]))
+        np.save(sys.argv[3], rays)
+    else:
+        unittest.main()

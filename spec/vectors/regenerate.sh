@@ -1,0 +1,28 @@
+#!/bin/sh
+# Regenerates the test vectors of spec/vectors/ (see README.md). Run from the repository root:
+#   sh spec/vectors/regenerate.sh [path/to/qbvh16]
+set -e
+Q=$(realpath "${1:-build/cli/qbvh16}")
+V=spec/vectors
+compile() {  # NAME SOURCE OPTIONS...
+  name=$1; src=$2; shift 2
+  "$Q" -q compile "$V/src/$src" -o "$V/$name.qbvh16" "$@"
+}
+for m in tetra:tetra.obj grid2x2:grid2x2.obj strip:strip.off lone:lone.obj; do
+  n=${m%%:*}; s=${m#*:}
+  compile "$n.paper" "$s" --mode paper --leaf-size 1
+  compile "$n.watertight" "$s" --mode watertight --leaf-size 2
+  compile "$n.float" "$s" --mode float --leaf-size 2
+  compile "$n.wide" "$s" --mode watertight --leaf-size 1 --max-error-relative 1e-6
+done
+compile strip.paper-ids strip.off --mode paper --leaf-size 2 --keep-ids
+compile strip.watertight-ids strip.off --mode watertight --keep-ids
+compile strip.float-ids strip.off --mode float --leaf-size 1 --keep-ids
+# Expected values: the C++ side's description of each file, and its hits for rays that the
+# Python reader aims at the centroid of every decoded triangle.
+for f in "$V"/*.qbvh16; do
+  b=$(basename "$f" .qbvh16)
+  (cd "$V" && "$Q" info "$b.qbvh16" --json > "$b.expected.json")
+  /usr/bin/python3 python/test_qbvh16_reader.py --make-rays "$f" "$V/$b.rays.npy"
+  "$Q" -q trace "$f" --rays "$V/$b.rays.npy" --out "$V/$b.hits.npy"
+done

@@ -55,7 +55,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "or float (uncompressed)")
       ->check(CLI::IsMember({"paper", "watertight", "float"}));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
-                 "Primitives per leaf, 1..32: quads in paper mode (default 16), triangles in float mode (default 4)")
+                 "Primitives per leaf, 1..32: quads in paper and watertight modes (default 16), triangles in float mode "
+                 "(default 4)")
       ->check(CLI::Range(1, 32));
   app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
   app.add_option("--sah-bins", args->sah_bins, "SAH bins per axis (default 32); 0 sweeps every object split exactly")
@@ -68,7 +69,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "16-bit offsets keep 32-bit ones")
       ->check(CLI::PositiveNumber);
   app.add_option("--max-error-relative", args->max_error_relative,
-                 "The same budget as a fraction of the scene diagonal")
+                 "The same budget as a fraction of the scene diagonal (with --max-error too: the smaller)")
       ->check(CLI::PositiveNumber);
   app.add_flag("--keep-ids", args->keep_ids,
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");

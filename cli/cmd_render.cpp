@@ -18,10 +18,10 @@ Command add_render(CLI::App& app, const GlobalOptions& global) {
     unsigned threads = 0;
   };
   auto args = std::make_shared<Args>();
-  app.add_option("file", args->file, ".qbvh16 scene")->required();
+  app.add_option("file", args->file, ".qbvh16 scene (- for stdin)")->required();
   app.add_option("-o,--output", args->out, "Image: .png (sRGB) or .exr (linear)")->required();
-  app.add_option("--width", args->width, "Width in pixels")->check(CLI::Range(1, 1 << 15));
-  app.add_option("--height", args->height, "Height in pixels")->check(CLI::Range(1, 1 << 15));
+  app.add_option("--width", args->width, "Width in pixels")->check(CLI::Range(1, 1 << 15))->capture_default_str();
+  app.add_option("--height", args->height, "Height in pixels")->check(CLI::Range(1, 1 << 15))->capture_default_str();
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
     const Scene scene = load_scene(args->file);

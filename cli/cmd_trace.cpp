@@ -73,11 +73,14 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
                  "camera: the render camera, WIDTH x HEIGHT rays; random: COUNT rays through the scene box; "
                  "diffuse / shadow: COUNT bounce or light rays from the camera rays' hits; "
                  "edges: COUNT rays aimed at vertices and edge midpoints")
-      ->check(CLI::IsMember({"camera", "random", "diffuse", "shadow", "edges"}));
-  app.add_option("--width", args->width, "Camera rays: image width")->check(CLI::Range(1, 1 << 15));
-  app.add_option("--height", args->height, "Camera rays: image height")->check(CLI::Range(1, 1 << 15));
-  app.add_option("--count", args->count, "Random rays: how many");
-  app.add_option("--seed", args->seed, "Random rays: seed");
+      ->check(CLI::IsMember({"camera", "random", "diffuse", "shadow", "edges"}))
+      ->capture_default_str();
+  app.add_option("--width", args->width, "Camera image width (camera rays; diffuse and shadow rays start at its hits)")
+      ->check(CLI::Range(1, 1 << 15))->capture_default_str();
+  app.add_option("--height", args->height, "Camera image height (as --width)")
+      ->check(CLI::Range(1, 1 << 15))->capture_default_str();
+  app.add_option("--count", args->count, "How many rays (random, diffuse, shadow, edges)")->capture_default_str();
+  app.add_option("--seed", args->seed, "Seed of the random rays (random, diffuse, shadow, edges)")->capture_default_str();
   return [args, &global] {
     const Scene scene = load_scene(args->file);
     const FileHeader& h = scene.header();

@@ -194,7 +194,10 @@ Report with_file(const std::string& path, const Check& check) {
   } catch (const LoadError& e) {
     Report r;
     r.file = path;
-    r.failures.push_back(e.what());
+    // The report names the file already; keep the problem only.
+    std::string what = e.what();
+    if (what.rfind(path + ": ", 0) == 0) what = what.substr(path.size() + 2);
+    r.failures.push_back(what);
     return r;
   }
   return check(buffer);

@@ -9,6 +9,7 @@ packages=(
   libdraco-dev draco libtinygltf-dev libstb-dev nlohmann-json3-dev
   libopenexr-dev libimath-dev libcli11-dev
   libgtest-dev libgmock-dev
+  clang libclang-rt-14-dev   # libFuzzer and the sanitizers (fuzz/)
   libcgal-demo   # CGAL's mesh data set: /usr/share/doc/libcgal-dev/data.tar.gz
 )
 

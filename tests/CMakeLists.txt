@@ -66,3 +66,7 @@ endif()
 add_test(NAME python_reader
          COMMAND ${QBVH16_PYTHON} -m unittest discover -s ${CMAKE_SOURCE_DIR}/python -v
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+
+# --- the loader fuzzer: replays the seeds (spec/vectors, fuzz/corpus) and fuzzes briefly --------
+add_test(NAME fuzz_loader_brief COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run_fuzz.sh 20)
+set_tests_properties(fuzz_loader_brief PROPERTIES TIMEOUT 300)

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Builds the loader fuzzer with clang (libFuzzer + AddressSanitizer + UBSan) and runs it, seeded
+# with the committed test vectors (spec/vectors/) and the corpus kept in fuzz/corpus/.
+#   fuzz/run_fuzz.sh [SECONDS]     (default 60; 0 only replays the corpus)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-60}
+mkdir -p build-fuzz fuzz/corpus/loader
+clang++ -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -ffp-contract=off \
+  -Ispec -Iruntime-cpu/include fuzz/fuzz_loader.cpp runtime-cpu/src/crc32.cpp runtime-cpu/src/file_buffer.cpp \
+  runtime-cpu/src/file_check.cpp runtime-cpu/src/scene.cpp -o build-fuzz/fuzz_loader
+seeds=(spec/vectors)
+if [ "$seconds" = 0 ]; then
+  build-fuzz/fuzz_loader -runs=0 fuzz/corpus/loader "${seeds[@]}"
+else
+  # New inputs go to build-fuzz/new (not committed); merge the interesting ones by hand.
+  mkdir -p build-fuzz/new
+  build-fuzz/fuzz_loader -max_total_time="$seconds" -max_len=65536 -timeout=10 -rss_limit_mb=2048 \
+    build-fuzz/new fuzz/corpus/loader "${seeds[@]}"
+fi

@@ -126,7 +126,13 @@ std::vector<Ray> random_rays(const double lo[3], const double hi[3], uint64_t co
   return rays;
 }
 
-std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed) {
+namespace {
+
+// Secondary rays: `count` of them from the camera rays' hits, cycling over the hits; `make`
+// fills one ray from a surface point, the generator and the world-space offset tmin.
+template <class Make>
+std::vector<Ray> from_camera_hits(const Scene& scene, int width, int height, uint64_t count, uint64_t seed,
+                                  const Make& make) {
   const std::vector<SurfacePoint> points = camera_hits(scene, width, height);
   std::vector<Ray> rays;
   if (points.empty()) return rays;
@@ -135,6 +141,17 @@ std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_
   rays.resize(count);
   for (uint64_t i = 0; i < count; ++i) {
     const SurfacePoint& s = points[i % points.size()];
+    Ray& ray = rays[i];
+    for (int k = 0; k < 3; ++k) ray.org[k] = s.p[k];
+    make(s, rng, tmin, ray);
+  }
+  return rays;
+}
+
+}  // namespace
+
+std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed) {
+  return from_camera_hits(scene, width, height, count, seed, [](const SurfacePoint& s, SplitMix64& rng, float tmin, Ray& ray) {
     // Cosine-weighted hemisphere about n, from an orthonormal frame (Duff et al. 2017).
     const float sign = s.n[2] >= 0 ? 1.0f : -1.0f;
     const float a = -1.0f / (sign + s.n[2]), b = s.n[0] * s.n[1] * a;
@@ -142,42 +159,25 @@ std::vector<Ray> diffuse_rays(const Scene& scene, int width, int height, uint64_
     const float t2[3] = {b, sign + s.n[1] * s.n[1] * a, -s.n[1]};
     const double r = std::sqrt(rng.uniform()), phi = 2.0 * 3.141592653589793 * rng.uniform();
     const float x = float(r * std::cos(phi)), y = float(r * std::sin(phi)), z = float(std::sqrt(std::max(0.0, 1.0 - r * r)));
-    Ray& ray = rays[i];
-    for (int k = 0; k < 3; ++k) {
-      ray.org[k] = s.p[k];
-      ray.dir[k] = x * t1[k] + y * t2[k] + z * s.n[k];
-    }
+    for (int k = 0; k < 3; ++k) ray.dir[k] = x * t1[k] + y * t2[k] + z * s.n[k];
     ray.tmin = tmin;
     ray.tmax = INFINITY;
-  }
-  return rays;
+  });
 }
 
 std::vector<Ray> shadow_rays(const Scene& scene, int width, int height, uint64_t count, uint64_t seed) {
-  const std::vector<SurfacePoint> points = camera_hits(scene, width, height);
-  std::vector<Ray> rays;
-  if (points.empty()) return rays;
   const FileHeader& h = scene.header();
   const double diag = diagonal(h.scene_min, h.scene_max);
-  const float tmin = float(1e-5 * diag);
-  SplitMix64 rng{seed};
-  rays.resize(count);
-  for (uint64_t i = 0; i < count; ++i) {
-    const SurfacePoint& s = points[i % points.size()];
+  return from_camera_hits(scene, width, height, count, seed, [&](const SurfacePoint& s, SplitMix64& rng, float tmin, Ray& ray) {
     // A small square light above the scene, sampled per ray: soft shadows.
     const float light[3] = {float(0.5 * (h.scene_min[0] + h.scene_max[0]) + (rng.uniform() - 0.5) * 0.2 * diag),
                             float(h.scene_max[1] + 0.75 * diag),
                             float(0.5 * (h.scene_min[2] + h.scene_max[2]) + (rng.uniform() - 0.5) * 0.2 * diag)};
-    Ray& ray = rays[i];
-    for (int k = 0; k < 3; ++k) {
-      ray.org[k] = s.p[k];
-      ray.dir[k] = light[k] - s.p[k];
-    }
+    for (int k = 0; k < 3; ++k) ray.dir[k] = light[k] - s.p[k];
     const float length = std::sqrt(ray.dir[0] * ray.dir[0] + ray.dir[1] * ray.dir[1] + ray.dir[2] * ray.dir[2]);
     ray.tmin = length > 0 ? tmin / length : 0.0f;  // the same world-space offset as diffuse rays
     ray.tmax = 1.0f;
-  }
-  return rays;
+  });
 }
 
 std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed) {

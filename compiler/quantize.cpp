@@ -8,6 +8,7 @@
 #include "lattice.h"
 #include "parallel.h"
 #include "qbvh16/decode.h"
+#include "qbvh16/traverse.h"
 
 namespace qbvh16::compiler {
 namespace {
@@ -273,11 +274,15 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   // Triangles as stored: a quad whose v3 quantized onto v2 keeps only its first triangle (the
   // second had collapsed to zero area), and the file counts it so.
   out.triangle_count = 0;
-  auto lone = [&](uint64_t leaf, uint64_t q) {
-    if (!is_lone_triangle(out.quads[q])) return false;
-    return out.leaf_wide_begin.empty() || out.leaf_wide_begin[leaf] == kInvalidId ||
-           is_lone_triangle(out.quads_high[out.leaf_wide_begin[leaf] + (q - out.leaf_begin[leaf])]);
-  };
+  // "Lone" as the runtimes decide it (traverse.h), over a view of what is being written.
+  SceneView written;
+  written.quantized = paper;
+  written.watertight = watertight;
+  written.quads = out.quads.data();
+  written.leaf_begin = out.leaf_begin.data();
+  written.leaf_wide_begin = out.leaf_wide_begin.empty() ? nullptr : out.leaf_wide_begin.data();
+  written.quads_high = out.quads_high.data();
+  auto lone = [&](uint64_t leaf, uint64_t q) { return is_lone_primitive(written, uint32_t(leaf), uint32_t(q)); };
   if (paper) {
     for (uint64_t l = 0; l < leaf_count; ++l)
       for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q) out.triangle_count += lone(l, q) ? 1 : 2;

@@ -133,15 +133,19 @@ DracoGeometry decode_draco_mesh(const char* data, size_t size, const std::string
   return geometry_from_mesh(mesh, attribute, gltf_normalized, path, where);
 }
 
-SourceMesh import_drc(const std::string& path) {
-  const std::vector<char> bytes = read_file_bytes(path);
-  DracoGeometry geometry = decode_draco_mesh(bytes.data(), bytes.size(), path, "", -1, {});
+// A SourceMesh of one material from decoded Draco geometry (.drc and binary STL files).
+static SourceMesh one_material_mesh(DracoGeometry geometry) {
   SourceMesh mesh;
   mesh.positions = std::move(geometry.positions);
   mesh.triangles = std::move(geometry.triangles);
   mesh.triangle_material.assign(mesh.triangles.size(), 0);
   mesh.material_count = 1;
   return mesh;
+}
+
+SourceMesh import_drc(const std::string& path) {
+  const std::vector<char> bytes = read_file_bytes(path);
+  return one_material_mesh(decode_draco_mesh(bytes.data(), bytes.size(), path, "", -1, {}));
 }
 
 }  // namespace qbvh16::compiler::detail
@@ -159,13 +163,7 @@ SourceMesh import_binary_stl(const std::string& path) {
   draco::Mesh& mesh = *decoded.value();
   const int id = mesh.GetNamedAttributeId(draco::GeometryAttribute::POSITION);
   if (id < 0) fail(path, "Draco's STL reader produced no positions");
-  DracoGeometry geometry = geometry_from_mesh(mesh, mesh.attribute(id), {}, path, "");
-  SourceMesh out;
-  out.positions = std::move(geometry.positions);
-  out.triangles = std::move(geometry.triangles);
-  out.triangle_material.assign(out.triangles.size(), 0);
-  out.material_count = 1;
-  return out;
+  return one_material_mesh(geometry_from_mesh(mesh, mesh.attribute(id), {}, path, ""));
 }
 
 }  // namespace qbvh16::compiler::detail

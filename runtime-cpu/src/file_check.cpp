@@ -298,15 +298,6 @@ struct Checker {
         break;
       }
     }
-    for (uint64_t q = 0; q < h.primitive_count; ++q) {
-      bool in_range = true;
-      for (int k = 0; k < 4; ++k)
-        for (int a = 0; a < 3; ++a) in_range = in_range && v.quads[q].v[k][a] != -32768;
-      if (!in_range && !v.leaf_wide_begin) {  // a wide leaf's low halves use all 16 bits
-        fail("quad " + str(q) + " has the coordinate -32768, outside [-32767, 32767]");
-        break;
-      }
-    }
     for (uint32_t i = 0; i < h.node_pair_count; ++i)
       for (int c = 0; c < 2; ++c) {
         const BoxQ16& b = v.pairs_q16[i].box[c];
@@ -369,12 +360,25 @@ struct Checker {
     if (next != wide_quads_) fail("QuadsHigh16 holds " + str(wide_quads_) + " quads, the wide leaves " + str(next));
   }
 
-  // Triangles as the traversal sees them (is_lone_primitive), against the header's count.
-  void count_triangles() {
+  // Per quad, once the leaf ranges are known good: 16-bit coordinates in [-32767, 32767] (a wide
+  // leaf's low halves use all 16 bits), and the triangles as the traversal sees them
+  // (is_lone_primitive) against the header's count.
+  void check_quads() {
     const SceneView& v = out.view;
     uint64_t triangles = 0;
-    for (uint32_t l = 0; l < v.leaf_count; ++l)
-      for (uint32_t q = v.leaf_begin[l]; q < v.leaf_begin[l + 1]; ++q) triangles += is_lone_primitive(v, l, q) ? 1 : 2;
+    for (uint32_t l = 0; l < v.leaf_count; ++l) {
+      const bool wide = v.watertight && wide_begin(v, l) != kInvalidId;
+      for (uint32_t q = v.leaf_begin[l]; q < v.leaf_begin[l + 1]; ++q) {
+        bool in_range = true;
+        for (int k = 0; k < 4; ++k)
+          for (int a = 0; a < 3; ++a) in_range = in_range && v.quads[q].v[k][a] != -32768;
+        if (!in_range && !wide) {
+          fail("quad " + str(q) + " has the coordinate -32768, outside [-32767, 32767]");
+          return;
+        }
+        triangles += is_lone_primitive(v, l, q) ? 1 : 2;
+      }
+    }
     if (triangles != out.header.triangle_count)
       fail("the quads hold " + str(triangles) + " triangles, the header says " + str(out.header.triangle_count));
   }
@@ -458,7 +462,7 @@ struct Checker {
     check_leaf_ranges(v.leaf_begin);
     if (!out.problems.empty()) return;
     if (v.leaf_wide_begin) check_wide_leaves();
-    if (v.quantized && out.problems.empty()) count_triangles();
+    if (v.quantized && out.problems.empty()) check_quads();
     if (v.quantized)
       check_tree(v.pairs_q16);
     else

@@ -65,12 +65,15 @@ uint64_t Scene::id_count() const {
   return view().quantized ? 2 * view().primitive_count : view().primitive_count;
 }
 
+uint32_t Scene::leaf_of(uint32_t prim) const {
+  const SceneView& v = view();
+  return uint32_t(std::upper_bound(v.leaf_begin, v.leaf_begin + v.leaf_count + 1, prim) - v.leaf_begin) - 1;
+}
+
 bool Scene::is_absent(uint32_t id) const {
   const SceneView& v = view();
   if (!v.quantized || !(id & 1)) return false;
-  const uint32_t q = id / 2;
-  const uint32_t leaf = uint32_t(std::upper_bound(v.leaf_begin, v.leaf_begin + v.leaf_count + 1, q) - v.leaf_begin) - 1;
-  return is_lone_primitive(v, leaf, q);
+  return is_lone_primitive(v, leaf_of(id / 2), id / 2);
 }
 
 Triangle Scene::triangle(uint32_t id) const {
@@ -82,9 +85,7 @@ Triangle Scene::triangle(uint32_t id) const {
     return out;
   }
   const uint32_t q = id / 2;
-  const uint32_t leaf = uint32_t(std::upper_bound(v.leaf_begin, v.leaf_begin + v.leaf_count + 1, q) -
-                                 v.leaf_begin) - 1;
-  const QuadQ16& quad = v.quads[q];
+  const uint32_t leaf = leaf_of(q);
   const int corners[2][3] = {{0, 1, 2}, {0, 2, 3}};
   for (int k = 0; k < 3; ++k) decode_quad_vertex(v, leaf, q, corners[id & 1][k], out.p[k]);
   return out;

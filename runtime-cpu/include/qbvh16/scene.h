@@ -62,6 +62,7 @@ class Scene {
   const uint8_t* file_bytes() const { return bytes_.data(); }
 
  private:
+  uint32_t leaf_of(uint32_t prim) const;  // the leaf holding primitive `prim`
   static Scene adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options);
 
   FileBuffer bytes_;

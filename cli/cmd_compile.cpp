@@ -24,6 +24,7 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
                 s.triangles ? double(bytes) / double(s.triangles) : 0.0);
   std::printf("  max vertex error %.3g (%.3g of the scene diagonal)\n", s.max_vertex_error,
               s.max_vertex_error_relative);
+  if (s.framed) std::printf("  scene frame      local space at 2^%d world units\n", s.frame_exponent);
   if (s.wide_leaves)
     std::printf("  error budget     %llu leaves keep 32-bit offsets, %llu bytes (%.2f B/tri)\n",
                 (unsigned long long)s.wide_leaves, (unsigned long long)s.wide_bytes,
@@ -37,7 +38,7 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
-    std::string input, output, mode = "watertight";
+    std::string input, output, mode = "watertight", frame = "auto";
     uint32_t leaf_size = 0;
     unsigned threads = 0;
     uint32_t sah_bins = 32;
@@ -71,6 +72,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--max-error-relative", args->max_error_relative,
                  "The same budget as a fraction of the scene diagonal (with --max-error too: the smaller)")
       ->check(CLI::PositiveNumber);
+  app.add_option("--frame", args->frame,
+                 "Store the scene in a local frame (format 1.2): auto (the default: where world-space float would lose "
+                 "precision or range: an extent outside 2^-16..2^16 or a centre over 256 extents away), always, or never")
+      ->check(CLI::IsMember({"auto", "always", "never"}));
   app.add_flag("--keep-ids", args->keep_ids,
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
@@ -86,6 +91,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;
+    o.frame = args->frame == "always" ? compiler::FramePolicy::Always
+              : args->frame == "never" ? compiler::FramePolicy::Never
+                                       : compiler::FramePolicy::Auto;
     o.max_error = args->max_error;
     o.max_error_relative = args->max_error_relative;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());

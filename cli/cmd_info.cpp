@@ -1,4 +1,5 @@
 // cmd_info.cpp - `qbvh16 info FILE [--json]`.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 
@@ -40,6 +41,10 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
       j["box_grid_origin"] = {h.box_grid_origin[0], h.box_grid_origin[1], h.box_grid_origin[2]};
       j["box_grid_step"] = h.box_grid_step;
     }
+    const SceneView& v = scene.view();
+    const int frame_exponent = v.framed ? std::ilogb(v.frame_to_world) : 0;
+    if (v.framed)
+      j["frame"] = {{"origin", {v.frame_origin[0], v.frame_origin[1], v.frame_origin[2]}}, {"exponent", frame_exponent}};
     nlohmann::json sections = nlohmann::json::array();
     for (const SectionInfo& s : scene.sections())
       sections.push_back({{"type", section_type_name(s.entry.type)},
@@ -61,6 +66,9 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
                 h.max_leaf_primitives, h.node_pair_count, h.tree_depth);
     std::printf("  bounds    [%g %g %g] - [%g %g %g]\n", h.scene_min[0], h.scene_min[1], h.scene_min[2], h.scene_max[0],
                 h.scene_max[1], h.scene_max[2]);
+    if (v.framed)
+      std::printf("  frame     world = (%.17g %.17g %.17g) + 2^%d * local\n", v.frame_origin[0], v.frame_origin[1],
+                  v.frame_origin[2], frame_exponent);
     std::printf("  size      %llu bytes, %.2f bytes/triangle\n", (unsigned long long)scene.file_size(),
                 j["bytes_per_triangle"].get<double>());
     for (const SectionInfo& s : scene.sections())

@@ -12,6 +12,7 @@ add_library(qbvh16_compiler STATIC
   compile.cpp
   subdivide.cpp
   lattice.cpp
+  frame.cpp
 )
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_compiler

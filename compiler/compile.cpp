@@ -82,6 +82,8 @@ nlohmann::json CompileStats::to_json() const {
   j["scene_diagonal"] = scene_diagonal;
   j["wide_leaves"] = wide_leaves;
   j["wide_bytes"] = wide_bytes;
+  j["framed"] = framed;
+  if (framed) j["frame_exponent"] = frame_exponent;
   nlohmann::json s = nlohmann::json::object();
   double total = 0;
   for (const auto& [stage, t] : seconds) {
@@ -93,13 +95,25 @@ nlohmann::json CompileStats::to_json() const {
   return j;
 }
 
-std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats) {
+std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOptions& options, CompileStats* stats) {
   const uint32_t leaf_size = options.effective_leaf_size();
   if (leaf_size < 1 || leaf_size > kMaxLeafPrimitives)
     throw WriteError("leaf size " + std::to_string(leaf_size) + " is outside the format's 1.." +
                      std::to_string(kMaxLeafPrimitives));
-  if (mesh.triangles.empty()) throw WriteError("the scene has no triangles");
+  if (world_mesh.triangles.empty()) throw WriteError("the scene has no triangles");
   StageTimer timer(stats, options.progress);
+
+  // Every stage below works in the frame's local space when the scene has one.
+  FrameChoice frame;
+  try {
+    frame = choose_frame(world_mesh, options.frame);
+  } catch (const std::invalid_argument& e) {
+    throw WriteError(e.what());
+  }
+  SourceMesh local_mesh;
+  if (frame.framed) local_mesh = to_local(world_mesh, frame.frame);
+  const SourceMesh& mesh = frame.framed ? local_mesh : world_mesh;
+  const double to_world = frame.framed ? std::ldexp(1.0, frame.frame.exponent) : 1.0;
 
   timer.begin("quads");
   const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh) : lone_triangles(mesh);
@@ -127,7 +141,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
   double budget = options.max_error;
   if (options.max_error_relative > 0) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY}, d2 = 0;
-    for (const auto& p : mesh.positions)
+    for (const auto& p : world_mesh.positions)
       for (int a = 0; a < 3; ++a) {
         lo[a] = std::min(lo[a], p[a]);
         hi[a] = std::max(hi[a], p[a]);
@@ -140,12 +154,24 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
     if (options.mode != Mode::Watertight)
       throw WriteError("an error budget (--max-error) needs --mode watertight");
     try {
-      quantize_options.max_lattice_shift = shift_for_error(mesh, budget);
+      quantize_options.max_lattice_shift = shift_for_error(mesh, budget / to_world, to_world);
     } catch (const std::invalid_argument& e) {
       throw WriteError(e.what());
     }
   }
   EncodedScene scene = quantize(mesh, pairing, bvh, quantize_options, &report);
+  report.max_vertex_error *= to_world;
+  scene.framed = frame.framed;
+  scene.frame = frame.frame;
+  for (int a = 0; a < 3; ++a) {  // the header's bounds are the source's, in world space
+    scene.scene_min[a] = INFINITY;
+    scene.scene_max[a] = -INFINITY;
+  }
+  for (const auto& p : world_mesh.positions)
+    for (int a = 0; a < 3; ++a) {
+      scene.scene_min[a] = std::min(scene.scene_min[a], p[a]);
+      scene.scene_max[a] = std::max(scene.scene_max[a], p[a]);
+    }
   nlohmann::json meta;
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);
@@ -160,6 +186,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
 
   if (stats) {
     stats->triangles = mesh.triangles.size();
+    stats->framed = frame.framed;
+    stats->frame_exponent = frame.frame.exponent;
     stats->stored_triangles = scene.triangle_count;
     stats->quads = pairing.quads;
     stats->lone_triangles = pairing.lone_triangles;

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "encoded_scene.h"
+#include "frame.h"
 #include "import/source_mesh.h"
 
 namespace qbvh16::compiler {
@@ -22,6 +23,7 @@ struct CompileOptions {
   bool keep_ids = false;   // write the hit id -> source triangle map (SourceTriangleIds)
   double max_error = 0;    // watertight: decode error budget in world units (0 = none)
   double max_error_relative = 0;  // the same relative to the scene diagonal (0 = none)
+  FramePolicy frame = FramePolicy::Auto;  // scene frame (format 1.2) where world space fails
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
 
@@ -46,6 +48,8 @@ struct CompileStats {
   double scene_diagonal = 0;
   uint64_t wide_leaves = 0;  // leaves at 32-bit precision to meet --max-error
   uint64_t wide_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
+  bool framed = false;       // stored in a scene frame (kFeatureFrame)
+  int32_t frame_exponent = 0;
   std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order
 
   double quad_share() const { return triangles ? double(2 * quads) / double(triangles) : 0.0; }

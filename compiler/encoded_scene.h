@@ -26,6 +26,8 @@ struct EncodedScene {
   float grid_step = 0;               // quantized modes
   uint32_t max_leaf_primitives = 0;  // largest leaf actually written
   uint32_t tree_depth = 0;           // pair levels
+  bool framed = false;               // every coordinate below is in frame's local space
+  SceneFrame frame{};
 
   std::vector<NodePairQ16> pairs_q16;         // paper mode
   std::vector<LeafDecodeQ16> leaf_decode;     // paper mode

@@ -54,12 +54,13 @@ VertexLattice make_lattice(const SourceMesh& mesh) {
 
 }  // namespace
 
-uint32_t shift_for_error(const SourceMesh& mesh, double max_error) {
+uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_world) {
   const double cell = make_lattice(mesh).step;
   const double bound = 0.5 * std::sqrt(3.0) * cell;  // the snapping error of shift 0
   if (!(max_error >= bound)) {
     char text[160];
-    std::snprintf(text, sizeof text, "error budget %.3g is below the vertex lattice's resolution %.3g", max_error, bound);
+    std::snprintf(text, sizeof text, "error budget %.3g is below the vertex lattice's resolution %.3g", max_error * to_world,
+                  bound * to_world);
     throw std::invalid_argument(text);
   }
   uint32_t shift = 0;

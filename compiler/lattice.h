@@ -28,9 +28,10 @@ struct LatticePlan {
 };
 
 // Largest leaf shift whose snapping error, sqrt(3)/2 * 2^shift lattice cells, stays within
-// max_error (world units) on the lattice of this mesh; throws WriteError-free
+// max_error (units of the mesh; to_world converts them for the message) on the lattice of this
+// mesh; throws WriteError-free
 // std::invalid_argument when even the lattice cell is too coarse for the budget.
-uint32_t shift_for_error(const SourceMesh& mesh, double max_error);
+uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_world = 1.0);
 
 // leaf_nodes: the BVH's leaf nodes in file order. A leaf that would need a step above
 // max_shift keeps the step 2^max_shift and stores 32-bit offsets ("wide"), so that no vertex

@@ -77,6 +77,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
     sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
     sections.push_back(section(SectionType::TrianglesF32, true, s.triangles));
   }
+  const std::vector<SceneFrame> frame = {s.frame};
+  if (s.framed) sections.push_back(section(SectionType::SceneFrame, true, frame));
   if (!s.material_ids.empty()) sections.push_back(section(SectionType::MaterialIds, false, s.material_ids));
   if (!s.source_triangle_ids.empty())
     sections.push_back(section(SectionType::SourceTriangleIds, false, s.source_triangle_ids));
@@ -89,7 +91,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   h.version_minor = kVersionMinor;
   h.header_size = sizeof(FileHeader);
   h.feature_flags = (paper ? uint32_t{kFeatureQuantized} : uint32_t{0}) |
-                    (watertight ? uint32_t{kFeatureWatertight} : uint32_t{0});
+                    (watertight ? uint32_t{kFeatureWatertight} : uint32_t{0}) |
+                    (s.framed ? uint32_t{kFeatureFrame} : uint32_t{0});
   h.section_count = uint32_t(sections.size());
   h.section_table_offset = sizeof(FileHeader);
   for (int a = 0; a < 3; ++a) {

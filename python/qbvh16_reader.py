@@ -41,8 +41,11 @@ INVALID_ID = 0xFFFFFFFF
 # §4.2 feature flags
 FEATURE_QUANTIZED = 1 << 0
 FEATURE_WATERTIGHT = 1 << 1
+FEATURE_FRAME = 1 << 2
 REQUIRED_FEATURE_MASK = 0x0000FFFF
-KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT
+KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME
+MAX_FRAME_EXPONENT = 160
+SCENE_FRAME_STRUCT = struct.Struct("<3diI")  # §3.3 type 14
 
 # §3.2 section flags
 SECTION_REQUIRED = 1 << 0
@@ -61,10 +64,12 @@ LEAF_DECODE_LATTICE = 10
 SOURCE_TRIANGLE_IDS = 11
 LEAF_WIDE_BEGIN = 12
 QUADS_HIGH16 = 13
+SCENE_FRAME = 14
 SECTION_NAMES = {
     1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
     5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
     10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
+    14: "SceneFrame",
 }
 
 # --------------------------------------------------------------------------------------------
@@ -128,6 +133,7 @@ class QbvhFile:
         self.sections: list[Section] = []
         self.known: dict[int, Section] = {}  # known section type -> its entry
         self.wide_begin = self.quads_high = None  # §7.5 wide leaves (watertight only)
+        self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
 
     # -- helpers --------------------------------------------------------------------------
     def fail(self, message: str):
@@ -247,6 +253,35 @@ class QbvhFile:
         present[1::2] = ~self.lone()
         tris[~present] = np.nan
         return tris, present
+
+    # -- §7.6 scene frame -----------------------------------------------------------------
+    def world_points(self, local) -> np.ndarray:
+        """float64 world coordinates of stored (local) float32 points, shape (..., 3)."""
+        local = np.asarray(local, dtype=np.float64)
+        if self.frame_exponent is None:
+            return local
+        return np.asarray(self.frame_origin) + local * math.ldexp(1.0, self.frame_exponent)
+
+    def rays_to_local(self, rays) -> np.ndarray:
+        """float32 (N, 8) world rays moved into the frame as §7.6 prescribes."""
+        rays = np.asarray(rays, dtype=np.float32)
+        if self.frame_exponent is None:
+            return rays
+        k = math.ldexp(1.0, -self.frame_exponent)
+        out = rays.copy()
+        out[:, 0:3] = ((rays[:, 0:3].astype(np.float64) - np.asarray(self.frame_origin)) * k).astype(np.float32)
+        out[:, 3] = (rays[:, 3].astype(np.float64) * k).astype(np.float32)
+        out[:, 7] = (rays[:, 7].astype(np.float64) * k).astype(np.float32)
+        return out
+
+    def t_to_world(self, t, rays) -> np.ndarray:
+        """§7.6: a local hit distance back in world units, clamped to the world ray's range."""
+        t = np.asarray(t, dtype=np.float32)
+        if self.frame_exponent is None:
+            return t
+        w = (t.astype(np.float64) * math.ldexp(1.0, self.frame_exponent)).astype(np.float32)
+        rays = np.asarray(rays, dtype=np.float32)
+        return np.minimum(np.maximum(w, rays[:, 3]), rays[:, 7])
 
     def metadata(self):
         """§6.9: the Metadata JSON object, or None."""
@@ -470,6 +505,20 @@ def _check_mode_sections(f: QbvhFile):
         _section_of_size(f, SOURCE_TRIANGLE_IDS, 4 * f.hit_id_count, "R33b")
 
 
+def _check_frame(f: QbvhFile):
+    """R33d (§7.6): SceneFrame exactly when feature bit 2 is set, and its values."""
+    if not f.feature_flags & FEATURE_FRAME:
+        if SCENE_FRAME in f.known:
+            f.fail("R33d: section SceneFrame without feature bit 2")
+        return
+    payload = _section_of_size(f, SCENE_FRAME, 32, "R33d")
+    ox, oy, oz, exponent, reserved = SCENE_FRAME_STRUCT.unpack(bytes(payload))
+    if not all(math.isfinite(c) for c in (ox, oy, oz)) or abs(exponent) > MAX_FRAME_EXPONENT or reserved:
+        f.fail(f"R33d: scene frame origin {[ox, oy, oz]} exponent {exponent} reserved {reserved} "
+               f"(finite origin, |exponent| <= {MAX_FRAME_EXPONENT}, reserved 0 required)")
+    f.frame_origin, f.frame_exponent = (ox, oy, oz), exponent
+
+
 def _check_decode_parameters(f: QbvhFile):
     """R24 (paper mode) and the lattice checks of §7.5 (watertight mode)."""
     if not f.quantized:
@@ -600,6 +649,7 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     _check_section_table(f, verify_checksums)  # R11-R16
     _check_counts(f)                         # R17-R19
     _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a, R33b
+    _check_frame(f)                          # R33d (1.2)
     _check_decode_parameters(f)              # R24, §7.5 lattice
     _check_leaves(f)                         # R34
     _check_wide_leaves(f)                    # §7.5 wide leaves (needs R34)

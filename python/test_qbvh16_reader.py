@@ -47,7 +47,7 @@ def aimed_rays(f):
     towards its centroid (t = 1 at the centroid); and the aimed hit ids."""
     tris, present = f.decoded_triangles()
     ids = np.nonzero(present)[0]
-    t = tris[ids].astype(np.float64)
+    t = f.world_points(tris[ids])  # rays are world rays (§7.6: a framed file stores local ones)
     centroid = t.mean(axis=1)
     normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
@@ -62,7 +62,7 @@ def aimed_rays(f):
         r = np.zeros((len(ids), 8), np.float32)
         r[:, 0:3], r[:, 3], r[:, 4:7], r[:, 7] = origin, 0.0, direction, np.inf
         if rays is None:
-            rays, clear = r, aimed_is_closest(r, ids, tris, present)
+            rays, clear = r, aimed_is_closest(f.rays_to_local(r), ids, tris, present)
         else:
             rays[~clear] = r[~clear]
     return rays, ids
@@ -227,7 +227,7 @@ class TestVectors(unittest.TestCase):
                 self.assertTrue(np.all(present[hits["prim"]]), "an absent triangle was hit")
                 # every C++ hit lies on this reader's triangle of that id, at the C++ (u, v)
                 diag = float(np.linalg.norm(np.subtract(f.scene_max, f.scene_min)))
-                p = tris[hits["prim"]].astype(np.float64)
+                p = f.world_points(tris[hits["prim"]])
                 u, v = hits["u"].astype(np.float64), hits["v"].astype(np.float64)
                 bary = (1 - u - v)[:, None] * p[:, 0] + u[:, None] * p[:, 1] + v[:, None] * p[:, 2]
                 point = rays[:, 0:3] + hits["t"][:, None].astype(np.float64) * rays[:, 4:7]
@@ -235,7 +235,8 @@ class TestVectors(unittest.TestCase):
                 self.assertTrue(np.all((u >= -1e-6) & (v >= -1e-6) & (u + v <= 1 + 1e-6)))
                 # the aimed triangle is the one hit (ids never tie here), bit-exactly
                 self.assertEqual(hits["prim"].tolist(), ids.tolist())
-                hit, t, uu, vv = woop_intersect(rays, tris[ids])
+                hit, t, uu, vv = woop_intersect(f.rays_to_local(rays), tris[ids])
+                t = f.t_to_world(t, rays)
                 self.assertTrue(np.all(hit))
                 for name, mine in (("t", t), ("u", uu), ("v", vv)):
                     self.assertEqual(hits[name].tobytes(), mine.astype("<f4").tobytes(), name)
@@ -367,7 +368,9 @@ class TestDamage(unittest.TestCase):
             data = vector_bytes(name)
             flags = q.read(data).feature_flags
             q.read(set_header(data, 24, "<I", flags | (1 << 16) | (1 << 31)))  # optional hints
-            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 2)), "R6")
+            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 3)), "R6")
+            if not flags & q.FEATURE_FRAME:  # bit 2 (1.2) needs its section
+                self.assertRejected(set_header(data, 24, "<I", flags | q.FEATURE_FRAME), "R33d")
             self.assertRejected(set_header(data, 24, "<I", flags | (1 << 15)), "R6")
         # watertight without quantized
         data = vector_bytes("tetra.float.qbvh16")
@@ -377,7 +380,7 @@ class TestDamage(unittest.TestCase):
         for name in self.SAMPLE:
             f = q.read(vector_bytes(name))
             base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
-            for t in (0, 14, 99, 0xFFFFFFFF):
+            for t in (0, 15, 99, 0xFFFFFFFF):
                 with self.subTest(name, type=t):
                     extra = (t, 0, b"opaque payload")
                     g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped
@@ -442,6 +445,15 @@ class TestDamage(unittest.TestCase):
         d = f.leaf_lattice.copy()
         d["shift"][0], d["base"][0, 0] = 3, 4
         self.assertRejected(with_payload(f, q.LEAF_DECODE_LATTICE, d.tobytes()), "multiple")
+
+    def test_frame_damage(self):
+        """R33d: the frame's exponent bound, a finite origin, the feature bit and the section go
+        together."""
+        f = q.read(vector_bytes("tetra.framed.qbvh16"))
+        self.assertIsNotNone(f.frame_exponent)
+        ox, oy, oz, e, r = q.SCENE_FRAME_STRUCT.unpack(f.payload(q.SCENE_FRAME))
+        for bad in ((ox, oy, oz, 161, r), (float("nan"), oy, oz, e, r), (ox, oy, oz, e, 1)):
+            self.assertRejected(with_payload(f, q.SCENE_FRAME, q.SCENE_FRAME_STRUCT.pack(*bad)), "R33d")
 
     def test_wide_leaf_damage(self):
         f = q.read(vector_bytes("strip.wide.qbvh16"))

@@ -13,6 +13,7 @@
 #include <draco/mesh/mesh.h>
 
 #include <algorithm>
+#include <iomanip>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -75,15 +76,19 @@ SourceMesh to_source(const RefMesh& r) {
   return m;
 }
 
-using Tri = std::array<std::array<double, 3>, 3>;
+using Tri = std::array<std::array<float, 3>, 3>;
+
+std::array<float, 3> to_float(const std::array<double, 3>& p) { return {float(p[0]), float(p[1]), float(p[2])}; }
 
 // Triangles as position triples, each rotated to start at its smallest corner, then sorted:
-// equal for two meshes exactly when they hold the same oriented triangles.
+// equal for two meshes exactly when they hold the same oriented triangles. Positions compare as
+// float: the reference is float data, which text formats carry as decimals that the importers
+// read as double (ImportObj.KeepsDoublePrecision checks that part).
 std::vector<Tri> canonical(const SourceMesh& m) {
   std::vector<Tri> out;
   out.reserve(m.triangles.size());
   for (const auto& t : m.triangles) {
-    Tri tri{m.positions[t[0]], m.positions[t[1]], m.positions[t[2]]};
+    Tri tri{to_float(m.positions[t[0]]), to_float(m.positions[t[1]]), to_float(m.positions[t[2]])};
     const int first = static_cast<int>(std::min_element(tri.begin(), tri.end()) - tri.begin());
     std::rotate(tri.begin(), tri.begin() + first, tri.end());
     out.push_back(tri);
@@ -210,6 +215,33 @@ TEST(ImportOff, MatchesTheFilesOwnHeaderCounts) {
   // bunny00 is closed and every vertex is used and distinct, so welding keeps them all.
   EXPECT_EQ(got.positions.size(), header.vertices);
   EXPECT_TRUE(canonical(got) == canonical(to_source(ref)));
+}
+
+// A small part far from the origin: its digits survive the import (OpenMesh alone reads float,
+// which would put all these vertices on one point), in OBJ and in ASCII OFF.
+TEST(ImportText, KeepsDoublePrecision) {
+  const double base = 1.0e7;
+  const double xs[4] = {base, base + 1e-3, base + 2e-3, base + 3.5e-3};
+  {
+    std::ofstream obj(tmp("far.obj"));
+    for (double x : xs) obj << std::setprecision(17) << "v " << x << " " << x - base << " " << -x << "\n";
+    obj << "f 1 2 3\nf 1 3 4\n";
+  }
+  {
+    std::ofstream off(tmp("far.off"));
+    off << "OFF\n4 2 0\n";
+    for (double x : xs) off << std::setprecision(17) << x << " " << x - base << " " << -x << "\n";
+    off << "3 0 1 2\n3 0 2 3\n";
+  }
+  for (const char* name : {"far.obj", "far.off"}) {
+    const SourceMesh m = import_mesh(tmp(name));
+    ASSERT_EQ(m.positions.size(), 4u) << name;
+    for (const auto& p : m.positions) {
+      bool found = false;
+      for (double x : xs) found = found || (p[0] == x && p[1] == x - base && p[2] == -x);
+      EXPECT_TRUE(found) << name << ": " << std::setprecision(17) << p[0] << " is not one of the file's values";
+    }
+  }
 }
 
 TEST(ImportFormats, Obj) {

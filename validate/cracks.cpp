@@ -10,6 +10,7 @@
 
 #include "qbvh16/decode.h"
 #include "qbvh16/splitmix64.h"
+#include "qbvh16/traverse.h"
 
 namespace qbvh16::validate {
 namespace {
@@ -27,6 +28,17 @@ Vec cross(const Vec& a, const Vec& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 Vec to_vec(const float p[3]) { return {p[0], p[1], p[2]}; }
+// A decoded point (local space) in world coordinates: the frame's transform, if the file has one.
+Vec world(const Scene& scene, const float p[3]) {
+  const std::array<double, 3> w = scene.to_world(p);
+  return {w[0], w[1], w[2]};
+}
+// A world point in the file's local space, in double.
+Vec to_local(const SceneView& v, const Vec& p) {
+  Vec out;
+  for (int a = 0; a < 3; ++a) out[a] = (p[a] - v.frame_origin[a]) * v.frame_to_local;
+  return out;
+}
 Vec unit_normal(const Vec& p0, const Vec& p1, const Vec& p2) {
   const Vec n = cross(sub(p1, p0), sub(p2, p0));
   const double len = length(n);
@@ -279,7 +291,7 @@ Matching match_copies(const Scene& scene, const NearestVertex& grid) {
         if (last_match[j] != kNone && same_bits(t.p[k], last.p[j])) v = last_match[j];
       if (v == kNone) {
         double d = 0;
-        v = grid.find(to_vec(t.p[k]), &d);
+        v = grid.find(world(scene, t.p[k]), &d);
         m.max_distance = std::max(m.max_distance, d);
       }
       m.corners[id][k] = v;
@@ -307,7 +319,7 @@ Matching match_copies(const Scene& scene, const NearestVertex& grid) {
 
 // Groups the distinct copies by source vertex: gaps and the largest one. Also returns, per
 // source vertex, the index of its first distinct copy (kNone if it has none).
-std::vector<uint32_t> measure_gaps(const Matching& m, const Topology& topo, CrackReport& r) {
+std::vector<uint32_t> measure_gaps(const Scene& scene, const Matching& m, const Topology& topo, CrackReport& r) {
   std::vector<uint32_t> first_copy(topo.uses.size(), kNone);
   for (uint32_t v = 0; v < topo.uses.size(); ++v) r.shared_vertices += topo.uses[v] >= 2;
   for (size_t i = 0; i < m.copies.size();) {
@@ -319,7 +331,7 @@ std::vector<uint32_t> measure_gaps(const Matching& m, const Topology& topo, Crac
       ++r.gaps;
       for (size_t a = i; a < j; ++a)
         for (size_t b = a + 1; b < j; ++b)
-          r.max_gap = std::max(r.max_gap, length(sub(to_vec(m.copies[a].p), to_vec(m.copies[b].p))));
+          r.max_gap = std::max(r.max_gap, length(sub(world(scene, m.copies[a].p), world(scene, m.copies[b].p))));
     }
     i = j;
   }
@@ -356,7 +368,7 @@ constexpr size_t kMaxExamples = 10;
 
 struct Target {
   Vec exact;          // on a decoded triangle, in double
-  float p[3];         // the float point rays are aimed at
+  float p[3];         // the float point rays are aimed at, in the file's local space
   Vec normal;         // mean of the incident triangles' normals
   std::vector<Vec> planes;  // their unit normals, for the crossing test and the slack
   double reach = 0;         // a ray crossing the planes nearer the target crosses these triangles
@@ -405,7 +417,12 @@ class LeakTester {
   }
 
   // False when the ray would not cross the surface squarely at the target and was not shot.
-  bool shoot(const Target& t, const Vec& origin) {
+  // The ray is built and traced in the file's local space (world space unless the file has a
+  // scene frame), where the decoded target is exact: a float world ray could not even aim at a
+  // small part far from the origin. t = 1 at the target in either space.
+  bool shoot(const Target& t, const Vec& world_origin) {
+    const SceneView& v = scene_.view();
+    const Vec origin = to_local(v, world_origin), exact = to_local(v, t.exact);
     Ray ray{};
     for (int a = 0; a < 3; ++a) {
       ray.org[a] = float(origin[a]);
@@ -421,19 +438,22 @@ class LeakTester {
 
     // Where the ray crosses the planes is within miss / cosine of the target; beyond reach it
     // could cross other triangles, seen from any side.
-    const double rounding = 16 * 0x1p-24 * (dir_len + diag_);  // the intersection test's own
-    const double miss = length(sub(add(to_vec(ray.org), dir), t.exact)) + rounding;
-    if (miss / cosine > 0.5 * t.reach) return false;
+    const double rounding = 16 * 0x1p-24 * (dir_len + diag_ * v.frame_to_local);  // the intersection test's own
+    const double miss = length(sub(add(to_vec(ray.org), dir), exact)) + rounding;
+    if (miss / cosine > 0.5 * t.reach * v.frame_to_local) return false;
     const double slack = kSlack + miss / (dir_len * cosine);
-    const Hit hit = scene_.intersect(ray);
+    const Hit hit = trace_local(v, ray, false);
     ++r_.rays_tested;
     if (hit.prim != kInvalidId && double(hit.t) <= 1 + slack) return true;
     ++r_.leaks;
     if (r_.leak_examples.size() < kMaxExamples) {
-      LeakExample e{};
-      std::memcpy(e.org, ray.org, sizeof e.org);
-      std::memcpy(e.dir, ray.dir, sizeof e.dir);
-      std::memcpy(e.target, t.p, sizeof e.target);
+      LeakExample e{};  // in world space
+      const Vec org = world(scene_, ray.org);
+      for (int a = 0; a < 3; ++a) {
+        e.org[a] = float(org[a]);
+        e.dir[a] = float(double(ray.dir[a]) * v.frame_to_world);
+        e.target[a] = float(t.exact[a]);
+      }
       e.t = hit.t;
       e.prim = hit.prim;
       r_.leak_examples.push_back(e);
@@ -465,7 +485,7 @@ class DecodedTriangles {
     const auto it = std::lower_bound(by_corners_.begin(), by_corners_.end(), std::make_pair(key, 0u));
     if (it == by_corners_.end() || it->first != key) return false;
     const Triangle t = scene_.triangle(it->second);
-    out = {to_vec(t.p[0]), to_vec(t.p[1]), to_vec(t.p[2])};
+    out = {world(scene_, t.p[0]), world(scene_, t.p[1]), world(scene_, t.p[2])};
     return true;
   }
 
@@ -515,9 +535,10 @@ bool set_planes(const compiler::SourceMesh& source, const DecodedTriangles& deco
   return !t.planes.empty();
 }
 
-void set_point(const Vec& exact, Target& t) {
+void set_point(const Scene& scene, const Vec& exact, Target& t) {
   t.exact = exact;
-  for (int a = 0; a < 3; ++a) t.p[a] = float(exact[a]);
+  const Vec local = to_local(scene.view(), exact);
+  for (int a = 0; a < 3; ++a) t.p[a] = float(local[a]);
 }
 
 // Edge targets: a point at s = 0.5 or a random s between the decoded copies of the edge's
@@ -560,17 +581,17 @@ std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh&
   for (const Pick& p : picks) {
     if (p.id == kNone) continue;  // no decoded triangle holds it (dropped as degenerate)
     const Triangle tri = scene.triangle(p.id);
-    const Vec a = to_vec(tri.p[p.ka]), b = to_vec(tri.p[p.kb]);
+    const Vec a = world(scene, tri.p[p.ka]), b = world(scene, tri.p[p.kb]);
     Target t;
     t.stream = 2 * uint64_t(&p - picks.data());
-    set_point(add(a, scale(sub(b, a), p.s)), t);
+    set_point(scene, add(a, scale(sub(b, a), p.s)), t);
     if (set_planes(source, decoded, topo.interior_edges[p.edge].tri, 2, true, t)) targets.push_back(std::move(t));
   }
   return targets;
 }
 
 // Vertex targets: one decoded copy (the first by bits) of an interior source vertex.
-std::vector<Target> vertex_targets(const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
+std::vector<Target> vertex_targets(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
                                    const DecodedTriangles& decoded, const std::vector<uint32_t>& first_copy,
                                    Random& rng, size_t count) {
   std::vector<Target> targets;
@@ -580,7 +601,7 @@ std::vector<Target> vertex_targets(const compiler::SourceMesh& source, const Top
     if (first_copy[v] == kNone) continue;
     Target t;
     t.stream = 2 * i + 1;
-    set_point(to_vec(m.copies[first_copy[v]].p), t);
+    set_point(scene, world(scene, m.copies[first_copy[v]].p), t);
     if (set_planes(source, decoded, topo.fan.data() + topo.fan_begin[v], topo.fan_begin[v + 1] - topo.fan_begin[v],
                    false, t))
       targets.push_back(std::move(t));
@@ -602,7 +623,7 @@ void measure_leaks(const Scene& scene, const compiler::SourceMesh& source, const
   const size_t per_kind = both ? (wanted + spare) / 2 + 1 : wanted + spare;
   const DecodedTriangles decoded(scene, m);
   const std::vector<Target> edges = edge_targets(scene, source, topo, m, decoded, rng, per_kind);
-  const std::vector<Target> vertices = vertex_targets(source, topo, m, decoded, first_copy, rng, per_kind);
+  const std::vector<Target> vertices = vertex_targets(scene, source, topo, m, decoded, first_copy, rng, per_kind);
   LeakTester tester(scene, lo, hi, r);
   // Alternate edge and vertex targets until the budget is spent.
   for (size_t i = 0; r.rays_tested < options.leak_rays && (i < edges.size() || i < vertices.size()); ++i) {
@@ -657,7 +678,7 @@ CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& sourc
   r.decoded_copies = m.copy_count;
   r.max_match_distance = m.max_distance;
 
-  const std::vector<uint32_t> first_copy = measure_gaps(m, topo, r);
+  const std::vector<uint32_t> first_copy = measure_gaps(scene, m, topo, r);
   r.max_gap_relative = r.scene_diagonal > 0 ? r.max_gap / r.scene_diagonal : 0;
   measure_leaks(scene, source, topo, m, first_copy, lo, hi, options, r);
   return r;

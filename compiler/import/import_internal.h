@@ -23,6 +23,9 @@ std::vector<char> read_file_bytes(const std::string& path);
 struct DeclaredCounts {
   std::optional<size_t> vertices;
   std::optional<size_t> faces;
+  // OBJ and ASCII OFF: the vertex coordinates parsed as double, in file order (OpenMesh's
+  // readers parse float), or empty where the layout did not allow it.
+  std::vector<std::array<double, 3>> exact_positions;
 };
 
 // Checks (mesh_file_checks.cpp) on the raw bytes of OBJ/OFF/PLY files that OpenMesh does not

@@ -17,7 +17,9 @@
 //  * Faces that repeat a vertex ("f 1 1 2") and faces with fewer than three vertices are dropped
 //    by the OBJ reader itself, and the ASCII STL reader drops triangles with coincident
 //    corners; we never see them. OFF and PLY deliver them, and we keep the degenerate ones.
-//  * The readers parse coordinates as float, so double-precision text loses digits.
+//  * The readers parse coordinates as float, so double-precision text would lose digits (a
+//    small part far from the origin collapses). For OBJ and ASCII OFF, mesh_file_checks.cpp
+//    parses the coordinates as double too, and we take those where they agree with OpenMesh's.
 //  * Non-finite numbers and truncation are not reported by the readers; mesh_file_checks.cpp
 //    finds them on the raw bytes.
 
@@ -141,6 +143,13 @@ SourceMesh import_openmesh(const std::string& path, const std::string& ext) {
   const int base = ext == "obj" ? 1 : 0;
   SourceMesh mesh;
   mesh.positions = std::move(importer.points);
+  if (declared.exact_positions.size() == mesh.positions.size()) {
+    bool agree = true;
+    for (size_t i = 0; agree && i < mesh.positions.size(); ++i)
+      for (int a = 0; a < 3; ++a)
+        agree = agree && float(declared.exact_positions[i][a]) == float(mesh.positions[i][a]);
+    if (agree) mesh.positions = declared.exact_positions;
+  }
   const size_t n = mesh.positions.size();
   for (size_t f = 0; f < importer.faces.size(); ++f) {
     const std::vector<int>& face = importer.faces[f];

@@ -72,13 +72,32 @@ bool to_count(const std::string& token, size_t& out) {
   return true;
 }
 
+// Three numbers from tokens[first..], parsed as double; false unless all three parse whole.
+bool parse_point(const std::vector<std::string>& tokens, size_t first, std::array<double, 3>& out) {
+  if (tokens.size() < first + 3) return false;
+  for (int a = 0; a < 3; ++a) {
+    const char* s = tokens[first + a].c_str();
+    char* end = nullptr;
+    out[a] = std::strtod(s, &end);
+    if (end == s || *end != '\0') return false;
+  }
+  return true;
+}
+
 DeclaredCounts check_obj(const std::string& path, const std::vector<char>& bytes) {
   TextScanner scanner(bytes);
+  DeclaredCounts counts;
+  bool exact = true;
   while (scanner.next_line()) {
     const auto& t = scanner.tokens();
-    if (!t.empty() && t[0] == "v") check_finite_tokens(path, scanner, 1);
+    if (t.empty() || t[0] != "v") continue;
+    check_finite_tokens(path, scanner, 1);
+    std::array<double, 3> p;
+    exact = exact && parse_point(t, 1, p);
+    if (exact) counts.exact_positions.push_back(p);
   }
-  return {};
+  if (!exact) counts.exact_positions.clear();
+  return counts;
 }
 
 DeclaredCounts check_off(const std::string& path, const std::vector<char>& bytes) {
@@ -123,6 +142,7 @@ DeclaredCounts check_off(const std::string& path, const std::vector<char>& bytes
   // for odd layouts we also accept the layout-free bound of 3 numbers per vertex and 4 per
   // triangle face ("3 a b c").
   size_t data_lines = 0;
+  bool exact = numbers == 0;  // one vertex per line, from the line after the header
   while (scanner.next_line()) {
     check_finite_tokens(path, scanner, 0);
     bool has_data = false;
@@ -131,8 +151,14 @@ DeclaredCounts check_off(const std::string& path, const std::vector<char>& bytes
       ++numbers;
       has_data = true;
     }
+    if (has_data && data_lines < v) {
+      std::array<double, 3> p;
+      exact = exact && parse_point(scanner.tokens(), 0, p);
+      if (exact) counts.exact_positions.push_back(p);
+    }
     if (has_data) ++data_lines;
   }
+  if (!exact) counts.exact_positions.clear();
   if (data_lines < static_cast<uint64_t>(v) + f &&
       numbers < 3 * static_cast<uint64_t>(v) + 4 * static_cast<uint64_t>(f)) {
     fail(path, "truncated OFF: the header declares " + std::to_string(v) + " vertices and " +

@@ -19,7 +19,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::QuadsHigh16);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::SceneFrame);
 }
 
 struct Checker {
@@ -385,6 +385,30 @@ struct Checker {
 
   uint64_t wide_quads_ = 0;
 
+  // The scene frame (1.2): present exactly when kFeatureFrame is set, with a finite origin and
+  // an exponent whose powers of two are normal doubles that keep a float ray in range.
+  void check_frame() {
+    const bool flagged = (out.header.feature_flags & kFeatureFrame) != 0;
+    if (!flagged) {
+      forbid(SectionType::SceneFrame, "frameless (kFeatureFrame clear)");
+      return;
+    }
+    const SceneFrame* f = require<SceneFrame>(SectionType::SceneFrame, 1);
+    if (!f) return;
+    bool finite = f->reserved == 0;
+    for (int a = 0; a < 3; ++a) finite = finite && std::isfinite(f->origin[a]);
+    if (!finite || f->exponent < -kMaxFrameExponent || f->exponent > kMaxFrameExponent) {
+      fail("scene frame has a non-finite origin, a nonzero reserved field or an exponent outside +-" +
+           str(kMaxFrameExponent));
+      return;
+    }
+    SceneView& v = out.view;
+    v.framed = true;
+    for (int a = 0; a < 3; ++a) v.frame_origin[a] = f->origin[a];
+    v.frame_to_local = std::ldexp(1.0, -f->exponent);
+    v.frame_to_world = std::ldexp(1.0, f->exponent);
+  }
+
   void check_float() {
     const FileHeader& h = out.header;
     SceneView& v = out.view;
@@ -446,6 +470,7 @@ struct Checker {
       check_quantized();
     else
       check_float();
+    check_frame();
     if (const SectionEntry* m = find(SectionType::MaterialIds)) {
       out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
       (void)m;
@@ -494,6 +519,7 @@ const char* section_type_name(uint32_t type) {
     case SectionType::SourceTriangleIds: return "SourceTriangleIds";
     case SectionType::LeafWideBegin: return "LeafWideBegin";
     case SectionType::QuadsHigh16: return "QuadsHigh16";
+    case SectionType::SceneFrame: return "SceneFrame";
   }
   return "unknown";
 }
@@ -513,6 +539,7 @@ const char* section_purpose(uint32_t type) {
     case SectionType::SourceTriangleIds: return "hit id to source triangle, asked for with --keep-ids";
     case SectionType::LeafWideBegin: return "which leaves keep 32-bit offsets to meet the error budget";
     case SectionType::QuadsHigh16: return "high halves of those leaves' 32-bit offsets";
+    case SectionType::SceneFrame: return "local frame: the scene is far from the origin, or very large or small";
   }
   return "unknown to this reader: skipped";
 }

@@ -91,6 +91,12 @@ Triangle Scene::triangle(uint32_t id) const {
   return out;
 }
 
+std::array<double, 3> Scene::to_world(const float local[3]) const {
+  std::array<double, 3> w;
+  point_to_world(view(), local, w.data());
+  return w;
+}
+
 std::string Scene::metadata() const {
   return check_.metadata ? std::string(reinterpret_cast<const char*>(check_.metadata),
                                        size_t(check_.metadata_size))

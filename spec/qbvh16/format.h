@@ -1,4 +1,4 @@
-// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.1.
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.2.
 //
 // This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
 // the normative prose around it and names these structures. Every part of the project
@@ -20,8 +20,9 @@ namespace qbvh16 {
 // "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
 constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
 constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
-constexpr uint16_t kVersionMinor = 1;  // a reader accepts any minor version of its major
-                                       // 1.1 adds watertight mode (kFeatureWatertight)
+constexpr uint16_t kVersionMinor = 2;  // a reader accepts any minor version of its major
+                                       // 1.1 adds watertight mode (kFeatureWatertight),
+                                       // 1.2 the scene frame (kFeatureFrame)
 
 // Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
 // to a GPU as one block with every section naturally aligned.
@@ -42,6 +43,7 @@ constexpr uint32_t kQuantizedBoxMax = 65535;         // largest quantized box co
 constexpr uint32_t kMaxLatticeShift = 14;            // leaf step of 2^shift lattice cells
 constexpr int32_t kMaxLatticeBase = 1 << 25;         // |LeafDecodeLattice::base|
 constexpr int32_t kLatticeCells = 1 << 24;           // lattice coordinates of vertices: 0..2^24
+constexpr int32_t kMaxFrameExponent = 160;           // |SceneFrame::exponent|
 
 // ---------------------------------------------------------------------------------------------
 // Feature flags (FileHeader::feature_flags). Bits 0..15 are required features: a reader that
@@ -52,9 +54,11 @@ enum FeatureFlag : uint32_t {
   kFeatureQuantized = 1u << 0,  // Q16 node boxes and Q16 quads (paper and watertight modes)
   kFeatureWatertight = 1u << 1, // with kFeatureQuantized: quads decode on the global vertex
                                 // lattice (LeafDecodeLattice), so shared vertices agree
+  kFeatureFrame = 1u << 2,      // (1.2) geometry is stored in the local space of a SceneFrame:
+                                // readers move each ray into it before the query
 };
 constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
-constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight;
+constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight | kFeatureFrame;
 
 // ---------------------------------------------------------------------------------------------
 // Sections. Values are never reused; new sections get new numbers.
@@ -73,6 +77,7 @@ enum class SectionType : uint32_t {
   SourceTriangleIds = 11,   // uint32_t[hit id count]                (optional, --keep-ids)
   LeafWideBegin = 12,       // uint32_t[leaf_count]                  (watertight, error budget)
   QuadsHigh16 = 13,         // QuadQ16[wide primitives]              (watertight, error budget)
+  SceneFrame = 14,          // SceneFrame (one)                      (with kFeatureFrame)
 };
 
 enum SectionFlag : uint32_t {
@@ -201,6 +206,20 @@ struct LeafDecodeLattice {
 //   offset = int32(uint32(uint16(high)) << 16 | uint16(low)),   n = base + offset * 2^shift
 // The writer keeps |n| within kLatticeCells, so no arithmetic overflows.
 
+// Scene frame (1.2, with kFeatureFrame). Every coordinate the file stores (boxes, box grid,
+// leaf decode, lattice, vertices) is in the frame's local space:
+//   world = origin + 2^exponent * local     (in double)
+// so a scene of any size and place is stored near the origin at unit size, where binary32 has
+// its precision and the triangle test's products neither overflow (a 1e30 scene) nor vanish
+// into denormals (a 1e-30 one). A reader moves each world ray into the frame, in double:
+//   org_local = float((org - origin) * 2^-exponent), tmin/tmax_local = float(t * 2^-exponent),
+// leaves dir as it is, and returns t_world = float(t_local * 2^exponent).
+struct SceneFrame {
+  double origin[3];  // finite
+  int32_t exponent;  // |exponent| <= kMaxFrameExponent
+  uint32_t reserved; // 0
+};
+
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.
 constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
@@ -244,6 +263,8 @@ static_assert(sizeof(QuadQ16) == 24, "QuadQ16 size");
 static_assert(sizeof(TriangleF32) == 36, "TriangleF32 size");
 static_assert(sizeof(VertexLattice) == 16, "VertexLattice size");
 static_assert(sizeof(LeafDecodeLattice) == 16, "LeafDecodeLattice size");
+static_assert(sizeof(SceneFrame) == 32, "SceneFrame size");
+static_assert(offsetof(SceneFrame, exponent) == 24, "SceneFrame layout");
 static_assert(offsetof(LeafDecodeLattice, shift) == 12, "LeafDecodeLattice layout");
 // The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
 static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),

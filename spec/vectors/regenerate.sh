@@ -18,6 +18,9 @@ done
 compile strip.paper-ids strip.off --mode paper --leaf-size 2 --keep-ids
 compile strip.watertight-ids strip.off --mode watertight --keep-ids
 compile strip.float-ids strip.off --mode float --leaf-size 1 --keep-ids
+compile tetra.framed tetra.obj --mode watertight --leaf-size 1 --frame always
+compile grid2x2.paper-framed grid2x2.obj --mode paper --leaf-size 1 --frame always
+compile strip.float-framed strip.off --mode float --leaf-size 1 --frame always
 # Expected values: the C++ side's description of each file, and its hits for rays that the
 # Python reader aims at the centroid of every decoded triangle.
 for f in "$V"/*.qbvh16; do

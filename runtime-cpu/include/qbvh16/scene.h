@@ -7,6 +7,7 @@
 // number of threads may trace against it at once.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -44,8 +45,11 @@ class Scene {
   // does not depend on the thread count.
   void trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit, unsigned threads) const;
 
-  // The decoded triangle of a hit id, as the traversal intersected it.
+  // The decoded triangle of a hit id, as the traversal intersected it: in the file's local
+  // space, which is world space unless the file has a scene frame (kFeatureFrame).
   Triangle triangle(uint32_t id) const;
+  // A point of the local space (a corner of triangle()) in world coordinates, in double.
+  std::array<double, 3> to_world(const float local[3]) const;
   // Whether hit id `id` names no triangle: the second of a lone quad (quantized modes).
   bool is_absent(uint32_t id) const;
   // The triangle ids a file can return: 2 * primitive_count (quantized) or primitive_count.

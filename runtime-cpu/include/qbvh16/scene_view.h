@@ -29,6 +29,12 @@ struct SceneView {
   const NodePairF32* pairs_f32 = nullptr;     // float mode
   const TriangleF32* triangles = nullptr;      // float mode
   const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries
+  // Scene frame (kFeatureFrame): world = frame_origin + frame_to_world * local. Held by value,
+  // so a device copy of the view needs no extra upload.
+  bool framed = false;
+  double frame_origin[3] = {0, 0, 0};
+  double frame_to_local = 1.0;  // 2^-exponent
+  double frame_to_world = 1.0;  // 2^exponent
 };
 
 }  // namespace qbvh16

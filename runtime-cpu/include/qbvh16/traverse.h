@@ -221,11 +221,40 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
   }
 }
 
-// Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true).
-QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
+// The world ray in the scene's frame (spec/qbvh16.md, "Scene frame"): the origin moved and
+// scaled in double, the interval scaled (exactly, short of overflow), the direction kept, so
+// that t_world = t_local * 2^exponent. NaNs stay NaNs, so defined misses stay misses.
+QBVH16_HD Ray ray_to_local(const SceneView& s, const Ray& world) {
+  Ray local = world;
+  for (int a = 0; a < 3; ++a) local.org[a] = float((double(world.org[a]) - s.frame_origin[a]) * s.frame_to_local);
+  local.tmin = float(double(world.tmin) * s.frame_to_local);
+  local.tmax = float(double(world.tmax) * s.frame_to_local);
+  return local;
+}
+
+// A stored (local) point in world coordinates, for tools that compare with the source.
+QBVH16_HD void point_to_world(const SceneView& s, const float local[3], double world[3]) {
+  for (int a = 0; a < 3; ++a) world[a] = s.frame_origin[a] + double(local[a]) * s.frame_to_world;
+}
+
+// Closest hit or first hit of a ray already in the scene's local space.
+QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
   if (!s.quantized) return trace_layout<FloatLayout>(s, ray, any_hit);
   return s.watertight ? trace_layout<WatertightLayout>(s, ray, any_hit)
                       : trace_layout<QuantizedLayout>(s, ray, any_hit);
+}
+
+// Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)
+// of a world-space ray.
+QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
+  if (!s.framed) return trace_local(s, ray, any_hit);
+  Hit hit = trace_local(s, ray_to_local(s, ray), any_hit);
+  if (hit.prim == kInvalidId) return hit;
+  // Scaling back is exact short of overflow or denormals; the clamp keeps [tmin, tmax] inclusive
+  // even then.
+  hit.t = float(double(hit.t) * s.frame_to_world);
+  hit.t = hit.t < ray.tmin ? ray.tmin : (hit.t > ray.tmax ? ray.tmax : hit.t);
+  return hit;
 }
 
 }  // namespace qbvh16

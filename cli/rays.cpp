@@ -193,7 +193,8 @@ std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed)
     float target[3];
     for (int a = 0; a < 3; ++a)
       target[a] = pick < 3 ? t.p[pick][a] : 0.5f * t.p[pick - 3][a] + 0.5f * t.p[(pick - 2) % 3][a];
-    for (int a = 0; a < 3; ++a) rays[i].dir[a] = target[a] - rays[i].org[a];
+    const std::array<double, 3> world = scene.to_world(target);  // the file's local space -> world
+    for (int a = 0; a < 3; ++a) rays[i].dir[a] = float(world[a] - double(rays[i].org[a]));
   }
   return rays;
 }

@@ -40,6 +40,7 @@ add_dependencies(cli_test qbvh16)
 qbvh16_add_test(import_test import_test.cpp
   LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
+qbvh16_add_test(extreme_test extreme_test.cpp LIBS ${QBVH16_CORE_LIBS})
 
 # --- installation: an outside project consumes the installed package -------------------------
 add_test(NAME install_and_consume
@@ -70,3 +71,6 @@ add_test(NAME python_reader
 # --- the loader fuzzer: replays the seeds (spec/vectors, fuzz/corpus) and fuzzes briefly --------
 add_test(NAME fuzz_loader_brief COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run_fuzz.sh 20)
 set_tests_properties(fuzz_loader_brief PROPERTIES TIMEOUT 300)
+# --- the importer fuzzer: replays fuzz/corpus/import-*, then fuzzes each of the 7 formats 6 s ----
+add_test(NAME fuzz_import_brief COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run_fuzz_import.sh 6)
+set_tests_properties(fuzz_import_brief PROPERTIES TIMEOUT 600)

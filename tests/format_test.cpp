@@ -2,6 +2,8 @@
 // and future files are rejected with a reason, never trusted; limits are hard errors.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cstring>
 
 #include "test_util.h"
@@ -256,6 +258,54 @@ TEST(Reader, RejectsMinus32768InANarrowLeafOfAFileWithWideLeaves) {
     return;
   }
   FAIL() << "no 16-bit leaf found";
+}
+
+}  // namespace
+}  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// R33d: the scene frame's section and feature bit go together, and its values are bounded.
+TEST(Reader, RejectsADamagedSceneFrame) {
+  static const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  compiler::CompileOptions o;
+  o.mode = compiler::Mode::Watertight;
+  o.frame = compiler::FramePolicy::Always;
+  const std::vector<uint8_t> framed = compiler::compile_mesh(mesh, o, nullptr);
+  ASSERT_EQ(load_error(framed), "");
+  const SectionEntry e = section_entry(framed, SectionType::SceneFrame);
+  ASSERT_EQ(e.size, sizeof(SceneFrame));
+  const SceneFrame good = read_at<SceneFrame>(framed, e.offset);
+  auto with_frame = [&](const SceneFrame& f) {
+    std::vector<uint8_t> b = framed;
+    write_at(b, e.offset, f);
+    refresh_checksums(b);
+    return b;
+  };
+  SceneFrame f = good;
+  f.exponent = kMaxFrameExponent + 1;
+  EXPECT_NE(load_error(with_frame(f)).find("scene frame"), std::string::npos);
+  f = good;
+  f.origin[1] = std::numeric_limits<double>::infinity();
+  EXPECT_NE(load_error(with_frame(f)).find("scene frame"), std::string::npos);
+  f = good;
+  f.reserved = 7;
+  EXPECT_NE(load_error(with_frame(f)).find("scene frame"), std::string::npos);
+  // The feature bit without the section, and the section without the bit.
+  std::vector<uint8_t> b = framed;
+  FileHeader h = header_of(b);
+  h.feature_flags &= ~uint32_t(kFeatureFrame);
+  write_at(b, 0, h);
+  refresh_checksums(b);
+  EXPECT_NE(load_error(b).find("SceneFrame"), std::string::npos);
+  o.frame = compiler::FramePolicy::Never;
+  b = compiler::compile_mesh(mesh, o, nullptr);
+  h = header_of(b);
+  h.feature_flags |= kFeatureFrame;
+  write_at(b, 0, h);
+  refresh_checksums(b);
+  EXPECT_NE(load_error(b).find("missing required section SceneFrame"), std::string::npos);
 }
 
 }  // namespace

@@ -16,31 +16,12 @@
 namespace qbvh16::test {
 namespace {
 
-Hit brute_force(const Scene& scene, const Ray& ray) {
-  Hit best{kInfinity, 0, 0, kInvalidId};
-  RayPrecomp r;
-  if (!prepare_ray(ray, &r)) return best;
-  float tmax = ray.tmax;
-  const uint64_t n = scene.id_count();
-  for (uint32_t id = 0; id < n; ++id) {
-    if (scene.is_absent(id)) continue;
-    const Triangle t = scene.triangle(id);
-    TriangleHit h;
-    if (!intersect_triangle(r, t.p[0], t.p[1], t.p[2], tmax, &h)) continue;
-    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
-      best = Hit{h.t, h.u, h.v, id};
-      tmax = h.t;
-    }
-  }
-  return best;
-}
-
-bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 struct Case {
   compiler::Mode mode;
   uint32_t leaf_size;
   double max_error_relative = 0;  // watertight: a budget tight enough to make wide leaves
+  compiler::FramePolicy frame = compiler::FramePolicy::Auto;  // Always: rays go through the frame
 };
 
 class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
@@ -51,6 +32,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   o.mode = GetParam().mode;
   o.leaf_size = GetParam().leaf_size;
   o.max_error_relative = GetParam().max_error_relative;
+  o.frame = GetParam().frame;
   compiler::CompileStats stats;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
   if (o.max_error_relative > 0) {
@@ -89,7 +71,10 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                                            Case{compiler::Mode::Watertight, 16}, Case{compiler::Mode::Watertight, 2},
                                            Case{compiler::Mode::Watertight, 16, 4e-7},
                                            Case{compiler::Mode::Paper, 32}, Case{compiler::Mode::Float, 4},
-                                           Case{compiler::Mode::Float, 1}));
+                                           Case{compiler::Mode::Float, 1},
+                                           Case{compiler::Mode::Paper, 16, 0, compiler::FramePolicy::Always},
+                                           Case{compiler::Mode::Watertight, 16, 0, compiler::FramePolicy::Always},
+                                           Case{compiler::Mode::Float, 4, 0, compiler::FramePolicy::Always}));
 
 compiler::SourceMesh two_triangles() {
   compiler::SourceMesh m;

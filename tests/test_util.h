@@ -17,7 +17,9 @@
 #include "qbvh16/crc32.h"
 #include "qbvh16/file_check.h"
 #include "qbvh16/format.h"
+#include "qbvh16/intersect.h"
 #include "qbvh16/scene.h"
+#include "qbvh16/traverse.h"
 
 namespace qbvh16::test {
 
@@ -111,5 +113,31 @@ inline FileCheck check_bytes(const std::vector<uint8_t>& b) {
   c.view = SceneView{};  // it pointed into the copy
   return c;
 }
+
+// The closest hit by brute force: every triangle the file holds, decoded by Scene::triangle(),
+// with the runtimes' own triangle test and tie rule, the ray moved into the file's frame as the
+// runtimes do. The BVH may only prune, so a traversal must agree with this to the bit.
+inline Hit brute_force(const Scene& scene, const Ray& world_ray) {
+  const SceneView& v = scene.view();
+  const Ray ray = v.framed ? ray_to_local(v, world_ray) : world_ray;
+  Hit best{kInfinity, 0, 0, kInvalidId};
+  RayPrecomp r;
+  if (!prepare_ray(ray, &r)) return best;
+  float tmax = ray.tmax;
+  const uint64_t n = scene.id_count();
+  for (uint32_t id = 0; id < n; ++id) {
+    if (scene.is_absent(id)) continue;
+    const Triangle t = scene.triangle(id);
+    TriangleHit h;
+    if (!intersect_triangle(r, t.p[0], t.p[1], t.p[2], tmax, &h)) continue;
+    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
+      best = Hit{h.t, h.u, h.v, id};
+      tmax = h.t;
+    }
+  }
+  return v.framed ? hit_to_world(v, world_ray, best) : best;
+}
+
+inline bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 }  // namespace qbvh16::test

@@ -232,6 +232,15 @@ QBVH16_HD Ray ray_to_local(const SceneView& s, const Ray& world) {
   return local;
 }
 
+// A hit of ray_to_local(world) back in world units. Scaling back is exact short of overflow or
+// denormals; the clamp keeps [tmin, tmax] inclusive even then.
+QBVH16_HD Hit hit_to_world(const SceneView& s, const Ray& world, Hit hit) {
+  if (hit.prim == kInvalidId) return hit;
+  hit.t = float(double(hit.t) * s.frame_to_world);
+  hit.t = hit.t < world.tmin ? world.tmin : (hit.t > world.tmax ? world.tmax : hit.t);
+  return hit;
+}
+
 // A stored (local) point in world coordinates, for tools that compare with the source.
 QBVH16_HD void point_to_world(const SceneView& s, const float local[3], double world[3]) {
   for (int a = 0; a < 3; ++a) world[a] = s.frame_origin[a] + double(local[a]) * s.frame_to_world;
@@ -248,13 +257,7 @@ QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
 // of a world-space ray.
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
   if (!s.framed) return trace_local(s, ray, any_hit);
-  Hit hit = trace_local(s, ray_to_local(s, ray), any_hit);
-  if (hit.prim == kInvalidId) return hit;
-  // Scaling back is exact short of overflow or denormals; the clamp keeps [tmin, tmax] inclusive
-  // even then.
-  hit.t = float(double(hit.t) * s.frame_to_world);
-  hit.t = hit.t < ray.tmin ? ray.tmin : (hit.t > ray.tmax ? ray.tmax : hit.t);
-  return hit;
+  return hit_to_world(s, ray, trace_local(s, ray_to_local(s, ray), any_hit));
 }
 
 }  // namespace qbvh16

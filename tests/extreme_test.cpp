@@ -25,6 +25,7 @@
 
 #include "test_util.h"
 #include "validate.h"
+#include "writer.h"
 
 namespace qbvh16::test {
 namespace {

@@ -41,6 +41,11 @@ qbvh16_add_test(import_test import_test.cpp
   LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(extreme_test extreme_test.cpp LIBS ${QBVH16_CORE_LIBS})
+# Same bytes for every thread count and on every run: SHA-256 per mesh and mode against the
+# recorded tests/determinism.sha256.
+add_test(NAME determinism_by_hash
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/determinism.sh $<TARGET_FILE:qbvh16> ${QBVH16_CGAL_DATA}
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/determinism)
 
 # --- installation: an outside project consumes the installed package -------------------------
 add_test(NAME install_and_consume

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Determinism by hash: every (mesh, mode) compiles to the same bytes for every thread count, and
+# to the SHA-256 recorded in tests/determinism.sha256 (so also on every run and every machine
+# that runs CI). A change to the compiler's output must update that file on purpose:
+#   tests/determinism.sh QBVH16 CGAL_MESH_DIR WORK_DIR --update
+set -euo pipefail
+qbvh16=$1 meshes=$2 work=$3 update=${4:-}
+here=$(cd "$(dirname "$0")" && pwd)
+golden=$here/determinism.sha256
+mkdir -p "$work"
+actual=$work/determinism.sha256
+: > "$actual"
+status=0
+for mesh in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do
+  for mode in paper watertight float; do
+    first=
+    for threads in 1 2 5; do
+      out=$work/$mesh.$mode.t$threads.qbvh16
+      "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" --mode "$mode" --threads "$threads"
+      hash=$(sha256sum "$out" | cut -d' ' -f1)
+      rm -f "$out"
+      if [ -z "$first" ]; then
+        first=$hash
+        echo "$hash  $mesh.$mode" >> "$actual"
+      elif [ "$hash" != "$first" ]; then
+        echo "FAIL: $mesh --mode $mode --threads $threads gives $hash, --threads 1 gave $first" >&2
+        status=1
+      fi
+    done
+  done
+done
+if [ "$update" = --update ]; then
+  cp "$actual" "$golden"
+  echo "updated $golden"
+  exit $status
+fi
+if ! diff -u "$golden" "$actual" >&2; then
+  echo "FAIL: the output bytes differ from tests/determinism.sha256 (above: - recorded, + now)." >&2
+  echo "If the compiler's output changed on purpose, run: tests/determinism.sh $qbvh16 $meshes $work --update" >&2
+  status=1
+fi
+exit $status

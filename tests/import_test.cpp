@@ -646,4 +646,79 @@ TEST(ImportErrors, NoTriangles) {
   expect_error(tmp("lines.glb"), "no triangles");
 }
 
+
+// ---- inputs found by fuzz/run_fuzz_import.sh (libFuzzer) --------------------------------------
+// Each crashed, hung or exhausted memory inside OpenMesh or Draco before mesh_file_checks.cpp
+// and import_draco.cpp learned to reject (or repair) them; now each is an ImportError naming the
+// file, or, for the binary STL, a correct import.
+TEST(ImportFuzzFindings, Regressions) {
+  // OBJ: an empty vertex field made OpenMesh's reader assert (abort); a non-number made it read
+  // an uninitialised index.
+  write_text(tmp("fuzz_empty_vertex.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf /1 2 3\n");
+  expect_error(tmp("fuzz_empty_vertex.obj"), "does not start with a vertex index");
+  write_text(tmp("fuzz_word_vertex.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf x/1 2 3\n");
+  expect_error(tmp("fuzz_word_vertex.obj"), "does not start with a vertex index");
+  write_text(tmp("fuzz_comment.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1 2//1 3 # ok\n");
+  EXPECT_EQ(import_mesh(tmp("fuzz_comment.obj")).triangles.size(), 1u);
+
+  // PLY header: a missing count, a property before any element, a non-numeric version; each
+  // left OpenMesh's header loop spinning forever on a failed stream (or indexing an empty vector).
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  write_text(tmp("fuzz_no_count.ply"), "ply\nformat ascii 1.0\nelement vertex\nend_header\n" + body);
+  expect_error(tmp("fuzz_no_count.ply"), "malformed PLY element count");
+  write_text(tmp("fuzz_orphan_property.ply"),
+             "ply\nformat ascii 1.0\nproperty float x\nelement vertex 3\nend_header\n" + body);
+  expect_error(tmp("fuzz_orphan_property.ply"), "before any element");
+  write_text(tmp("fuzz_version.ply"), "ply\nformat ascii nan\nend_header\n");
+  expect_error(tmp("fuzz_version.ply"), "format version");
+  // PLY body: a face list of 4e9 indices (ASCII "-1" or binary int count) was an allocation bomb.
+  const std::string header =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list int int vertex_indices\nend_header\n";
+  write_text(tmp("fuzz_face_list.ply"), "ply\nformat ascii 1.0\n" + header +
+                                            "0 0 0\n1 0 0\n0 1 0\n-1 0 1 2\n");
+  expect_error(tmp("fuzz_face_list.ply"), "more than the rest of the file holds");
+  {
+    const std::string h = "ply\nformat binary_little_endian 1.0\n" + header;
+    std::vector<char> b(h.begin(), h.end());
+    for (int i = 0; i < 9; ++i) append(b, float(i == 3 || i == 7));
+    append(b, int32_t{-1});
+    for (int32_t v : {0, 1, 2}) append(b, v);
+    write_bytes(tmp("fuzz_face_list_binary.ply"), b);
+    expect_error(tmp("fuzz_face_list_binary.ply"), "more than the file holds");
+  }
+
+  // OFF: a face vertex count that overflows (or is 4e9) made OpenMesh append 4e9 handles.
+  write_text(tmp("fuzz_face_count.off"),
+             "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n55555555555555555555 0 1 2\n");
+  expect_error(tmp("fuzz_face_count.off"), "no vertex count");
+  write_text(tmp("fuzz_face_count2.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4294967295 0 1 2\n");
+  expect_error(tmp("fuzz_face_count2.off"), "more than the rest of the file holds");
+  {
+    std::vector<char> b;
+    const std::string h = "OFF BINARY\n";
+    b.insert(b.end(), h.begin(), h.end());
+    for (uint32_t v : {3u, 1u, 0u}) append(b, v);
+    for (int i = 0; i < 9; ++i) append(b, float(i == 3 || i == 7));
+    for (uint32_t v : {0xFFFFFFFFu, 0u, 1u, 2u}) append(b, v);
+    write_bytes(tmp("fuzz_face_count_binary.off"), b);
+    expect_error(tmp("fuzz_face_count_binary.off"), "more than the file holds");
+  }
+
+  // Binary STL whose 80-byte header starts with "solid ": Draco's reader refused it as ASCII.
+  RefMesh tri;
+  tri.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  tri.triangles = {{0, 1, 2}};
+  write_stl(tmp("fuzz_solid_header.stl"), tri, true);
+  {
+    std::ifstream in(tmp("fuzz_solid_header.stl"), std::ios::binary);
+    std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::memcpy(b.data(), "solid binary", 12);
+    write_bytes(tmp("fuzz_solid_header.stl"), b);
+  }
+  SourceMesh stl;
+  ASSERT_NO_THROW(stl = import_mesh(tmp("fuzz_solid_header.stl")));
+  EXPECT_EQ(stl.triangles.size(), 1u);
+}
+
 }  // namespace

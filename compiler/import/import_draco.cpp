@@ -13,6 +13,7 @@
 #include <draco/mesh/mesh.h>
 
 #include <algorithm>
+#include <cstring>
 
 #include "import_internal.h"
 
@@ -153,8 +154,12 @@ SourceMesh import_drc(const std::string& path) {
 namespace qbvh16::compiler::detail {
 
 SourceMesh import_binary_stl(const std::string& path) {
-  const std::vector<char> bytes = read_file_bytes(path);
+  std::vector<char> bytes = read_file_bytes(path);
   if (classify_stl(path, bytes) != StlKind::kBinary) fail(path, "internal error: not binary STL");
+  // Draco's StlDecoder refuses any buffer starting with "solid " as ASCII, but many binary
+  // writers start their 80-byte header that way and the size rule has already told them apart.
+  // The header means nothing, so blank the word before handing the bytes over.
+  if (std::memcmp(bytes.data(), "solid", 5) == 0) std::memset(bytes.data(), ' ', 5);
   draco::DecoderBuffer buffer;
   buffer.Init(bytes.data(), bytes.size());
   draco::StlDecoder decoder;

@@ -16,7 +16,7 @@ __global__ void trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit*
                              uint64_t count, bool any_hit) {
   const uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x;
   if (i >= count) return;
-  hits[i] = trace_layout<Layout>(scene, rays[i], any_hit);
+  hits[i] = trace_world<Layout>(scene, rays[i], any_hit);  // through the scene frame, if any
 }
 
 // The same pointer, moved from the host image to the device copy.

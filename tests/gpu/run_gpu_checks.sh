@@ -21,19 +21,23 @@ export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 q=gpu-tools/bin/qbvh16
 (nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || true) | tee "$out/gpu.txt"
 
-# QBVH16_GPU_SCENES="mesh levels;mesh levels" narrows the run (a short lease); default: all.
+# QBVH16_GPU_SCENES="mesh levels [compile options];..." narrows the run (a short lease); default:
+# all. Compile options, e.g. "--frame always", tag the scene's name.
 IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;bunny00 0;refined_elephant 3}"
 failed=0
 : >"$out/results.txt"
 for entry in "${scenes[@]}"; do
-  read -r mesh levels <<<"$entry"
+  read -r mesh levels extra <<<"$entry"
+  tag=$(echo "${extra:-}" | tr -c 'a-zA-Z0-9\n' '-' | sed 's/^-*//')
+  scene="$mesh-s$levels${tag:+-$tag}"
   for mode in paper watertight float; do
-    name="$mesh-s$levels-$mode"
+    name="$scene-$mode"
     file="work-gpu/$name.qbvh16"
-    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" --json -q >"$out/$name.compile.json"
+    # shellcheck disable=SC2086  # extra holds several words on purpose
+    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" ${extra:-} --json -q >"$out/$name.compile.json"
     $q validate "$file" -q
     for kind in camera diffuse shadow edges; do
-      rays="work-gpu/$mesh-s$levels-$kind.npy"
+      rays="work-gpu/$scene-$kind.npy"
       # Rays depend on the scene's geometry only through the paper-mode file, made first, so
       # both modes trace the same rays.
       if [ ! -f "$rays" ]; then

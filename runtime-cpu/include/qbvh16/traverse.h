@@ -253,11 +253,20 @@ QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
                       : trace_layout<QuantizedLayout>(s, ray, any_hit);
 }
 
+// A world-space ray through one layout, moved into the frame and back when the file has one.
+// One call of trace_layout, so a GPU kernel keeps one traversal stack.
+template <class Layout>
+QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
+  const Hit hit = trace_layout<Layout>(s, s.framed ? ray_to_local(s, ray) : ray, any_hit);
+  return s.framed ? hit_to_world(s, ray, hit) : hit;
+}
+
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)
 // of a world-space ray.
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
-  if (!s.framed) return trace_local(s, ray, any_hit);
-  return hit_to_world(s, ray, trace_local(s, ray_to_local(s, ray), any_hit));
+  if (!s.quantized) return trace_world<FloatLayout>(s, ray, any_hit);
+  return s.watertight ? trace_world<WatertightLayout>(s, ray, any_hit)
+                      : trace_world<QuantizedLayout>(s, ray, any_hit);
 }
 
 }  // namespace qbvh16

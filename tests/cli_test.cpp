@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -78,6 +79,63 @@ TEST(Cli, OutputIsTheSameForEveryThreadCount) {
   ASSERT_EQ(run("compile " + cgal_mesh("armadillo.off") + " -o " + a + " --threads 1 -q").code, 0);
   ASSERT_EQ(run("compile " + cgal_mesh("armadillo.off") + " -o " + b + " --threads 2 -q").code, 0);
   EXPECT_EQ(read_bytes(a), read_bytes(b));
+}
+
+// Every kind of bad input the issue lists, through the program as a pipeline step runs it:
+// exit 2, the file and the problem named on stderr, no output file and no temporary left.
+TEST(Cli, EveryBadInputFormatFailsCleanly) {
+  struct Bad {
+    std::string name, bytes, problem;
+  };
+  auto glb = [](uint32_t magic, uint32_t length_delta) {
+    const std::string json = R"({"asset":{"version":"2.0"}})";
+    const std::string padded = json + std::string((4 - json.size() % 4) % 4, ' ');
+    std::string b(12 + 8 + padded.size(), '\0');
+    const uint32_t header[3] = {magic, 2, uint32_t(b.size()) - length_delta};
+    const uint32_t chunk[2] = {uint32_t(padded.size()), 0x4E4F534Au};
+    std::memcpy(&b[0], header, 12);
+    std::memcpy(&b[12], chunk, 8);
+    std::memcpy(&b[20], padded.data(), padded.size());
+    return b;
+  };
+  const std::vector<Bad> cases = {
+      {"empty.obj", "", "empty"},
+      {"empty.ply", "", "empty"},
+      {"empty.off", "", "empty"},
+      {"empty.stl", "", "empty"},
+      {"empty.gltf", "", "empty"},
+      {"empty.glb", "", "empty"},
+      {"empty.drc", "", "empty"},
+      {"magic.ply", "plx\nformat ascii 1.0\nend_header\n", "not a PLY file"},
+      {"magic.off", "OFX\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "not an OFF file"},
+      {"magic.glb", glb(0x46544C58u, 0), "not a GLB file"},
+      {"magic.drc", "NOTDRACO123456789", "Draco"},
+      {"length.glb", glb(0x46546C67u, 4), "length field"},
+      {"truncated.off", "OFF\n100 50 0\n0 0 0\n", "truncated"},
+      {"truncated.gltf", R"({"asset":{"version":"2.0"},"buffers":[)", "JSON"},
+      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "vertex"},
+      {"range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "vertex"},
+      {"negative.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -9\n", "vertex"},
+      {"two.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n", "3"},
+      {"nan.obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "non-finite"},
+      {"inf.obj", "v 0 0 0\nv 1 -inf 0\nv 0 1 0\nf 1 2 3\n", "non-finite"},
+      {"huge.obj", "v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n", "float range"},
+  };
+  const std::string out = tmp_path("cli_bad_out.qbvh16");
+  for (const Bad& bad : cases) {
+    const std::string path = tmp_path("cli_bad_" + bad.name);
+    {
+      std::ofstream f(path, std::ios::binary);
+      f << bad.bytes;
+    }
+    fs::remove(out);
+    const CliRun r = run("compile " + path + " -o " + out);
+    EXPECT_EQ(r.code, 2) << bad.name;
+    EXPECT_NE(r.err.find(path), std::string::npos) << bad.name << ": " << r.err;
+    EXPECT_NE(r.err.find(bad.problem), std::string::npos) << bad.name << ": " << r.err;
+    EXPECT_FALSE(fs::exists(out)) << bad.name;
+    EXPECT_FALSE(fs::exists(out + ".tmp-qbvh16")) << bad.name;
+  }
 }
 
 TEST(Cli, BadInputNamesTheFileExitsTwoAndWritesNothing) {

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "test_util.h"
+#include "validate.h"
 #include "writer.h"
 
 namespace qbvh16::test {
@@ -67,6 +68,14 @@ TEST(Reader, AcceptsWhatTheWriterWrites) {
   for (auto mode : {compiler::Mode::Paper, compiler::Mode::Float}) EXPECT_EQ(load_error(fandisk(mode)), "");
 }
 
+// `qbvh16 validate` on the same damage: not valid, with a reason.
+void expect_validator_rejects(const std::vector<uint8_t>& b, const std::string& what) {
+  const FileBuffer copy = FileBuffer::copy(b.data(), b.size());
+  const validate::Report r = validate::validate_bytes(copy.data(), copy.size(), "damaged.qbvh16");
+  EXPECT_FALSE(r.valid()) << what;
+  EXPECT_FALSE(r.failures.empty()) << what << ": no reason given";
+}
+
 TEST(Reader, RejectsEveryTruncation) {
   const std::vector<uint8_t>& full = fandisk(compiler::Mode::Paper);
   std::vector<uint64_t> cuts = {0, 1, 7, 8, sizeof(FileHeader) - 1, sizeof(FileHeader), full.size() - 1};
@@ -80,6 +89,7 @@ TEST(Reader, RejectsEveryTruncation) {
   for (uint64_t c : cuts) {
     const std::vector<uint8_t> cut(full.begin(), full.begin() + c);
     EXPECT_NE(load_error(cut), "") << "truncated to " << c << " bytes";
+    expect_validator_rejects(cut, "truncated to " + std::to_string(c) + " bytes");
   }
 }
 
@@ -91,6 +101,7 @@ TEST(Reader, RejectsEverySingleBitFlipInHeaderAndTable) {
       std::vector<uint8_t> b = full;
       b[byte] ^= uint8_t(1u << bit);
       ASSERT_NE(load_error(b), "") << "bit " << bit << " of byte " << byte;
+      expect_validator_rejects(b, "bit " + std::to_string(bit) + " of byte " + std::to_string(byte));
     }
 }
 
@@ -157,6 +168,7 @@ TEST(Reader, RejectsCountsAndOffsetsPastTheEnd) {
     std::vector<uint8_t> b = full;
     patch(b);
     if (header_of(b).section_count == header_of(full).section_count) refresh_checksums(b);
+    expect_validator_rejects(b, "a count or offset past the end");
     return load_error(b);
   };
   EXPECT_NE(patched([](std::vector<uint8_t>& b) {
@@ -189,6 +201,7 @@ TEST(Reader, RejectsCyclesSharedChildrenAndBadIndices) {
     std::vector<uint8_t> b = full;
     write_at(b, where, value);
     refresh_checksums(b);
+    expect_validator_rejects(b, "node info " + std::to_string(value) + " at " + std::to_string(where));
     return load_error(b);
   };
   const NodeInfo child = read_at<NodeInfo>(full, info0);

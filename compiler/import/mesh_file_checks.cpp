@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <limits>
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
@@ -62,6 +63,11 @@ void check_finite_tokens(const std::string& path, const TextScanner& scanner, si
     if (end != s && *end == '\0' && !std::isfinite(v)) {
       fail(path, "line " + std::to_string(scanner.line_number()) + ": non-finite coordinate '" +
                      tokens[i] + "'");
+    }
+    // OpenMesh parses float and silently drops a vertex it cannot hold; no ray could reach it.
+    if (end != s && *end == '\0' && std::fabs(v) > std::numeric_limits<float>::max()) {
+      fail(path, "line " + std::to_string(scanner.line_number()) + ": coordinate '" + tokens[i] +
+                     "' is beyond the float range (3.4e38)");
     }
   }
 }

@@ -226,6 +226,15 @@ void check_case(const std::string& name, const SourceMesh& m, size_t ray_count =
     EXPECT_TRUE(report.valid()) << (report.failures.empty() ? "" : report.failures[0]);
     const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), name);
     const SceneView& v = scene.view();
+    if (mc.mode == Mode::Watertight) {
+      // Watertight stays closed at any scale and place: no gap, no leak (validate --source).
+      validate::CrackOptions co;
+      co.leak_rays = 4000;
+      const validate::CrackReport cracks = validate::measure_cracks(scene, m, co);
+      EXPECT_EQ(cracks.gaps, 0u);
+      EXPECT_EQ(cracks.leaks, 0u);
+      if (min_checked > 0 && cracks.interior_edges > 100) EXPECT_GT(cracks.rays_tested, 0u);
+    }
     const uint32_t* source_ids = scene.source_triangle_ids();
     ASSERT_NE(source_ids, nullptr);
 

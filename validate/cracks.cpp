@@ -273,8 +273,14 @@ struct Matching {
   uint64_t copy_count = 0;
 };
 
-Matching match_copies(const Scene& scene, const NearestVertex& grid) {
+// Which source vertex each decoded corner is a copy of. With the file's SourceTriangleIds
+// (--keep-ids) the answer is exact: the corners of the id's source triangle, in the rotation
+// that fits best (the compiler keeps the winding). Without them, the nearest source vertex,
+// which can mistake a vertex where decoding moves corners farther than half the distance
+// between source vertices (a part smaller than its leaf's step).
+Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, const NearestVertex& grid) {
   Matching m;
+  const uint32_t* source_ids = scene.source_triangle_ids();
   const uint32_t ids = uint32_t(scene.id_count());
   m.corners.assign(ids, {kNone, kNone, kNone});
   m.copies.reserve(size_t(ids) * 3);
@@ -285,6 +291,26 @@ Matching match_copies(const Scene& scene, const NearestVertex& grid) {
   for (uint32_t id = 0; id < ids; ++id) {
     if (skipped(scene, id)) continue;
     const Triangle t = scene.triangle(id);
+    if (source_ids && source_ids[id] < source.triangles.size()) {
+      const std::array<uint32_t, 3>& st = source.triangles[source_ids[id]];
+      const Vec w[3] = {world(scene, t.p[0]), world(scene, t.p[1]), world(scene, t.p[2])};
+      int rotation = 0;
+      double best = INFINITY;
+      for (int r = 0; r < 3; ++r) {
+        double cost = 0;
+        for (int k = 0; k < 3; ++k) cost += length(sub(w[k], source.positions[st[(k + r) % 3]]));
+        if (cost < best) best = cost, rotation = r;
+      }
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = st[(k + rotation) % 3];
+        m.max_distance = std::max(m.max_distance, length(sub(w[k], source.positions[v])));
+        m.corners[id][k] = v;
+        Copy c{v, {}};
+        std::memcpy(c.p, t.p[k], sizeof c.p);
+        m.copies.push_back(c);
+      }
+      continue;
+    }
     for (int k = 0; k < 3; ++k) {
       uint32_t v = kNone;
       for (int j = 0; j < 3 && v == kNone; ++j)
@@ -372,6 +398,11 @@ struct Target {
   Vec normal;         // mean of the incident triangles' normals
   std::vector<Vec> planes;  // their unit normals, for the crossing test and the slack
   double reach = 0;         // a ray crossing the planes nearer the target crosses these triangles
+  // Edge targets: the edge's direction and, per incident triangle, the unit direction from the
+  // edge into it, perpendicular to the edge (the triangle's half-plane around the edge).
+  bool edge = false;
+  Vec edge_dir{};
+  Vec side[2]{};
   uint64_t stream = 0;      // which random stream its rays draw from
 };
 
@@ -416,6 +447,19 @@ class LeakTester {
     return sides == 3 || t.planes.empty() ? 0 : cosine;
   }
 
+  // An edge's two triangles close the surface along the ray only when, seen along the edge,
+  // their half-planes lie on opposite sides of the ray. Where both lie on one side (a fin, two
+  // coincident triangles, a triangle folded back onto its neighbour) the edge is a boundary of
+  // what the surface covers, and rounding may pass the ray beside it in any file.
+  static bool crosses_between_sides(const Target& t, const Vec& dir) {
+    const Vec across = sub(dir, scale(t.edge_dir, dot(dir, t.edge_dir)));  // dir seen along the edge
+    const double len = length(across);
+    if (!(len > 0)) return false;
+    const double s0 = dot(t.edge_dir, cross(across, t.side[0])) / len;
+    const double s1 = dot(t.edge_dir, cross(across, t.side[1])) / len;
+    return s0 * s1 < 0 && std::min(std::fabs(s0), std::fabs(s1)) >= kMinCosine;
+  }
+
   // False when the ray would not cross the surface squarely at the target and was not shot.
   // The ray is built and traced in the file's local space (world space unless the file has a
   // scene frame), where the decoded target is exact: a float world ray could not even aim at a
@@ -435,6 +479,7 @@ class LeakTester {
     if (!(dir_len > 0)) return false;
     const double cosine = crossing_cosine(t, dir, dir_len);
     if (cosine < kMinCosine) return false;
+    if (t.edge && !crosses_between_sides(t, dir)) return false;
 
     // Where the ray crosses the planes is within miss / cosine of the target; beyond reach it
     // could cross other triangles, seen from any side.
@@ -472,7 +517,7 @@ class LeakTester {
 // (a float file far from the origin, a coarse paper leaf), so the crossing test uses theirs.
 class DecodedTriangles {
  public:
-  DecodedTriangles(const Scene& scene, const Matching& m) : scene_(scene) {
+  DecodedTriangles(const Scene& scene, const Matching& m) : scene_(scene), corners_(&m.corners) {
     for (uint32_t id = 0; id < m.corners.size(); ++id)
       if (m.corners[id][0] != kNone) by_corners_.emplace_back(sorted(m.corners[id]), id);
     std::sort(by_corners_.begin(), by_corners_.end());  // equal corners: the lowest id first
@@ -480,12 +525,19 @@ class DecodedTriangles {
 
   // The corners of source triangle `tri` as the file decodes them; false when no triangle of
   // the file was matched to it (the compiler dropped it, or matching mistook a vertex).
+  // They come in the source triangle's own order, so that its winding (its normal's side) is
+  // its own even when a triangle with the same corners and the other winding was matched.
   bool corners(const compiler::SourceMesh& source, uint32_t tri, std::array<Vec, 3>& out) const {
     const std::array<uint32_t, 3> key = sorted(source.triangles[tri]);
     const auto it = std::lower_bound(by_corners_.begin(), by_corners_.end(), std::make_pair(key, 0u));
     if (it == by_corners_.end() || it->first != key) return false;
     const Triangle t = scene_.triangle(it->second);
-    out = {world(scene_, t.p[0]), world(scene_, t.p[1]), world(scene_, t.p[2])};
+    const std::array<uint32_t, 3>& decoded_corners = (*corners_)[it->second];
+    for (int j = 0; j < 3; ++j) {
+      int k = 0;
+      while (k < 2 && decoded_corners[k] != source.triangles[tri][j]) ++k;
+      out[j] = world(scene_, t.p[k]);
+    }
     return true;
   }
 
@@ -496,6 +548,7 @@ class DecodedTriangles {
   }
 
   const Scene& scene_;
+  const std::vector<std::array<uint32_t, 3>>* corners_;  // per decoded id: source vertices (Matching)
   std::vector<std::pair<std::array<uint32_t, 3>, uint32_t>> by_corners_;
 };
 
@@ -533,6 +586,29 @@ bool set_planes(const compiler::SourceMesh& source, const DecodedTriangles& deco
   const double len = length(sum);
   t.normal = len > 0 ? scale(sum, 1 / len) : Vec{0, 0, 0};
   return !t.planes.empty();
+}
+
+// Target::side for the edge (a, b) of the two triangles `tris`; false if a side is degenerate.
+bool set_edge_sides(const compiler::SourceMesh& source, const DecodedTriangles& decoded, const uint32_t* tris,
+                    const Vec& a, const Vec& b, Target& t) {
+  const Vec e = sub(b, a);
+  const double el = length(e);
+  if (!(el > 0)) return false;
+  t.edge_dir = scale(e, 1 / el);
+  for (int i = 0; i < 2; ++i) {
+    std::array<Vec, 3> c;
+    if (!decoded.corners(source, tris[i], c)) return false;
+    int far = 0;  // the corner off the edge
+    for (int k = 1; k < 3; ++k)
+      if (distance_to_line(c[k], a, b) > distance_to_line(c[far], a, b)) far = k;
+    Vec p = sub(c[far], a);
+    p = sub(p, scale(t.edge_dir, dot(p, t.edge_dir)));
+    const double pl = length(p);
+    if (!(pl > 0)) return false;
+    t.side[i] = scale(p, 1 / pl);
+  }
+  t.edge = true;
+  return true;
 }
 
 void set_point(const Scene& scene, const Vec& exact, Target& t) {
@@ -585,7 +661,9 @@ std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh&
     Target t;
     t.stream = 2 * uint64_t(&p - picks.data());
     set_point(scene, add(a, scale(sub(b, a), p.s)), t);
-    if (set_planes(source, decoded, topo.interior_edges[p.edge].tri, 2, true, t)) targets.push_back(std::move(t));
+    if (set_planes(source, decoded, topo.interior_edges[p.edge].tri, 2, true, t) &&
+        set_edge_sides(source, decoded, topo.interior_edges[p.edge].tri, a, b, t))
+      targets.push_back(std::move(t));
   }
   return targets;
 }
@@ -674,7 +752,7 @@ CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& sourc
   r.interior_edges = topo.interior_edges.size();
   r.interior_vertices = topo.interior_vertices.size();
   const NearestVertex grid(source.positions, lo, hi);
-  const Matching m = match_copies(scene, grid);
+  const Matching m = match_copies(scene, source, grid);
   r.decoded_copies = m.copy_count;
   r.max_match_distance = m.max_distance;
 

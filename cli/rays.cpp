@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "qbvh16/decode.h"
 #include "qbvh16/splitmix64.h"
@@ -69,7 +70,8 @@ Camera auto_camera(const double lo[3], const double hi[3], float fov_y_degrees) 
     centre[a] = float(0.5 * (lo[a] + hi[a]));
     diag2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
   }
-  const float radius = std::max(float(0.5 * std::sqrt(diag2)), 1e-30f);
+  // Scenes of any size (format 1.2 frames them): only a point scene needs the floor.
+  const float radius = std::max(float(0.5 * std::sqrt(diag2)), std::numeric_limits<float>::denorm_min());
   c.tan_half_fov_y = std::tan(fov_y_degrees * 3.14159265f / 360.0f);
   const float distance = radius / std::sin(fov_y_degrees * 3.14159265f / 360.0f);
   float dir[3] = {0.55f, 0.45f, 0.70f};

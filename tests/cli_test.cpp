@@ -74,6 +74,34 @@ TEST(Cli, CompileValidateInfoRaysTraceRender) {
   EXPECT_EQ(std::memcmp(e.data(), "\x76\x2f\x31\x01", 4), 0);
 }
 
+// The camera of `rays` and `render` frames a scene of any size: a bunny scaled to 1e30, to
+// 1e-30 and to denormal 1e-39 (all stored in a scene frame) shows the same pixels as at 1.
+TEST(Cli, CameraRaysSeeScenesOfAnySize) {
+  const compiler::SourceMesh bunny = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  auto hit_pixels = [&](double scale) {
+    const std::string obj = tmp_path("cli_scaled.obj"), file = tmp_path("cli_scaled.qbvh16");
+    const std::string rays = tmp_path("cli_scaled_rays.npy"), hits = tmp_path("cli_scaled_hits.npy");
+    {
+      std::ofstream f(obj);
+      f.precision(17);
+      for (const auto& p : bunny.positions) f << "v " << p[0] * scale << " " << p[1] * scale << " " << p[2] * scale << "\n";
+      for (const auto& t : bunny.triangles) f << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+    }
+    EXPECT_EQ(run("compile " + obj + " -o " + file + " -q").code, 0);
+    EXPECT_EQ(run("rays " + file + " --kind camera --width 80 --height 60 -o " + rays + " -q").code, 0);
+    EXPECT_EQ(run("trace " + file + " --rays " + rays + " --out " + hits + " -q").code, 0);
+    size_t n = 0;
+    for (const Hit& h : parse_hits_npy(read_bytes(hits), hits)) n += h.prim != kInvalidId;
+    return n;
+  };
+  const size_t unit = hit_pixels(1.0);
+  EXPECT_GT(unit, 80u * 60u / 10);
+  for (double scale : {1e30, 1e-30, 1e-39}) {
+    const size_t n = hit_pixels(scale);
+    EXPECT_NEAR(double(n), double(unit), 0.01 * double(unit)) << "scale " << scale;
+  }
+}
+
 TEST(Cli, OutputIsTheSameForEveryThreadCount) {
   const std::string a = tmp_path("cli_t1.qbvh16"), b = tmp_path("cli_t2.qbvh16");
   ASSERT_EQ(run("compile " + cgal_mesh("armadillo.off") + " -o " + a + " --threads 1 -q").code, 0);

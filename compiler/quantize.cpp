@@ -262,15 +262,6 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
     }
   }
 
-  for (int a = 0; a < 3; ++a) {
-    out.scene_min[a] = INFINITY;
-    out.scene_max[a] = -INFINITY;
-  }
-  for (const auto& p : mesh.positions)
-    for (int a = 0; a < 3; ++a) {
-      out.scene_min[a] = std::min(out.scene_min[a], p[a]);
-      out.scene_max[a] = std::max(out.scene_max[a], p[a]);
-    }
   // Triangles as stored: a quad whose v3 quantized onto v2 keeps only its first triangle (the
   // second had collapsed to zero area), and the file counts it so.
   out.triangle_count = 0;

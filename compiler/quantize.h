@@ -27,6 +27,8 @@ struct QuantizeReport {
   uint64_t wide_leaves = 0;     // watertight leaves stored with 32-bit offsets (error budget)
 };
 
+// The scene bounds (EncodedScene::scene_min/max, world space) are the caller's to fill: the mesh
+// here may be in a scene frame's local space.
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& primitives, const Bvh& bvh,
                       const QuantizeOptions& options, QuantizeReport* report);
 

@@ -2,6 +2,17 @@
 # Embree, and the paper's path-tracing workload. Run by bench/run_bench.py, which writes
 # docs/results.md.
 
+find_package(embree 3 CONFIG)
+if(embree_FOUND)
+  add_executable(qbvh16_bench qbvh16_bench.cpp embree_peer.cpp)
+  target_include_directories(qbvh16_bench PRIVATE ${CMAKE_SOURCE_DIR}/compiler)
+  target_link_libraries(qbvh16_bench PRIVATE qbvh16_tools qbvh16_compiler qbvh16_import embree CLI11::CLI11
+                        nlohmann_json::nlohmann_json Threads::Threads)
+  add_dependencies(qbvh16_bench qbvh16)
+else()
+  message(STATUS "qbvh16: Embree 3 not found (libembree-dev): the benchmark harness is not built")
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pathtrace/CMakeLists.txt)
   add_subdirectory(pathtrace)
 endif()

@@ -9,6 +9,12 @@ if(embree_FOUND)
   target_link_libraries(qbvh16_bench PRIVATE qbvh16_tools qbvh16_compiler qbvh16_import embree CLI11::CLI11
                         nlohmann_json::nlohmann_json Threads::Threads)
   add_dependencies(qbvh16_bench qbvh16)
+  # The harness on one small scene, so that it cannot rot (its figures mean nothing).
+  if(QBVH16_BUILD_TESTS)
+    add_test(NAME bench_harness_quick
+             COMMAND ${QBVH16_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/run_bench.py --quick --build ${CMAKE_BINARY_DIR})
+    set_tests_properties(bench_harness_quick PROPERTIES TIMEOUT 300)
+  endif()
 else()
   message(STATUS "qbvh16: Embree 3 not found (libembree-dev): the benchmark harness is not built")
 endif()

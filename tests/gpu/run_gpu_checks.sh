@@ -10,11 +10,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-gpu-results}
-mkdir -p "$out" work-gpu
+mkdir -p "$out/logs" work-gpu
 
 cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON \
-  -DCMAKE_CUDA_ARCHITECTURES=90 >"$out/configure.log"
-cmake --build build-gpu -j "$(nproc)" >"$out/build.log"
+  -DCMAKE_CUDA_ARCHITECTURES=90 >"$out/logs/configure.log"
+cmake --build build-gpu -j "$(nproc)" >"$out/logs/build.log"
 compare=build-gpu/tests/gpu/qbvh16_gpu_compare
 
 export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -34,7 +34,7 @@ for entry in "${scenes[@]}"; do
     name="$scene-$mode"
     file="work-gpu/$name.qbvh16"
     # shellcheck disable=SC2086  # extra holds several words on purpose
-    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" ${extra:-} --json -q >"$out/$name.compile.json"
+    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" ${extra:-} --json -q >"$out/logs/$name.compile.json"
     $q validate "$file" -q
     for kind in camera diffuse shadow edges; do
       rays="work-gpu/$scene-$kind.npy"
@@ -47,10 +47,12 @@ for entry in "${scenes[@]}"; do
         esac
       fi
       any=(); [ "$kind" = shadow ] && any=(--any-hit)
-      if ! $compare "$file" "$rays" "${any[@]}" --label "$name-$kind" >"$out/$name-$kind.log" 2>&1; then failed=1; fi
-      grep RESULT "$out/$name-$kind.log" | tee -a "$out/results.txt" || echo "NO RESULT for $name-$kind: $(tail -1 "$out/$name-$kind.log")"
+      if ! $compare "$file" "$rays" "${any[@]}" --label "$name-$kind" >"$out/logs/$name-$kind.log" 2>&1; then failed=1; fi
+      grep RESULT "$out/logs/$name-$kind.log" | tee -a "$out/results.txt" || echo "NO RESULT for $name-$kind: $(tail -1 "$out/logs/$name-$kind.log")"
     done
   done
 done
-[ "$failed" = 0 ] && echo "gpu checks: all hits identical" || echo "gpu checks: DIFFERENCES (see $out/*.log)"
+# Few files come back from a remote run: the summary (results.txt, gpu.txt) and one archive.
+tar czf "$out/logs.tgz" -C "$out" logs && rm -rf "$out/logs"
+[ "$failed" = 0 ] && echo "gpu checks: all hits identical" || echo "gpu checks: DIFFERENCES (see $out/logs.tgz)"
 exit "$failed"

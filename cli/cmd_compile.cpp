@@ -38,7 +38,8 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
-    std::string input, output, mode = "watertight", frame = "auto";
+    std::vector<std::string> inputs;
+    std::string output, mode = "watertight", frame = "auto";
     uint32_t leaf_size = 0;
     unsigned threads = 0;
     uint32_t sah_bins = 32;
@@ -48,7 +49,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     bool json = false;
   };
   auto args = std::make_shared<Args>();
-  app.add_option("input", args->input, "Mesh file: .obj .ply .off .stl .gltf .glb .drc")->required();
+  app.add_option("input", args->inputs,
+                 "Mesh file: .obj .ply .off .stl .gltf .glb .drc; several: placed side by side along x in one scene")
+      ->required();
   app.add_option("-o,--output", args->output, "Output .qbvh16 file (- for stdout)")->required();
   app.add_option("--mode", args->mode,
                  "watertight (the default: 16-bit offsets on one global lattice, shared vertices decode "
@@ -98,10 +101,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.max_error_relative = args->max_error_relative;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
-    const compiler::CompileStats stats = compiler::compile_file(args->input, args->output, o);
+    const compiler::CompileStats stats = compiler::compile_files(args->inputs, args->output, o);
     if (args->json) {
       nlohmann::json j = stats.to_json();
-      j["input"] = args->input;
+      j["input"] = args->inputs.size() == 1 ? nlohmann::json(args->inputs[0]) : nlohmann::json(args->inputs);
       j["output"] = args->output;
       j["mode"] = compiler::mode_name(o.mode);
       j["leaf_size"] = o.effective_leaf_size();

@@ -14,6 +14,7 @@
 #include "quads.h"
 #include "quantize.h"
 #include "sah_builder.h"
+#include "side_by_side.h"
 #include "subdivide.h"
 #include "writer.h"
 
@@ -217,27 +218,53 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
 }
 
 CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options) {
+  return compile_files({input}, output, options);
+}
+
+CompileStats compile_files(const std::vector<std::string>& inputs, const std::string& output,
+                           const CompileOptions& options) {
+  if (inputs.empty()) throw WriteError("no input mesh");
   CompileStats stats;
   StageTimer timer(&stats, options.progress);
   timer.begin("import");
-  SourceMesh mesh = import_mesh(input);
+  std::vector<SourceMesh> models;
+  for (const std::string& input : inputs) models.push_back(import_mesh(input));
   timer.end();
   if (options.subdivide) {
     timer.begin("subdivide");
-    try {
-      subdivide(mesh, options.subdivide);
-    } catch (const std::invalid_argument& e) {
-      throw WriteError(input + ": " + e.what());
+    for (size_t i = 0; i < models.size(); ++i) {
+      try {
+        subdivide(models[i], options.subdivide);
+      } catch (const std::invalid_argument& e) {
+        throw WriteError(inputs[i] + ": " + e.what());
+      }
     }
     timer.end();
   }
+  // One name for messages and the metadata: the file, or the files joined by '+'.
+  std::string label, names;
+  for (const std::string& input : inputs) {
+    label += (label.empty() ? "" : "+") + input;
+    names += (names.empty() ? "" : "+") + std::filesystem::path(input).filename().string();
+  }
+  SourceMesh mesh;
+  if (models.size() == 1) {
+    mesh = std::move(models[0]);
+  } else {
+    try {
+      mesh = side_by_side(models);
+    } catch (const std::invalid_argument& e) {
+      throw WriteError(label + ": " + e.what());
+    }
+  }
+  models.clear();
   CompileOptions named = options;
-  if (named.source_name.empty()) named.source_name = std::filesystem::path(input).filename().string();
+  if (named.source_name.empty()) named.source_name = names;
   std::vector<uint8_t> bytes;
   try {
     bytes = compile_mesh(mesh, named, &stats);
   } catch (const WriteError& e) {
-    throw WriteError(input + ": " + e.what());
+    throw WriteError(label + ": " + e.what());
   }
   const auto t0 = std::chrono::steady_clock::now();
   write_file(bytes, output);

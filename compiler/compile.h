@@ -62,6 +62,10 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& 
 
 // import_mesh + compile_mesh + write_file. Throws ImportError or WriteError.
 CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options);
+// The same for several inputs, each imported (and subdivided), then placed side by side in one
+// scene (side_by_side.h); one input is compile_file above.
+CompileStats compile_files(const std::vector<std::string>& inputs, const std::string& output,
+                           const CompileOptions& options);
 
 const char* mode_name(Mode mode);
 

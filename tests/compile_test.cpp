@@ -13,6 +13,7 @@
 #include "quantize.h"
 #include "rays.h"
 #include "reference_surface.h"
+#include "side_by_side.h"
 #include "test_util.h"
 #include "validate.h"
 
@@ -263,6 +264,60 @@ TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
     const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(),
                                                         bytes.size(), "armadillo+1e7");
     EXPECT_TRUE(r.valid()) << (r.failures.empty() ? "" : r.failures.front());
+  }
+}
+
+}  // namespace
+}  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// The "all together" generator: models side by side, each scaled to unit size, none overlapping,
+// all triangles kept, and the same bytes on every run.
+TEST(Compile, SideBySideScene) {
+  const std::vector<std::string> inputs = {cgal_mesh("armadillo.off"), cgal_mesh("bunny00.off"),
+                                           cgal_mesh("fandisk_large.off")};
+  std::vector<compiler::SourceMesh> models;
+  uint64_t triangles = 0;
+  for (const std::string& f : inputs) {
+    models.push_back(compiler::import_mesh(f));
+    triangles += models.back().triangles.size();
+  }
+  const compiler::SourceMesh all = compiler::side_by_side(models);
+  EXPECT_EQ(all.triangles.size(), triangles);
+  EXPECT_EQ(all.material_count, 1u);
+  // Model k occupies x in [start_k, start_k + extent_k] with extent_k <= 1 and gaps of 0.1.
+  size_t first = 0;
+  double previous_hi = -INFINITY;
+  for (const compiler::SourceMesh& m : models) {
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (size_t v = first; v < first + m.positions.size(); ++v)
+      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], all.positions[v][a]), hi[a] = std::max(hi[a], all.positions[v][a]);
+    const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    EXPECT_NEAR(extent, 1.0, 1e-12);
+    if (first > 0) EXPECT_NEAR(lo[0] - previous_hi, 0.1, 1e-12);  // the gap to the previous model
+    EXPECT_NEAR(0.5 * (lo[1] + hi[1]), 0.0, 1e-12);
+    previous_hi = hi[0];
+    first += m.positions.size();
+  }
+  const std::string a = tmp_path("side_a.qbvh16"), b = tmp_path("side_b.qbvh16");
+  compiler::CompileOptions o;
+  o.threads = 2;
+  compiler::compile_files(inputs, a, o);
+  o.threads = 1;
+  compiler::compile_files(inputs, b, o);
+  std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+  const std::string ba((std::istreambuf_iterator<char>(fa)), {}), bb((std::istreambuf_iterator<char>(fb)), {});
+  EXPECT_EQ(ba, bb);
+  const Scene scene = Scene::load(a);
+  EXPECT_EQ(scene.header().triangle_count, triangles);
+  // A missing input is named.
+  try {
+    compiler::compile_files({inputs[0], tmp_path("no_such_model.off")}, a, o);
+    ADD_FAILURE() << "expected an import error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_model.off"), std::string::npos) << e.what();
   }
 }
 

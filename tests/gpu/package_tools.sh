@@ -15,5 +15,5 @@ ldd build/cli/qbvh16 | awk '/=> \// {print $3}' | while read -r lib; do
     *) cp -L "$lib" gpu-tools/lib/ ;;
   esac
 done
-for m in armadillo bunny00 refined_elephant; do cp "build/cgal-data/data/meshes/$m.off" gpu-tools/data/; done
+for m in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do cp "build/cgal-data/data/meshes/$m.off" gpu-tools/data/; done
 du -sh gpu-tools

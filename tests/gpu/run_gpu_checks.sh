@@ -22,7 +22,8 @@ q=gpu-tools/bin/qbvh16
 (nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || true) | tee "$out/gpu.txt"
 
 # QBVH16_GPU_SCENES="mesh levels [compile options];..." narrows the run (a short lease); default:
-# all. Compile options, e.g. "--frame always", tag the scene's name.
+# all. Compile options, e.g. "--frame always", tag the scene's name; "a+b+c levels" is the
+# side-by-side scene of those models. QBVH16_GPU_MODES="paper float" narrows the modes.
 IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;bunny00 0;refined_elephant 3}"
 failed=0
 : >"$out/results.txt"
@@ -30,11 +31,16 @@ for entry in "${scenes[@]}"; do
   read -r mesh levels extra <<<"$entry"
   tag=$(echo "${extra:-}" | tr -c 'a-zA-Z0-9\n' '-' | sed 's/^-*//')
   scene="$mesh-s$levels${tag:+-$tag}"
-  for mode in paper watertight float; do
+  # mesh may name several models joined by '+': one side-by-side scene ("all together").
+  inputs=()
+  IFS='+' read -r -a models <<<"$mesh"
+  for m in "${models[@]}"; do inputs+=("gpu-tools/data/$m.off"); done
+  [ "${#models[@]}" -gt 1 ] && scene="all${#models[@]}-s$levels${tag:+-$tag}"
+  for mode in ${QBVH16_GPU_MODES:-paper watertight float}; do
     name="$scene-$mode"
     file="work-gpu/$name.qbvh16"
     # shellcheck disable=SC2086  # extra holds several words on purpose
-    $q compile "gpu-tools/data/$mesh.off" -o "$file" --mode "$mode" --subdivide "$levels" ${extra:-} --json -q >"$out/logs/$name.compile.json"
+    $q compile "${inputs[@]}" -o "$file" --mode "$mode" --subdivide "$levels" ${extra:-} --json -q >"$out/logs/$name.compile.json"
     $q validate "$file" -q
     for kind in camera diffuse shadow edges; do
       rays="work-gpu/$scene-$kind.npy"

@@ -104,11 +104,11 @@ int main(int argc, char** argv) {
       j["height"] = height;
       j["passes"] = passes;
       j["bounces"] = bounces;
-      j["ms_per_pass_median"] = ms;
-      j["ms_per_pass"] = r.pass_ms;
+      j["ms_per_pass"] = ms;  // the median pass
+      j["pass_ms"] = r.pass_ms;
       j["rays_per_pass"] = rays_per_pass;
       j["rays_total"] = rays_total;
-      j["mrays_per_s"] = mrays;
+      j["mrays"] = mrays;  // Mrays/s
       j["image_mean"] = mean;
       j["image_hash"] = hash;
       std::printf("%s\n", j.dump().c_str());

@@ -22,3 +22,8 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pathtrace/CMakeLists.txt)
   add_subdirectory(pathtrace)
 endif()
+
+# Image error of a render against the float-mode render (bench/error_sweep.py): RMSE/PSNR as
+# JSON and an absolute-difference EXR. Python cannot read EXR here.
+add_executable(qbvh16_image_diff image_diff.cpp)
+target_link_libraries(qbvh16_image_diff PRIVATE OpenEXR::OpenEXR)

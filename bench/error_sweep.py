@@ -374,8 +374,10 @@ def markdown_section(build_dir, work_dir, docs_dir, quick=False, meshes=None):
     build_dir, work_dir = os.path.abspath(build_dir), os.path.abspath(work_dir)
     meshes = (["bunny00"] if quick else DEFAULT_MESHES) if meshes is None else list(meshes)
     rows = []
+    load = [os.getloadavg()[0]]
     for mesh in meshes:
         rows += sweep_mesh(build_dir, work_dir, mesh, quick)
+        load.append(os.getloadavg()[0])
     csv_path, errors_png, bytes_png = write_outputs(rows, work_dir, 1 if quick else 3)
     figures = [("Error against Mrays/s", errors_png), ("Bytes per triangle against Mrays/s", bytes_png)]
     links = []
@@ -387,7 +389,12 @@ def markdown_section(build_dir, work_dir, docs_dir, quick=False, meshes=None):
             links.append((title, "figures/" + os.path.basename(png)))
         else:
             links.append((title, png))
-    return section_lines(rows, work_dir, csv_path, links, quick)
+    lines = section_lines(rows, work_dir, csv_path, links, quick)
+    # Mrays/s of a shared machine: say how busy it was (1-minute load average, per mesh).
+    note = (f"1-minute load average while this ran ({os.cpu_count()} cores): " +
+            ", ".join(f"{x:.1f}" for x in load) + " (at the start and after each mesh); the Mrays/s "
+            "are only as steady as that.")
+    return lines[:-1] + [note, ""]
 
 
 def main():

@@ -22,6 +22,19 @@ add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>
                     $<$<COMPILE_LANGUAGE:CXX>:-Wall>
                     $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
 
+# Sanitized build (scripts/test_sanitized.sh): every target of the project, C and C++, compiled
+# and linked with AddressSanitizer (LeakSanitizer included) and UBSan; any report aborts. The
+# numerical flags above stay. CUDA must be off: nvcc does not take these flags.
+option(QBVH16_SANITIZE "Build every target with -fsanitize=address,undefined (needs QBVH16_CUDA=OFF)" OFF)
+if(QBVH16_SANITIZE)
+  if(NOT QBVH16_CUDA STREQUAL "OFF")
+    message(FATAL_ERROR "QBVH16_SANITIZE=ON needs -DQBVH16_CUDA=OFF")
+  endif()
+  set(QBVH16_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${QBVH16_SANITIZE_FLAGS})
+  add_link_options(${QBVH16_SANITIZE_FLAGS})
+endif()
+
 include(GNUInstallDirs)
 
 # The on-disk layout: one header, included by every part.

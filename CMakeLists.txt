@@ -99,3 +99,9 @@ endif()
 if(QBVH16_BUILD_TESTS AND QBVH16_HAVE_CUDA)
   add_subdirectory(tests/gpu)
 endif()
+
+# The benchmarks (bench/): the harness against Embree and the path-tracing workload.
+option(QBVH16_BUILD_BENCH "Build the benchmarks" ON)
+if(QBVH16_BUILD_BENCH AND QBVH16_BUILD_COMPILER)
+  add_subdirectory(bench)
+endif()

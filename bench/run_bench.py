@@ -270,6 +270,10 @@ def main():
     lines += speed_section(results)
     lines += targets_section(results)
     lines += pathtrace_section(a, a.work)
+    sys.path.insert(0, HERE)
+    import error_sweep  # noqa: E402 (bench/error_sweep.py)
+    lines += error_sweep.markdown_section(a.build, os.path.join(a.work, "error-sweep"),
+                                          None if a.quick else os.path.dirname(out_path), quick=a.quick)
     if not a.quick:
         lines += sah_section(a)
         lines += cracks_section(a)

@@ -208,6 +208,7 @@ RESULT = re.compile(r"RESULT label=(\S+) .*?rays=(\d+) hits=(\d+) differ=(\d+) g
 
 def gpu_section():
     out = ["## GPU: CUDA runtime against the CPU runtime, Mrays/s", ""]
+    notes = sorted(glob.glob(os.path.join(HERE, "gpu", "*.md")))
     files = sorted(glob.glob(os.path.join(HERE, "gpu", "*.txt")))
     if not files:
         return out + ["No GPU results are committed (bench/gpu/ is empty).", ""]
@@ -242,6 +243,8 @@ def gpu_section():
         out += ["", "Paper over float mode on diffuse rays: " +
                 ", ".join(f"{s} {x:.2f}x" for s, x in ratios) +
                 " (target: at least 1.00x)." if ratios else "", ""]
+    for path in notes:  # GPU runs recorded as prose and tables (bench/gpu/*.md), verbatim
+        out += [open(path).read().strip(), ""]
     return out
 
 

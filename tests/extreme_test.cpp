@@ -233,7 +233,9 @@ void check_case(const std::string& name, const SourceMesh& m, size_t ray_count =
       const validate::CrackReport cracks = validate::measure_cracks(scene, m, co);
       EXPECT_EQ(cracks.gaps, 0u);
       EXPECT_EQ(cracks.leaks, 0u);
-      if (min_checked > 0 && cracks.interior_edges > 100) EXPECT_GT(cracks.rays_tested, 0u);
+      if (min_checked > 0 && cracks.interior_edges > 100) {
+        EXPECT_GT(cracks.rays_tested, 0u);
+      }
     }
     const uint32_t* source_ids = scene.source_triangle_ids();
     ASSERT_NE(source_ids, nullptr);

@@ -24,6 +24,13 @@ struct Case {
   compiler::FramePolicy frame = compiler::FramePolicy::Auto;  // Always: rays go through the frame
 };
 
+// Test names print the case, not its bytes (padding included, which differ between builds).
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << compiler::mode_name(c.mode) << " leaf " << c.leaf_size;
+  if (c.max_error_relative > 0) *os << " budget " << c.max_error_relative;
+  if (c.frame == compiler::FramePolicy::Always) *os << " framed";
+}
+
 class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
 
 TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {

@@ -595,14 +595,24 @@ TEST(ImportErrors, ObjFaceIndices) {
   EXPECT_EQ(import_mesh(tmp("obj_relative.obj")).triangles.size(), 1u);
 }
 
-// Decision: a face with fewer than three vertices is an error wherever the reader lets us see
-// it (OFF, PLY). OpenMesh's OBJ reader drops such faces before we see them, so in OBJ they are
-// skipped; the test pins both behaviours.
+// A face with fewer than three vertices is an error in every format. OpenMesh's OBJ reader
+// drops such faces silently, so for OBJ the raw-byte check finds them (a file cut inside a
+// face line looks exactly like this).
 TEST(ImportErrors, FaceWithFewerThanThreeVertices) {
   write_text(tmp("short_face.off"), "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n2 0 1\n");
   expect_error(tmp("short_face.off"), "needs at least 3");
   write_text(tmp("short_face.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n");
-  EXPECT_EQ(import_mesh(tmp("short_face.obj")).triangles.size(), 1u);
+  expect_error(tmp("short_face.obj"), "needs at least 3");
+}
+
+// OBJ declares no counts, so a cut at a line end cannot be told from a smaller file; a cut
+// inside a face or vertex line can, and is an error.
+TEST(ImportErrors, ObjCutInsideALine) {
+  const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\n";
+  write_text(tmp("cut_face.obj"), head + "f 2 4");
+  expect_error(tmp("cut_face.obj"), "needs at least 3");
+  write_text(tmp("cut_vertex.obj"), head + "v 0.5 0.");
+  expect_error(tmp("cut_vertex.obj"), "fewer than 3 coordinates");
 }
 
 TEST(ImportErrors, TruncatedTextAndBinaryFiles) {

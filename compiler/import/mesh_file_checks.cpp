@@ -97,7 +97,8 @@ bool parse_point(const std::vector<std::string>& tokens, size_t first, std::arra
 // So every element up to an inline '#' comment must start with an integer.
 void check_obj_face(const std::string& path, const TextScanner& scanner) {
   const auto& tokens = scanner.tokens();
-  for (size_t i = 1; i < tokens.size() && tokens[i][0] != '#'; ++i) {
+  size_t elements = 0;
+  for (size_t i = 1; i < tokens.size() && tokens[i][0] != '#'; ++i, ++elements) {
     const char* s = tokens[i].c_str();
     char* end = nullptr;
     std::strtol(s, &end, 10);
@@ -106,6 +107,10 @@ void check_obj_face(const std::string& path, const TextScanner& scanner) {
                      "' does not start with a vertex index");
     }
   }
+  // OpenMesh drops a shorter face silently (a file cut inside a face line is one).
+  if (elements < 3)
+    fail(path, "line " + std::to_string(scanner.line_number()) + ": face " + "has " + std::to_string(elements) +
+                   " vertices, a face needs at least 3 (truncated file?)");
 }
 
 DeclaredCounts check_obj(const std::string& path, const std::vector<char>& bytes) {
@@ -118,6 +123,9 @@ DeclaredCounts check_obj(const std::string& path, const std::vector<char>& bytes
     if (t.empty() || t[0] != "v") continue;
     check_finite_tokens(path, scanner, 1);
     std::array<double, 3> p;
+    if (!parse_point(t, 1, p))  // OpenMesh would read garbage or drop the vertex
+      fail(path, "line " + std::to_string(scanner.line_number()) +
+                     ": a vertex with fewer than 3 coordinates (truncated file?)");
     exact = exact && parse_point(t, 1, p);
     if (exact) counts.exact_positions.push_back(p);
   }

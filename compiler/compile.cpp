@@ -105,9 +105,10 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   StageTimer timer(stats, options.progress);
 
   // Every stage below works in the frame's local space when the scene has one.
+  const SceneBox box = bounds_of(world_mesh);
   FrameChoice frame;
   try {
-    frame = choose_frame(world_mesh, options.frame);
+    frame = choose_frame(world_mesh, box, options.frame);
   } catch (const std::invalid_argument& e) {
     throw WriteError(e.what());
   }
@@ -141,14 +142,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   quantize_options.keep_ids = options.keep_ids;
   double budget = options.max_error;
   if (options.max_error_relative > 0) {
-    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY}, d2 = 0;
-    for (const auto& p : world_mesh.positions)
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::min(lo[a], p[a]);
-        hi[a] = std::max(hi[a], p[a]);
-      }
-    for (int a = 0; a < 3; ++a) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
-    const double relative = options.max_error_relative * std::sqrt(d2);
+    const double relative = options.max_error_relative * box.diagonal();
     budget = budget > 0 ? std::min(budget, relative) : relative;
   }
   if (budget > 0) {
@@ -165,14 +159,9 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   scene.framed = frame.framed;
   scene.frame = frame.frame;
   for (int a = 0; a < 3; ++a) {  // the header's bounds are the source's, in world space
-    scene.scene_min[a] = INFINITY;
-    scene.scene_max[a] = -INFINITY;
+    scene.scene_min[a] = box.lo[a];
+    scene.scene_max[a] = box.hi[a];
   }
-  for (const auto& p : world_mesh.positions)
-    for (int a = 0; a < 3; ++a) {
-      scene.scene_min[a] = std::min(scene.scene_min[a], p[a]);
-      scene.scene_max[a] = std::max(scene.scene_max[a], p[a]);
-    }
   nlohmann::json meta;
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);
@@ -206,9 +195,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
       counted += s.entry.size;
     }
     stats->bytes_by_section["header_table_padding"] = bytes.size() - counted;
-    double d2 = 0;
-    for (int a = 0; a < 3; ++a) d2 += (scene.scene_max[a] - scene.scene_min[a]) * (scene.scene_max[a] - scene.scene_min[a]);
-    stats->scene_diagonal = std::sqrt(d2);
+    stats->scene_diagonal = box.diagonal();
     stats->max_vertex_error = report.max_vertex_error;
     stats->wide_leaves = report.wide_leaves;
     stats->wide_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_wide_begin.size() * 4;

@@ -3,21 +3,20 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
 namespace qbvh16::compiler {
-namespace {
+double SceneBox::extent() const { return std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}); }
 
-struct Bounds {
-  double lo[3], hi[3];
-  double extent() const { return std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}); }
-  double centre(int a) const { return 0.5 * lo[a] + 0.5 * hi[a]; }
-};
+double SceneBox::diagonal() const {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) d2 += (hi[a] - lo[a]) * (hi[a] - lo[a]);
+  return std::sqrt(d2);
+}
 
-Bounds bounds_of(const SourceMesh& mesh) {
-  Bounds b{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
+SceneBox bounds_of(const SourceMesh& mesh) {
+  SceneBox b{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
   for (const auto& p : mesh.positions)
     for (int a = 0; a < 3; ++a) {
       b.lo[a] = std::min(b.lo[a], p[a]);
@@ -26,17 +25,14 @@ Bounds bounds_of(const SourceMesh& mesh) {
   return b;
 }
 
-}  // namespace
-
-bool frame_is_needed(const SourceMesh& mesh) {
-  const Bounds b = bounds_of(mesh);
+bool frame_is_needed(const SceneBox& b) {
   const double extent = b.extent();
   double centre = 0;
   for (int a = 0; a < 3; ++a) centre = std::max(centre, std::fabs(b.centre(a)));
   return extent > 0x1p16 || extent < 0x1p-16 || centre > 0x1p8 * extent;
 }
 
-FrameChoice choose_frame(const SourceMesh& mesh, FramePolicy policy) {
+FrameChoice choose_frame(const SourceMesh& mesh, const SceneBox& b, FramePolicy policy) {
   const double float_max = std::numeric_limits<float>::max();
   for (const auto& p : mesh.positions)
     for (int a = 0; a < 3; ++a)
@@ -44,7 +40,7 @@ FrameChoice choose_frame(const SourceMesh& mesh, FramePolicy policy) {
         throw std::invalid_argument("a vertex coordinate (" + std::to_string(p[a]) +
                                     ") is not finite or beyond the float range, which rays cannot reach");
   FrameChoice choice;
-  const bool needed = frame_is_needed(mesh);
+  const bool needed = frame_is_needed(b);
   if (policy == FramePolicy::Never) {
     if (needed)
       throw std::invalid_argument(
@@ -53,7 +49,6 @@ FrameChoice choose_frame(const SourceMesh& mesh, FramePolicy policy) {
     return choice;
   }
   if (policy == FramePolicy::Auto && !needed) return choice;
-  const Bounds b = bounds_of(mesh);
   int exponent = 0;
   if (b.extent() > 0) std::frexp(b.extent(), &exponent);  // extent = m * 2^exponent, m in [0.5, 1)
   if (exponent < -kMaxFrameExponent || exponent > kMaxFrameExponent)

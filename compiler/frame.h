@@ -24,13 +24,23 @@ struct FrameChoice {
   SceneFrame frame{};  // origin: centre of the scene box; exponent: its largest extent <= 2^exponent
 };
 
+// The bounding box of the source positions, in double: computed once per compile and shared
+// by the frame choice, the relative error budget and the header's scene bounds.
+struct SceneBox {
+  double lo[3], hi[3];
+  double extent() const;  // the largest of the three
+  double centre(int axis) const { return 0.5 * lo[axis] + 0.5 * hi[axis]; }
+  double diagonal() const;
+};
+SceneBox bounds_of(const SourceMesh& mesh);
+
 // Whether world-space binary32 would lose what the compiler keeps: an extent outside
 // [2^-16, 2^16], or a centre more than 2^8 extents from the origin.
-bool frame_is_needed(const SourceMesh& mesh);
+bool frame_is_needed(const SceneBox& box);
 
-// Throws std::invalid_argument for coordinates that are not finite or exceed the float range,
-// and for FramePolicy::Never on a scene that needs a frame.
-FrameChoice choose_frame(const SourceMesh& mesh, FramePolicy policy);
+// `box` is bounds_of(mesh). Throws std::invalid_argument for coordinates that are not finite or
+// exceed the float range, and for FramePolicy::Never on a scene that needs a frame.
+FrameChoice choose_frame(const SourceMesh& mesh, const SceneBox& box, FramePolicy policy);
 
 // The mesh with its positions in the frame's local space: (p - origin) * 2^-exponent.
 SourceMesh to_local(const SourceMesh& mesh, const SceneFrame& frame);

@@ -296,7 +296,9 @@ TEST(Compile, SideBySideScene) {
       for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], all.positions[v][a]), hi[a] = std::max(hi[a], all.positions[v][a]);
     const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
     EXPECT_NEAR(extent, 1.0, 1e-12);
-    if (first > 0) EXPECT_NEAR(lo[0] - previous_hi, 0.1, 1e-12);  // the gap to the previous model
+    if (first > 0) {
+      EXPECT_NEAR(lo[0] - previous_hi, 0.1, 1e-12);  // the gap to the previous model
+    }
     EXPECT_NEAR(0.5 * (lo[1] + hi[1]), 0.0, 1e-12);
     previous_hi = hi[0];
     first += m.positions.size();

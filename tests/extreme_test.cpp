@@ -23,6 +23,7 @@
 #include <random>
 #include <string>
 
+#include "qbvh16/traverse.h"
 #include "test_util.h"
 #include "validate.h"
 #include "writer.h"
@@ -312,6 +313,11 @@ void check_case(const std::string& name, const SourceMesh& m, size_t ray_count =
       if (!same_bits(got, expected) && ++mismatches <= 3)
         ADD_FAILURE() << "traversal t=" << got.t << " id=" << got.prim << ", brute force t=" << expected.t
                       << " id=" << expected.prim;
+      // The binary traversal, the GPU's, as well.
+      const Hit binary = qbvh16::trace(scene.view(), a.ray, false);
+      if (!same_bits(binary, expected) && ++mismatches <= 3)
+        ADD_FAILURE() << "binary traversal t=" << binary.t << " id=" << binary.prim << ", brute force t="
+                      << expected.t << " id=" << expected.prim;
       const V3 o{a.ray.org[0], a.ray.org[1], a.ray.org[2]}, d{a.ray.dir[0], a.ray.dir[1], a.ray.dir[2]};
       const double frame_term =
           v.framed ? norm(sub(o, V3{v.frame_origin[0], v.frame_origin[1], v.frame_origin[2]})) : 0.0;
@@ -494,6 +500,7 @@ TEST(ExtremeRays, AxisParallelZeroNegativeZeroOnSurfaceDegenerateIntervalsNanAnd
       for (const Ray& r : rays) {
         const Hit got = scene.intersect(r);
         ASSERT_TRUE(same_bits(got, brute_force(scene, r)));
+        ASSERT_TRUE(same_bits(qbvh16::trace(scene.view(), r, false), got));
         hits += got.prim != kInvalidId;
         // Huge tmax: FLT_MAX gives the same hit as +inf.
         Ray big = r;

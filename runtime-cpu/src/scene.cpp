@@ -8,6 +8,7 @@
 
 #include "qbvh16/decode.h"
 #include "qbvh16/traverse.h"
+#include "qbvh16/wide_traverse.h"
 
 namespace qbvh16 {
 Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options) {
@@ -20,6 +21,7 @@ Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions
       message += " (and " + std::to_string(scene.check_.problems.size() - 1) + " more problems)";
     throw LoadError(message);
   }
+  scene.wide_ = build_wide_bvh(scene.check_.view);
   return scene;
 }
 
@@ -32,7 +34,9 @@ Scene Scene::load(const std::string& path, const CheckOptions& options) {
   return adopt(FileBuffer::read(path), path, options);
 }
 
-Hit Scene::intersect(const Ray& ray) const { return qbvh16::trace(view(), ray, false); }
+// Closest hits walk the four-wide view; any-hit queries the file's pairs, in the reference
+// order that makes their answer the GPU's too (spec/qbvh16.md 8.5).
+Hit Scene::intersect(const Ray& ray) const { return trace_wide(view(), wide_, ray); }
 Hit Scene::occluded(const Ray& ray) const { return qbvh16::trace(view(), ray, true); }
 
 void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,
@@ -48,7 +52,10 @@ void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,
       const uint64_t begin = next.fetch_add(kChunk);
       if (begin >= count) return;
       const uint64_t end = std::min(count, begin + kChunk);
-      for (uint64_t i = begin; i < end; ++i) hits[i] = qbvh16::trace(v, rays[i], any_hit);
+      if (any_hit)
+        for (uint64_t i = begin; i < end; ++i) hits[i] = qbvh16::trace(v, rays[i], true);
+      else
+        for (uint64_t i = begin; i < end; ++i) hits[i] = trace_wide(v, wide_, rays[i]);
     }
   };
   const unsigned n = unsigned(std::min<uint64_t>(threads, (count + kChunk - 1) / kChunk));

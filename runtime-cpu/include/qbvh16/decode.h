@@ -12,9 +12,16 @@ namespace qbvh16 {
 
 // Box grid coordinate: origin + float(q) * step. Monotone in q, which is what lets the writer
 // round boxes outward by picking the right q.
-QBVH16_HD float decode_box_coordinate(float origin, float step, uint16_t q) {
-  const float offset = static_cast<float>(q) * step;
+// Written over a float type F so that the CPU's four-wide box test (lanes4.h) decodes four
+// boxes with each lane's arithmetic the same as here; q_value is float(q), which is exact.
+template <class F>
+QBVH16_HD F decode_box_coordinate(F origin, F step, F q_value) {
+  const F offset = q_value * step;
   return origin + offset;
+}
+
+QBVH16_HD float decode_box_coordinate(float origin, float step, uint16_t q) {
+  return decode_box_coordinate<float>(origin, step, static_cast<float>(q));
 }
 
 QBVH16_HD void decode_box(const BoxQ16& box, const float origin[3], float step, float lo[3],
@@ -26,9 +33,15 @@ QBVH16_HD void decode_box(const BoxQ16& box, const float origin[3], float step, 
 }
 
 // Quantized vertex coordinate: centre + float(q) * scale. float(q) is exact for 16-bit q.
-QBVH16_HD float decode_vertex_coordinate(float centre, float scale, int16_t q) {
-  const float offset = static_cast<float>(q) * scale;
+// Over a float type F as decode_box_coordinate, for the CPU's four-corner decode.
+template <class F>
+QBVH16_HD F decode_vertex_coordinate(F centre, F scale, F q_value) {
+  const F offset = q_value * scale;
   return centre + offset;
+}
+
+QBVH16_HD float decode_vertex_coordinate(float centre, float scale, int16_t q) {
+  return decode_vertex_coordinate<float>(centre, scale, static_cast<float>(q));
 }
 
 QBVH16_HD void decode_vertex(const LeafDecodeQ16& leaf, const int16_t q[3], float out[3]) {

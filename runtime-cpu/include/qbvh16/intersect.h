@@ -79,59 +79,107 @@ QBVH16_HD bool prepare_ray(const Ray& ray, RayPrecomp* r) {
   return true;
 }
 
-// Slab test against [lo, hi]. On a hit, *t_entry is where the ray enters the box, clamped to
-// tmin. A zero direction component gives 0 * inf = NaN for an origin on the slab plane: the
-// comparisons below are written so that a NaN leaves the interval as it was, which is the right
-// answer (the ray runs inside the closed slab).
-QBVH16_HD bool intersect_box(const RayPrecomp& r, const float lo[3], const float hi[3],
-                             float tmax, float* t_entry) {
-  float t0 = r.tmin;
-  float t1 = tmax;
+// Slab test against [lo, hi], written once for one box (F = float, both runtimes) and for
+// several boxes at a time (F = a CPU lane type, lanes4.h): each lane does exactly the float
+// operations, so a box is entered or not, at the same distance, whichever way it is tested.
+// pick(c, a, b) is c ? a : b per lane. On a hit, t_entry is where the ray enters the box,
+// clamped to tmin. A zero direction component gives 0 * inf = NaN for an origin on the slab
+// plane: the comparisons below are written so that a NaN leaves the interval as it was, which
+// is the right answer (the ray runs inside the closed slab).
+QBVH16_HD float pick(bool c, float a, float b) { return c ? a : b; }
+
+template <class F>
+QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const F lo[3], const F hi[3],
+                               F tmax, F* t_entry) {
+  F t0 = tmin;
+  F t1 = tmax;
   for (int a = 0; a < 3; ++a) {
-    const float d_lo = lo[a] - r.org[a];
-    const float d_hi = hi[a] - r.org[a];
-    float t_near = d_lo * r.inv_dir[a];
-    float t_far = d_hi * r.inv_dir[a];
-    if (t_near > t_far) {
-      const float swap = t_near;
-      t_near = t_far;
-      t_far = swap;
-    }
-    t_far = t_far + abs_float(t_far) * kSlabFarSlack;
-    t0 = t_near > t0 ? t_near : t0;
-    t1 = t_far < t1 ? t_far : t1;
+    const F t_lo = (lo[a] - org[a]) * inv_dir[a];
+    const F t_hi = (hi[a] - org[a]) * inv_dir[a];
+    const auto swap = t_lo > t_hi;
+    const F t_near = pick(swap, t_hi, t_lo);
+    F t_far = pick(swap, t_lo, t_hi);
+    t_far = t_far + pick(t_far < F(0.0f), -t_far, t_far) * F(kSlabFarSlack);
+    t0 = pick(t_near > t0, t_near, t0);
+    t1 = pick(t_far < t1, t_far, t1);
   }
   *t_entry = t0;
   return t0 <= t1;
+}
+
+QBVH16_HD bool intersect_box(const RayPrecomp& r, const float lo[3], const float hi[3],
+                             float tmax, float* t_entry) {
+  return intersect_slabs<float>(r.org, r.inv_dir, r.tmin, lo, hi, tmax, t_entry);
 }
 
 struct TriangleHit {
   float t, u, v;
 };
 
-// Watertight ray/triangle test. Accepts hits with tmin <= t <= tmax, either facing.
-// u and v weight p1 and p2: the hit point is (1 - u - v) p0 + u p1 + v p2.
-QBVH16_HD bool intersect_triangle(const RayPrecomp& r, const float p0[3], const float p1[3],
-                                  const float p2[3], float tmax, TriangleHit* hit) {
-  const int kx = r.kx, ky = r.ky, kz = r.kz;
-  // Vertices relative to the origin, in the permuted axes.
-  const float ox = component(r.org, kx), oy = component(r.org, ky), oz = component(r.org, kz);
-  const float a_x = component(p0, kx) - ox, a_y = component(p0, ky) - oy, a_z = component(p0, kz) - oz;
-  const float b_x = component(p1, kx) - ox, b_y = component(p1, ky) - oy, b_z = component(p1, kz) - oz;
-  const float c_x = component(p2, kx) - ox, c_y = component(p2, ky) - oy, c_z = component(p2, kz) - oz;
-  // Shear so the ray runs along +z.
-  const float ax = a_x - r.sx * a_z, ay = a_y - r.sy * a_z;
-  const float bx = b_x - r.sx * b_z, by = b_y - r.sy * b_z;
-  const float cx = c_x - r.sx * c_z, cy = c_y - r.sy * c_z;
+// A vertex in the ray's sheared space: relative to the origin, axes permuted so the ray runs
+// along z, x and y sheared onto the ray's line, z scaled by sz. A quad's two triangles share
+// two vertices, so a quad is sheared once (four vertices) and tested as two triangles; the
+// values are the same whether a vertex is sheared for one triangle or for both.
+struct ShearedVertex {
+  float x, y, z;
+};
+
+// Written over a float type F, so that the CPU can shear a quad's four corners in four lanes
+// (lanes4.h) with each lane's arithmetic the same as here. p_kx, p_ky, p_kz are the vertex's
+// coordinates on the ray's axes kx, ky, kz.
+template <class F>
+struct ShearedT {
+  F x, y, z;
+};
+
+template <class F>
+QBVH16_HD ShearedT<F> shear_permuted(const RayPrecomp& r, F p_kx, F p_ky, F p_kz) {
+  const F rel_x = p_kx - F(component(r.org, r.kx));
+  const F rel_y = p_ky - F(component(r.org, r.ky));
+  const F rel_z = p_kz - F(component(r.org, r.kz));
+  return {rel_x - F(r.sx) * rel_z, rel_y - F(r.sy) * rel_z, F(r.sz) * rel_z};
+}
+
+QBVH16_HD ShearedVertex shear_vertex(const RayPrecomp& r, const float p[3]) {
+  const ShearedT<float> v = shear_permuted<float>(r, component(p, r.kx), component(p, r.ky), component(p, r.kz));
+  return {v.x, v.y, v.z};
+}
+
+// Whether sheared vertices lie strictly on one side of the ray's line in x or in y: then no
+// triangle among them contains the line (spec/qbvh16.md 8.3, "separated"). Exact comparisons
+// of the sheared values, so a triangle whose closed projection holds the ray is never
+// separated, and the watertight guarantee stands. Besides being cheap, the test removes the
+// rounding's false hits of projections that are nearly a segment pointing at the ray.
+QBVH16_HD bool all_positive(float a, float b, float c) { return a > 0.0f && b > 0.0f && c > 0.0f; }
+QBVH16_HD bool all_negative(float a, float b, float c) { return a < 0.0f && b < 0.0f && c < 0.0f; }
+
+QBVH16_HD bool separated(const ShearedVertex& a, const ShearedVertex& b, const ShearedVertex& c) {
+  return all_positive(a.x, b.x, c.x) || all_negative(a.x, b.x, c.x) || all_positive(a.y, b.y, c.y) ||
+         all_negative(a.y, b.y, c.y);
+}
+
+// A quad's four corners: separated implies that both its triangles are.
+QBVH16_HD bool separated(const ShearedVertex p[4]) {
+  return (p[3].x > 0.0f && all_positive(p[0].x, p[1].x, p[2].x)) ||
+         (p[3].x < 0.0f && all_negative(p[0].x, p[1].x, p[2].x)) ||
+         (p[3].y > 0.0f && all_positive(p[0].y, p[1].y, p[2].y)) ||
+         (p[3].y < 0.0f && all_negative(p[0].y, p[1].y, p[2].y));
+}
+
+// Watertight ray/triangle test on sheared vertices. Accepts hits with tmin <= t <= tmax,
+// either facing. u and v weight b and c: the hit point is (1 - u - v) a + u b + v c.
+QBVH16_HD bool intersect_sheared(const RayPrecomp& r, const ShearedVertex& a, const ShearedVertex& b,
+                                 const ShearedVertex& c, float tmax, TriangleHit* hit) {
+  if (separated(a, b, c)) return false;
   // Edge functions.
-  float u = cx * by - cy * bx;
-  float v = ax * cy - ay * cx;
-  float w = bx * ay - by * ax;
+  float u = c.x * b.y - c.y * b.x;
+  float v = a.x * c.y - a.y * c.x;
+  float w = b.x * a.y - b.y * a.x;
   if (u == 0.0f || v == 0.0f || w == 0.0f) {
     // On an edge at float precision: decide in double, where these products are exact.
-    const double ud = double(cx) * double(by) - double(cy) * double(bx);
-    const double vd = double(ax) * double(cy) - double(ay) * double(cx);
-    const double wd = double(bx) * double(ay) - double(by) * double(ax);
+    const double ud = double(c.x) * double(b.y) - double(c.y) * double(b.x);
+    const double vd = double(a.x) * double(c.y) - double(a.y) * double(c.x);
+    const double wd = double(b.x) * double(a.y) - double(b.y) * double(a.x);
     if ((ud < 0.0 || vd < 0.0 || wd < 0.0) && (ud > 0.0 || vd > 0.0 || wd > 0.0)) return false;
     u = float(ud);
     v = float(vd);
@@ -142,8 +190,7 @@ QBVH16_HD bool intersect_triangle(const RayPrecomp& r, const float p0[3], const 
   const float det = u + v + w;
   if (det == 0.0f) return false;
   // Scaled hit distance.
-  const float az = r.sz * a_z, bz = r.sz * b_z, cz = r.sz * c_z;
-  const float t_scaled = u * az + v * bz + w * cz;
+  const float t_scaled = u * a.z + v * b.z + w * c.z;
   const float inv_det = 1.0f / det;
   const float t = t_scaled * inv_det;
   if (!(t >= r.tmin && t <= tmax)) return false;
@@ -151,6 +198,12 @@ QBVH16_HD bool intersect_triangle(const RayPrecomp& r, const float p0[3], const 
   hit->u = v * inv_det;
   hit->v = w * inv_det;
   return true;
+}
+
+// The same test on world-space (or frame-local) vertices p0, p1, p2.
+QBVH16_HD bool intersect_triangle(const RayPrecomp& r, const float p0[3], const float p1[3],
+                                  const float p2[3], float tmax, TriangleHit* hit) {
+  return intersect_sheared(r, shear_vertex(r, p0), shear_vertex(r, p1), shear_vertex(r, p2), tmax, hit);
 }
 
 }  // namespace qbvh16

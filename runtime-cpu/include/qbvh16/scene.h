@@ -19,6 +19,7 @@
 #include "qbvh16/format.h"
 #include "qbvh16/ray.h"
 #include "qbvh16/scene_view.h"
+#include "qbvh16/wide_bvh.h"
 
 namespace qbvh16 {
 
@@ -63,6 +64,9 @@ class Scene {
   // Hit id -> source triangle index, when the file was compiled with --keep-ids; else null.
   const uint32_t* source_triangle_ids() const { return check_.source_triangle_ids; }
   uint64_t file_size() const { return bytes_.size(); }
+  // What the loaded scene holds in memory: the file and the four-wide view of its BVH
+  // (wide_bvh.h) that closest-hit queries walk.
+  uint64_t memory_bytes() const { return bytes_.size() + wide_.bytes(); }
   const uint8_t* file_bytes() const { return bytes_.data(); }
 
  private:
@@ -71,6 +75,7 @@ class Scene {
 
   FileBuffer bytes_;
   FileCheck check_;
+  WideBvh wide_;
 };
 
 }  // namespace qbvh16

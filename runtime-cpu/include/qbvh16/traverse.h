@@ -14,6 +14,7 @@
 #include "qbvh16/format.h"
 #include "qbvh16/host_device.h"
 #include "qbvh16/intersect.h"
+#include "qbvh16/load_record.h"
 #include "qbvh16/ray.h"
 #include "qbvh16/scene_view.h"
 
@@ -35,10 +36,10 @@ struct HitRecorder {
   float tmax;  // the ray's tmax, then the best hit's distance
   float cull;  // cull_distance(tmax): boxes entered beyond it cannot hold a better hit
 
-  QBVH16_HD bool record(const RayPrecomp& r, const float* p0, const float* p1, const float* p2,
-                        uint32_t id) {
+  QBVH16_HD bool record(const RayPrecomp& r, const ShearedVertex& a, const ShearedVertex& b,
+                        const ShearedVertex& c, uint32_t id) {
     TriangleHit h;
-    if (!intersect_triangle(r, p0, p1, p2, tmax, &h)) return false;
+    if (!intersect_sheared(r, a, b, c, tmax, &h)) return false;
     if (h.t < best.t || (h.t == best.t && id < best.prim)) {
       best.t = h.t;
       best.u = h.u;
@@ -81,50 +82,69 @@ QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t pr
                                s.quads_high[wide + (prim - s.leaf_begin[leaf])].v[k], out);
 }
 
+// A layout supplies the sibling pairs' boxes and the leaves' primitives:
+//   load_pair(scene, pair, lo, hi, info)      both children's boxes and NodeInfo words
+//   LeafState open_leaf(scene, leaf)          what decoding the leaf's primitives needs
+//   intersect_primitive(scene, leaf_state, i, ray, recorder)
+//                                             primitive i of the open leaf; true to stop
+// Records are read with load_record, so a GPU fetches them as whole words.
+
 // Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
 // mode) or on the global vertex lattice (kLattice = true, watertight mode).
 template <bool kLattice>
 struct QuantizedLayoutT {
   QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
                                   float hi[2][3], NodeInfo info[2]) {
-    const NodePairQ16& p = s.pairs_q16[pair];
+    const NodePairQ16 p = load_record(s.pairs_q16 + pair);
     for (int c = 0; c < 2; ++c) {
       decode_box(p.box[c], s.grid_origin, s.grid_step, lo[c], hi[c]);
       info[c] = p.info[c];
     }
   }
 
-  QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
-                                       HitRecorder& rec) {
-    const uint32_t end = s.leaf_begin[leaf + 1];
-    const uint32_t begin = s.leaf_begin[leaf];
-    LeafDecodeQ16 cube;
-    LeafDecodeLattice on_lattice;
-    uint32_t wide = kInvalidId;
+  struct LeafState {
+    uint32_t begin, end;          // the leaf's primitives
+    LeafDecodeQ16 cube;           // paper mode
+    LeafDecodeLattice on_lattice; // watertight mode
+    uint32_t wide;                // watertight mode: where the high halves start, or kInvalidId
+  };
+
+  QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
+    LeafState l;
+    l.begin = s.leaf_begin[leaf];
+    l.end = s.leaf_begin[leaf + 1];
+    l.wide = kInvalidId;
     if (kLattice) {
-      on_lattice = s.leaf_lattice[leaf];
-      wide = wide_begin(s, leaf);
+      l.on_lattice = load_record(s.leaf_lattice + leaf);
+      l.wide = wide_begin(s, leaf);
     } else {
-      cube = s.leaf_decode[leaf];
+      l.cube = load_record(s.leaf_decode + leaf);
     }
-    for (uint32_t q = begin; q < end; ++q) {
-      const QuadQ16& quad = s.quads[q];
-      float p[4][3];
-      QBVH16_UNROLL
-      for (int k = 0; k < 4; ++k) {
-        if (!kLattice)
-          decode_vertex(cube, quad.v[k], p[k]);
-        else if (wide == kInvalidId)
-          decode_lattice_vertex(*s.lattice, on_lattice, quad.v[k], p[k]);
-        else
-          decode_wide_lattice_vertex(*s.lattice, on_lattice, quad.v[k], s.quads_high[wide + (q - begin)].v[k], p[k]);
-      }
-      if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
-      const bool lone = is_lone_triangle(quad) &&
-                        (wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (q - begin)]));
-      if (!lone && rec.record(r, p[0], p[2], p[3], 2 * q + 1)) return true;
+    return l;
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    const QuadQ16 quad = load_record(s.quads + q);
+    QuadQ16 high;  // wide leaves only
+    if (kLattice && l.wide != kInvalidId) high = load_record(s.quads_high + l.wide + (q - l.begin));
+    float corner[4][3];
+    QBVH16_UNROLL
+    for (int k = 0; k < 4; ++k) {
+      if (!kLattice)
+        decode_vertex(l.cube, quad.v[k], corner[k]);
+      else if (l.wide == kInvalidId)
+        decode_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], corner[k]);
+      else
+        decode_wide_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], high.v[k], corner[k]);
     }
-    return false;
+    // Each corner sheared once for both triangles.
+    const ShearedVertex p[4] = {shear_vertex(r, corner[0]), shear_vertex(r, corner[1]), shear_vertex(r, corner[2]),
+                                shear_vertex(r, corner[3])};
+    if (separated(p)) return false;  // neither triangle can be hit
+    if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
+    const bool lone = is_lone_triangle(quad) && (!kLattice || l.wide == kInvalidId || is_lone_triangle(high));
+    return !lone && rec.record(r, p[0], p[2], p[3], 2 * q + 1);
   }
 };
 
@@ -134,7 +154,7 @@ using WatertightLayout = QuantizedLayoutT<true>;
 struct FloatLayout {
   QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
                                   float hi[2][3], NodeInfo info[2]) {
-    const NodePairF32& p = s.pairs_f32[pair];
+    const NodePairF32 p = load_record(s.pairs_f32 + pair);
     for (int c = 0; c < 2; ++c) {
       for (int a = 0; a < 3; ++a) {
         lo[c][a] = p.box[c].lo[a];
@@ -144,20 +164,26 @@ struct FloatLayout {
     }
   }
 
-  QBVH16_HD static bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r,
-                                       HitRecorder& rec) {
-    const uint32_t end = s.leaf_begin[leaf + 1];
-    for (uint32_t i = s.leaf_begin[leaf]; i < end; ++i) {
-      const TriangleF32& tri = s.triangles[i];
-      if (rec.record(r, tri.v[0], tri.v[1], tri.v[2], i)) return true;
-    }
-    return false;
+  struct LeafState {
+    uint32_t begin, end;
+  };
+
+  QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
+    return {s.leaf_begin[leaf], s.leaf_begin[leaf + 1]};
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState&, uint32_t i,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    const TriangleF32& tri = s.triangles[i];
+    return rec.record(r, shear_vertex(r, tri.v[0]), shear_vertex(r, tri.v[1]), shear_vertex(r, tri.v[2]), i);
   }
 };
 
-// Visits the children of each pair nearest first; leaves are intersected as soon as their box
-// is hit, inner children go on a stack of at most kMaxTreeDepth entries (check_file() bounds
-// the depth).
+// Visits the children of each pair nearest first; inner children go on a stack of at most
+// kMaxTreeDepth entries (check_file() bounds the depth). The leaves among a pair's children
+// are intersected before descending, nearer first, in one loop over their primitives: on a GPU
+// the threads of a warp that hit a leaf in either slot then test their primitives together,
+// where a loop per slot would run the two slots one after the other.
 template <class Layout>
 QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
   HitRecorder rec{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
@@ -176,35 +202,49 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
     NodeInfo info[2];
     Layout::load_pair(s, pair, lo, hi, info);
 
-    // Each child: a leaf is intersected at once, an inner node becomes a candidate. The small
-    // arrays are indexed only by the unrolled c, so a GPU keeps them in registers.
-    bool take[2] = {false, false};
-    uint32_t next[2] = {0, 0};
-    float next_t[2] = {0.0f, 0.0f};
+    // Each child hit: an inner node becomes a candidate, a leaf is queued. The small arrays are
+    // indexed only by the unrolled c, so a GPU keeps them in registers.
+    bool hit[2] = {false, false};
+    float t_entry[2] = {0.0f, 0.0f};
     QBVH16_UNROLL
-    for (int c = 0; c < 2; ++c) {
-      float t_entry;
-      if (info[c] == kEmptyNode || !intersect_box(r, lo[c], hi[c], rec.cull, &t_entry)) continue;
-      if (info[c] & kLeafBit) {
-        if (Layout::intersect_leaf(s, info[c] & kNodeIndexMask, r, rec)) return rec.best;
-      } else {
-        take[c] = true;
-        next[c] = info[c];
-        next_t[c] = t_entry;
+    for (int c = 0; c < 2; ++c)
+      hit[c] = info[c] != kEmptyNode && intersect_box(r, lo[c], hi[c], rec.cull, &t_entry[c]);
+    const bool leaf[2] = {hit[0] && (info[0] & kLeafBit) != 0, hit[1] && (info[1] & kLeafBit) != 0};
+
+    if (leaf[0] || leaf[1]) {
+      // The nearer leaf first (on a tie, slot 0); the other one only if the cull distance has
+      // not moved in front of it meanwhile.
+      // (Selections, not indexing by a run-time slot, keep the arrays in a GPU's registers.)
+      const bool both = leaf[0] && leaf[1];
+      // An any-hit query keeps slot order, the reference order (spec 8.5).
+      const bool second_first = leaf[1] && (!leaf[0] || (!rec.any_hit && t_entry[1] < t_entry[0]));
+      const uint32_t first = (second_first ? info[1] : info[0]) & kNodeIndexMask;
+      uint32_t later = both ? ((second_first ? info[0] : info[1]) & kNodeIndexMask) : kInvalidId;
+      const float later_t = second_first ? t_entry[0] : t_entry[1];
+      typename Layout::LeafState l = Layout::open_leaf(s, first);
+      for (uint32_t i = l.begin;;) {
+        if (i == l.end) {
+          if (later == kInvalidId || later_t > rec.cull) break;
+          l = Layout::open_leaf(s, later);
+          later = kInvalidId;
+          i = l.begin;
+          continue;
+        }
+        if (Layout::intersect_primitive(s, l, i, r, rec)) return rec.best;
+        ++i;
       }
     }
-    // A leaf just hit may have moved the cull distance in front of an inner child.
-    take[0] = take[0] && next_t[0] <= rec.cull;
-    take[1] = take[1] && next_t[1] <= rec.cull;
 
+    // A leaf just hit may have moved the cull distance in front of an inner child.
+    const bool take[2] = {hit[0] && !leaf[0] && t_entry[0] <= rec.cull, hit[1] && !leaf[1] && t_entry[1] <= rec.cull};
     if (take[0] && take[1]) {  // nearer first; on a tie, slot 0
-      const bool second_nearer = next_t[1] < next_t[0];
-      stack[stack_size++] = second_nearer ? StackEntry{next[0], next_t[0]} : StackEntry{next[1], next_t[1]};
-      pair = second_nearer ? next[1] : next[0];
+      const bool second_nearer = t_entry[1] < t_entry[0];
+      stack[stack_size++] = second_nearer ? StackEntry{info[0], t_entry[0]} : StackEntry{info[1], t_entry[1]};
+      pair = second_nearer ? info[1] : info[0];
       continue;
     }
     if (take[0] || take[1]) {
-      pair = take[0] ? next[0] : next[1];
+      pair = take[0] ? info[0] : info[1];
       continue;
     }
     // Nothing to descend into: pop the nearest pending subtree that can still hold a hit.

@@ -1,0 +1,105 @@
+// lanes4.h - four binary32 lanes for the CPU runtime's four-wide box test.
+//
+// Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
+// so code written once over a float type F gives, in each lane, the bits that F = float gives.
+// pick(mask, a, b) is the lane-wise mask ? a : b, and the comparisons are the ordered ones of
+// C++ (false for a NaN), as the scalar code expects. CPU only: the GPU tests one box per thread.
+#pragma once
+
+#include <cstdint>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace qbvh16 {
+
+#if defined(__SSE2__)
+
+struct Mask4 {
+  __m128 m;
+  int bits() const { return _mm_movemask_ps(m); }  // lane i -> bit i
+};
+
+struct Lanes4 {
+  __m128 v;
+  Lanes4() = default;
+  explicit Lanes4(float x) : v(_mm_set1_ps(x)) {}
+  explicit Lanes4(__m128 x) : v(x) {}
+  static Lanes4 load(const float* p) { return Lanes4(_mm_loadu_ps(p)); }
+  // Four 16-bit unsigned values, converted exactly.
+  static Lanes4 from_u16(const uint16_t* p) {
+    const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+    return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(q, _mm_setzero_si128())));
+  }
+  // p[0], p[3], p[6], p[9]: one coordinate of a quad's four corners (QuadQ16), exactly.
+  static Lanes4 from_i16_stride3(const int16_t* p) {
+    return Lanes4(_mm_cvtepi32_ps(_mm_setr_epi32(p[0], p[3], p[6], p[9])));
+  }
+  void store(float* p) const { _mm_storeu_ps(p, v); }
+};
+
+inline Lanes4 operator+(Lanes4 a, Lanes4 b) { return Lanes4(_mm_add_ps(a.v, b.v)); }
+inline Lanes4 operator-(Lanes4 a, Lanes4 b) { return Lanes4(_mm_sub_ps(a.v, b.v)); }
+inline Lanes4 operator*(Lanes4 a, Lanes4 b) { return Lanes4(_mm_mul_ps(a.v, b.v)); }
+inline Lanes4 operator-(Lanes4 a) { return Lanes4(_mm_xor_ps(a.v, _mm_set1_ps(-0.0f))); }
+inline Mask4 operator<(Lanes4 a, Lanes4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
+inline Mask4 operator>(Lanes4 a, Lanes4 b) { return {_mm_cmpgt_ps(a.v, b.v)}; }
+inline Mask4 operator<=(Lanes4 a, Lanes4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
+inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
+  return Lanes4(_mm_or_ps(_mm_and_ps(c.m, a.v), _mm_andnot_ps(c.m, b.v)));
+}
+
+inline void prefetch(const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); }
+
+#else  // portable fallback: the same operations, lane by lane
+
+inline void prefetch(const void*) {}
+
+struct Mask4 {
+  bool m[4];
+  int bits() const { return int(m[0]) | int(m[1]) << 1 | int(m[2]) << 2 | int(m[3]) << 3; }
+};
+
+struct Lanes4 {
+  float v[4];
+  Lanes4() = default;
+  explicit Lanes4(float x) : v{x, x, x, x} {}
+  static Lanes4 load(const float* p) { return Lanes4{{p[0], p[1], p[2], p[3]}}; }
+  static Lanes4 from_u16(const uint16_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
+  static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
+  void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
+};
+
+#define QBVH16_LANES4_OP(op)                                          \
+  inline Lanes4 operator op(Lanes4 a, Lanes4 b) {                     \
+    Lanes4 r;                                                         \
+    for (int i = 0; i < 4; ++i) r.v[i] = a.v[i] op b.v[i];            \
+    return r;                                                         \
+  }
+QBVH16_LANES4_OP(+)
+QBVH16_LANES4_OP(-)
+QBVH16_LANES4_OP(*)
+#undef QBVH16_LANES4_OP
+#define QBVH16_LANES4_CMP(op)                                         \
+  inline Mask4 operator op(Lanes4 a, Lanes4 b) {                      \
+    Mask4 r;                                                          \
+    for (int i = 0; i < 4; ++i) r.m[i] = a.v[i] op b.v[i];            \
+    return r;                                                         \
+  }
+QBVH16_LANES4_CMP(<)
+QBVH16_LANES4_CMP(>)
+QBVH16_LANES4_CMP(<=)
+#undef QBVH16_LANES4_CMP
+inline Lanes4 operator-(Lanes4 a) {
+  for (float& x : a.v) x = -x;
+  return a;
+}
+inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
+  for (int i = 0; i < 4; ++i) a.v[i] = c.m[i] ? a.v[i] : b.v[i];
+  return a;
+}
+
+#endif
+
+}  // namespace qbvh16

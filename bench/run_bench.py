@@ -141,12 +141,15 @@ def targets_section(results):
     if e:
         ours = modes["paper"]["speed"]["diffuse"]["mrays"]["2"]
         theirs = e["speed"]["diffuse"]["mrays"]["intersect1"]["2"]
-        mem_ratio = modes["paper"]["bytes_per_triangle"] / e["bytes_per_triangle_with_buffers"]
+        # The CPU runtime's memory: the file plus the four-wide view it builds when loading.
+        mem = modes["paper"].get("runtime_bytes_per_triangle", modes["paper"]["bytes_per_triangle"])
+        mem_ratio = mem / e["bytes_per_triangle_with_buffers"]
         out.append(f"- **CPU, 2 threads, diffuse rays, {big['scene']} ({big['triangles']} triangles): at least half of "
                    f"Embree's rtcIntersect1 with a fifth of its memory:** paper mode {ours:.2f} Mrays/s against "
                    f"{theirs:.2f} ({ours / theirs:.2f}x; target 0.5x: {'met' if ours >= 0.5 * theirs else 'missed'}), "
-                   f"{modes['paper']['bytes_per_triangle']:.2f} against {e['bytes_per_triangle_with_buffers']:.2f} "
-                   f"bytes/triangle ({mem_ratio:.2f}x; target 0.2x: {'met' if mem_ratio <= 0.2 else 'missed'}).")
+                   f"{mem:.2f} against {e['bytes_per_triangle_with_buffers']:.2f} bytes/triangle in memory (the file's "
+                   f"{modes['paper']['bytes_per_triangle']:.2f} and the CPU runtime's four-wide view; "
+                   f"{mem_ratio:.2f}x; target 0.2x: {'met' if mem_ratio <= 0.2 else 'missed'}).")
     out.append("- **GPU, paper mode at least as fast as float mode on diffuse rays:** see the GPU section.")
     return out + [""]
 
@@ -203,7 +206,7 @@ def cracks_section(a):
 
 
 RESULT = re.compile(r"RESULT label=(\S+) .*?rays=(\d+) hits=(\d+) differ=(\d+) gpu_ms=\S+ gpu_mrays=(\S+) "
-                    r"cpu_mrays=(\S+) device_bytes=(\d+) triangles=(\d+) bytes_per_triangle=(\S+)")
+                    r"cpu_mrays=(\S+) (?:cpu_threads=\d+ )?device_bytes=(\d+) triangles=(\d+) bytes_per_triangle=(\S+)")
 
 
 def gpu_section():

@@ -9,6 +9,7 @@ add_library(qbvh16_runtime_cpu STATIC
   src/npy.cpp
   src/scene.cpp
   src/wide_bvh.cpp
+  src/aligned_block.cpp
 )
 target_include_directories(qbvh16_runtime_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

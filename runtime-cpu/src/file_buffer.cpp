@@ -2,22 +2,23 @@
 // portable, and the checks read every byte anyway).
 #include "qbvh16/file_buffer.h"
 
+#include "qbvh16/aligned_block.h"
+
 #include <cstring>
 #include <fstream>
-#include <new>
 
 #include "qbvh16/format.h"
 #include "qbvh16/scene.h"
 
 namespace qbvh16 {
 
-void FileBuffer::Free::operator()(uint8_t* p) const {
-  ::operator delete(p, std::align_val_t(kSectionAlignment));
-}
+void FileBuffer::Free::operator()(uint8_t* p) const { free_block(p, alignment); }
 
 FileBuffer::FileBuffer(uint64_t size) : size_(size) {
   // One extra block so that an empty file still gets a valid pointer.
-  data_.reset(static_cast<uint8_t*>(::operator new(size + kSectionAlignment, std::align_val_t(kSectionAlignment))));
+  const uint64_t bytes = size + kSectionAlignment;
+  const uint64_t alignment = block_alignment(bytes, kSectionAlignment);
+  data_ = std::unique_ptr<uint8_t[], Free>(allocate_block(bytes, alignment), Free{alignment});
 }
 
 FileBuffer FileBuffer::copy(const void* bytes, uint64_t size) {

@@ -35,9 +35,9 @@ void clear_lane(Node& node, int lane) {
 // until it holds four; the inner children left become nodes of their own. Breadth first, so
 // nodes near the root sit together in memory.
 template <class Node, class Pair>
-std::vector<Node> collapse(const Pair* pairs) {
+std::vector<Node, BlockAllocator<Node>> collapse(const Pair* pairs) {
   using Box = std::remove_cv_t<std::remove_reference_t<decltype(std::declval<const Pair&>().box[0])>>;
-  std::vector<Node> nodes(1);
+  std::vector<Node, BlockAllocator<Node>> nodes(1);
   std::vector<std::pair<uint32_t, uint32_t>> work = {{0, 0}};  // (pair, node)
   for (size_t w = 0; w < work.size(); ++w) {
     const auto [pair, n] = work[w];
@@ -80,6 +80,7 @@ std::vector<Node> collapse(const Pair* pairs) {
     }
     nodes[n] = node;
   }
+  nodes.shrink_to_fit();  // the memory held is the memory reported (WideBvh::bytes)
   return nodes;
 }
 

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "qbvh16/aligned_block.h"
 #include "qbvh16/format.h"
 #include "qbvh16/scene_view.h"
 
@@ -38,8 +39,9 @@ static_assert(sizeof(WideNodeQ16) == 64, "one cache line");
 static_assert(sizeof(WideNodeF32) == 112, "WideNodeF32 size");
 
 struct WideBvh {
-  std::vector<WideNodeQ16> q16;  // quantized files; node 0 is the root
-  std::vector<WideNodeF32> f32;  // float files; node 0 is the root
+  // On huge pages where the system allows (aligned_block.h), as the file image is.
+  std::vector<WideNodeQ16, BlockAllocator<WideNodeQ16>> q16;  // quantized files; node 0 is the root
+  std::vector<WideNodeF32, BlockAllocator<WideNodeF32>> f32;  // float files; node 0 is the root
   uint64_t bytes() const { return q16.size() * sizeof(WideNodeQ16) + f32.size() * sizeof(WideNodeF32); }
 };
 

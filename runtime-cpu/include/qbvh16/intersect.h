@@ -80,13 +80,20 @@ QBVH16_HD bool prepare_ray(const Ray& ray, RayPrecomp* r) {
 }
 
 // Slab test against [lo, hi], written once for one box (F = float, both runtimes) and for
-// several boxes at a time (F = a CPU lane type, lanes4.h): each lane does exactly the float
-// operations, so a box is entered or not, at the same distance, whichever way it is tested.
+// several boxes at a time (F = a CPU lane type, lanes4.h): each lane does the float operations
+// (up to the sign of a zero far distance, which only comparisons read: lanes4.h, magnitude), so
+// a box is entered or not, at the same distance, whichever way it is tested.
 // pick(c, a, b) is c ? a : b per lane. On a hit, t_entry is where the ray enters the box,
 // clamped to tmin. A zero direction component gives 0 * inf = NaN for an origin on the slab
 // plane: the comparisons below are written so that a NaN leaves the interval as it was, which
 // is the right answer (the ray runs inside the closed slab).
 QBVH16_HD float pick(bool c, float a, float b) { return c ? a : b; }
+// a < b ? a : b and a > b ? a : b, exactly so (a NaN in either gives b): one instruction each
+// on SSE (minps, maxps), which implement precisely these selections.
+QBVH16_HD float less_of(float a, float b) { return a < b ? a : b; }
+QBVH16_HD float greater_of(float a, float b) { return a > b ? a : b; }
+// |t| as the slack needs it (a NaN stays a NaN).
+QBVH16_HD float magnitude(float t) { return t < 0.0f ? -t : t; }
 
 template <class F>
 QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const F lo[3], const F hi[3],
@@ -96,12 +103,11 @@ QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const
   for (int a = 0; a < 3; ++a) {
     const F t_lo = (lo[a] - org[a]) * inv_dir[a];
     const F t_hi = (hi[a] - org[a]) * inv_dir[a];
-    const auto swap = t_lo > t_hi;
-    const F t_near = pick(swap, t_hi, t_lo);
-    F t_far = pick(swap, t_lo, t_hi);
-    t_far = t_far + pick(t_far < F(0.0f), -t_far, t_far) * F(kSlabFarSlack);
-    t0 = pick(t_near > t0, t_near, t0);
-    t1 = pick(t_far < t1, t_far, t1);
+    const F t_near = less_of(t_hi, t_lo);   // the two swapped if t_lo > t_hi
+    F t_far = greater_of(t_lo, t_hi);
+    t_far = t_far + magnitude(t_far) * F(kSlabFarSlack);
+    t0 = greater_of(t_near, t0);
+    t1 = less_of(t_far, t1);
   }
   *t_entry = t0;
   return t0 <= t1;

@@ -49,6 +49,14 @@ inline Mask4 operator<=(Lanes4 a, Lanes4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
 inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
   return Lanes4(_mm_or_ps(_mm_and_ps(c.m, a.v), _mm_andnot_ps(c.m, b.v)));
 }
+// minps and maxps return their second operand unless the first compares less (greater), as
+// less_of and greater_of in intersect.h do.
+inline Lanes4 less_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_min_ps(a.v, b.v)); }
+inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_max_ps(a.v, b.v)); }
+// The sign bit cleared. The one value where this differs from the scalar magnitude() is -0
+// (here +0): the slab test then computes a far distance of +0 where the scalar one has -0,
+// which no comparison tells apart, and far distances are only compared.
+inline Lanes4 magnitude(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)); }
 
 inline void prefetch(const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); }
 
@@ -99,6 +107,9 @@ inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
   for (int i = 0; i < 4; ++i) a.v[i] = c.m[i] ? a.v[i] : b.v[i];
   return a;
 }
+inline Lanes4 less_of(Lanes4 a, Lanes4 b) { return pick(a < b, a, b); }
+inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return pick(a > b, a, b); }
+inline Lanes4 magnitude(Lanes4 a) { return pick(a < Lanes4(0.0f), -a, a); }
 
 #endif
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # On the GPU machine: the GPU kernels of an earlier commit (scratch-gpu/base, made here by
 #   rm -rf scratch-gpu/base && mkdir -p scratch-gpu/base && git archive BASE | tar -x -C scratch-gpu/base)
-# against the working tree, built and timed in one call on the same card; NCU_MODES="paper float"
+# against the working tree (and variants in scratch-gpu/alt, scratch-gpu/alt2 if present), built
+# and timed in one call on the same card; NCU_MODES="paper float"
 # adds an Nsight Compute summary of each kernel on the 5.7M-triangle elephant. Needs gpu-tools/
 # (tests/gpu/package_tools.sh). Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
 set -uo pipefail
@@ -10,7 +11,7 @@ export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 q=gpu-tools/bin/qbvh16
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee $OUT/gpu.txt
 ( cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-new.log 2>&1 ) &
-( cd scratch-gpu/base && cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-base.log 2>&1 ) &
+for v in base alt alt2; do [ -d scratch-gpu/$v ] && ( cd scratch-gpu/$v && cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-$v.log 2>&1 ) & done
 mkdir -p w
 pids=()
 for spec in "armadillo 0" "refined_elephant 3"; do
@@ -25,8 +26,9 @@ done
 wait
 ls -la build-gpu/tests/gpu/qbvh16_gpu_compare scratch-gpu/base/build-gpu/tests/gpu/qbvh16_gpu_compare || { tail -30 $OUT/build-*.log; exit 1; }
 for spec in armadillo0 refined_elephant3; do for mode in paper float; do for kind in diffuse camera; do
-  for v in base new; do
-    b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v = base ] && b=scratch-gpu/base/$b
+  for v in base new alt alt2; do
+    b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v != new ] && b=scratch-gpu/$v/$b
+    [ -x $b ] || continue
     $b w/$spec-$mode.qbvh16 w/$spec-$kind.npy --label $v-$spec-$mode-$kind 2>&1 | grep RESULT | tee -a $OUT/results.txt
   done
 done; done; done

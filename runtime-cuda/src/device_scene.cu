@@ -8,15 +8,74 @@ namespace qbvh16::cuda {
 namespace {
 
 constexpr int kBlockSize = 128;
+constexpr unsigned kFullWarp = 0xffffffffu;
+// A warp takes new rays once this many of its threads have finished theirs (or all have).
+constexpr int kRefillThreads = 8;
 
-// One kernel per layout: with both inlined into one, each would keep its own traversal stack
-// in the thread's local memory.
+// Persistent threads: a grid that fills the GPU once, each warp working through its own share
+// of the rays, batch k of warp w being rays [(k * warps + w) * 32, +32). A thread whose ray has
+// ended does not idle until its warp's slowest ray is done: once kRefillThreads threads of the
+// warp are free, they take the next rays of the warp's share. Incoherent rays differ widely in
+// cost, and without refilling most of a warp's threads sit idle most of the time (Nsight
+// Compute measured 4 to 6 active threads of 32). No counter is shared between warps, so
+// concurrent launches on several streams need nothing extra. Each ray runs the same traversal
+// steps as in trace_world, in the same order, hence the same hits.
+// At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
+// memory latency with, which measured faster than the few spills it costs the quantized kernels.
 template <class Layout>
-__global__ void trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
+__global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
                              uint64_t count, bool any_hit) {
-  const uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x;
-  if (i >= count) return;
-  hits[i] = trace_world<Layout>(scene, rays[i], any_hit);  // through the scene frame, if any
+  const unsigned lane = threadIdx.x & 31u;
+  const uint64_t warp = (uint64_t(blockIdx.x) * blockDim.x + threadIdx.x) / 32u;
+  const uint64_t warps = uint64_t(gridDim.x) * blockDim.x / 32u;
+  uint64_t taken = 0;  // rays of this warp's share handed out so far (the same in every thread)
+  const uint64_t share = count > warp * 32u ? (count - warp * 32u + warps * 32u - 1) / (warps * 32u) * 32u : 0;
+  StackEntry stack[kMaxTreeDepth];
+  Traversal<Layout> t;
+  uint64_t index = 0;
+  bool busy = false;
+  for (;;) {
+    const unsigned idle = __ballot_sync(kFullWarp, !busy);
+    if (taken < share && (idle == kFullWarp || __popc(idle) >= kRefillThreads)) {
+      if (!busy) {
+        const uint64_t k = taken + __popc(idle & ((1u << lane) - 1u));  // position in the share
+        index = (k / 32u * warps + warp) * 32u + k % 32u;
+        if (k < share && index < count) {
+          const Ray world = rays[index];
+          t.start(scene.framed ? ray_to_local(scene, world) : world, any_hit);  // through the frame
+          busy = true;
+        }
+      }
+      taken += __popc(idle);
+    }
+    if (__all_sync(kFullWarp, !busy)) return;
+    if (busy) {
+      while (!t.done && !t.has_leaf_work()) t.visit_pair(scene, stack);
+      while (t.has_leaf_work()) t.step_primitive(scene, stack);
+      if (t.done) {
+        hits[index] = scene.framed ? hit_to_world(scene, rays[index], t.rec.best) : t.rec.best;
+        busy = false;
+      }
+    }
+  }
+}
+
+// Enough blocks to fill every multiprocessor once (the kernel's occupancy), or fewer for few rays.
+template <class Layout>
+unsigned persistent_blocks(uint64_t count) {
+  int device = 0, multiprocessors = 0, per_multiprocessor = 0;
+  check(cudaGetDevice(&device), "cudaGetDevice");
+  check(cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device), "cudaDeviceGetAttribute");
+  check(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_multiprocessor, trace_kernel<Layout>, kBlockSize, 0),
+        "cudaOccupancyMaxActiveBlocksPerMultiprocessor");
+  const uint64_t needed = (count + kBlockSize - 1) / kBlockSize;
+  const uint64_t full = uint64_t(multiprocessors) * uint64_t(per_multiprocessor > 0 ? per_multiprocessor : 1);
+  return unsigned(needed < full ? needed : full);
+}
+
+template <class Layout>
+void launch(const SceneView& view, const Ray* rays, Hit* hits, uint64_t count, bool any_hit, cudaStream_t stream) {
+  trace_kernel<Layout><<<persistent_blocks<Layout>(count), kBlockSize, 0, stream>>>(view, rays, hits, count, any_hit);
 }
 
 // The same pointer, moved from the host image to the device copy.
@@ -76,13 +135,12 @@ DeviceScene::~DeviceScene() {
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
-  const uint64_t blocks = (count + kBlockSize - 1) / kBlockSize;
   if (view_.quantized && view_.watertight)
-    trace_kernel<WatertightLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+    launch<WatertightLayout>(view_, device_rays, device_hits, count, any_hit, stream);
   else if (view_.quantized)
-    trace_kernel<QuantizedLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+    launch<QuantizedLayout>(view_, device_rays, device_hits, count, any_hit, stream);
   else
-    trace_kernel<FloatLayout><<<unsigned(blocks), kBlockSize, 0, stream>>>(view_, device_rays, device_hits, count, any_hit);
+    launch<FloatLayout>(view_, device_rays, device_hits, count, any_hit, stream);
   check(cudaGetLastError(), "trace kernel launch");
 }
 

@@ -209,17 +209,10 @@ RESULT = re.compile(r"RESULT label=(\S+) .*?rays=(\d+) hits=(\d+) differ=(\d+) g
                     r"cpu_mrays=(\S+) (?:cpu_threads=\d+ )?device_bytes=(\d+) triangles=(\d+) bytes_per_triangle=(\S+)")
 
 
-def gpu_section():
-    out = ["## GPU: CUDA runtime against the CPU runtime, Mrays/s", ""]
-    notes = sorted(glob.glob(os.path.join(HERE, "gpu", "*.md")))
-    files = sorted(glob.glob(os.path.join(HERE, "gpu", "*.txt")))
-    if not files:
-        return out + ["No GPU results are committed (bench/gpu/ is empty).", ""]
-    out += ["Made on the GPU machine by `tests/gpu/run_gpu_checks.sh` (after `bash tests/gpu/package_tools.sh`",
-            "here; the device tool carries `gpu-tools/`), whose `results.txt` is committed as",
-            "`bench/gpu/<gpu>-<date>.txt` and read from there. Each row: 1M rays (camera 1000x1000),",
-            "median of 10 kernel launches, one thread per ray; `differ` = hits not bit-identical to the",
-            "CPU runtime's. GPU bytes/tri = the file, uploaded as one block.", ""]
+def gpu_tables(folder):
+    out = []
+    notes = sorted(glob.glob(os.path.join(folder, "*.md")))
+    files = sorted(glob.glob(os.path.join(folder, "*.txt")))
     for path in files:
         head = [l[2:].strip() for l in open(path) if l.startswith("# ")]
         out += [f"`{os.path.relpath(path, ROOT)}`: " + "; ".join(head), "",
@@ -248,6 +241,27 @@ def gpu_section():
                 " (target: at least 1.00x)." if ratios else "", ""]
     for path in notes:  # GPU runs recorded as prose and tables (bench/gpu/*.md), verbatim
         out += [open(path).read().strip(), ""]
+    return out
+
+
+def gpu_section():
+    out = ["## GPU: CUDA runtime against the CPU runtime, Mrays/s", ""]
+    current = gpu_tables(os.path.join(HERE, "gpu"))
+    if not current:
+        return out + ["No GPU results are committed (bench/gpu/ is empty).", ""]
+    out += ["Made on the GPU machine by `tests/gpu/run_gpu_checks.sh` (after `bash tests/gpu/package_tools.sh`",
+            "here; the device tool carries `gpu-tools/`), whose `results.txt` is committed as",
+            "`bench/gpu/<gpu>-<date>.txt` and read from there; `bench/gpu/before_after.sh` times an earlier",
+            "commit's kernels against the current ones on the same card. Each row: 1M rays (camera",
+            "1000x1000), median of 10 kernel launches; `differ` = hits not bit-identical to the CPU",
+            "runtime's. GPU bytes/tri = the file, uploaded as one block.", ""]
+    out += current
+    earlier = gpu_tables(os.path.join(HERE, "gpu", "earlier"))
+    if earlier:
+        out += ["### Earlier GPU runs (older code, kept for the record: bench/gpu/earlier/)", "",
+                "Each file's first line names the commit it ran. These came before the persistent kernel",
+                "and the other traversal changes of the runs above, so their Mrays/s are not today's.", ""]
+        out += [l.replace("### ", "#### ") if l.startswith("### ") else l for l in earlier]
     return out
 
 

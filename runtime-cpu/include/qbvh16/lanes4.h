@@ -60,9 +60,20 @@ inline Lanes4 magnitude(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0
 
 inline void prefetch(const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); }
 
+// Bit i set where word i of four equals 0xFFFFFFFF (kEmptyNode).
+inline int empty_lanes(const uint32_t w[4]) {
+  const __m128i words = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w));
+  return _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(words, _mm_set1_epi32(-1))));
+}
+
 #else  // portable fallback: the same operations, lane by lane
 
 inline void prefetch(const void*) {}
+
+inline int empty_lanes(const uint32_t w[4]) {
+  return int(w[0] == 0xFFFFFFFFu) | int(w[1] == 0xFFFFFFFFu) << 1 | int(w[2] == 0xFFFFFFFFu) << 2 |
+         int(w[3] == 0xFFFFFFFFu) << 3;
+}
 
 struct Mask4 {
   bool m[4];

@@ -99,16 +99,40 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
   StackEntry stack[3 * kMaxTreeDepth + 1];
   int stack_size = 0;
   uint32_t node_index = 0;
+  // The nearest pending subtree that can still hold a hit, into node_index; false if none.
+  auto pop = [&]() {
+    while (stack_size > 0) {
+      const StackEntry e = stack[--stack_size];
+      if (e.t_entry <= rec.cull) {
+        node_index = e.node;
+        return true;
+      }
+    }
+    return false;
+  };
   for (;;) {
     const Node& node = nodes[node_index];
     Lanes4 lo[3], hi[3];
     load_wide_boxes(s, node, lo, hi);
     Lanes4 entry4;
     int hit = intersect_slabs<Lanes4>(org, inv_dir, tmin, lo, hi, Lanes4(rec.cull), &entry4).bits();
-    for (int i = 0; i < 4; ++i)
-      if (node.child[i] == kEmptyNode) hit &= ~(1 << i);
+    hit &= ~empty_lanes(node.child);
     float t_entry[4];
     entry4.store(t_entry);
+    if (hit == 0) {
+      if (!pop()) return rec.best;
+      continue;
+    }
+    if ((hit & (hit - 1)) == 0) {  // one child entered, the most common case: no ordering
+      const int i = (hit & 1) ? 0 : (hit & 2) ? 1 : (hit & 4) ? 2 : 3;
+      if (!(node.child[i] & kLeafBit)) {
+        node_index = node.child[i];
+        continue;
+      }
+      WideLeaf<Layout>::intersect(s, node.child[i] & kNodeIndexMask, r, rec);
+      if (!pop()) return rec.best;
+      continue;
+    }
 
     // The children hit, nearest first (on a tie, the lower lane).
     int order[4];
@@ -138,16 +162,7 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
       node_index = node.child[next];
       continue;
     }
-    bool found = false;
-    while (stack_size > 0) {
-      const StackEntry e = stack[--stack_size];
-      if (e.t_entry <= rec.cull) {
-        node_index = e.node;
-        found = true;
-        break;
-      }
-    }
-    if (!found) return rec.best;
+    if (!pop()) return rec.best;
   }
 }
 

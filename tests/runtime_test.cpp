@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #include "qbvh16/decode.h"
 #include "qbvh16/intersect.h"
@@ -158,6 +159,46 @@ TEST(Traversal, ThreadCountDoesNotChangeHits) {
   scene.trace(rays.data(), one.data(), rays.size(), false, 1);
   scene.trace(rays.data(), two.data(), rays.size(), false, 2);
   EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(Hit)), 0);
+}
+
+// The "separated" rule of spec 8.3 drops a triangle only when the ray's line misses it: on
+// random sheared triangles around the ray (coordinates exact zeros, small integers or random
+// floats, so that edges and vertices through the ray are common), a triangle it drops must have
+// the ray strictly outside, by the exact orientation of the float values (products of two
+// floats are exact in double, and the sign of a difference of doubles is exact), or be
+// degenerate (all three orientations zero, no hit either way).
+TEST(TriangleTest, SeparatedDropsOnlyTrianglesTheRayMisses) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> kind(0, 2), small(-2, 2);
+  std::uniform_real_distribution<float> any(-1.0f, 1.0f);
+  auto coordinate = [&] {
+    switch (kind(rng)) {
+      case 0: return 0.0f;
+      case 1: return float(small(rng));
+      default: return any(rng);
+    }
+  };
+  auto orientation = [](const ShearedVertex& p, const ShearedVertex& q) {
+    const double d = double(p.x) * double(q.y) - double(p.y) * double(q.x);
+    return (d > 0.0) - (d < 0.0);
+  };
+  uint64_t dropped = 0, kept = 0;
+  for (int n = 0; n < 200000; ++n) {
+    const ShearedVertex a{coordinate(), coordinate(), 1.0f}, b{coordinate(), coordinate(), 1.0f},
+        c{coordinate(), coordinate(), 1.0f};
+    if (!separated(a, b, c)) {
+      ++kept;
+      continue;
+    }
+    ++dropped;
+    const int u = orientation(c, b), v = orientation(a, c), w = orientation(b, a);
+    const bool degenerate = u == 0 && v == 0 && w == 0;
+    const bool outside = (u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0);
+    ASSERT_TRUE(outside || degenerate) << "dropped a triangle holding the ray: (" << a.x << "," << a.y << ") ("
+                                       << b.x << "," << b.y << ") (" << c.x << "," << c.y << ")";
+  }
+  EXPECT_GT(dropped, 10000u);
+  EXPECT_GT(kept, 10000u);
 }
 
 }  // namespace

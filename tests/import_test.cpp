@@ -124,6 +124,12 @@ void expect_error(const std::string& path, const std::string& word) {
   }
 }
 
+// Writes `text` to the scratch file `name`, then expects its import to fail as expect_error says.
+void expect_text_error(const std::string& name, const std::string& text, const std::string& word) {
+  write_text(tmp(name), text);
+  expect_error(tmp(name), word);
+}
+
 // ---- glTF builders --------------------------------------------------------------------------
 
 std::vector<char> float_positions(const RefMesh& m, int stride) {
@@ -494,8 +500,7 @@ TEST(ImportErrors, EmptyFileOfEachFormat) {
 }
 
 TEST(ImportErrors, UnknownExtensionListsSupportedOnes) {
-  write_text(tmp("mesh.xyz"), "1 2 3\n");
-  expect_error(tmp("mesh.xyz"), ".obj .ply .off .stl .gltf .glb .drc");
+  expect_text_error("mesh.xyz", "1 2 3\n", ".obj .ply .off .stl .gltf .glb .drc");
 }
 
 TEST(ImportErrors, TruncatedGlb) {
@@ -551,8 +556,7 @@ TEST(ImportErrors, CorruptDracoStream) {
   write_bytes(tmp("corrupt.drc"), cut);
   expect_error(tmp("corrupt.drc"), "Draco");
 
-  write_text(tmp("garbage.drc"), "this is not a draco stream at all");
-  expect_error(tmp("garbage.drc"), "corrupt Draco stream");
+  expect_text_error("garbage.drc", "this is not a draco stream at all", "corrupt Draco stream");
 
   Gltf g = draco_gltf(reference());
   g.bin.resize(g.bin.size() / 3);  // the bufferView now overruns the buffer
@@ -584,12 +588,10 @@ TEST(ImportErrors, DracoPointCloudHasNoTriangles) {
 
 TEST(ImportErrors, ObjFaceIndices) {
   const std::string verts = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-  write_text(tmp("obj_beyond.obj"), verts + "f 1 2 3\nf 1 2 900\n");
-  expect_error(tmp("obj_beyond.obj"), "face 2 references vertex 900, the file has 3");
-  write_text(tmp("obj_zero.obj"), verts + "f 0 1 2\n");
-  expect_error(tmp("obj_zero.obj"), "references vertex 0");
-  write_text(tmp("obj_negative.obj"), verts + "f -1 -2 -4\n");
-  expect_error(tmp("obj_negative.obj"), "negative");
+  expect_text_error("obj_beyond.obj", verts + "f 1 2 3\nf 1 2 900\n",
+                    "face 2 references vertex 900, the file has 3");
+  expect_text_error("obj_zero.obj", verts + "f 0 1 2\n", "references vertex 0");
+  expect_text_error("obj_negative.obj", verts + "f -1 -2 -4\n", "negative");
   // In range negative (relative) indices are fine.
   write_text(tmp("obj_relative.obj"), verts + "f -3 -2 -1\n");
   EXPECT_EQ(import_mesh(tmp("obj_relative.obj")).triangles.size(), 1u);
@@ -599,40 +601,33 @@ TEST(ImportErrors, ObjFaceIndices) {
 // drops such faces silently, so for OBJ the raw-byte check finds them (a file cut inside a
 // face line looks exactly like this).
 TEST(ImportErrors, FaceWithFewerThanThreeVertices) {
-  write_text(tmp("short_face.off"), "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n2 0 1\n");
-  expect_error(tmp("short_face.off"), "needs at least 3");
-  write_text(tmp("short_face.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n");
-  expect_error(tmp("short_face.obj"), "needs at least 3");
+  expect_text_error("short_face.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n2 0 1\n",
+                    "needs at least 3");
+  expect_text_error("short_face.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n", "needs at least 3");
 }
 
 // OBJ declares no counts, so a cut at a line end cannot be told from a smaller file; a cut
 // inside a face or vertex line can, and is an error.
 TEST(ImportErrors, ObjCutInsideALine) {
   const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\n";
-  write_text(tmp("cut_face.obj"), head + "f 2 4");
-  expect_error(tmp("cut_face.obj"), "needs at least 3");
-  write_text(tmp("cut_vertex.obj"), head + "v 0.5 0.");
-  expect_error(tmp("cut_vertex.obj"), "fewer than 3 coordinates");
+  expect_text_error("cut_face.obj", head + "f 2 4", "needs at least 3");
+  expect_text_error("cut_vertex.obj", head + "v 0.5 0.", "fewer than 3 coordinates");
 }
 
 TEST(ImportErrors, TruncatedTextAndBinaryFiles) {
-  write_text(tmp("truncated.off"), "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
-  expect_error(tmp("truncated.off"), "truncated");
+  expect_text_error("truncated.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", "truncated");
   write_stl(tmp("truncated.stl"), reference(), true);
   std::ifstream in(tmp("truncated.stl"), std::ios::binary);
   std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   bytes.resize(bytes.size() - 25);
   write_bytes(tmp("truncated.stl"), bytes);
   expect_error(tmp("truncated.stl"), "truncated");
-  write_text(tmp("truncated.ply"), "ply\nformat ascii 1.0\nelement vertex 3\n");
-  expect_error(tmp("truncated.ply"), "truncated");
+  expect_text_error("truncated.ply", "ply\nformat ascii 1.0\nelement vertex 3\n", "truncated");
 }
 
 TEST(ImportErrors, NanCoordinate) {
-  write_text(tmp("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
-  expect_error(tmp("nan.obj"), "non-finite");
-  write_text(tmp("nan.off"), "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
-  expect_error(tmp("nan.off"), "non-finite");
+  expect_text_error("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "non-finite");
+  expect_text_error("nan.off", "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n", "non-finite");
   RefMesh tri;
   tri.positions = {{0, 0, 0}, {NAN, 0, 0}, {0, 1, 0}};
   tri.triangles = {{0, 1, 2}};
@@ -645,8 +640,7 @@ TEST(ImportErrors, NanCoordinate) {
 }
 
 TEST(ImportErrors, NoTriangles) {
-  write_text(tmp("points_only.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\n");
-  expect_error(tmp("points_only.obj"), "no triangles");
+  expect_text_error("points_only.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles");
   RefMesh tri;
   tri.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   tri.triangles = {{0, 1, 2}};
@@ -664,30 +658,28 @@ TEST(ImportErrors, NoTriangles) {
 TEST(ImportFuzzFindings, Regressions) {
   // OBJ: an empty vertex field made OpenMesh's reader assert (abort); a non-number made it read
   // an uninitialised index.
-  write_text(tmp("fuzz_empty_vertex.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf /1 2 3\n");
-  expect_error(tmp("fuzz_empty_vertex.obj"), "does not start with a vertex index");
-  write_text(tmp("fuzz_word_vertex.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf x/1 2 3\n");
-  expect_error(tmp("fuzz_word_vertex.obj"), "does not start with a vertex index");
+  expect_text_error("fuzz_empty_vertex.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf /1 2 3\n",
+                    "does not start with a vertex index");
+  expect_text_error("fuzz_word_vertex.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf x/1 2 3\n",
+                    "does not start with a vertex index");
   write_text(tmp("fuzz_comment.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1 2//1 3 # ok\n");
   EXPECT_EQ(import_mesh(tmp("fuzz_comment.obj")).triangles.size(), 1u);
 
   // PLY header: a missing count, a property before any element, a non-numeric version; each
   // left OpenMesh's header loop spinning forever on a failed stream (or indexing an empty vector).
   const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
-  write_text(tmp("fuzz_no_count.ply"), "ply\nformat ascii 1.0\nelement vertex\nend_header\n" + body);
-  expect_error(tmp("fuzz_no_count.ply"), "malformed PLY element count");
-  write_text(tmp("fuzz_orphan_property.ply"),
-             "ply\nformat ascii 1.0\nproperty float x\nelement vertex 3\nend_header\n" + body);
-  expect_error(tmp("fuzz_orphan_property.ply"), "before any element");
-  write_text(tmp("fuzz_version.ply"), "ply\nformat ascii nan\nend_header\n");
-  expect_error(tmp("fuzz_version.ply"), "format version");
+  expect_text_error("fuzz_no_count.ply", "ply\nformat ascii 1.0\nelement vertex\nend_header\n" + body,
+                    "malformed PLY element count");
+  expect_text_error("fuzz_orphan_property.ply",
+                    "ply\nformat ascii 1.0\nproperty float x\nelement vertex 3\nend_header\n" + body,
+                    "before any element");
+  expect_text_error("fuzz_version.ply", "ply\nformat ascii nan\nend_header\n", "format version");
   // PLY body: a face list of 4e9 indices (ASCII "-1" or binary int count) was an allocation bomb.
   const std::string header =
       "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
       "element face 1\nproperty list int int vertex_indices\nend_header\n";
-  write_text(tmp("fuzz_face_list.ply"), "ply\nformat ascii 1.0\n" + header +
-                                            "0 0 0\n1 0 0\n0 1 0\n-1 0 1 2\n");
-  expect_error(tmp("fuzz_face_list.ply"), "more than the rest of the file holds");
+  expect_text_error("fuzz_face_list.ply", "ply\nformat ascii 1.0\n" + header + "0 0 0\n1 0 0\n0 1 0\n-1 0 1 2\n",
+                    "more than the rest of the file holds");
   {
     const std::string h = "ply\nformat binary_little_endian 1.0\n" + header;
     std::vector<char> b(h.begin(), h.end());
@@ -699,11 +691,10 @@ TEST(ImportFuzzFindings, Regressions) {
   }
 
   // OFF: a face vertex count that overflows (or is 4e9) made OpenMesh append 4e9 handles.
-  write_text(tmp("fuzz_face_count.off"),
-             "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n55555555555555555555 0 1 2\n");
-  expect_error(tmp("fuzz_face_count.off"), "no vertex count");
-  write_text(tmp("fuzz_face_count2.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4294967295 0 1 2\n");
-  expect_error(tmp("fuzz_face_count2.off"), "more than the rest of the file holds");
+  expect_text_error("fuzz_face_count.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n55555555555555555555 0 1 2\n",
+                    "no vertex count");
+  expect_text_error("fuzz_face_count2.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4294967295 0 1 2\n",
+                    "more than the rest of the file holds");
   {
     std::vector<char> b;
     const std::string h = "OFF BINARY\n";

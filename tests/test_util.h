@@ -119,7 +119,7 @@ inline FileCheck check_bytes(const std::vector<uint8_t>& b) {
 // runtimes do. The BVH may only prune, so a traversal must agree with this to the bit.
 inline Hit brute_force(const Scene& scene, const Ray& world_ray) {
   const SceneView& v = scene.view();
-  const Ray ray = v.framed ? ray_to_local(v, world_ray) : world_ray;
+  const Ray ray = ray_to_local(v, world_ray);
   Hit best{kInfinity, 0, 0, kInvalidId};
   RayPrecomp r;
   if (!prepare_ray(ray, &r)) return best;
@@ -135,7 +135,7 @@ inline Hit brute_force(const Scene& scene, const Ray& world_ray) {
       tmax = h.t;
     }
   }
-  return v.framed ? hit_to_world(v, world_ray, best) : best;
+  return hit_to_world(v, world_ray, best);
 }
 
 inline bool same_bits(const Hit& a, const Hit& b) { return std::memcmp(&a, &b, sizeof a) == 0; }

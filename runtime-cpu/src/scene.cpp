@@ -46,16 +46,12 @@ void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,
   // handed out by an atomic counter keep the threads busy when ray costs differ.
   constexpr uint64_t kChunk = 4096;
   std::atomic<uint64_t> next{0};
-  const SceneView& v = view();
   auto worker = [&] {
     for (;;) {
       const uint64_t begin = next.fetch_add(kChunk);
       if (begin >= count) return;
       const uint64_t end = std::min(count, begin + kChunk);
-      if (any_hit)
-        for (uint64_t i = begin; i < end; ++i) hits[i] = qbvh16::trace(v, rays[i], true);
-      else
-        for (uint64_t i = begin; i < end; ++i) hits[i] = trace_wide(v, wide_, rays[i]);
+      for (uint64_t i = begin; i < end; ++i) hits[i] = any_hit ? occluded(rays[i]) : intersect(rays[i]);
     }
   };
   const unsigned n = unsigned(std::min<uint64_t>(threads, (count + kChunk - 1) / kChunk));

@@ -20,6 +20,7 @@ constexpr int kRefillThreads = 8;
 // Compute measured 4 to 6 active threads of 32). No counter is shared between warps, so
 // concurrent launches on several streams need nothing extra. Each ray runs the same traversal
 // steps as in trace_world, in the same order, hence the same hits.
+//
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
 template <class Layout>
@@ -42,7 +43,7 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
         index = (k / 32u * warps + warp) * 32u + k % 32u;
         if (k < share && index < count) {
           const Ray world = rays[index];
-          t.start(scene.framed ? ray_to_local(scene, world) : world, any_hit);  // through the frame
+          t.start(ray_to_local(scene, world), any_hit);  // through the frame, if any
           busy = true;
         }
       }
@@ -53,7 +54,7 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
       while (!t.done && !t.has_leaf_work()) t.visit_pair(scene, stack);
       while (t.has_leaf_work()) t.step_primitive(scene, stack);
       if (t.done) {
-        hits[index] = scene.framed ? hit_to_world(scene, rays[index], t.rec.best) : t.rec.best;
+        hits[index] = hit_to_world(scene, rays[index], t.rec.best);
         busy = false;
       }
     }

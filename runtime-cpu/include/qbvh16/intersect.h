@@ -79,22 +79,19 @@ QBVH16_HD bool prepare_ray(const Ray& ray, RayPrecomp* r) {
   return true;
 }
 
-// Slab test against [lo, hi], written once for one box (F = float, both runtimes) and for
-// several boxes at a time (F = a CPU lane type, lanes4.h): each lane does the float operations
-// (up to the sign of a zero far distance, which only comparisons read: lanes4.h, magnitude), so
-// a box is entered or not, at the same distance, whichever way it is tested.
-// pick(c, a, b) is c ? a : b per lane. On a hit, t_entry is where the ray enters the box,
-// clamped to tmin. A zero direction component gives 0 * inf = NaN for an origin on the slab
-// plane: the comparisons below are written so that a NaN leaves the interval as it was, which
-// is the right answer (the ray runs inside the closed slab).
-QBVH16_HD float pick(bool c, float a, float b) { return c ? a : b; }
 // a < b ? a : b and a > b ? a : b, exactly so (a NaN in either gives b): one instruction each
 // on SSE (minps, maxps), which implement precisely these selections.
 QBVH16_HD float less_of(float a, float b) { return a < b ? a : b; }
 QBVH16_HD float greater_of(float a, float b) { return a > b ? a : b; }
-// |t| as the slack needs it (a NaN stays a NaN).
-QBVH16_HD float magnitude(float t) { return t < 0.0f ? -t : t; }
 
+// Slab test against [lo, hi], written once for one box (F = float, both runtimes) and for
+// several boxes at a time (F = a CPU lane type, lanes4.h): each lane does the float operations
+// (up to the sign of a zero far distance, which only comparisons read: lanes4.h, abs_float),
+// so a box is entered or not, at the same distance, whichever way it is tested. On a hit,
+// t_entry is where the ray enters the box, clamped to tmin. A zero direction component gives
+// 0 * inf = NaN for an origin on the slab plane: the comparisons below are written so that a
+// NaN leaves the interval as it was, which is the right answer (the ray runs inside the closed
+// slab).
 template <class F>
 QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const F lo[3], const F hi[3],
                                F tmax, F* t_entry) {
@@ -105,7 +102,7 @@ QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const
     const F t_hi = (hi[a] - org[a]) * inv_dir[a];
     const F t_near = less_of(t_hi, t_lo);   // the two swapped if t_lo > t_hi
     F t_far = greater_of(t_lo, t_hi);
-    t_far = t_far + magnitude(t_far) * F(kSlabFarSlack);
+    t_far = t_far + abs_float(t_far) * F(kSlabFarSlack);
     t0 = greater_of(t_near, t0);
     t1 = less_of(t_far, t1);
   }
@@ -125,19 +122,16 @@ struct TriangleHit {
 // A vertex in the ray's sheared space: relative to the origin, axes permuted so the ray runs
 // along z, x and y sheared onto the ray's line, z scaled by sz. A quad's two triangles share
 // two vertices, so a quad is sheared once (four vertices) and tested as two triangles; the
-// values are the same whether a vertex is sheared for one triangle or for both.
-struct ShearedVertex {
-  float x, y, z;
-};
-
-// Written over a float type F, so that the CPU can shear a quad's four corners in four lanes
-// (lanes4.h) with each lane's arithmetic the same as here. p_kx, p_ky, p_kz are the vertex's
-// coordinates on the ray's axes kx, ky, kz.
+// values are the same whether a vertex is sheared for one triangle or for both. Over a float
+// type F, so that the CPU can shear a quad's four corners in four lanes (lanes4.h) with each
+// lane's arithmetic the same as for one vertex.
 template <class F>
 struct ShearedT {
   F x, y, z;
 };
+using ShearedVertex = ShearedT<float>;
 
+// p_kx, p_ky, p_kz are the vertex's coordinates on the ray's axes kx, ky, kz.
 template <class F>
 QBVH16_HD ShearedT<F> shear_permuted(const RayPrecomp& r, F p_kx, F p_ky, F p_kz) {
   const F rel_x = p_kx - F(component(r.org, r.kx));
@@ -147,8 +141,7 @@ QBVH16_HD ShearedT<F> shear_permuted(const RayPrecomp& r, F p_kx, F p_ky, F p_kz
 }
 
 QBVH16_HD ShearedVertex shear_vertex(const RayPrecomp& r, const float p[3]) {
-  const ShearedT<float> v = shear_permuted<float>(r, component(p, r.kx), component(p, r.ky), component(p, r.kz));
-  return {v.x, v.y, v.z};
+  return shear_permuted<float>(r, component(p, r.kx), component(p, r.ky), component(p, r.kz));
 }
 
 // Whether sheared vertices lie strictly on one side of the ray's line in x or in y: then no

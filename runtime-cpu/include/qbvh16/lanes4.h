@@ -1,9 +1,10 @@
 // lanes4.h - four binary32 lanes for the CPU runtime's four-wide box test.
 //
 // Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
-// so code written once over a float type F gives, in each lane, the bits that F = float gives.
-// pick(mask, a, b) is the lane-wise mask ? a : b, and the comparisons are the ordered ones of
-// C++ (false for a NaN), as the scalar code expects. CPU only: the GPU tests one box per thread.
+// so code written once over a float type F gives, in each lane, the bits that F = float gives
+// (abs_float's -0 aside, see there). The comparisons are the ordered ones of C++ (false for a
+// NaN), as the scalar code expects; their masks read out as bits. CPU only: the GPU tests one
+// box per thread.
 #pragma once
 
 #include <cstdint>
@@ -42,21 +43,17 @@ struct Lanes4 {
 inline Lanes4 operator+(Lanes4 a, Lanes4 b) { return Lanes4(_mm_add_ps(a.v, b.v)); }
 inline Lanes4 operator-(Lanes4 a, Lanes4 b) { return Lanes4(_mm_sub_ps(a.v, b.v)); }
 inline Lanes4 operator*(Lanes4 a, Lanes4 b) { return Lanes4(_mm_mul_ps(a.v, b.v)); }
-inline Lanes4 operator-(Lanes4 a) { return Lanes4(_mm_xor_ps(a.v, _mm_set1_ps(-0.0f))); }
 inline Mask4 operator<(Lanes4 a, Lanes4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
 inline Mask4 operator>(Lanes4 a, Lanes4 b) { return {_mm_cmpgt_ps(a.v, b.v)}; }
 inline Mask4 operator<=(Lanes4 a, Lanes4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
-inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
-  return Lanes4(_mm_or_ps(_mm_and_ps(c.m, a.v), _mm_andnot_ps(c.m, b.v)));
-}
 // minps and maxps return their second operand unless the first compares less (greater), as
 // less_of and greater_of in intersect.h do.
 inline Lanes4 less_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_min_ps(a.v, b.v)); }
 inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_max_ps(a.v, b.v)); }
-// The sign bit cleared. The one value where this differs from the scalar magnitude() is -0
+// The sign bit cleared. The one value where this differs from the scalar abs_float() is -0
 // (here +0): the slab test then computes a far distance of +0 where the scalar one has -0,
 // which no comparison tells apart, and far distances are only compared.
-inline Lanes4 magnitude(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)); }
+inline Lanes4 abs_float(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)); }
 
 inline void prefetch(const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); }
 
@@ -120,7 +117,7 @@ inline Lanes4 pick(Mask4 c, Lanes4 a, Lanes4 b) {
 }
 inline Lanes4 less_of(Lanes4 a, Lanes4 b) { return pick(a < b, a, b); }
 inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return pick(a > b, a, b); }
-inline Lanes4 magnitude(Lanes4 a) { return pick(a < Lanes4(0.0f), -a, a); }
+inline Lanes4 abs_float(Lanes4 a) { return pick(a < Lanes4(0.0f), -a, a); }
 
 #endif
 

@@ -36,6 +36,11 @@ struct HitRecorder {
   float tmax;  // the ray's tmax, then the best hit's distance
   float cull;  // cull_distance(tmax): boxes entered beyond it cannot hold a better hit
 
+  // Nothing found yet on `ray`.
+  QBVH16_HD static HitRecorder start(const Ray& ray, bool any_hit) {
+    return HitRecorder{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
+  }
+
   QBVH16_HD bool record(const RayPrecomp& r, const ShearedVertex& a, const ShearedVertex& b,
                         const ShearedVertex& c, uint32_t id) {
     TriangleHit h;
@@ -49,6 +54,14 @@ struct HitRecorder {
       cull = cull_distance(h.t);
     }
     return any_hit;
+  }
+
+  // Quad q's two triangles (p0, p1, p2) and (p0, p2, p3), ids 2q and 2q + 1, from its sheared
+  // corners; a lone triangle has no second. A quad whose corners are separated from the ray is
+  // neither triangle's hit: the callers drop it before they come here.
+  QBVH16_HD bool record_quad(const RayPrecomp& r, const ShearedVertex p[4], bool lone, uint32_t q) {
+    if (record(r, p[0], p[1], p[2], 2 * q)) return true;
+    return !lone && record(r, p[0], p[2], p[3], 2 * q + 1);
   }
 };
 
@@ -142,9 +155,8 @@ struct QuantizedLayoutT {
     const ShearedVertex p[4] = {shear_vertex(r, corner[0]), shear_vertex(r, corner[1]), shear_vertex(r, corner[2]),
                                 shear_vertex(r, corner[3])};
     if (separated(p)) return false;  // neither triangle can be hit
-    if (rec.record(r, p[0], p[1], p[2], 2 * q)) return true;
     const bool lone = is_lone_triangle(quad) && (!kLattice || l.wide == kInvalidId || is_lone_triangle(high));
-    return !lone && rec.record(r, p[0], p[2], p[3], 2 * q + 1);
+    return rec.record_quad(r, p, lone, q);
   }
 };
 
@@ -179,17 +191,6 @@ struct FloatLayout {
   }
 };
 
-// The traversal of one ray, as a state that advances one step at a time: visit a pair (test
-// its two boxes), or test one primitive of a leaf the pair's box test opened. trace_layout runs
-// it to the end; the CUDA runtime's persistent kernel interleaves it with fetching new rays, so
-// that a thread whose ray has ended takes another instead of idling until its warp is done. The
-// steps are the same, in the same order, either way, hence the same hits (any-hit queries
-// included).
-//
-// Per pair, the children are visited nearest first; inner children go on a stack of at most
-// kMaxTreeDepth entries (check_file() bounds the depth). The leaves among a pair's children are
-// intersected before descending, nearer first, one primitive per step: on a GPU the threads of
-// a warp that hit a leaf in either slot then test their primitives together.
 // Pending subtrees of a traversal: at most kMaxTreeDepth (check_file() bounds the depth). Kept
 // outside Traversal, so that a GPU holds the state's scalars in registers; only the stack,
 // indexed at run time, lives in the thread's local memory.
@@ -198,6 +199,17 @@ struct StackEntry {
   float t_entry;
 };
 
+// The traversal of one ray, as a state that advances one step at a time: visit a pair (test
+// its two boxes), or test one primitive of a leaf the pair's box test opened. trace_layout runs
+// it to the end; the CUDA runtime's persistent kernel interleaves it with fetching new rays, so
+// that a thread whose ray has ended takes another instead of idling until its warp is done. The
+// steps are the same, in the same order, either way, hence the same hits (any-hit queries
+// included).
+//
+// Per pair, the children are visited nearest first; inner children go on the stack. The leaves
+// among a pair's children are intersected before descending, nearer first, one primitive per
+// step: on a GPU the threads of a warp that hit a leaf in either slot then test their
+// primitives together.
 template <class Layout>
 struct Traversal {
   HitRecorder rec;
@@ -213,7 +225,7 @@ struct Traversal {
   int stack_size;
 
   QBVH16_HD void start(const Ray& ray, bool any_hit) {
-    rec = HitRecorder{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
+    rec = HitRecorder::start(ray, any_hit);
     done = !prepare_ray(ray, &r);
     pair = 0;
     leaf.begin = leaf.end = prim = 0;
@@ -320,8 +332,10 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
 
 // The world ray in the scene's frame (spec/qbvh16.md, "Scene frame"): the origin moved and
 // scaled in double, the interval scaled (exactly, short of overflow), the direction kept, so
-// that t_world = t_local * 2^exponent. NaNs stay NaNs, so defined misses stay misses.
+// that t_world = t_local * 2^exponent. NaNs stay NaNs, so defined misses stay misses. The ray
+// as it is for a file without a frame.
 QBVH16_HD Ray ray_to_local(const SceneView& s, const Ray& world) {
+  if (!s.framed) return world;
   Ray local = world;
   for (int a = 0; a < 3; ++a) local.org[a] = float((double(world.org[a]) - s.frame_origin[a]) * s.frame_to_local);
   local.tmin = float(double(world.tmin) * s.frame_to_local);
@@ -329,10 +343,10 @@ QBVH16_HD Ray ray_to_local(const SceneView& s, const Ray& world) {
   return local;
 }
 
-// A hit of ray_to_local(world) back in world units. Scaling back is exact short of overflow or
-// denormals; the clamp keeps [tmin, tmax] inclusive even then.
+// A hit of ray_to_local(world) back in world units (as it is without a frame). Scaling back is
+// exact short of overflow or denormals; the clamp keeps [tmin, tmax] inclusive even then.
 QBVH16_HD Hit hit_to_world(const SceneView& s, const Ray& world, Hit hit) {
-  if (hit.prim == kInvalidId) return hit;
+  if (!s.framed || hit.prim == kInvalidId) return hit;
   hit.t = float(double(hit.t) * s.frame_to_world);
   hit.t = hit.t < world.tmin ? world.tmin : (hit.t > world.tmax ? world.tmax : hit.t);
   return hit;
@@ -354,8 +368,7 @@ QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
 // One call of trace_layout, so a GPU kernel keeps one traversal stack.
 template <class Layout>
 QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
-  const Hit hit = trace_layout<Layout>(s, s.framed ? ray_to_local(s, ray) : ray, any_hit);
-  return s.framed ? hit_to_world(s, ray, hit) : hit;
+  return hit_to_world(s, ray, trace_layout<Layout>(s, ray_to_local(s, ray), any_hit));
 }
 
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)

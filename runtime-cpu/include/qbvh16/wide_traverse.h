@@ -76,33 +76,32 @@ struct WideLeaf<QuantizedLayout> {
       c.y.store(y);
       c.z.store(z);
       const ShearedVertex p[4] = {{x[0], y[0], z[0]}, {x[1], y[1], z[1]}, {x[2], y[2], z[2]}, {x[3], y[3], z[3]}};
-      rec.record(r, p[0], p[1], p[2], 2 * q);
-      if (!is_lone_triangle(quad)) rec.record(r, p[0], p[2], p[3], 2 * q + 1);
+      rec.record_quad(r, p, is_lone_triangle(quad), q);
     }
   }
 };
 
 template <class Layout, class Node>
 Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
-  HitRecorder rec{false, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
+  HitRecorder rec = HitRecorder::start(ray, false);
   RayPrecomp r;
   if (!prepare_ray(ray, &r)) return rec.best;
   const Lanes4 org[3] = {Lanes4(r.org[0]), Lanes4(r.org[1]), Lanes4(r.org[2])};
   const Lanes4 inv_dir[3] = {Lanes4(r.inv_dir[0]), Lanes4(r.inv_dir[1]), Lanes4(r.inv_dir[2])};
   const Lanes4 tmin(r.tmin);
 
-  struct StackEntry {
+  struct PendingNode {
     uint32_t node;
     float t_entry;
   };
   // A node pushes at most three children and the tree is at most kMaxTreeDepth deep.
-  StackEntry stack[3 * kMaxTreeDepth + 1];
+  PendingNode stack[3 * kMaxTreeDepth + 1];
   int stack_size = 0;
   uint32_t node_index = 0;
   // The nearest pending subtree that can still hold a hit, into node_index; false if none.
   auto pop = [&]() {
     while (stack_size > 0) {
-      const StackEntry e = stack[--stack_size];
+      const PendingNode e = stack[--stack_size];
       if (e.t_entry <= rec.cull) {
         node_index = e.node;
         return true;
@@ -169,7 +168,7 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
 // Closest hit of a world-space ray through the wide view, moved into the scene's frame and back
 // as trace() does.
 inline Hit trace_wide(const SceneView& s, const WideBvh& wide, const Ray& ray) {
-  const Ray local = s.framed ? ray_to_local(s, ray) : ray;
+  const Ray local = ray_to_local(s, ray);
   Hit hit;
   if (!s.quantized)
     hit = trace_wide_layout<FloatLayout>(s, wide.f32.data(), local);
@@ -177,7 +176,7 @@ inline Hit trace_wide(const SceneView& s, const WideBvh& wide, const Ray& ray) {
     hit = trace_wide_layout<WatertightLayout>(s, wide.q16.data(), local);
   else
     hit = trace_wide_layout<QuantizedLayout>(s, wide.q16.data(), local);
-  return s.framed ? hit_to_world(s, ray, hit) : hit;
+  return hit_to_world(s, ray, hit);
 }
 
 }  // namespace qbvh16

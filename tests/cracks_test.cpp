@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cracks.h"
+#include "qbvh16/splitmix64.h"
 #include "test_util.h"
 #include "validate.h"
 
@@ -193,7 +194,7 @@ TEST(Cracks, DeterministicAndCountsTheRaysAskedFor) {
   const Measured b = measure(mesh("elephant.off"), compiler::Mode::Paper, 1, o);
   EXPECT_EQ(a.cracks.rays_tested, 1234u);
   EXPECT_EQ(a.cracks.to_json(), b.cracks.to_json());
-  EXPECT_EQ(a.cracks.to_json()["matching"], "nearest source vertex");
+  EXPECT_EQ(a.cracks.to_json()["matching"], "nearest source triangle");
 }
 
 validate::Report validate_with_source(const std::vector<uint8_t>& b, const compiler::SourceMesh& source,
@@ -247,6 +248,287 @@ TEST(Cracks, AWatertightFileWithAPlantedGapIsInvalid) {
   FAIL() << "no quad could take the planted move inside its leaf box";
 }
 
+// --- sources the nearest-vertex matching got wrong, and messy sources ---------------------------
+
+compiler::CompileStats stats_of(const compiler::SourceMesh& source, compiler::Mode mode, bool keep_ids,
+                                std::vector<uint8_t>* bytes) {
+  compiler::CompileOptions o;
+  o.mode = mode;
+  o.threads = 2;
+  o.keep_ids = keep_ids;
+  compiler::CompileStats stats;
+  *bytes = compiler::compile_mesh(source, o, &stats);
+  return stats;
+}
+
+// The top grid of grid_top_box split along `columns` into two sides that no longer share
+// vertices: each vertex on a seam gets a copy `offset(j)` away (less than a lattice step, in a
+// direction of its own), used by the triangles right of the seam, and the seam is zipped by a
+// strip of slivers as wide as the offsets. Geometrically the surface is as closed as before; in
+// index space the two copies are distinct vertices closer together than the decode error, which
+// is what a CAD mesh flattened from glTF looks like (split normals and UVs, welded positions
+// that differ in the last bits).
+compiler::SourceMesh seamed_box(int n, double size, const std::vector<int>& columns, double offset) {
+  compiler::SourceMesh m = grid_top_box(n, size);
+  // grid_top_box puts the top's (n + 1)^2 vertices first, row by row (weld_positions keeps
+  // the first occurrence's order).
+  SplitMix64 rng{7};
+  for (int column : columns) {
+    const double seam_x = size * column / n;
+    std::vector<uint32_t> left(n + 1), right(n + 1);
+    for (int j = 0; j <= n; ++j) {
+      left[j] = uint32_t(j * (n + 1) + column);
+      const double z = 2 * rng.uniform() - 1, phi = 6.283185307179586 * rng.uniform(), r = std::sqrt(1 - z * z);
+      const double d = (j % 2 == 0) ? offset : 1e-3 * offset;  // some far below the step, some near it
+      auto p = m.positions[left[j]];
+      p[0] += d * r * std::cos(phi), p[1] += d * r * std::sin(phi), p[2] += d * z;
+      m.positions.push_back(p);
+      right[j] = uint32_t(m.positions.size() - 1);
+    }
+    // Triangles right of the seam take the copies.
+    std::map<std::pair<uint32_t, uint32_t>, bool> directed;  // left side's directed edges
+    for (auto& t : m.triangles) {
+      double cx = 0;
+      for (uint32_t v : t) cx += m.positions[v][0] / 3;
+      bool top = true;
+      for (uint32_t v : t) top &= m.positions[v][2] == size;
+      if (!top) continue;
+      for (uint32_t& v : t)
+        for (int j = 0; j <= n; ++j)
+          if (v == left[j] && cx > seam_x) v = right[j];
+      if (cx < seam_x)
+        for (int k = 0; k < 3; ++k) directed[{t[k], t[(k + 1) % 3]}] = true;
+    }
+    for (int j = 0; j < n; ++j) {
+      uint32_t a = left[j], b = left[j + 1], a2 = right[j], b2 = right[j + 1];
+      if (!directed.count({a, b})) std::swap(a, b), std::swap(a2, b2);  // the left side runs a -> b
+      m.triangles.push_back({b, a, a2});
+      m.triangles.push_back({b, a2, b2});
+      m.triangle_material.push_back(0);
+      m.triangle_material.push_back(0);
+    }
+  }
+  return m;
+}
+
+uint64_t gaps_of(const std::vector<uint8_t>& bytes, const compiler::SourceMesh& source, uint64_t* leaks = nullptr) {
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "seamed.qbvh16");
+  validate::CrackOptions o;
+  o.leak_rays = leaks ? 100000 : 0;
+  const validate::CrackReport r = validate::measure_cracks(scene, source, o);
+  if (leaks) *leaks = r.leaks;
+  return r.gaps;
+}
+
+// Moves stored corner `corner` of quad q by `step` lattice/grid units on `axis`; false if the
+// box check then fails the file (the move left the leaf box), so that only cracks can.
+bool plant_move(const std::vector<uint8_t>& good, const compiler::SourceMesh& source, uint64_t q, int corner,
+                int axis, int16_t step, validate::Report* out, uint64_t leak_rays = 2000) {
+  std::vector<uint8_t> b = good;
+  const SectionEntry e = section_entry(good, SectionType::QuadsQ16);
+  const uint64_t at = e.offset + q * sizeof(QuadQ16);
+  QuadQ16 quad = read_at<QuadQ16>(b, at);
+  quad.v[corner][axis] = int16_t(quad.v[corner][axis] + step);
+  write_at(b, at, quad);
+  refresh_checksums(b);
+  *out = validate_with_source(b, source, leak_rays);
+  return out->cracks.has_value();
+}
+
+// Every `every`-th quad's corner 1 moved halfway to its corner 0 (so it stays inside the leaf
+// box): its first triangle shrinks and leaves a hole its neighbours do not close.
+std::vector<uint8_t> with_holes(const std::vector<uint8_t>& good, uint64_t every) {
+  std::vector<uint8_t> b = good;
+  const SectionEntry e = section_entry(good, SectionType::QuadsQ16);
+  for (uint64_t q = 0; q < header_of(good).primitive_count; q += every) {
+    QuadQ16 quad = read_at<QuadQ16>(b, e.offset + q * sizeof(QuadQ16));
+    for (int a = 0; a < 3; ++a) quad.v[1][a] = int16_t((int32_t(quad.v[0][a]) + quad.v[1][a]) / 2);
+    write_at(b, e.offset + q * sizeof(QuadQ16), quad);
+  }
+  refresh_checksums(b);
+  return b;
+}
+
+TEST(Cracks, NearCoincidentSourceVerticesAreNoGaps) {
+  // The lattice step of the unseamed box, to put the copies closer together than it.
+  const double size = 100.0;
+  const int n = 48;
+  std::vector<uint8_t> plain;
+  const double error = stats_of(grid_top_box(n, size), compiler::Mode::Watertight, false, &plain).max_vertex_error;
+  ASSERT_GT(error, 0.0);
+  const compiler::SourceMesh source = seamed_box(n, size, {5, 12, 24, 31, 40}, error);
+
+  std::vector<uint8_t> with_ids, without_ids;
+  stats_of(source, compiler::Mode::Watertight, true, &with_ids);
+  const compiler::CompileStats st = stats_of(source, compiler::Mode::Watertight, false, &without_ids);
+  uint64_t leaks_with = 0, leaks_without = 0;
+  const uint64_t gaps_with = gaps_of(with_ids, source, &leaks_with);
+  const uint64_t gaps_without = gaps_of(without_ids, source, &leaks_without);
+  std::cout << "seamed box watertight (error " << st.max_vertex_error << ", copies " << error
+            << " apart): gaps with ids " << gaps_with << ", without " << gaps_without << "; leaks " << leaks_with
+            << " / " << leaks_without << "\n";
+  EXPECT_EQ(gaps_with, 0u);
+  EXPECT_EQ(gaps_without, 0u) << "near-coincident source vertices taken for one another";
+  EXPECT_EQ(leaks_with, 0u);
+  EXPECT_EQ(leaks_without, 0u);
+  const validate::Report r = validate_with_source(without_ids, source);
+  ASSERT_TRUE(r.cracks.has_value());
+  EXPECT_TRUE(r.valid()) << r.to_json()["failures"].dump();
+
+  // Paper mode really gaps: without ids the validator finds the gaps the ids show, no more.
+  stats_of(source, compiler::Mode::Paper, true, &with_ids);
+  stats_of(source, compiler::Mode::Paper, false, &without_ids);
+  const uint64_t paper_with = gaps_of(with_ids, source), paper_without = gaps_of(without_ids, source);
+  std::cout << "seamed box paper: gaps with ids " << paper_with << ", without " << paper_without << "\n";
+  EXPECT_GT(paper_with, 0u);
+  EXPECT_EQ(paper_without, paper_with);
+
+  // A real gap in the watertight file still fails it.
+  stats_of(source, compiler::Mode::Watertight, false, &without_ids);
+  const uint64_t quads = header_of(without_ids).primitive_count;
+  for (uint64_t q = quads / 2; q < quads; ++q)
+    for (int16_t step : {int16_t(1), int16_t(-1)}) {
+      validate::Report planted;
+      if (!plant_move(without_ids, source, q, 1, 0, step, &planted)) continue;
+      std::cout << "planted at quad " << q << ": " << planted.to_json()["failures"].dump() << "\n";
+      EXPECT_EQ(planted.exit_code(), 1);
+      EXPECT_GT(planted.cracks->gaps, 0u);
+      return;
+    }
+  FAIL() << "no quad could take the planted move inside its leaf box";
+}
+
+// A closed box (grid_top_box) with messy faces on its top, the way real OBJ files carry them.
+enum class Mess { RepeatedCycle, SameTriangleTwice, QuadAndItsTriangles, Slivers };
+
+compiler::SourceMesh messy_box(Mess mess, int n, double size, double sliver_width) {
+  compiler::SourceMesh m = grid_top_box(n, size);
+  auto top = [&](int i, int j) { return uint32_t(j * (n + 1) + i); };
+  auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
+    m.triangles.push_back({a, b, c});
+    m.triangle_material.push_back(0);
+  };
+  // The top's squares come first: square (i, j) is triangles 2 (j n + i) and 2 (j n + i) + 1,
+  // (v00, v10, v11) and (v00, v11, v01).
+  auto square = [&](int i, int j) { return size_t(2 * (j * n + i)); };
+  for (int j = 1; j < n - 1; j += 3)
+    for (int i = 1 + (j % 2); i < n - 1; i += 4) {
+      const uint32_t v00 = top(i, j), v10 = top(i + 1, j), v11 = top(i + 1, j + 1), v01 = top(i, j + 1);
+      const size_t s = square(i, j);
+      switch (mess) {
+        case Mess::RepeatedCycle: {
+          // "f v00 v10 v11 v01 v00 v10 v11 v01", fanned around its first corner: the square
+          // twice, plus two triangles that repeat an index.
+          const uint32_t cycle[8] = {v00, v10, v11, v01, v00, v10, v11, v01};
+          m.triangles[s] = {cycle[0], cycle[1], cycle[2]};
+          m.triangles[s + 1] = {cycle[0], cycle[2], cycle[3]};
+          for (int k = 3; k < 7; ++k) add(cycle[0], cycle[k], cycle[k + 1]);
+          break;
+        }
+        case Mess::SameTriangleTwice:
+          add(v00, v10, v11);
+          break;
+        case Mess::QuadAndItsTriangles:  // "f v00 v10 v11 v01", then "f v00 v10 v11" and "f v00 v11 v01"
+          add(v00, v10, v11);
+          add(v00, v11, v01);
+          break;
+        case Mess::Slivers: {
+          // A point just off the diagonal v00-v11 splits (v00, v10, v11) in two and leaves a
+          // sliver (v00, v11, p) between the halves and (v00, v11, v01).
+          std::array<double, 3> p;
+          for (int a = 0; a < 3; ++a) p[a] = 0.5 * (m.positions[v00][a] + m.positions[v11][a]);
+          p[0] += sliver_width * ((i + j) % 2 ? 1 : 0.001);  // toward v10: inside (v00, v10, v11)
+          p[1] -= sliver_width * ((i + j) % 2 ? 1 : 0.001);
+          m.positions.push_back(p);
+          const uint32_t pv = uint32_t(m.positions.size() - 1);
+          m.triangles[s] = {v00, v10, pv};
+          add(pv, v10, v11);
+          add(v00, pv, v11);  // the sliver
+          break;
+        }
+      }
+    }
+  // The same mess as pieces of their own above the box (a stray face of an OBJ file): there
+  // their edges and corners are no longer shared with a closed surface, and the doubled faces
+  // make them look interior to the topology.
+  for (int k = 0; k < 12; ++k) {
+    const double s = size * (0.05 + 0.02 * k), x0 = size * (0.1 + 0.07 * k), z0 = size * (1.3 + 0.05 * k);
+    auto vertex = [&](double x, double y, double tilt) {
+      m.positions.push_back({x0 + s * x, size * 0.3 + s * y, z0 + s * tilt});
+      return uint32_t(m.positions.size() - 1);
+    };
+    const uint32_t a = vertex(0, 0, 0), b = vertex(1, 0.1, 0.2 * k / 12), c = vertex(1.1, 1, 0.3), d = vertex(0, 0.9, 0.1);
+    switch (mess) {
+      case Mess::RepeatedCycle: {
+        const uint32_t cycle[8] = {a, b, c, d, a, b, c, d};
+        for (int i = 1; i < 7; ++i)  // fanned; odd pieces without the triangles that repeat an index
+          if (k % 2 == 0 || (cycle[i] != a && cycle[i + 1] != a)) add(cycle[0], cycle[i], cycle[i + 1]);
+        break;
+      }
+      case Mess::SameTriangleTwice:
+        add(a, b, c);
+        if (k % 2 == 0) add(a, b, c); else add(a, c, b);  // the second with either winding
+        break;
+      case Mess::QuadAndItsTriangles:
+        add(a, b, c), add(a, c, d);
+        if (k % 2 == 0) add(a, b, c), add(a, c, d); else add(a, b, d), add(b, c, d);  // either diagonal
+        break;
+      case Mess::Slivers: {
+        // A sliver twice, and a fan of slivers around a of which every edge is shared.
+        std::array<double, 3> p = m.positions[a];
+        for (int ax = 0; ax < 3; ++ax) p[ax] = 0.5 * (m.positions[a][ax] + m.positions[c][ax]);
+        p[2] += sliver_width;
+        m.positions.push_back(p);
+        const uint32_t pv = uint32_t(m.positions.size() - 1);
+        add(a, pv, c), add(a, pv, c);
+        add(a, b, c), add(a, c, pv), add(a, pv, b), add(b, pv, c);  // a flat tetrahedron
+        break;
+      }
+    }
+  }
+  return m;
+}
+
+const char* mess_name(Mess mess) {
+  switch (mess) {
+    case Mess::RepeatedCycle: return "repeated cycle";
+    case Mess::SameTriangleTwice: return "same triangle twice";
+    case Mess::QuadAndItsTriangles: return "quad and its own triangles";
+    case Mess::Slivers: return "slivers";
+  }
+  return "";
+}
+
+TEST(Cracks, MessySourcesAreNoLeaks) {
+  const int n = 24;
+  const double size = 100.0;
+  std::vector<uint8_t> plain;
+  const double error = stats_of(grid_top_box(n, size), compiler::Mode::Watertight, false, &plain).max_vertex_error;
+  for (Mess mess : {Mess::RepeatedCycle, Mess::SameTriangleTwice, Mess::QuadAndItsTriangles, Mess::Slivers})
+    for (double width : mess == Mess::Slivers ? std::vector<double>{1e-9 * size, 0.3 * error, 3 * error, 30 * error}
+                                               : std::vector<double>{0}) {
+      const compiler::SourceMesh source = messy_box(mess, n, size, width);
+      const std::string what = std::string(mess_name(mess)) + (width > 0 ? " width " + std::to_string(width) : "");
+      std::vector<uint8_t> bytes;
+      stats_of(source, compiler::Mode::Watertight, false, &bytes);
+      const validate::Report r = validate_with_source(bytes, source);
+      ASSERT_TRUE(r.cracks.has_value()) << what;
+      std::cout << what << ": gaps " << r.cracks->gaps << ", leaks " << r.cracks->leaks << " of "
+                << r.cracks->rays_tested << "\n";
+      EXPECT_TRUE(r.valid()) << what << ": " << r.to_json()["failures"].dump();
+      EXPECT_EQ(r.cracks->gaps, 0u) << what;
+      EXPECT_EQ(r.cracks->leaks, 0u) << what << ": " << r.cracks->to_json()["leak_examples"].dump();
+      EXPECT_GT(r.cracks->rays_tested, validate::CrackOptions{}.leak_rays / 2) << what;
+
+      // The same rays still see real cracks: holes where every 7th quad lost a triangle.
+      const validate::Report holed = validate_with_source(with_holes(bytes, 7), source);
+      ASSERT_TRUE(holed.cracks.has_value()) << what << ": " << holed.to_json()["failures"].dump();
+      std::cout << "  with holes: gaps " << holed.cracks->gaps << ", leaks " << holed.cracks->leaks << "\n";
+      EXPECT_GT(holed.cracks->leaks, 0u) << what;
+      EXPECT_EQ(holed.exit_code(), 1) << what;
+    }
+}
+
 // --- the program ---------------------------------------------------------------------------------
 
 CliRun run(const std::string& args) { return run_cli(args); }
@@ -260,7 +542,7 @@ TEST(Cracks, CliReportsCracksForAPaperFile) {
   for (const char* key : {"gaps", "max_gap", "leaks", "rays_tested"}) EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_GT(j["gaps"].get<uint64_t>(), 0u);
   EXPECT_EQ(j["rays_tested"], 100000);
-  EXPECT_EQ(j["cracks"]["matching"], "nearest source vertex");
+  EXPECT_EQ(j["cracks"]["matching"], "nearest source triangle");
   EXPECT_EQ(j["valid"], true);
 
   r = run("validate " + file + " --source " + source + " --leak-rays 500");

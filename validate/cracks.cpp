@@ -125,18 +125,17 @@ Topology source_topology(const compiler::SourceMesh& m) {
   return t;
 }
 
-// --- Nearest source vertex -------------------------------------------------------------------
+// --- A grid of points ------------------------------------------------------------------------
 //
 // A uniform grid hashed by cell, rather than CGAL's kd-tree: the queries are points a decode
-// error away from a vertex, so one cell and its neighbours almost always settle them, and the
-// grid keeps CGAL out of this file (its headers cost more compile time than this whole file).
-// Cell size 2 * diagonal / sqrt(vertices): a surface's vertices spread over about diagonal^2 of
-// area, so their spacing is about diagonal / sqrt(vertices) and a cell holds a few of them.
-// Ties go to the lower vertex index, so the answer is deterministic.
+// error away from a source point, so one cell and its neighbours almost always settle them,
+// and the grid keeps CGAL out of this file (its headers cost more compile time than this whole
+// file). Cell size 2 * diagonal / sqrt(points): points spread over a surface of about
+// diagonal^2 of area are about diagonal / sqrt(points) apart, so a cell holds a few of them.
 
-class NearestVertex {
+class PointGrid {
  public:
-  NearestVertex(const std::vector<Vec>& points, const Vec& lo, const Vec& hi) : points_(points), lo_(lo) {
+  PointGrid(const std::vector<Vec>& points, const Vec& lo, const Vec& hi) : lo_(lo) {
     const double diag = length(sub(hi, lo));
     cell_ = diag > 0 ? 2 * diag / std::sqrt(double(std::max<size_t>(points.size(), 1))) : 1.0;
     for (int a = 0; a < 3; ++a) {
@@ -158,42 +157,21 @@ class NearestVertex {
     }
   }
 
-  // The index of the source vertex nearest to p (a decoded float point), and its distance.
-  uint32_t find(const Vec& p, double* distance) const {
+  // Calls visit(i) for every point i that may lie within reach() of p, nearest cells first,
+  // until every cell left is farther than reach() (which visit may shrink as it goes).
+  template <class Visit, class Reach>
+  void search(const Vec& p, Visit&& visit, Reach&& reach) const {
     const auto c = cell_of(p);
     int64_t last_ring = 0;  // beyond it every cell lies outside the grid
     for (int a = 0; a < 3; ++a) last_ring = std::max({last_ring, std::abs(c[a]), std::abs(c[a] - (cells_[a] - 1))});
-    // A vertex that rounds to p exactly lies within half a float step of p on every axis.
-    const double step = std::ldexp(1.0, std::ilogb(std::max({std::abs(p[0]), std::abs(p[1]), std::abs(p[2]), 1e-30})) - 23);
-    Best best;
-    best.exact_reach2 = 3 * step * step;
     for (int64_t r = 0; r <= last_ring; ++r) {
-      scan_ring(p, c, r, best);
+      scan_ring(p, c, r, visit, reach);
       // Every cell of a later ring is at least r cells away from p's cell, so at least r * cell.
-      if (best.v != kNone && std::sqrt(best.reach2()) <= double(r) * cell_) break;
+      if (reach() <= double(r) * cell_) break;
     }
-    *distance = std::sqrt(best.d2);
-    return best.v;
   }
 
  private:
-  // The candidate so far. A vertex whose float rounding IS the point beats any other: that is
-  // how a float-mode file stores it, so the copy is that vertex's (or one indistinguishable from
-  // it in float) even where the mesh is finer than float steps and a neighbour is nearer.
-  // Otherwise the nearer wins, then the lower index.
-  struct Best {
-    uint32_t v = kNone;
-    bool exact = false;
-    double d2 = std::numeric_limits<double>::infinity();
-    double exact_reach2 = 0;
-    bool beaten_by(bool exact_c, double d2_c, uint32_t v_c) const {
-      if (exact_c != exact) return exact_c;
-      return d2_c < d2 || (d2_c == d2 && v_c < v);
-    }
-    // How far a candidate that could still win may be (squared).
-    double reach2() const { return exact ? d2 : std::max(d2, exact_reach2); }
-  };
-
   std::array<int64_t, 3> cell_of(const Vec& p) const {
     std::array<int64_t, 3> c;
     for (int a = 0; a < 3; ++a) {
@@ -207,24 +185,19 @@ class NearestVertex {
     return uint64_t(x) << 42 | uint64_t(y) << 21 | uint64_t(z);
   }
 
-  void scan_ring(const Vec& p, const std::array<int64_t, 3>& c, int64_t r, Best& best) const {
+  template <class Visit, class Reach>
+  void scan_ring(const Vec& p, const std::array<int64_t, 3>& c, int64_t r, Visit& visit, Reach& reach) const {
     for (int64_t dx = -r; dx <= r; ++dx)
       for (int64_t dy = -r; dy <= r; ++dy)
         for (int64_t dz = -r; dz <= r; ++dz) {
           if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;  // inner rings: done
           const int64_t x = c[0] + dx, y = c[1] + dy, z = c[2] + dz;
           if (x < 0 || y < 0 || z < 0 || x >= cells_[0] || y >= cells_[1] || z >= cells_[2]) continue;
-          if (box_distance2(p, x, y, z) > best.reach2()) continue;
+          const double limit = reach();
+          if (box_distance2(p, x, y, z) > limit * limit) continue;
           const auto it = ranges_.find(key(x, y, z));
           if (it == ranges_.end()) continue;
-          for (uint32_t i = it->second.first; i < it->second.second; ++i) {
-            const uint32_t v = order_[i];
-            const Vec& q = points_[v];
-            const Vec d = sub(q, p);
-            const double d2 = dot(d, d);
-            const bool exact = float(q[0]) == float(p[0]) && float(q[1]) == float(p[1]) && float(q[2]) == float(p[2]);
-            if (best.beaten_by(exact, d2, v)) best.v = v, best.exact = exact, best.d2 = d2;
-          }
+          for (uint32_t i = it->second.first; i < it->second.second; ++i) visit(order_[i]);
         }
   }
 
@@ -239,26 +212,36 @@ class NearestVertex {
     return d2;
   }
 
-  const std::vector<Vec>& points_;
   Vec lo_;
   double cell_ = 1;
   int64_t cells_[3] = {1, 1, 1};
-  std::vector<uint32_t> order_;  // vertex indices sorted by cell
+  std::vector<uint32_t> order_;  // point indices sorted by cell
   std::unordered_map<uint64_t, std::pair<uint32_t, uint32_t>> ranges_;  // cell -> [begin, end) of order_
 };
 
-// --- Matching decoded copies to source vertices ----------------------------------------------
+// --- Matching decoded triangles to source triangles -------------------------------------------
 //
-// The file does not say which source vertex a copy came from, so a copy goes to its NEAREST
-// source vertex (one that rounds to the copy exactly first, see NearestVertex::Best). The
-// caveat: where two source vertices are closer together than the decode error, copies of one
-// may be taken for the other, and a gap may be reported where there is none, or hidden.
-// max_match_distance in the report shows how far the matches reached, and the report says
-// "matching": "nearest source vertex".
+// Without --keep-ids the file does not say which source vertex a copy came from. Matching each
+// copy to its nearest source vertex confuses vertices that lie closer together than the decode
+// error (a CAD mesh's split seams): copies of one are taken for the other and a watertight file
+// shows gaps it does not have. A whole triangle is far less ambiguous: the compiler stores every
+// source triangle once, as a cyclic rotation of its corners (a quad (v0, v1, v2, v3) holds two
+// source triangles as (v0, v1, v2) and (v0, v2, v3), quads.cpp, with their winding), so each
+// decoded triangle goes to the source triangle and rotation whose corners lie nearest: the
+// smallest largest corner distance, then the smallest sum, then the lowest index. The
+// true source triangle lies within the decode error on every corner, so no match reaches
+// farther than that.
+//
+// Where another source triangle, with other vertices, also fits within the decode error (two
+// triangles closer together than that: duplicated faces on
+// near-coincident vertices, slivers whose corners decoding can swap), the file cannot tell which
+// it stores. Such a match is AMBIGUOUS: its copies still say where the vertices decode (for the
+// leak rays), but never count as a gap.
 
 struct Copy {
   uint32_t vertex;
   float p[3];
+  bool ambiguous;  // only from ambiguous matches
 };
 
 bool skipped(const Scene& scene, uint32_t id) {
@@ -271,63 +254,179 @@ struct Matching {
   std::vector<std::array<uint32_t, 3>> corners;     // per triangle id: source vertices, kNone if skipped
   double max_distance = 0;
   uint64_t copy_count = 0;
+  uint64_t ambiguous = 0;                           // decoded triangles matched ambiguously
+  bool by_ids = false;                              // the file's SourceTriangleIds said
 };
 
-// Which source vertex each decoded corner is a copy of. With the file's SourceTriangleIds
-// (--keep-ids) the answer is exact: the corners of the id's source triangle, in the rotation
-// that fits best (the compiler keeps the winding). Without them, the nearest source vertex,
-// which can mistake a vertex where decoding moves corners farther than half the distance
-// between source vertices (a part smaller than its leaf's step).
-Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, const NearestVertex& grid) {
-  Matching m;
+// One candidate: source triangle `tri` read from corner `rotation` on.
+struct TriangleMatch {
+  uint32_t tri = kNone;
+  int rotation = 0;
+  double cost = INFINITY, sum = INFINITY;  // largest and summed corner distance
+  bool better_than(const TriangleMatch& o) const {
+    if (cost != o.cost) return cost < o.cost;
+    if (sum != o.sum) return sum < o.sum;
+    return tri != o.tri ? tri < o.tri : rotation < o.rotation;
+  }
+};
+
+class TriangleMatcher {
+ public:
+  TriangleMatcher(const compiler::SourceMesh& source, const Vec& lo, const Vec& hi)
+      : source_(source), centroids_(centroids(source)), grid_(centroids_, lo, hi) {}
+
+  // The nearest source triangle and rotation to the decoded corners w.
+  TriangleMatch nearest(const Vec w[3]) const {
+    TriangleMatch best;
+    // A candidate's corners are each within its cost of w's, so its centroid is within its
+    // cost of w's centroid: beyond the best cost so far no cell can hold a better one.
+    grid_.search(centroid(w), [&](uint32_t tri) { visit(w, tri, best); }, [&] { return best.cost; });
+    return best;
+  }
+
+  // Whether a source triangle with other vertices than `best` (in the same order) also lies
+  // within `reach` of w on every corner.
+  bool ambiguous(const Vec w[3], const TriangleMatch& best, double reach) const {
+    const std::array<uint32_t, 3> mine = vertices(best);
+    bool found = false;
+    grid_.search(centroid(w), [&](uint32_t tri) {
+      for (int r = 0; r < 3 && !found; ++r) {
+        TriangleMatch c = score(w, tri, r);
+        found = c.cost <= reach && vertices(c) != mine;
+      }
+    }, [&] { return found ? 0.0 : reach; });
+    return found;
+  }
+
+  std::array<uint32_t, 3> vertices(const TriangleMatch& m) const {
+    const auto& st = source_.triangles[m.tri];
+    return {st[m.rotation], st[(m.rotation + 1) % 3], st[(m.rotation + 2) % 3]};
+  }
+
+ private:
+  static Vec centroid(const Vec w[3]) { return scale(add(add(w[0], w[1]), w[2]), 1.0 / 3); }
+  static std::vector<Vec> centroids(const compiler::SourceMesh& m) {
+    std::vector<Vec> out(m.triangles.size());
+    for (size_t i = 0; i < m.triangles.size(); ++i) {
+      const Vec w[3] = {m.positions[m.triangles[i][0]], m.positions[m.triangles[i][1]], m.positions[m.triangles[i][2]]};
+      out[i] = centroid(w);
+    }
+    return out;
+  }
+
+  TriangleMatch score(const Vec w[3], uint32_t tri, int rotation) const {
+    TriangleMatch c;
+    c.tri = tri;
+    c.rotation = rotation;
+    c.cost = c.sum = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = length(sub(w[k], source_.positions[source_.triangles[tri][(k + rotation) % 3]]));
+      c.cost = std::max(c.cost, d);
+      c.sum += d;
+    }
+    return c;
+  }
+
+  void visit(const Vec w[3], uint32_t tri, TriangleMatch& best) const {
+    for (int r = 0; r < 3; ++r) {
+      const TriangleMatch c = score(w, tri, r);
+      if (c.better_than(best)) best = c;
+    }
+  }
+
+  const compiler::SourceMesh& source_;
+  std::vector<Vec> centroids_;
+  PointGrid grid_;
+};
+
+void add_copies(const Triangle& t, const std::array<uint32_t, 3>& vertices, bool ambiguous, Matching& m) {
+  for (int k = 0; k < 3; ++k) {
+    Copy c{vertices[k], {}, ambiguous};
+    std::memcpy(c.p, t.p[k], sizeof c.p);
+    m.copies.push_back(c);
+  }
+}
+
+// With the file's SourceTriangleIds (--keep-ids) the answer is exact: the corners of the id's
+// source triangle, in the rotation that fits best (the compiler keeps the winding).
+bool match_by_ids(const Scene& scene, const compiler::SourceMesh& source, Matching& m) {
   const uint32_t* source_ids = scene.source_triangle_ids();
-  const uint32_t ids = uint32_t(scene.id_count());
-  m.corners.assign(ids, {kNone, kNone, kNone});
-  m.copies.reserve(size_t(ids) * 3);
-  // The two triangles of a quad share v0 and v2, bit for bit: remember the last triangle's
-  // matches instead of searching again.
-  Triangle last{};
-  std::array<uint32_t, 3> last_match{kNone, kNone, kNone};
-  for (uint32_t id = 0; id < ids; ++id) {
-    if (skipped(scene, id)) continue;
+  if (!source_ids) return false;
+  m.by_ids = true;
+  for (uint32_t id = 0; id < m.corners.size(); ++id) {
+    if (skipped(scene, id) || source_ids[id] >= source.triangles.size()) continue;
     const Triangle t = scene.triangle(id);
-    if (source_ids && source_ids[id] < source.triangles.size()) {
-      const std::array<uint32_t, 3>& st = source.triangles[source_ids[id]];
-      const Vec w[3] = {world(scene, t.p[0]), world(scene, t.p[1]), world(scene, t.p[2])};
-      int rotation = 0;
-      double best = INFINITY;
-      for (int r = 0; r < 3; ++r) {
-        double cost = 0;
-        for (int k = 0; k < 3; ++k) cost += length(sub(w[k], source.positions[st[(k + r) % 3]]));
-        if (cost < best) best = cost, rotation = r;
-      }
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t v = st[(k + rotation) % 3];
-        m.max_distance = std::max(m.max_distance, length(sub(w[k], source.positions[v])));
-        m.corners[id][k] = v;
-        Copy c{v, {}};
-        std::memcpy(c.p, t.p[k], sizeof c.p);
-        m.copies.push_back(c);
-      }
-      continue;
+    const std::array<uint32_t, 3>& st = source.triangles[source_ids[id]];
+    const Vec w[3] = {world(scene, t.p[0]), world(scene, t.p[1]), world(scene, t.p[2])};
+    int rotation = 0;
+    double best = INFINITY;
+    for (int r = 0; r < 3; ++r) {
+      double cost = 0;
+      for (int k = 0; k < 3; ++k) cost += length(sub(w[k], source.positions[st[(k + r) % 3]]));
+      if (cost < best) best = cost, rotation = r;
     }
     for (int k = 0; k < 3; ++k) {
-      uint32_t v = kNone;
-      for (int j = 0; j < 3 && v == kNone; ++j)
-        if (last_match[j] != kNone && same_bits(t.p[k], last.p[j])) v = last_match[j];
-      if (v == kNone) {
-        double d = 0;
-        v = grid.find(world(scene, t.p[k]), &d);
-        m.max_distance = std::max(m.max_distance, d);
-      }
+      const uint32_t v = st[(k + rotation) % 3];
+      m.max_distance = std::max(m.max_distance, length(sub(w[k], source.positions[v])));
       m.corners[id][k] = v;
-      Copy c{v, {}};
-      std::memcpy(c.p, t.p[k], sizeof c.p);
-      m.copies.push_back(c);
     }
-    last = t;
-    last_match = m.corners[id];
+    add_copies(t, m.corners[id], false, m);
   }
+  return true;
+}
+
+// How far decoding may have moved a corner of triangle `id` from its source vertex (world
+// units), with a margin of two: half a step of its leaf's grid (paper), of its leaf's lattice
+// (watertight) or of float (float mode) on each axis, and the float rounding of the decode.
+double decode_bound(const Scene& scene, uint32_t id, const Triangle& t) {
+  const SceneView& v = scene.view();
+  float largest = 0;
+  for (int k = 0; k < 3; ++k)
+    for (int a = 0; a < 3; ++a) largest = std::max(largest, std::fabs(t.p[k][a]));
+  const double ulp = std::ldexp(1.0, std::ilogb(std::max(largest, 1e-30f)) - 23);
+  double step = ulp;
+  if (v.quantized) {
+    // The leaf holding the quad: leaf_begin is ascending, leaf l holds [begin[l], begin[l + 1]).
+    const uint32_t* begin = v.leaf_begin;
+    const uint32_t leaf = uint32_t(std::upper_bound(begin, begin + v.leaf_count + 1, id / 2) - begin) - 1;
+    step = v.watertight ? std::ldexp(double(v.lattice->step), int(v.leaf_lattice[leaf].shift))
+                        : double(v.leaf_decode[leaf].scale);
+  }
+  return std::sqrt(3.0) * (step + 2 * ulp) * v.frame_to_world;
+}
+
+// Without ids: each decoded triangle to its nearest source triangle (above); the match is
+// ambiguous where another source triangle also lies within the triangle's decode bound.
+void match_by_geometry(const Scene& scene, const compiler::SourceMesh& source, const Vec& lo, const Vec& hi,
+                       Matching& m) {
+  const TriangleMatcher matcher(source, lo, hi);
+  std::vector<TriangleMatch> best(m.corners.size());
+  for (uint32_t id = 0; id < m.corners.size(); ++id) {
+    if (skipped(scene, id)) continue;
+    const Triangle t = scene.triangle(id);
+    const Vec w[3] = {world(scene, t.p[0]), world(scene, t.p[1]), world(scene, t.p[2])};
+    best[id] = matcher.nearest(w);
+    if (best[id].tri == kNone) continue;
+    m.max_distance = std::max(m.max_distance, best[id].cost);
+    m.corners[id] = matcher.vertices(best[id]);
+  }
+  for (uint32_t id = 0; id < m.corners.size(); ++id) {
+    if (best[id].tri == kNone) continue;
+    const Triangle t = scene.triangle(id);
+    const Vec w[3] = {world(scene, t.p[0]), world(scene, t.p[1]), world(scene, t.p[2])};
+    const bool ambiguous = matcher.ambiguous(w, best[id], decode_bound(scene, id, t));
+    m.ambiguous += ambiguous;
+    add_copies(t, m.corners[id], ambiguous, m);
+  }
+}
+
+// Which source vertex each decoded corner is a copy of; the copies sorted and made unique (a
+// copy made by any unambiguous match is not ambiguous).
+Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, const Vec& lo, const Vec& hi) {
+  Matching m;
+  m.corners.assign(uint32_t(scene.id_count()), {kNone, kNone, kNone});
+  m.copies.reserve(m.corners.size() * 3);
+  if (!match_by_ids(scene, source, m)) match_by_geometry(scene, source, lo, hi, m);
   m.copy_count = m.copies.size();
   auto bits = [](const Copy& c) {
     std::array<uint32_t, 3> b;
@@ -335,7 +434,9 @@ Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, co
     return b;
   };
   std::sort(m.copies.begin(), m.copies.end(), [&](const Copy& a, const Copy& b) {
-    return a.vertex != b.vertex ? a.vertex < b.vertex : bits(a) < bits(b);
+    if (a.vertex != b.vertex) return a.vertex < b.vertex;
+    if (bits(a) != bits(b)) return bits(a) < bits(b);
+    return a.ambiguous < b.ambiguous;  // the unambiguous one first: unique keeps it
   });
   m.copies.erase(std::unique(m.copies.begin(), m.copies.end(),
                              [](const Copy& a, const Copy& b) { return a.vertex == b.vertex && same_bits(a.p, b.p); }),
@@ -343,21 +444,24 @@ Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, co
   return m;
 }
 
-// Groups the distinct copies by source vertex: gaps and the largest one. Also returns, per
-// source vertex, the index of its first distinct copy (kNone if it has none).
+// Groups the distinct copies by source vertex: gaps and the largest one, between copies that
+// unambiguous matches made. Also returns, per source vertex, the index of its first distinct
+// copy (kNone if it has none).
 std::vector<uint32_t> measure_gaps(const Scene& scene, const Matching& m, const Topology& topo, CrackReport& r) {
   std::vector<uint32_t> first_copy(topo.uses.size(), kNone);
   for (uint32_t v = 0; v < topo.uses.size(); ++v) r.shared_vertices += topo.uses[v] >= 2;
   for (size_t i = 0; i < m.copies.size();) {
     size_t j = i;
-    while (j < m.copies.size() && m.copies[j].vertex == m.copies[i].vertex) ++j;
+    std::vector<size_t> sure;
+    for (; j < m.copies.size() && m.copies[j].vertex == m.copies[i].vertex; ++j)
+      if (!m.copies[j].ambiguous) sure.push_back(j);
     const uint32_t v = m.copies[i].vertex;
     first_copy[v] = uint32_t(i);
-    if (j - i > 1 && topo.uses[v] >= 2) {
+    if (sure.size() > 1 && topo.uses[v] >= 2) {
       ++r.gaps;
-      for (size_t a = i; a < j; ++a)
-        for (size_t b = a + 1; b < j; ++b)
-          r.max_gap = std::max(r.max_gap, length(sub(world(scene, m.copies[a].p), world(scene, m.copies[b].p))));
+      for (size_t a = 0; a < sure.size(); ++a)
+        for (size_t b = a + 1; b < sure.size(); ++b)
+          r.max_gap = std::max(r.max_gap, length(sub(world(scene, m.copies[sure[a]].p), world(scene, m.copies[sure[b]].p))));
     }
     i = j;
   }
@@ -403,6 +507,13 @@ struct Target {
   bool edge = false;
   Vec edge_dir{};
   Vec side[2]{};
+  // The same around the target in the SOURCE mesh, in double: a ray is shot only where it
+  // crosses the source surface properly too (see proper_source_* below). source_spokes: vertex
+  // targets, per incident triangle, its two other corners minus the vertex, in winding order.
+  std::vector<Vec> source_planes;
+  Vec source_edge_dir{};
+  Vec source_side[2]{};
+  std::vector<std::array<Vec, 2>> source_spokes;
   uint64_t stream = 0;      // which random stream its rays draw from
 };
 
@@ -436,28 +547,48 @@ class LeakTester {
   // and the incident triangles' planes, or 0 when it meets them from different sides (then the
   // target is on a silhouette seen along the ray, which the ray only touches: rounding may let
   // it pass beside the surface however closed the surface is).
-  static double crossing_cosine(const Target& t, const Vec& dir, double dir_len) {
+  static double crossing_cosine(const std::vector<Vec>& planes, const Vec& dir, double dir_len) {
     double cosine = 1;
     int sides = 0;  // bit 0: some plane faces the ray, bit 1: some plane faces away
-    for (const Vec& n : t.planes) {
+    for (const Vec& n : planes) {
       const double c = dot(dir, n) / dir_len;
       sides |= c < 0 ? 1 : 2;
       cosine = std::min(cosine, std::abs(c));
     }
-    return sides == 3 || t.planes.empty() ? 0 : cosine;
+    return sides == 3 || planes.empty() ? 0 : cosine;
   }
 
   // An edge's two triangles close the surface along the ray only when, seen along the edge,
   // their half-planes lie on opposite sides of the ray. Where both lie on one side (a fin, two
   // coincident triangles, a triangle folded back onto its neighbour) the edge is a boundary of
   // what the surface covers, and rounding may pass the ray beside it in any file.
-  static bool crosses_between_sides(const Target& t, const Vec& dir) {
-    const Vec across = sub(dir, scale(t.edge_dir, dot(dir, t.edge_dir)));  // dir seen along the edge
+  static bool crosses_between_sides(const Vec& edge_dir, const Vec side[2], const Vec& dir) {
+    const Vec across = sub(dir, scale(edge_dir, dot(dir, edge_dir)));  // dir seen along the edge
     const double len = length(across);
     if (!(len > 0)) return false;
-    const double s0 = dot(t.edge_dir, cross(across, t.side[0])) / len;
-    const double s1 = dot(t.edge_dir, cross(across, t.side[1])) / len;
+    const double s0 = dot(edge_dir, cross(across, side[0])) / len;
+    const double s1 = dot(edge_dir, cross(across, side[1])) / len;
     return s0 * s1 < 0 && std::min(std::fabs(s0), std::fabs(s1)) >= kMinCosine;
+  }
+
+  // Seen along the ray, the incident source triangles wind around a vertex target exactly
+  // once: the ray pierces the surface there. A corner of a lone or doubled face (its triangles
+  // cover less than a full turn) or a fan that folds over itself (more) is only touched.
+  static bool winds_once(const std::vector<std::array<Vec, 2>>& spokes, const Vec& dir, double dir_len) {
+    const Vec d = scale(dir, 1 / dir_len);
+    double turn = 0;
+    for (const auto& s : spokes) {
+      const Vec a = sub(s[0], scale(d, dot(s[0], d))), b = sub(s[1], scale(d, dot(s[1], d)));
+      turn += std::atan2(dot(d, cross(a, b)), dot(a, b));
+    }
+    return std::fabs(std::fabs(turn) - 2 * kPi) < 1e-6;
+  }
+
+  // The ray crosses the SOURCE surface properly at the target: what the file's triangles may
+  // only approximate. Where the source itself is only touched there, no file can be blamed.
+  static bool crosses_source(const Target& t, const Vec& dir, double dir_len) {
+    if (crossing_cosine(t.source_planes, dir, dir_len) < kMinCosine) return false;
+    return t.edge ? crosses_between_sides(t.source_edge_dir, t.source_side, dir) : winds_once(t.source_spokes, dir, dir_len);
   }
 
   // False when the ray would not cross the surface squarely at the target and was not shot.
@@ -477,9 +608,10 @@ class LeakTester {
     const Vec dir = to_vec(ray.dir);
     const double dir_len = length(dir);
     if (!(dir_len > 0)) return false;
-    const double cosine = crossing_cosine(t, dir, dir_len);
+    const double cosine = crossing_cosine(t.planes, dir, dir_len);
     if (cosine < kMinCosine) return false;
-    if (t.edge && !crosses_between_sides(t, dir)) return false;
+    if (t.edge && !crosses_between_sides(t.edge_dir, t.side, dir)) return false;
+    if (!crosses_source(t, dir, dir_len)) return false;
 
     // Where the ray crosses the planes is within miss / cosine of the target; beyond reach it
     // could cross other triangles, seen from any side.
@@ -611,6 +743,84 @@ bool set_edge_sides(const compiler::SourceMesh& source, const DecodedTriangles& 
   return true;
 }
 
+// --- Where the source surface is proper -------------------------------------------------------
+//
+// Messy sources carry faces that cover nothing or cover a point twice: a face that repeats its
+// vertex cycle, a quad beside its own two triangles, the same triangle twice, slivers. Their
+// edges and corners can look interior to the topology (each edge has two triangles) while a ray
+// aimed there only touches a corner, or aims at a point no proper face covers; such a ray may
+// pass beside the surface in any file, crack or not. Targets are kept only where the source's
+// incident triangles are proper (not degenerate, no two on the same vertices) and, per ray,
+// where the ray crosses the source surface there (LeakTester::crosses_source).
+
+constexpr double kMinAltitude = 1e-6;  // of the triangle's longest edge: below it, a sliver
+
+bool proper_triangle(const compiler::SourceMesh& source, uint32_t tri) {
+  const auto& v = source.triangles[tri];
+  const Vec& a = source.positions[v[0]];
+  const Vec& b = source.positions[v[1]];
+  const Vec& c = source.positions[v[2]];
+  const double longest = std::max({length(sub(b, a)), length(sub(c, b)), length(sub(a, c))});
+  const double area2 = length(cross(sub(b, a), sub(c, a)));
+  return longest > 0 && area2 / longest >= kMinAltitude * longest;  // smallest altitude = area2 / longest
+}
+
+std::array<uint32_t, 3> sorted_corners(std::array<uint32_t, 3> c) {
+  std::sort(c.begin(), c.end());
+  return c;
+}
+
+// The triangles are all proper and no two have the same vertices.
+bool proper_triangles(const compiler::SourceMesh& source, const uint32_t* tris, size_t count) {
+  for (size_t i = 0; i < count; ++i) {
+    if (!proper_triangle(source, tris[i])) return false;
+    for (size_t j = 0; j < i; ++j)
+      if (sorted_corners(source.triangles[tris[i]]) == sorted_corners(source.triangles[tris[j]])) return false;
+  }
+  return true;
+}
+
+void set_source_planes(const compiler::SourceMesh& source, const uint32_t* tris, size_t count, Target& t) {
+  for (size_t i = 0; i < count; ++i) {
+    const auto& v = source.triangles[tris[i]];
+    t.source_planes.push_back(unit_normal(source.positions[v[0]], source.positions[v[1]], source.positions[v[2]]));
+  }
+}
+
+// An edge target's source geometry; false where the source is not proper there.
+bool set_source_edge(const compiler::SourceMesh& source, const Edge& e, Target& t) {
+  if (!proper_triangles(source, e.tri, 2)) return false;
+  set_source_planes(source, e.tri, 2, t);
+  const Vec& a = source.positions[e.a];
+  const Vec& b = source.positions[e.b];
+  t.source_edge_dir = scale(sub(b, a), 1 / length(sub(b, a)));
+  for (int i = 0; i < 2; ++i) {
+    uint32_t far = kNone;
+    for (uint32_t v : source.triangles[e.tri[i]])
+      if (v != e.a && v != e.b) far = v;
+    if (far == kNone) return false;
+    Vec p = sub(source.positions[far], a);
+    p = sub(p, scale(t.source_edge_dir, dot(p, t.source_edge_dir)));
+    t.source_side[i] = scale(p, 1 / length(p));  // > 0: the triangle is proper
+  }
+  return true;
+}
+
+// A vertex target's source geometry; false where the source is not proper there.
+bool set_source_vertex(const compiler::SourceMesh& source, uint32_t vertex, const uint32_t* tris, size_t count,
+                       Target& t) {
+  if (!proper_triangles(source, tris, count)) return false;
+  set_source_planes(source, tris, count, t);
+  const Vec& p = source.positions[vertex];
+  for (size_t i = 0; i < count; ++i) {
+    const auto& v = source.triangles[tris[i]];
+    int k = 0;
+    while (k < 2 && v[k] != vertex) ++k;
+    t.source_spokes.push_back({sub(source.positions[v[(k + 1) % 3]], p), sub(source.positions[v[(k + 2) % 3]], p)});
+  }
+  return true;
+}
+
 void set_point(const Scene& scene, const Vec& exact, Target& t) {
   t.exact = exact;
   const Vec local = to_local(scene.view(), exact);
@@ -662,7 +872,8 @@ std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh&
     t.stream = 2 * uint64_t(&p - picks.data());
     set_point(scene, add(a, scale(sub(b, a), p.s)), t);
     if (set_planes(source, decoded, topo.interior_edges[p.edge].tri, 2, true, t) &&
-        set_edge_sides(source, decoded, topo.interior_edges[p.edge].tri, a, b, t))
+        set_edge_sides(source, decoded, topo.interior_edges[p.edge].tri, a, b, t) &&
+        set_source_edge(source, topo.interior_edges[p.edge], t))
       targets.push_back(std::move(t));
   }
   return targets;
@@ -680,8 +891,9 @@ std::vector<Target> vertex_targets(const Scene& scene, const compiler::SourceMes
     Target t;
     t.stream = 2 * i + 1;
     set_point(scene, world(scene, m.copies[first_copy[v]].p), t);
-    if (set_planes(source, decoded, topo.fan.data() + topo.fan_begin[v], topo.fan_begin[v + 1] - topo.fan_begin[v],
-                   false, t))
+    const uint32_t* fan = topo.fan.data() + topo.fan_begin[v];
+    const size_t fan_size = topo.fan_begin[v + 1] - topo.fan_begin[v];
+    if (set_planes(source, decoded, fan, fan_size, false, t) && set_source_vertex(source, v, fan, fan_size, t))
       targets.push_back(std::move(t));
   }
   return targets;
@@ -723,7 +935,8 @@ nlohmann::json CrackReport::to_json() const {
                         {"target", vec_json(e.target)},
                         {"t", std::isfinite(e.t) ? nlohmann::json(e.t) : nlohmann::json(nullptr)},  // null: a miss
                         {"prim", e.prim == kInvalidId ? nlohmann::json(nullptr) : nlohmann::json(e.prim)}});
-  return {{"matching", "nearest source vertex"},
+  return {{"matching", matching},
+          {"ambiguous_matches", ambiguous_matches},
           {"scene_diagonal", scene_diagonal},
           {"decoded_copies", decoded_copies},
           {"max_match_distance", max_match_distance},
@@ -751,9 +964,10 @@ CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& sourc
   const Topology topo = source_topology(source);
   r.interior_edges = topo.interior_edges.size();
   r.interior_vertices = topo.interior_vertices.size();
-  const NearestVertex grid(source.positions, lo, hi);
-  const Matching m = match_copies(scene, source, grid);
+  const Matching m = match_copies(scene, source, lo, hi);
   r.decoded_copies = m.copy_count;
+  r.ambiguous_matches = m.ambiguous;
+  r.matching = m.by_ids ? "source triangle ids" : "nearest source triangle";
   r.max_match_distance = m.max_distance;
 
   const std::vector<uint32_t> first_copy = measure_gaps(scene, m, topo, r);

@@ -5,18 +5,23 @@
 // triangles of different leaves decodes to a different float point in each leaf. Two figures
 // measure what that costs, both against the welded source mesh the file was compiled from:
 //
-//  - gaps: every decoded vertex copy is matched to its nearest source vertex (source vertices
-//    closer together than the decode error can be confused, see cracks.cpp); a source vertex
-//    used by two or more triangles whose copies are not all bit-identical has a gap, of the
-//    largest distance between two of its copies;
+//  - gaps: every decoded triangle is matched to its source triangle (by the file's ids, or to
+//    the nearest source triangle in cyclic corner order, see cracks.cpp), so each decoded
+//    corner is a copy of a known source vertex; a source vertex used by two or more triangles
+//    whose copies are not all bit-identical has a gap, of the largest distance between two of
+//    its copies. A match another source triangle could have made as well is counted apart
+//    (ambiguous_matches) and its copies never make a gap;
 //  - leaks: rays aimed exactly at points of interior edges and interior vertices of the decoded
 //    geometry; a ray that crosses the surface at such a point must hit the surface at or
-//    before it (t <= 1 + 1e-4, plus what float rounding can move it; cracks.cpp).
+//    before it (t <= 1 + 1e-4, plus what float rounding can move it; cracks.cpp). Rays are
+//    aimed only where the source surface is proper and crossed by the ray (no degenerate or
+//    doubled incident faces, not a corner the ray only touches): elsewhere no file can close it.
 //
 // These are measurements. Whether they fail a file is the validator's call (validate.h).
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -43,6 +48,9 @@ struct CrackReport {
   uint64_t decoded_copies = 0;       // vertex copies of the file's triangles (a quad's shared
                                      // corners counted once per triangle)
   double max_match_distance = 0;     // largest distance from a copy to its source vertex
+  std::string matching;              // "source triangle ids" (--keep-ids) or "nearest source triangle"
+  uint64_t ambiguous_matches = 0;    // decoded triangles another source triangle fits as well:
+                                     // their copies never count as gaps
   // Gaps.
   uint64_t shared_vertices = 0;  // source vertices used by two or more source triangles
   uint64_t gaps = 0;             // ... whose decoded copies are not all bit-identical

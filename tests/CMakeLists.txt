@@ -35,6 +35,8 @@ qbvh16_add_test(format_test format_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(validate_test validate_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(cli_test cli_test.cpp LIBS ${QBVH16_CORE_LIBS})
 add_dependencies(cli_test qbvh16)
+# Polygons split into triangles that tile them (import/polygon_triangulation.h), unit and end to end.
+qbvh16_add_test(triangulation_test triangulation_test.cpp LIBS ${QBVH16_CORE_LIBS})
 
 # --- importers ---------------------------------------------------------------------------------
 qbvh16_add_test(import_test import_test.cpp

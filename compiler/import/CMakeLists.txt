@@ -1,12 +1,13 @@
 # qbvh16_import: reads OBJ/PLY/OFF/STL (OpenMesh), glTF/GLB (tinygltf + Draco) and .drc (Draco)
 # into a welded SourceMesh. The parent (compiler/CMakeLists.txt) has already found OpenMesh,
-# draco and nlohmann_json.
+# draco and nlohmann_json; the top level has found CGAL (polygon_triangulation.cpp only).
 
 add_library(qbvh16_import STATIC
   import.cpp
   weld.cpp
   import_openmesh.cpp
   mesh_file_checks.cpp
+  polygon_triangulation.cpp
   import_draco.cpp
   import_gltf.cpp
   gltf_accessor.cpp
@@ -17,4 +18,4 @@ target_include_directories(qbvh16_import PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # link TinyGLTF::TinyGLTF: Debian's libtinygltf.so is built without Draco and libdraco.so carries
 # its own older tinygltf copy, so tinygltf_impl.cpp compiles the implementation we use.
 target_link_libraries(qbvh16_import
-  PRIVATE OpenMeshCore draco::draco nlohmann_json::nlohmann_json)
+  PRIVATE OpenMeshCore draco::draco nlohmann_json::nlohmann_json CGAL::CGAL)

@@ -9,8 +9,9 @@ namespace qbvh16::compiler {
 
 // Reads OBJ, PLY, OFF, STL (ASCII and binary), glTF, GLB (with KHR_draco_mesh_compression and
 // KHR_mesh_quantization) and Draco .drc files, chosen by extension (case-insensitive).
-// Polygons with more than three vertices are fan-triangulated. Degenerate input that is still
-// a triangle (zero area, repeated index) is kept; the compiler decides what to do with it.
+// Polygons with more than three vertices are split into triangles that tile them exactly,
+// concave ones and bridged holes included (polygon_triangulation.h). Degenerate input that is
+// still a triangle (zero area, repeated index) is kept; the compiler decides what to do with it.
 // Throws ImportError naming the file and the problem: unreadable or truncated file, unknown
 // extension, a face index out of range, non-finite coordinates, an unsupported required glTF
 // extension, a file with no triangles.

@@ -9,7 +9,7 @@
 // "f 1 1 2", which import.h promises to keep) and rebuilds non-manifold ones with duplicated
 // vertices. So we hand the readers our own BaseImporter that records the vertex table and the
 // polygons exactly as the file states them, with no topology at all; validation,
-// triangulation and welding are then ours.
+// triangulation (polygon_triangulation.h) and welding are then ours.
 //
 // What OpenMesh does NOT tell us, and so what this reader cannot provide:
 //  * OBJ `usemtl` groups: the OBJ reader resolves them only into per-face colours/texture ids
@@ -28,6 +28,7 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 
 #include "import_internal.h"
+#include "polygon_triangulation.h"
 
 namespace qbvh16::compiler::detail {
 namespace {
@@ -151,6 +152,7 @@ SourceMesh import_openmesh(const std::string& path, const std::string& ext) {
     if (agree) mesh.positions = declared.exact_positions;
   }
   const size_t n = mesh.positions.size();
+  std::vector<uint32_t> corners;  // one face's indices, range-checked
   for (size_t f = 0; f < importer.faces.size(); ++f) {
     const std::vector<int>& face = importer.faces[f];
     const std::string face_name = "face " + std::to_string(f + base);
@@ -168,12 +170,9 @@ SourceMesh import_openmesh(const std::string& path, const std::string& ext) {
                        std::to_string(n) + " vertices");
       }
     }
-    // Fan triangulation around the first corner: exact for convex polygons, which is what
-    // mesh files hold in practice.
-    for (size_t i = 1; i + 1 < face.size(); ++i) {
-      mesh.triangles.push_back({static_cast<uint32_t>(face[0]), static_cast<uint32_t>(face[i]),
-                                static_cast<uint32_t>(face[i + 1])});
-    }
+    // Triangles that tile the polygon exactly, concave or not (a convex one keeps its fan).
+    corners.assign(face.begin(), face.end());
+    triangulate_polygon(mesh.positions, corners, mesh.triangles);
   }
   mesh.triangle_material.assign(mesh.triangles.size(), 0);
   mesh.material_count = 1;

@@ -47,6 +47,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     bool keep_ids = false;
     double max_error = 0, max_error_relative = 0;
     bool json = false;
+    std::vector<std::string> resource_roots;
   };
   auto args = std::make_shared<Args>();
   app.add_option("input", args->inputs,
@@ -81,6 +82,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::IsMember({"auto", "always", "never"}));
   app.add_flag("--keep-ids", args->keep_ids,
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
+  app.add_option("--resource-root", args->resource_roots,
+                 "A folder (besides the asset's own) from which the asset may read the files it names (glTF "
+                 "buffers); may be given several times. Never '/'")
+      ->type_name("DIR");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     const bool to_stdout = args->output == "-";
@@ -99,6 +104,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                                        : compiler::FramePolicy::Auto;
     o.max_error = args->max_error;
     o.max_error_relative = args->max_error_relative;
+    o.resource_roots = args->resource_roots;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     const compiler::CompileStats stats = compiler::compile_files(args->inputs, args->output, o);

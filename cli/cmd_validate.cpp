@@ -26,6 +26,7 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
     std::string file, source;
     uint64_t leak_rays = validate::CrackOptions{}.leak_rays;
     bool json = false;
+    std::vector<std::string> resource_roots;
   };
   auto args = std::make_shared<Args>();
   app.add_option("file", args->file, ".qbvh16 file to check (- for stdin)")->required();
@@ -33,12 +34,17 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
                  "The mesh the file was compiled from: also measure cracks (gaps at shared vertices, leaking rays)");
   app.add_option("--leak-rays", args->leak_rays, "With --source: rays aimed at shared edges and vertices")
       ->capture_default_str();
+  app.add_option("--resource-root", args->resource_roots,
+                 "With --source: a folder (besides the source's own) from which it may read the files it names")
+      ->type_name("DIR");
   app.add_flag("--json", args->json, "One JSON object on stdout: valid, failures, what was checked, cracks");
   return [args, &global] {
     std::optional<compiler::SourceMesh> source;
     if (!args->source.empty()) {
       try {
-        source = compiler::import_mesh(args->source);
+        compiler::ImportOptions import_options;
+        import_options.resource_roots = args->resource_roots;
+        source = compiler::import_mesh(args->source, import_options);
       } catch (const compiler::ImportError& e) {
         std::fprintf(stderr, "qbvh16 validate: %s\n", e.what());  // what() names the file
         return 2;

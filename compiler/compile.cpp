@@ -215,7 +215,9 @@ CompileStats compile_files(const std::vector<std::string>& inputs, const std::st
   StageTimer timer(&stats, options.progress);
   timer.begin("import");
   std::vector<SourceMesh> models;
-  for (const std::string& input : inputs) models.push_back(import_mesh(input));
+  ImportOptions import_options;
+  import_options.resource_roots = options.resource_roots;
+  for (const std::string& input : inputs) models.push_back(import_mesh(input, import_options));
   timer.end();
   if (options.subdivide) {
     timer.begin("subdivide");

@@ -26,6 +26,8 @@ struct CompileOptions {
   FramePolicy frame = FramePolicy::Auto;  // scene frame (format 1.2) where world space fails
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
+  std::vector<std::string> resource_roots;  // compile_file(s): where else an asset may read its
+                                            // buffers (ImportOptions, external_resource.h)
 
   uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (is_quantized(mode) ? 16 : 4); }
 };

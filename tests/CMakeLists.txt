@@ -41,6 +41,9 @@ qbvh16_add_test(triangulation_test triangulation_test.cpp LIBS ${QBVH16_CORE_LIB
 # --- importers ---------------------------------------------------------------------------------
 qbvh16_add_test(import_test import_test.cpp
   LIBS qbvh16_import draco::draco nlohmann_json::nlohmann_json)
+# Hostile assets: what a glTF may make the program read (external_resource.h), through the CLI.
+qbvh16_add_test(hostile_asset_test hostile_asset_test.cpp LIBS ${QBVH16_CORE_LIBS})
+add_dependencies(hostile_asset_test qbvh16)
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(extreme_test extreme_test.cpp LIBS ${QBVH16_CORE_LIBS})
 # Same bytes for every thread count and on every run: SHA-256 per mesh and mode against the

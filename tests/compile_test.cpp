@@ -325,3 +325,57 @@ TEST(Compile, SideBySideScene) {
 
 }  // namespace
 }  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// OBJ `usemtl` groups are materials end to end: bunny00 written as OBJ with its triangles in
+// two groups (by which side of the centre they lie), the pairing joins triangles of one group
+// only, and every hit reports its source triangle's group.
+TEST(Compile, ObjMaterialGroupsReachTheHits) {
+  const compiler::SourceMesh bunny = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  double centre = 0;
+  for (const auto& p : bunny.positions) centre += p[0] / double(bunny.positions.size());
+  std::vector<uint32_t> group(bunny.triangles.size());
+  const std::string obj = tmp_path("bunny_groups.obj");
+  {
+    std::FILE* f = std::fopen(obj.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    for (const auto& p : bunny.positions) std::fprintf(f, "v %.17g %.17g %.17g\n", p[0], p[1], p[2]);
+    int current = -1;
+    for (size_t t = 0; t < bunny.triangles.size(); ++t) {
+      const auto& tri = bunny.triangles[t];
+      const double x = (bunny.positions[tri[0]][0] + bunny.positions[tri[1]][0] + bunny.positions[tri[2]][0]) / 3;
+      const int g = x < centre ? 0 : 1;
+      if (g != current) std::fprintf(f, "usemtl %s\n", g ? "right" : "left"), current = g;
+      std::fprintf(f, "f %u %u %u\n", tri[0] + 1, tri[1] + 1, tri[2] + 1);
+    }
+    std::fclose(f);
+  }
+  const compiler::SourceMesh mesh = compiler::import_mesh(obj);
+  ASSERT_EQ(mesh.triangles.size(), bunny.triangles.size());
+  ASSERT_EQ(mesh.material_count, 2u);
+  for (auto mode : {compiler::Mode::Paper, compiler::Mode::Watertight, compiler::Mode::Float}) {
+    compiler::CompileOptions o;
+    o.mode = mode;
+    o.keep_ids = true;
+    compiler::CompileStats stats;
+    const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
+    const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "groups");
+    ASSERT_NE(scene.material_ids(), nullptr) << "two materials are stored";
+    if (mode != compiler::Mode::Float) EXPECT_GT(stats.quads, mesh.triangles.size() / 3);
+    const uint32_t* ids = scene.source_triangle_ids();
+    uint64_t seen[2] = {0, 0};
+    for (uint32_t id = 0; id < scene.id_count(); ++id) {
+      if (ids[id] == kInvalidId) continue;
+      const uint32_t primitive = scene.view().quantized ? id / 2 : id;
+      ASSERT_EQ(scene.material_ids()[primitive], mesh.triangle_material[ids[id]]) << "hit id " << id;
+      ++seen[scene.material_ids()[primitive]];
+    }
+    EXPECT_GT(seen[0], 0u);
+    EXPECT_GT(seen[1], 0u);
+  }
+}
+
+}  // namespace
+}  // namespace qbvh16::test

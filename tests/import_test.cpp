@@ -449,6 +449,43 @@ TEST(ImportGltf, TwoMaterialsInOrderOfFirstUse) {
   }
 }
 
+// ---- OBJ statements the old reader (OpenMesh's) lost ------------------------------------------
+
+TEST(ImportObj, UsemtlGroupsBecomeMaterialIdsInOrderOfFirstUse) {
+  // Faces before any usemtl are a material of their own; a group used again keeps its id; a
+  // usemtl that no face follows takes no id.
+  const std::string v = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\n";
+  write_text(tmp("materials.obj"), "mtllib materials.mtl\n" + v +
+                                       "f 1 2 3\n"
+                                       "usemtl red\nf 1 3 4\n"
+                                       "usemtl unused\nusemtl blue\nf 2 5 6\nf 2 6 3\n"
+                                       "usemtl red\nf 3 6 4\n");
+  const SourceMesh got = import_mesh(tmp("materials.obj"));
+  ASSERT_EQ(got.triangles.size(), 5u);
+  EXPECT_EQ(got.material_count, 3u);
+  EXPECT_EQ(got.triangle_material, (std::vector<uint32_t>{0, 1, 2, 2, 1}));
+  // Every face in one group: one material, the old behaviour for every OBJ.
+  write_text(tmp("one_material.obj"), v + "usemtl only\nf 1 2 3\nf 1 3 4\n");
+  const SourceMesh one = import_mesh(tmp("one_material.obj"));
+  EXPECT_EQ(one.material_count, 1u);
+  EXPECT_EQ(one.triangle_material, (std::vector<uint32_t>{0, 0}));
+}
+
+TEST(ImportObj, KeepsRepeatedVertexFacesContinuationsAndDoubles) {
+  // "f 1 1 2" is a degenerate triangle, kept as import.h promises (OpenMesh dropped it); a
+  // trailing backslash continues a line; coordinates keep every double digit.
+  write_text(tmp("statements.obj"),
+             "# comment\no part\ng group\ns 1\nvt 0 0\nvn 0 0 1\n"
+             "v 0.10000000000000001 0 0\nv 1 0 0 1.0\nv +0 1 0 0.5 0.5 0.5\n"
+             "f 1/1/1 2//1 \\\n  3/1 # inline comment\n"
+             "f 1 1 2\nl 1 2\np 3\n");
+  const SourceMesh got = import_mesh(tmp("statements.obj"));
+  ASSERT_EQ(got.triangles.size(), 2u);
+  EXPECT_EQ(got.positions[0][0], 0.10000000000000001);
+  EXPECT_NE(float(got.positions[0][0]), got.positions[0][0]);
+  EXPECT_EQ(got.triangles[1][0], got.triangles[1][1]) << "the repeated corner is kept";
+}
+
 TEST(ImportGltf, NonIndexedStripAndSparse) {
   // A two-triangle strip, unindexed, whose base positions are zeros with every vertex supplied
   // by a sparse substitution: exercises strips, missing indices and sparse accessors together.

@@ -6,6 +6,8 @@ add_library(qbvh16_import STATIC
   import.cpp
   weld.cpp
   import_openmesh.cpp
+  import_obj.cpp
+  external_resource.cpp
   mesh_file_checks.cpp
   polygon_triangulation.cpp
   import_draco.cpp

@@ -3,7 +3,11 @@
 // The readers only translate a file into triangles; the checks every format needs (something
 // to import, finite coordinates, consistent materials) live here once.
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -20,6 +24,10 @@ void fail(const std::string& path, const std::string& problem) {
 }
 
 std::vector<char> read_file_bytes(const std::string& path) {
+  // A FIFO or a device would block the open or never end: look before opening.
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) fail(path, std::string("cannot open the file: ") + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) fail(path, S_ISDIR(st.st_mode) ? "is a directory" : "is not a regular file");
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) fail(path, "cannot open the file for reading");
   const std::streamoff size = in.tellg();
@@ -68,13 +76,15 @@ void check_result(const std::string& path, const SourceMesh& mesh) {
 
 }  // namespace
 
-SourceMesh import_mesh(const std::string& path) {
+SourceMesh import_mesh(const std::string& path, const ImportOptions& options) {
   const std::string ext = lowercase_extension(path);
   SourceMesh mesh;
-  if (ext == "obj" || ext == "ply" || ext == "off" || ext == "stl") {
+  if (ext == "obj") {
+    mesh = detail::import_obj(path);
+  } else if (ext == "ply" || ext == "off" || ext == "stl") {
     mesh = detail::import_openmesh(path, ext);
   } else if (ext == "gltf" || ext == "glb") {
-    mesh = detail::import_gltf(path);
+    mesh = detail::import_gltf(path, options);
   } else if (ext == "drc") {
     mesh = detail::import_drc(path);
   } else {

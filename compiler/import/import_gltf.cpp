@@ -23,6 +23,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "external_resource.h"
 #include "gltf_accessor.h"
 #include "import_internal.h"
 
@@ -53,6 +54,7 @@ GlbChunks split_glb(const std::string& path, const std::vector<char>& bytes) {
   if (size < 12) fail(path, "truncated GLB: " + std::to_string(size) + " bytes, the header needs 12");
   if (read_u32(bytes.data()) != kGlbMagic) fail(path, "not a GLB file (bad magic, expected 'glTF')");
   const uint32_t version = read_u32(bytes.data() + 4);
+  if (version == 1) fail(path, "glTF 1.0 is not supported (a GLB of version 1; only glTF 2.0)");
   if (version != 2) fail(path, "GLB version " + std::to_string(version) + " is not supported (only 2)");
   const uint32_t length = read_u32(bytes.data() + 8);
   if (length != size) {
@@ -120,31 +122,146 @@ void strip_draco_indices(nlohmann::json& doc) {
   }
 }
 
-std::vector<unsigned char> build_glb(const std::string& json, const GlbChunks& chunks) {
-  auto put_u32 = [](std::vector<unsigned char>& out, uint32_t v) {
-    unsigned char b[4];
-    std::memcpy(b, &v, 4);
-    out.insert(out.end(), b, b + 4);
+// glTF 1.0 used objects keyed by name where 2.0 has arrays, and says so in asset.version.
+void check_gltf_version(const std::string& path, const nlohmann::json& doc) {
+  bool version_1 = false;
+  auto asset = doc.find("asset");
+  if (asset != doc.end() && asset->is_object()) {
+    auto version = asset->find("version");
+    if (version != asset->end() && version->is_string()) {
+      const std::string v = version->get<std::string>();
+      version_1 = v == "1" || v.rfind("1.", 0) == 0;
+    }
+  }
+  for (const char* key : {"buffers", "bufferViews", "accessors", "meshes", "nodes"}) {
+    auto it = doc.find(key);
+    version_1 = version_1 || (it != doc.end() && it->is_object());
+  }
+  if (version_1) fail(path, "glTF 1.0 is not supported (only glTF 2.0)");
+}
+
+uint64_t json_length(const std::string& path, const nlohmann::json& object, const char* key,
+                     const std::string& what) {
+  auto it = object.find(key);
+  if (it == object.end()) return 0;
+  if (!it->is_number_unsigned()) fail(path, what + ": " + key + " is not a non-negative integer");
+  return it->get<uint64_t>();
+}
+
+// The one place buffers are loaded. tinygltf would open any path a buffer URI names, so it is
+// never given one: every buffer is read here through the ResourcePolicy (external_resource.h),
+// placed at a 16-byte aligned offset in one BIN chunk, and the document is rewritten to point
+// its bufferViews into that chunk. tinygltf then loads a GLB from memory and opens no file.
+// Each bufferView is checked against its own buffer first, so that merging cannot let one read
+// another buffer's bytes.
+std::vector<unsigned char> build_glb(const std::string& path, nlohmann::json& doc, const GlbChunks& chunks,
+                                     const ResourcePolicy& policy) {
+  struct Placed {
+    std::string uri;  // empty: the GLB's own BIN chunk
+    uint64_t length = 0, offset = 0;
   };
-  std::string padded_json = json;
-  while (padded_json.size() % 4) padded_json.push_back(' ');
-  std::vector<char> bin = chunks.bin;
-  while (bin.size() % 4) bin.push_back(0);
-  const size_t total = 12 + 8 + padded_json.size() + (chunks.has_bin ? 8 + bin.size() : 0);
-  std::vector<unsigned char> out;
-  out.reserve(total);
-  put_u32(out, kGlbMagic);
-  put_u32(out, 2);
-  put_u32(out, static_cast<uint32_t>(total));
-  put_u32(out, static_cast<uint32_t>(padded_json.size()));
-  put_u32(out, kChunkJson);
-  out.insert(out.end(), padded_json.begin(), padded_json.end());
-  if (chunks.has_bin) {
-    put_u32(out, static_cast<uint32_t>(bin.size()));
-    put_u32(out, kChunkBin);
-    out.insert(out.end(), bin.begin(), bin.end());
+  std::vector<Placed> placed;
+  uint64_t bin_size = 0;
+  auto buffers = doc.find("buffers");
+  if (buffers != doc.end()) {
+    if (!buffers->is_array()) fail(path, "buffers is not an array");
+    for (size_t i = 0; i < buffers->size(); ++i) {
+      const nlohmann::json& buffer = (*buffers)[i];
+      const std::string what = "buffer " + std::to_string(i);
+      if (!buffer.is_object()) fail(path, what + " is not an object");
+      Placed p;
+      p.length = json_length(path, buffer, "byteLength", what);
+      auto uri = buffer.find("uri");
+      if (uri != buffer.end()) {
+        if (!uri->is_string()) fail(path, what + ": uri is not a string");
+        p.uri = uri->get<std::string>();
+        policy.check(p.uri, p.length, what);
+      } else if (i == 0 && chunks.has_bin) {
+        if (p.length > chunks.bin.size()) {
+          fail(path, what + " declares " + std::to_string(p.length) + " bytes but the GLB's BIN chunk has " +
+                         std::to_string(chunks.bin.size()));
+        }
+      } else {
+        fail(path, what + " has no uri" + (i == 0 ? " and the file has no BIN chunk" : ""));
+      }
+      p.offset = (bin_size + 15) / 16 * 16;
+      bin_size = p.offset + p.length;
+      placed.push_back(p);
+    }
+  }
+
+  auto views = doc.find("bufferViews");
+  if (views != doc.end()) {
+    if (!views->is_array()) fail(path, "bufferViews is not an array");
+    for (size_t v = 0; v < views->size(); ++v) {
+      nlohmann::json& view = (*views)[v];
+      const std::string what = "bufferView " + std::to_string(v);
+      if (!view.is_object()) fail(path, what + " is not an object");
+      auto b = view.find("buffer");
+      if (b == view.end() || !b->is_number_unsigned() || b->get<uint64_t>() >= placed.size()) {
+        fail(path, what + " names no existing buffer (the file has " + std::to_string(placed.size()) + ")");
+      }
+      const Placed& p = placed[b->get<size_t>()];
+      const uint64_t offset = json_length(path, view, "byteOffset", what);
+      const uint64_t length = json_length(path, view, "byteLength", what);
+      if (offset > p.length || length > p.length - offset) {
+        fail(path, what + " (offset " + std::to_string(offset) + ", " + std::to_string(length) +
+                       " bytes) is out of range of buffer " + b->dump() + " (" + std::to_string(p.length) +
+                       " bytes)");
+      }
+      view["buffer"] = 0;
+      view["byteOffset"] = p.offset + offset;
+    }
+  }
+  if (!placed.empty()) doc["buffers"] = nlohmann::json::array({{{"byteLength", bin_size}}});
+
+  std::string json = doc.dump();
+  while (json.size() % 4) json.push_back(' ');
+  const uint64_t padded_bin = (bin_size + 3) / 4 * 4;
+  const uint64_t total = 12 + 8 + json.size() + (placed.empty() ? 0 : 8 + padded_bin);
+  if (total > 0xFFFFFFFFull) {  // the GLB container holds 32-bit lengths
+    fail(path, "the buffers hold " + std::to_string(bin_size) + " bytes, more than this importer supports (4 GiB)");
+  }
+  std::vector<unsigned char> out(static_cast<size_t>(total), 0);
+  unsigned char* w = out.data();
+  auto put_u32 = [&w](uint64_t v) {
+    const uint32_t u = static_cast<uint32_t>(v);
+    std::memcpy(w, &u, 4);
+    w += 4;
+  };
+  put_u32(kGlbMagic);
+  put_u32(2);
+  put_u32(total);
+  put_u32(json.size());
+  put_u32(kChunkJson);
+  std::memcpy(w, json.data(), json.size());
+  w += json.size();
+  if (!placed.empty()) {
+    put_u32(padded_bin);
+    put_u32(kChunkBin);
+    for (size_t i = 0; i < placed.size(); ++i) {
+      const Placed& p = placed[i];
+      if (p.uri.empty()) {
+        std::memcpy(w + p.offset, chunks.bin.data(), static_cast<size_t>(p.length));
+      } else {
+        policy.read_into(p.uri, p.length, "buffer " + std::to_string(i), w + p.offset);
+      }
+    }
   }
   return out;
+}
+
+// tinygltf's file-system callbacks, for the case that some path of it still tries to open a
+// file: it gets nothing (build_glb has already loaded every buffer).
+bool no_file_exists(const std::string&, void*) { return false; }
+std::string no_expand(const std::string& path, void*) { return path; }
+bool no_read(std::vector<unsigned char>*, std::string* err, const std::string& path, void*) {
+  if (err) *err += "refused to open '" + path + "': buffers are loaded by the importer only\n";
+  return false;
+}
+bool no_write(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+  if (err) *err += "writing is not allowed\n";
+  return false;
 }
 
 std::string trim(std::string s) {
@@ -158,7 +275,7 @@ bool ignore_image(tinygltf::Image*, const int, std::string*, std::string*, int, 
   return true;
 }
 
-tinygltf::Model load_model(const std::string& path) {
+tinygltf::Model load_model(const std::string& path, const ImportOptions& options) {
   const std::vector<char> bytes = read_file_bytes(path);
   const bool binary = bytes.size() >= 4 && read_u32(bytes.data()) == kGlbMagic;
   const bool glb_extension = path.size() >= 4 &&
@@ -178,25 +295,19 @@ tinygltf::Model load_model(const std::string& path) {
     fail(path, std::string("invalid glTF JSON: ") + e.what());
   }
   if (!doc.is_object()) fail(path, "invalid glTF JSON: the document is not an object");
+  check_gltf_version(path, doc);
   check_required_extensions(path, doc);
   strip_draco_indices(doc);
-  const std::string json = doc.dump();
+  const ResourcePolicy policy(path, options.resource_roots);
+  const std::vector<unsigned char> glb = build_glb(path, doc, chunks, policy);
 
-  const size_t slash = path.find_last_of("/\\");
-  const std::string base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(ignore_image, nullptr);
+  loader.SetFsCallbacks(tinygltf::FsCallbacks{no_file_exists, no_expand, no_read, no_write, nullptr});
   tinygltf::Model model;
   std::string err, warn;
-  bool ok;
-  if (binary || glb_extension) {
-    const std::vector<unsigned char> glb = build_glb(json, chunks);
-    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(),
-                                     static_cast<unsigned int>(glb.size()), base_dir);
-  } else {
-    ok = loader.LoadASCIIFromString(&model, &err, &warn, json.data(),
-                                    static_cast<unsigned int>(json.size()), base_dir);
-  }
+  const bool ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(),
+                                              static_cast<unsigned int>(glb.size()), "");
   if (!ok) fail(path, "glTF could not be loaded: " + trim(err.empty() ? warn : err));
   return model;
 }
@@ -466,8 +577,8 @@ class SceneFlattener {
 
 }  // namespace
 
-SourceMesh import_gltf(const std::string& path) {
-  const tinygltf::Model model = load_model(path);
+SourceMesh import_gltf(const std::string& path, const ImportOptions& options) {
+  const tinygltf::Model model = load_model(path, options);
   SceneFlattener flattener(model, path);
   if (model.defaultScene >= 0 || !model.scenes.empty()) {
     // The default scene if there is one, else every scene: a file without `scene` leaves the

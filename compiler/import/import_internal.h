@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "import.h"
 #include "source_mesh.h"
 
 namespace qbvh16::compiler::detail {
@@ -23,12 +24,12 @@ std::vector<char> read_file_bytes(const std::string& path);
 struct DeclaredCounts {
   std::optional<size_t> vertices;
   std::optional<size_t> faces;
-  // OBJ and ASCII OFF: the vertex coordinates parsed as double, in file order (OpenMesh's
+  // ASCII OFF: the vertex coordinates parsed as double, in file order (OpenMesh's
   // readers parse float), or empty where the layout did not allow it.
   std::vector<std::array<double, 3>> exact_positions;
 };
 
-// Checks (mesh_file_checks.cpp) on the raw bytes of OBJ/OFF/PLY files that OpenMesh does not
+// Checks (mesh_file_checks.cpp) on the raw bytes of OFF/PLY files that OpenMesh does not
 // make: non-finite numbers in text, malformed headers. `ext` is lowercase without the dot.
 DeclaredCounts check_mesh_file(const std::string& path, const std::string& ext,
                                const std::vector<char>& bytes);
@@ -40,8 +41,9 @@ StlKind classify_stl(const std::string& path, const std::vector<char>& bytes);
 
 // Per-format readers. They fill positions, triangles, triangle_material and material_count;
 // the caller (import_mesh) checks for finiteness and emptiness and welds afterwards.
-SourceMesh import_openmesh(const std::string& path, const std::string& ext);  // obj ply off stl
-SourceMesh import_gltf(const std::string& path);      // .gltf .glb
+SourceMesh import_openmesh(const std::string& path, const std::string& ext);  // ply off stl
+SourceMesh import_gltf(const std::string& path, const ImportOptions& options);  // .gltf .glb
+SourceMesh import_obj(const std::string& path);       // .obj
 SourceMesh import_drc(const std::string& path);       // .drc
 SourceMesh import_binary_stl(const std::string& path);  // binary .stl, through Draco
 

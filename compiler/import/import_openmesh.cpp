@@ -1,24 +1,21 @@
-// import_openmesh.cpp - OBJ, PLY, OFF and ASCII STL through OpenMesh's file readers.
+// import_openmesh.cpp - PLY, OFF and ASCII STL through OpenMesh's file readers.
 //
-// (Binary STL is passed on to Draco, see import_draco.cpp. Draco's OBJ and PLY readers were
-// considered and rejected: its OBJ reader does not range-check face indices and takes only
-// triangles and quads; its PLY reader refuses double coordinates.)
+// (OBJ has a reader of its own, import_obj.cpp: OpenMesh's loses `usemtl` groups and opens the
+// `mtllib` file. Binary STL is passed on to Draco, see import_draco.cpp. Draco's PLY reader was
+// considered and rejected: it refuses double coordinates.)
 //
 // OpenMesh's readers parse the formats, but reading into a PolyMesh would lose faces: its
 // ImporterT drops faces with an invalid or repeated vertex index (a degenerate triangle such as
-// "f 1 1 2", which import.h promises to keep) and rebuilds non-manifold ones with duplicated
+// "3 1 1 2", which import.h promises to keep) and rebuilds non-manifold ones with duplicated
 // vertices. So we hand the readers our own BaseImporter that records the vertex table and the
 // polygons exactly as the file states them, with no topology at all; validation,
 // triangulation (polygon_triangulation.h) and welding are then ours.
 //
 // What OpenMesh does NOT tell us, and so what this reader cannot provide:
-//  * OBJ `usemtl` groups: the OBJ reader resolves them only into per-face colours/texture ids
-//    taken from the .mtl file, not into group ids, so OBJ files import as one material.
-//  * Faces that repeat a vertex ("f 1 1 2") and faces with fewer than three vertices are dropped
-//    by the OBJ reader itself, and the ASCII STL reader drops triangles with coincident
-//    corners; we never see them. OFF and PLY deliver them, and we keep the degenerate ones.
+//  * The ASCII STL reader drops triangles with coincident corners; we never see them. OFF and
+//    PLY deliver them, and we keep the degenerate ones.
 //  * The readers parse coordinates as float, so double-precision text would lose digits (a
-//    small part far from the origin collapses). For OBJ and ASCII OFF, mesh_file_checks.cpp
+//    small part far from the origin collapses). For ASCII OFF, mesh_file_checks.cpp
 //    parses the coordinates as double too, and we take those where they agree with OpenMesh's.
 //  * Non-finite numbers and truncation are not reported by the readers; mesh_file_checks.cpp
 //    finds them on the raw bytes.
@@ -140,8 +137,6 @@ SourceMesh import_openmesh(const std::string& path, const std::string& ext) {
                    " were read (truncated file, or faces with fewer than 3 vertices?)");
   }
 
-  // OBJ counts faces and vertices from 1 in its text; speak the file's language in errors.
-  const int base = ext == "obj" ? 1 : 0;
   SourceMesh mesh;
   mesh.positions = std::move(importer.points);
   if (declared.exact_positions.size() == mesh.positions.size()) {
@@ -155,18 +150,16 @@ SourceMesh import_openmesh(const std::string& path, const std::string& ext) {
   std::vector<uint32_t> corners;  // one face's indices, range-checked
   for (size_t f = 0; f < importer.faces.size(); ++f) {
     const std::vector<int>& face = importer.faces[f];
-    const std::string face_name = "face " + std::to_string(f + base);
+    const std::string face_name = "face " + std::to_string(f);
     // A face with fewer than three vertices cannot be triangulated: it is an error rather than
-    // silently skipped, because it means the file is not what its writer intended. (OpenMesh's
-    // OBJ reader drops such faces, and faces that repeat a vertex, before we see them.)
+    // silently skipped, because it means the file is not what its writer intended.
     if (face.size() < 3) {
       fail(path, face_name + " has " + std::to_string(face.size()) +
                      " vertices, a face needs at least 3");
     }
     for (int v : face) {
       if (v < 0 || static_cast<size_t>(v) >= n) {
-        fail(path, face_name + " references vertex " + std::to_string(v + base) +
-                       (base && v < 0 ? " (after resolving negative indices)" : "") + ", the file has " +
+        fail(path, face_name + " references vertex " + std::to_string(v) + ", the file has " +
                        std::to_string(n) + " vertices");
       }
     }

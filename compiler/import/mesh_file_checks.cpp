@@ -92,47 +92,6 @@ bool parse_point(const std::vector<std::string>& tokens, size_t first, std::arra
   return true;
 }
 
-// OpenMesh's OBJ reader asserts (aborting the process) on a face element whose vertex field is
-// empty ("f /1 2 3") and reads an uninitialised index from one that is not a number ("f x 2 3").
-// So every element up to an inline '#' comment must start with an integer.
-void check_obj_face(const std::string& path, const TextScanner& scanner) {
-  const auto& tokens = scanner.tokens();
-  size_t elements = 0;
-  for (size_t i = 1; i < tokens.size() && tokens[i][0] != '#'; ++i, ++elements) {
-    const char* s = tokens[i].c_str();
-    char* end = nullptr;
-    std::strtol(s, &end, 10);
-    if (end == s || !(*end == '\0' || *end == '/') || !std::isdigit(static_cast<unsigned char>(end[-1]))) {
-      fail(path, "line " + std::to_string(scanner.line_number()) + ": face element '" + tokens[i] +
-                     "' does not start with a vertex index");
-    }
-  }
-  // OpenMesh drops a shorter face silently (a file cut inside a face line is one).
-  if (elements < 3)
-    fail(path, "line " + std::to_string(scanner.line_number()) + ": face " + "has " + std::to_string(elements) +
-                   " vertices, a face needs at least 3 (truncated file?)");
-}
-
-DeclaredCounts check_obj(const std::string& path, const std::vector<char>& bytes) {
-  TextScanner scanner(bytes);
-  DeclaredCounts counts;
-  bool exact = true;
-  while (scanner.next_line()) {
-    const auto& t = scanner.tokens();
-    if (!t.empty() && t[0] == "f") check_obj_face(path, scanner);
-    if (t.empty() || t[0] != "v") continue;
-    check_finite_tokens(path, scanner, 1);
-    std::array<double, 3> p;
-    if (!parse_point(t, 1, p))  // OpenMesh would read garbage or drop the vertex
-      fail(path, "line " + std::to_string(scanner.line_number()) +
-                     ": a vertex with fewer than 3 coordinates (truncated file?)");
-    exact = exact && parse_point(t, 1, p);
-    if (exact) counts.exact_positions.push_back(p);
-  }
-  if (!exact) counts.exact_positions.clear();
-  return counts;
-}
-
 // What OpenMesh's OFF reader takes from the first line ([ST][C][N]OFF[ BINARY]), decided the
 // way its can_u_read() does, so that we check the layout it will actually read.
 struct OffLayout {
@@ -585,7 +544,6 @@ StlKind classify_stl(const std::string& path, const std::vector<char>& bytes) {
 
 DeclaredCounts check_mesh_file(const std::string& path, const std::string& ext,
                                const std::vector<char>& bytes) {
-  if (ext == "obj") return check_obj(path, bytes);
   if (ext == "off") return check_off(path, bytes);
   if (ext == "ply") return check_ply(path, bytes);
   return {};

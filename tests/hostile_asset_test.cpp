@@ -13,11 +13,9 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -33,32 +31,8 @@ namespace fs = std::filesystem;
 
 constexpr float kSecret[9] = {1234.5f, 2345.25f, 3456.125f, -1111.5f, 2222.75f, 3333.0f, 1000.25f, -999.5f, 4444.5f};
 
-struct TimedRun {
-  int code;
-  std::string out, err;
-  double seconds;
-};
-
-// The program under a hard time limit: a hang (a FIFO opened for reading) fails the case with
-// exit code 124 instead of hanging the suite.
-TimedRun run_limited(const std::string& args) {
-  static int calls = 0;
-  const std::string err_path = tmp_path("hostile_stderr." + std::to_string(getpid()) + "." + std::to_string(calls++));
-  const std::string cmd = "timeout -k 1 10 " + std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
-  const auto t0 = std::chrono::steady_clock::now();
-  TimedRun r{};
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream e(err_path);
-  r.err.assign(std::istreambuf_iterator<char>(e), std::istreambuf_iterator<char>());
-  std::remove(err_path.c_str());
-  return r;
-}
+// The program under a hard time limit: a hang (a FIFO opened for reading) fails the case.
+CliRun run_limited(const std::string& args) { return run_cli(args, 10); }
 
 std::string quote(const std::string& s) { return "'" + s + "'"; }
 
@@ -118,7 +92,7 @@ class HostileAsset : public ::testing::Test {
     std::ofstream(gltf()) << doc.dump(1);
   }
 
-  TimedRun compile(const std::string& extra = "") const {
+  CliRun compile(const std::string& extra = "") const {
     return run_limited("compile " + quote(gltf().string()) + " -o " + quote(output().string()) +
                        " --mode float -q " + extra);
   }
@@ -128,7 +102,7 @@ class HostileAsset : public ::testing::Test {
   // the same asset as --source is refused too.
   void expect_refused(const std::string& uri, const std::string& why, const std::string& shown = "") const {
     SCOPED_TRACE("uri " + uri);
-    const TimedRun r = compile();
+    const CliRun r = compile();
     EXPECT_EQ(r.code, 2) << r.err;
     EXPECT_LT(r.seconds, 1.0) << "a refusal must not wait on anything";
     EXPECT_NE(r.err.find(gltf().string()), std::string::npos) << r.err;
@@ -137,7 +111,7 @@ class HostileAsset : public ::testing::Test {
     EXPECT_FALSE(holds_secret_bytes(r.err));
     EXPECT_FALSE(holds_secret_bytes(r.out));
     EXPECT_TRUE(fs::is_empty(out_dir())) << "no output or temporary file";
-    const TimedRun v = run_limited("validate " + quote(tmp_path("hostile_valid.qbvh16")) + " --source " +
+    const CliRun v = run_limited("validate " + quote(tmp_path("hostile_valid.qbvh16")) + " --source " +
                               quote(gltf().string()));
     EXPECT_EQ(v.code, 2) << v.err;
     EXPECT_NE(v.err.find(gltf().string()), std::string::npos) << v.err;
@@ -247,7 +221,7 @@ TEST_F(HostileAsset, FifosSocketsAndDirectoriesAreRefusedWithoutBlocking) {
   // The asset itself as a FIFO: refused before it is opened.
   const fs::path fifo_asset = asset_dir() / "pipe.gltf";
   ASSERT_EQ(mkfifo(fifo_asset.c_str(), 0600), 0);
-  const TimedRun r = run_limited("compile " + quote(fifo_asset.string()) + " -o " + quote(output().string()) + " -q");
+  const CliRun r = run_limited("compile " + quote(fifo_asset.string()) + " -o " + quote(output().string()) + " -q");
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_LT(r.seconds, 1.0);
   EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.err;
@@ -273,7 +247,7 @@ TEST_F(HostileAsset, DeclaredLengthsAreCheckedBeforeAllocating) {
 // The refusals above are not vacuous: the same secret, allowed, becomes the file's vertices.
 TEST_F(HostileAsset, ResourceRootWidensToThatFolderOnly) {
   write_gltf(triangle_gltf("../outside/secret.bin"));
-  TimedRun r = compile("--resource-root " + quote(outside_dir().string()));
+  CliRun r = compile("--resource-root " + quote(outside_dir().string()));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(holds_secret_coordinates(decoded_vertices()));
   fs::remove(output());
@@ -307,7 +281,7 @@ TEST_F(HostileAsset, OrdinaryRelativeUrisStillLoad) {
                                 "sub//my%20buffer.bin", "inside_link.bin"}) {
     SCOPED_TRACE(uri);
     write_gltf(triangle_gltf(uri));
-    const TimedRun r = compile();
+    const CliRun r = compile();
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_TRUE(holds_secret_coordinates(decoded_vertices()));
     fs::remove(output());
@@ -321,7 +295,7 @@ TEST_F(HostileAsset, BufferViewsCannotReachIntoAnotherBuffer) {
   nlohmann::json doc = triangle_gltf("a.bin", 12);
   doc["buffers"].push_back({{"uri", "a.bin"}, {"byteLength", 36}});
   write_gltf(doc);
-  const TimedRun r = compile();
+  const CliRun r = compile();
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("out of range of buffer 0"), std::string::npos) << r.err;
 }
@@ -333,7 +307,7 @@ TEST_F(HostileAsset, ObjMtllibIsNeverOpened) {
   const fs::path obj = asset_dir() / "scene.obj";
   std::ofstream(obj) << "mtllib materials.mtl\nmtllib ../outside/secret.bin\nmtllib /dev/zero\n"
                         "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
-  const TimedRun r = run_limited("compile " + quote(obj.string()) + " -o " + quote(output().string()) + " -q");
+  const CliRun r = run_limited("compile " + quote(obj.string()) + " -o " + quote(output().string()) + " -q");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_LT(r.seconds, 1.0);
   EXPECT_FALSE(holds_secret_coordinates(decoded_vertices()));
@@ -343,7 +317,7 @@ TEST_F(HostileAsset, Gltf1IsRefusedByName) {
   nlohmann::json doc = triangle_gltf("buffer.bin");
   doc["asset"]["version"] = "1.0";
   write_gltf(doc);
-  TimedRun r = compile();
+  CliRun r = compile();
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("glTF 1.0 is not supported"), std::string::npos) << r.err;
   // glTF 1.0's dictionaries, without a version.

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -23,25 +24,31 @@
 
 namespace qbvh16::test {
 
-// A run of the qbvh16 program: exit code, stdout and stderr.
+// A run of the qbvh16 program: exit code, stdout and stderr, and how long it took.
 struct CliRun {
   int code;
   std::string out, err;
+  double seconds;
 };
 
 inline std::string tmp_path(const std::string& name);
 
-inline CliRun run_cli(const std::string& args) {
+// With `time_limit` seconds (0: none) the program runs under timeout(1), so that a hang fails
+// the case with exit code 124 instead of hanging the suite.
+inline CliRun run_cli(const std::string& args, int time_limit = 0) {
   // One stderr file per call: CTest runs tests in parallel processes.
   static int calls = 0;
   const std::string err_path = tmp_path("cli_stderr." + std::to_string(getpid()) + "." + std::to_string(calls++));
-  const std::string cmd = std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
+  const std::string limit = time_limit > 0 ? "timeout -k 1 " + std::to_string(time_limit) + " " : "";
+  const std::string cmd = limit + std::string(QBVH16_CLI) + " " + args + " 2>" + err_path;
+  const auto t0 = std::chrono::steady_clock::now();
   CliRun r{};
   FILE* p = popen(cmd.c_str(), "r");
   char buf[4096];
   size_t n;
   while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
   const int status = pclose(p);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   {
     std::ifstream e(err_path);

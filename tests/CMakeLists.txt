@@ -66,8 +66,10 @@ add_test(NAME c_api
          COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16")
 
 # --- the CPU example app runs (the CUDA one is compiled only: no GPU here) ---------------------
-add_test(NAME example_render_cpu
-         COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 -q && $<TARGET_FILE:example_render_cpu> ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm 64 48 && head -c 2 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm | grep -q P6")
+if(TARGET example_render_cpu)  # none with QBVH16_BUILD_EXAMPLES=OFF
+  add_test(NAME example_render_cpu
+           COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 -q && $<TARGET_FILE:example_render_cpu> ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.qbvh16 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm 64 48 && head -c 2 ${CMAKE_CURRENT_BINARY_DIR}/tmp/example.ppm | grep -q P6")
+endif()
 
 # --- the second reader, written from the spec alone, against the shared vectors -----------------
 find_program(QBVH16_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)

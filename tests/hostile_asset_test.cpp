@@ -208,10 +208,12 @@ TEST_F(HostileAsset, FifosSocketsAndDirectoriesAreRefusedWithoutBlocking) {
     ASSERT_GE(fd, 0);
     sockaddr_un addr{};
     addr.sun_family = AF_UNIX;
-    const std::string where = (asset_dir() / "sock.bin").string();
-    ASSERT_LT(where.size(), sizeof addr.sun_path);
-    std::strcpy(addr.sun_path, where.c_str());
-    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    std::strcpy(addr.sun_path, "sock.bin");  // relative: a clone's deep path may not fit sun_path
+    const fs::path here = fs::current_path();
+    fs::current_path(asset_dir());
+    const int bound = bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    fs::current_path(here);
+    ASSERT_EQ(bound, 0);
     expect_refused_uri("sock.bin", "a socket");
     close(fd);
   }

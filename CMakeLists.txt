@@ -37,13 +37,8 @@ endif()
 
 include(GNUInstallDirs)
 
-# The on-disk layout: one header, included by every part.
-add_library(qbvh16_spec INTERFACE)
-target_include_directories(qbvh16_spec INTERFACE
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/spec>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-set_target_properties(qbvh16_spec PROPERTIES EXPORT_NAME spec)
-
+# The layers, bottom up: the format library (spec/), then the runtimes, then the tools.
+add_subdirectory(spec)
 add_subdirectory(runtime-cpu)
 
 # The CUDA runtime needs nvcc to build, never a GPU: configuring and compiling work anywhere.

@@ -1,14 +1,14 @@
 # Installation: headers, the runtime libraries, the qbvh16 program, a CMake package and a
 # pkg-config file, so that an app can say find_package(qbvh16) and link qbvh16::runtime_cpu
-# (and qbvh16::runtime_cuda when it was built).
+# (and qbvh16::runtime_cuda when it was built), or qbvh16::format alone to read files.
 include(CMakePackageConfigHelpers)
 
 set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
 
-install(FILES spec/qbvh16/format.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qbvh16)
+install(DIRECTORY spec/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})  # the format library's headers
 install(FILES runtime-cpu/include/qbvh16.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY runtime-cpu/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-set(QBVH16_EXPORTED qbvh16_spec qbvh16_runtime_cpu)
+set(QBVH16_EXPORTED qbvh16_format qbvh16_runtime_cpu)
 if(QBVH16_HAVE_CUDA)
   install(DIRECTORY runtime-cuda/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   list(APPEND QBVH16_EXPORTED qbvh16_runtime_cuda)

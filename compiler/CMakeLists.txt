@@ -17,6 +17,6 @@ add_library(qbvh16_compiler STATIC
 )
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_compiler
-  PUBLIC qbvh16_import qbvh16_spec qbvh16_runtime_cpu nlohmann_json::nlohmann_json
+  PUBLIC qbvh16_import qbvh16_format nlohmann_json::nlohmann_json
   PRIVATE OpenMeshCore Threads::Threads)
 target_compile_definitions(qbvh16_compiler PRIVATE QBVH16_VERSION="${PROJECT_VERSION}")

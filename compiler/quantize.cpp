@@ -8,7 +8,6 @@
 #include "lattice.h"
 #include "parallel.h"
 #include "qbvh16/decode.h"
-#include "qbvh16/traverse.h"
 
 namespace qbvh16::compiler {
 namespace {
@@ -265,7 +264,7 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   // Triangles as stored: a quad whose v3 quantized onto v2 keeps only its first triangle (the
   // second had collapsed to zero area), and the file counts it so.
   out.triangle_count = 0;
-  // "Lone" as the runtimes decide it (traverse.h), over a view of what is being written.
+  // "Lone" as the readers decide it (decode.h), over a view of what is being written.
   SceneView written;
   written.quantized = paper;
   written.watertight = watertight;

@@ -1,11 +1,9 @@
-# The CPU runtime: loader with full structural checks, and the traversal shared with CUDA.
+# The CPU runtime: the loader (the format library's checks), and the traversal shared with CUDA.
 # Depends on the C++ standard library only, so that apps can embed it.
 
 add_library(qbvh16_runtime_cpu STATIC
   src/c_api.cpp
-  src/crc32.cpp
   src/file_buffer.cpp
-  src/file_check.cpp
   src/npy.cpp
   src/scene.cpp
   src/wide_bvh.cpp
@@ -14,7 +12,7 @@ add_library(qbvh16_runtime_cpu STATIC
 target_include_directories(qbvh16_runtime_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(qbvh16_runtime_cpu PUBLIC qbvh16_spec)
+target_link_libraries(qbvh16_runtime_cpu PUBLIC qbvh16_format)
 find_package(Threads REQUIRED)
 # PUBLIC: a static library's users link its dependencies too.
 target_link_libraries(qbvh16_runtime_cpu PUBLIC Threads::Threads)

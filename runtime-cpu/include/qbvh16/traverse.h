@@ -16,6 +16,7 @@
 #include "qbvh16/intersect.h"
 #include "qbvh16/load_record.h"
 #include "qbvh16/ray.h"
+#include "qbvh16/scene_frame.h"
 #include "qbvh16/scene_view.h"
 
 namespace qbvh16 {
@@ -64,36 +65,6 @@ struct HitRecorder {
     return !lone && record(r, p[0], p[2], p[3], 2 * q + 1);
   }
 };
-
-// Where a leaf's high offset halves start, or kInvalidId for a 16-bit leaf (watertight mode).
-QBVH16_HD uint32_t wide_begin(const SceneView& s, uint32_t leaf) {
-  return s.leaf_wide_begin ? s.leaf_wide_begin[leaf] : kInvalidId;
-}
-
-// Whether quad `prim` of leaf `leaf` is a lone triangle: v3 repeats v2, in both offset halves
-// for a wide leaf.
-QBVH16_HD bool is_lone_primitive(const SceneView& s, uint32_t leaf, uint32_t prim) {
-  if (!is_lone_triangle(s.quads[prim])) return false;
-  const uint32_t wide = s.watertight ? wide_begin(s, leaf) : kInvalidId;
-  return wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (prim - s.leaf_begin[leaf])]);
-}
-
-// Corner k of quad `prim` of leaf `leaf`, decoded as the file's mode says: per-leaf cube
-// (paper) or global lattice (watertight, 16-bit or wide leaf). For code outside the traversal
-// loop, which is specialised.
-QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t prim, int k, float out[3]) {
-  const QuadQ16& quad = s.quads[prim];
-  if (!s.watertight) {
-    decode_vertex(s.leaf_decode[leaf], quad.v[k], out);
-    return;
-  }
-  const uint32_t wide = wide_begin(s, leaf);
-  if (wide == kInvalidId)
-    decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k], out);
-  else
-    decode_wide_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k],
-                               s.quads_high[wide + (prim - s.leaf_begin[leaf])].v[k], out);
-}
 
 // A layout supplies the sibling pairs' boxes and the leaves' primitives:
 //   load_pair(scene, pair, lo, hi, info)      both children's boxes and NodeInfo words
@@ -328,33 +299,6 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
   t.start(ray, any_hit);
   t.run(s, stack);
   return t.rec.best;
-}
-
-// The world ray in the scene's frame (spec/qbvh16.md, "Scene frame"): the origin moved and
-// scaled in double, the interval scaled (exactly, short of overflow), the direction kept, so
-// that t_world = t_local * 2^exponent. NaNs stay NaNs, so defined misses stay misses. The ray
-// as it is for a file without a frame.
-QBVH16_HD Ray ray_to_local(const SceneView& s, const Ray& world) {
-  if (!s.framed) return world;
-  Ray local = world;
-  for (int a = 0; a < 3; ++a) local.org[a] = float((double(world.org[a]) - s.frame_origin[a]) * s.frame_to_local);
-  local.tmin = float(double(world.tmin) * s.frame_to_local);
-  local.tmax = float(double(world.tmax) * s.frame_to_local);
-  return local;
-}
-
-// A hit of ray_to_local(world) back in world units (as it is without a frame). Scaling back is
-// exact short of overflow or denormals; the clamp keeps [tmin, tmax] inclusive even then.
-QBVH16_HD Hit hit_to_world(const SceneView& s, const Ray& world, Hit hit) {
-  if (!s.framed || hit.prim == kInvalidId) return hit;
-  hit.t = float(double(hit.t) * s.frame_to_world);
-  hit.t = hit.t < world.tmin ? world.tmin : (hit.t > world.tmax ? world.tmax : hit.t);
-  return hit;
-}
-
-// A stored (local) point in world coordinates, for tools that compare with the source.
-QBVH16_HD void point_to_world(const SceneView& s, const float local[3], double world[3]) {
-  for (int a = 0; a < 3; ++a) world[a] = s.frame_origin[a] + double(local[a]) * s.frame_to_world;
 }
 
 // Closest hit or first hit of a ray already in the scene's local space.

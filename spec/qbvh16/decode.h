@@ -7,6 +7,7 @@
 
 #include "qbvh16/format.h"
 #include "qbvh16/host_device.h"
+#include "qbvh16/scene_view.h"
 
 namespace qbvh16 {
 
@@ -79,6 +80,38 @@ QBVH16_HD void decode_wide_lattice_vertex(const VertexLattice& lattice, const Le
 QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
   return quad.v[3][0] == quad.v[2][0] && quad.v[3][1] == quad.v[2][1] &&
          quad.v[3][2] == quad.v[2][2];
+}
+
+// --- Through a checked file's SceneView (scene_view.h) ---
+
+// Where a leaf's high offset halves start, or kInvalidId for a 16-bit leaf (watertight mode).
+QBVH16_HD uint32_t wide_begin(const SceneView& s, uint32_t leaf) {
+  return s.leaf_wide_begin ? s.leaf_wide_begin[leaf] : kInvalidId;
+}
+
+// Whether quad `prim` of leaf `leaf` is a lone triangle: v3 repeats v2, in both offset halves
+// for a wide leaf.
+QBVH16_HD bool is_lone_primitive(const SceneView& s, uint32_t leaf, uint32_t prim) {
+  if (!is_lone_triangle(s.quads[prim])) return false;
+  const uint32_t wide = s.watertight ? wide_begin(s, leaf) : kInvalidId;
+  return wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (prim - s.leaf_begin[leaf])]);
+}
+
+// Corner k of quad `prim` of leaf `leaf`, decoded as the file's mode says: per-leaf cube
+// (paper) or global lattice (watertight, 16-bit or wide leaf). For code outside the traversal
+// loop, which is specialised.
+QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t prim, int k, float out[3]) {
+  const QuadQ16& quad = s.quads[prim];
+  if (!s.watertight) {
+    decode_vertex(s.leaf_decode[leaf], quad.v[k], out);
+    return;
+  }
+  const uint32_t wide = wide_begin(s, leaf);
+  if (wide == kInvalidId)
+    decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k], out);
+  else
+    decode_wide_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k],
+                               s.quads_high[wide + (prim - s.leaf_begin[leaf])].v[k], out);
 }
 
 }  // namespace qbvh16

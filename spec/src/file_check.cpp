@@ -11,7 +11,7 @@
 #include <string>
 
 #include "qbvh16/crc32.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/decode.h"
 
 namespace qbvh16 {
 namespace {

@@ -1,11 +1,11 @@
 // file_check.h - the structural checks every reader runs before it trusts a file.
 //
-// Host code, standard library only, shared by the CPU runtime, the CUDA runtime's loader and
-// the validator. After check_file() succeeds, every index in the file is in range, the tree is
-// a tree (each pair and leaf referenced once, children after parents, so no cycles) no deeper
-// than kMaxTreeDepth, and the SceneView it fills points at sections of the right sizes: the
-// traversal may then follow indices without further checks. Whether boxes are conservative
-// is the validator's question, not a safety one.
+// Host code, standard library only (the format library), shared by the compiler's statistics,
+// the CPU runtime, the CUDA runtime's loader and the validator. After check_file() succeeds,
+// every index in the file is in range, the tree is a tree (each pair and leaf referenced once,
+// children after parents, so no cycles) no deeper than kMaxTreeDepth, and the SceneView it fills
+// points at sections of the right sizes: the traversal may then follow indices without further
+// checks. Whether boxes are conservative is the validator's question, not a safety one.
 #pragma once
 
 #include <cstdint>

@@ -1,0 +1,14 @@
+# The format library: what the bytes of a .qbvh16 file mean, and nothing else. Layout
+# (format.h), decode (decode.h), the SceneView of a checked file, the frame transforms, the
+# CRC and check_file. C++17 standard library only; its headers are QBVH16_HD code that compiles
+# as C++ and CUDA. The compiler, both runtimes and the validator stand on it.
+
+add_library(qbvh16_format STATIC
+  src/crc32.cpp
+  src/file_check.cpp
+)
+target_include_directories(qbvh16_format PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(qbvh16_format PROPERTIES EXPORT_NAME format POSITION_INDEPENDENT_CODE ON)
+add_library(qbvh16::format ALIAS qbvh16_format)

@@ -39,12 +39,13 @@ Command add_validate(CLI::App& app, const GlobalOptions& global) {
       ->type_name("DIR");
   app.add_flag("--json", args->json, "One JSON object on stdout: valid, failures, what was checked, cracks");
   return [args, &global] {
-    std::optional<compiler::SourceMesh> source;
+    std::optional<validate::SourceGeometry> source;
     if (!args->source.empty()) {
       try {
         compiler::ImportOptions import_options;
         import_options.resource_roots = args->resource_roots;
-        source = compiler::import_mesh(args->source, import_options);
+        compiler::SourceMesh mesh = compiler::import_mesh(args->source, import_options);
+        source = validate::SourceGeometry{std::move(mesh.positions), std::move(mesh.triangles)};
       } catch (const compiler::ImportError& e) {
         std::fprintf(stderr, "qbvh16 validate: %s\n", e.what());  // what() names the file
         return 2;

@@ -19,6 +19,9 @@
 namespace qbvh16::test {
 namespace {
 
+// What the validator measures against: the mesh's positions and triangles.
+validate::SourceGeometry geometry(const compiler::SourceMesh& m) { return {m.positions, m.triangles}; }
+
 const compiler::SourceMesh& mesh(const std::string& name) {
   static std::map<std::string, compiler::SourceMesh> cache;
   auto it = cache.find(name);
@@ -36,7 +39,7 @@ Measured measure(const compiler::SourceMesh& source, compiler::Mode mode, uint32
   Measured m;
   const std::vector<uint8_t> bytes = compile_bytes(source, mode, leaf_size, 2, &m.stats);
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "cracks.qbvh16");
-  m.cracks = validate::measure_cracks(scene, source, options);
+  m.cracks = validate::measure_cracks(scene, geometry(source), options);
   return m;
 }
 
@@ -183,7 +186,7 @@ TEST(Cracks, WatertightUnderAnErrorBudgetIsStillClosed) {
   ASSERT_GT(m.stats.wide_leaves, 0u);
   EXPECT_LE(m.stats.max_vertex_error_relative, 4e-7);
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "budget.qbvh16");
-  m.cracks = validate::measure_cracks(scene, mesh("armadillo.off"), {});
+  m.cracks = validate::measure_cracks(scene, geometry(mesh("armadillo.off")), {});
   expect_closed("armadillo watertight, budget 4e-7", m);
 }
 
@@ -202,7 +205,7 @@ validate::Report validate_with_source(const std::vector<uint8_t>& b, const compi
   const FileBuffer copy = FileBuffer::copy(b.data(), b.size());  // check_file wants it aligned
   validate::CrackOptions o;
   o.leak_rays = leak_rays;
-  return validate::validate_bytes(copy.data(), copy.size(), "cracks.qbvh16", source, o);
+  return validate::validate_bytes(copy.data(), copy.size(), "cracks.qbvh16", geometry(source), o);
 }
 
 TEST(Cracks, WatertightFilesAreClosedAndClaimIt) {
@@ -315,7 +318,7 @@ uint64_t gaps_of(const std::vector<uint8_t>& bytes, const compiler::SourceMesh& 
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "seamed.qbvh16");
   validate::CrackOptions o;
   o.leak_rays = leaks ? 100000 : 0;
-  const validate::CrackReport r = validate::measure_cracks(scene, source, o);
+  const validate::CrackReport r = validate::measure_cracks(scene, geometry(source), o);
   if (leaks) *leaks = r.leaks;
   return r.gaps;
 }

@@ -231,7 +231,7 @@ void check_case(const std::string& name, const SourceMesh& m, size_t ray_count =
       // Watertight stays closed at any scale and place: no gap, no leak (validate --source).
       validate::CrackOptions co;
       co.leak_rays = 4000;
-      const validate::CrackReport cracks = validate::measure_cracks(scene, m, co);
+      const validate::CrackReport cracks = validate::measure_cracks(scene, {m.positions, m.triangles}, co);
       EXPECT_EQ(cracks.gaps, 0u);
       EXPECT_EQ(cracks.leaks, 0u);
       if (min_checked > 0 && cracks.interior_edges > 100) {

@@ -79,7 +79,7 @@ int distinct_corners(const std::array<uint32_t, 3>& tri, uint32_t out[3]) {
   return n;
 }
 
-Topology source_topology(const compiler::SourceMesh& m) {
+Topology source_topology(const SourceGeometry& m) {
   Topology t;
   const size_t nv = m.positions.size();
   t.uses.assign(nv, 0);
@@ -272,7 +272,7 @@ struct TriangleMatch {
 
 class TriangleMatcher {
  public:
-  TriangleMatcher(const compiler::SourceMesh& source, const Vec& lo, const Vec& hi)
+  TriangleMatcher(const SourceGeometry& source, const Vec& lo, const Vec& hi)
       : source_(source), centroids_(centroids(source)), grid_(centroids_, lo, hi) {}
 
   // The nearest source triangle and rotation to the decoded corners w.
@@ -305,7 +305,7 @@ class TriangleMatcher {
 
  private:
   static Vec centroid(const Vec w[3]) { return scale(add(add(w[0], w[1]), w[2]), 1.0 / 3); }
-  static std::vector<Vec> centroids(const compiler::SourceMesh& m) {
+  static std::vector<Vec> centroids(const SourceGeometry& m) {
     std::vector<Vec> out(m.triangles.size());
     for (size_t i = 0; i < m.triangles.size(); ++i) {
       const Vec w[3] = {m.positions[m.triangles[i][0]], m.positions[m.triangles[i][1]], m.positions[m.triangles[i][2]]};
@@ -334,7 +334,7 @@ class TriangleMatcher {
     }
   }
 
-  const compiler::SourceMesh& source_;
+  const SourceGeometry& source_;
   std::vector<Vec> centroids_;
   PointGrid grid_;
 };
@@ -349,7 +349,7 @@ void add_copies(const Triangle& t, const std::array<uint32_t, 3>& vertices, bool
 
 // With the file's SourceTriangleIds (--keep-ids) the answer is exact: the corners of the id's
 // source triangle, in the rotation that fits best (the compiler keeps the winding).
-bool match_by_ids(const Scene& scene, const compiler::SourceMesh& source, Matching& m) {
+bool match_by_ids(const Scene& scene, const SourceGeometry& source, Matching& m) {
   const uint32_t* source_ids = scene.source_triangle_ids();
   if (!source_ids) return false;
   m.by_ids = true;
@@ -397,7 +397,7 @@ double decode_bound(const Scene& scene, uint32_t id, const Triangle& t) {
 
 // Without ids: each decoded triangle to its nearest source triangle (above); the match is
 // ambiguous where another source triangle also lies within the triangle's decode bound.
-void match_by_geometry(const Scene& scene, const compiler::SourceMesh& source, const Vec& lo, const Vec& hi,
+void match_by_geometry(const Scene& scene, const SourceGeometry& source, const Vec& lo, const Vec& hi,
                        Matching& m) {
   const TriangleMatcher matcher(source, lo, hi);
   std::vector<TriangleMatch> best(m.corners.size());
@@ -422,7 +422,7 @@ void match_by_geometry(const Scene& scene, const compiler::SourceMesh& source, c
 
 // Which source vertex each decoded corner is a copy of; the copies sorted and made unique (a
 // copy made by any unambiguous match is not ambiguous).
-Matching match_copies(const Scene& scene, const compiler::SourceMesh& source, const Vec& lo, const Vec& hi) {
+Matching match_copies(const Scene& scene, const SourceGeometry& source, const Vec& lo, const Vec& hi) {
   Matching m;
   m.corners.assign(uint32_t(scene.id_count()), {kNone, kNone, kNone});
   m.copies.reserve(m.corners.size() * 3);
@@ -659,7 +659,7 @@ class DecodedTriangles {
   // the file was matched to it (the compiler dropped it, or matching mistook a vertex).
   // They come in the source triangle's own order, so that its winding (its normal's side) is
   // its own even when a triangle with the same corners and the other winding was matched.
-  bool corners(const compiler::SourceMesh& source, uint32_t tri, std::array<Vec, 3>& out) const {
+  bool corners(const SourceGeometry& source, uint32_t tri, std::array<Vec, 3>& out) const {
     const std::array<uint32_t, 3> key = sorted(source.triangles[tri]);
     const auto it = std::lower_bound(by_corners_.begin(), by_corners_.end(), std::make_pair(key, 0u));
     if (it == by_corners_.end() || it->first != key) return false;
@@ -694,7 +694,7 @@ double distance_to_line(const Vec& p, const Vec& a, const Vec& b) {
 // nothing), their mean normal, and how far the target is from the edges that do not hold it:
 // a ray that crosses the planes nearer than that crosses these triangles. False when the
 // decoded surface around the target is not known: then no ray is aimed at it.
-bool set_planes(const compiler::SourceMesh& source, const DecodedTriangles& decoded, const uint32_t* tris,
+bool set_planes(const SourceGeometry& source, const DecodedTriangles& decoded, const uint32_t* tris,
                 size_t count, bool on_edge, Target& t) {
   Vec sum{0, 0, 0};
   t.reach = std::numeric_limits<double>::infinity();
@@ -721,7 +721,7 @@ bool set_planes(const compiler::SourceMesh& source, const DecodedTriangles& deco
 }
 
 // Target::side for the edge (a, b) of the two triangles `tris`; false if a side is degenerate.
-bool set_edge_sides(const compiler::SourceMesh& source, const DecodedTriangles& decoded, const uint32_t* tris,
+bool set_edge_sides(const SourceGeometry& source, const DecodedTriangles& decoded, const uint32_t* tris,
                     const Vec& a, const Vec& b, Target& t) {
   const Vec e = sub(b, a);
   const double el = length(e);
@@ -755,7 +755,7 @@ bool set_edge_sides(const compiler::SourceMesh& source, const DecodedTriangles& 
 
 constexpr double kMinAltitude = 1e-6;  // of the triangle's longest edge: below it, a sliver
 
-bool proper_triangle(const compiler::SourceMesh& source, uint32_t tri) {
+bool proper_triangle(const SourceGeometry& source, uint32_t tri) {
   const auto& v = source.triangles[tri];
   const Vec& a = source.positions[v[0]];
   const Vec& b = source.positions[v[1]];
@@ -771,7 +771,7 @@ std::array<uint32_t, 3> sorted_corners(std::array<uint32_t, 3> c) {
 }
 
 // The triangles are all proper and no two have the same vertices.
-bool proper_triangles(const compiler::SourceMesh& source, const uint32_t* tris, size_t count) {
+bool proper_triangles(const SourceGeometry& source, const uint32_t* tris, size_t count) {
   for (size_t i = 0; i < count; ++i) {
     if (!proper_triangle(source, tris[i])) return false;
     for (size_t j = 0; j < i; ++j)
@@ -780,7 +780,7 @@ bool proper_triangles(const compiler::SourceMesh& source, const uint32_t* tris, 
   return true;
 }
 
-void set_source_planes(const compiler::SourceMesh& source, const uint32_t* tris, size_t count, Target& t) {
+void set_source_planes(const SourceGeometry& source, const uint32_t* tris, size_t count, Target& t) {
   for (size_t i = 0; i < count; ++i) {
     const auto& v = source.triangles[tris[i]];
     t.source_planes.push_back(unit_normal(source.positions[v[0]], source.positions[v[1]], source.positions[v[2]]));
@@ -788,7 +788,7 @@ void set_source_planes(const compiler::SourceMesh& source, const uint32_t* tris,
 }
 
 // An edge target's source geometry; false where the source is not proper there.
-bool set_source_edge(const compiler::SourceMesh& source, const Edge& e, Target& t) {
+bool set_source_edge(const SourceGeometry& source, const Edge& e, Target& t) {
   if (!proper_triangles(source, e.tri, 2)) return false;
   set_source_planes(source, e.tri, 2, t);
   const Vec& a = source.positions[e.a];
@@ -807,7 +807,7 @@ bool set_source_edge(const compiler::SourceMesh& source, const Edge& e, Target& 
 }
 
 // A vertex target's source geometry; false where the source is not proper there.
-bool set_source_vertex(const compiler::SourceMesh& source, uint32_t vertex, const uint32_t* tris, size_t count,
+bool set_source_vertex(const SourceGeometry& source, uint32_t vertex, const uint32_t* tris, size_t count,
                        Target& t) {
   if (!proper_triangles(source, tris, count)) return false;
   set_source_planes(source, tris, count, t);
@@ -829,7 +829,7 @@ void set_point(const Scene& scene, const Vec& exact, Target& t) {
 
 // Edge targets: a point at s = 0.5 or a random s between the decoded copies of the edge's
 // endpoints, both taken from ONE decoded triangle that holds the edge (the first by id).
-std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo,
+std::vector<Target> edge_targets(const Scene& scene, const SourceGeometry& source, const Topology& topo,
                                  const Matching& m, const DecodedTriangles& decoded, Random& rng, size_t count) {
   if (topo.interior_edges.empty()) return {};
   struct Pick {
@@ -880,7 +880,7 @@ std::vector<Target> edge_targets(const Scene& scene, const compiler::SourceMesh&
 }
 
 // Vertex targets: one decoded copy (the first by bits) of an interior source vertex.
-std::vector<Target> vertex_targets(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
+std::vector<Target> vertex_targets(const Scene& scene, const SourceGeometry& source, const Topology& topo, const Matching& m,
                                    const DecodedTriangles& decoded, const std::vector<uint32_t>& first_copy,
                                    Random& rng, size_t count) {
   std::vector<Target> targets;
@@ -899,7 +899,7 @@ std::vector<Target> vertex_targets(const Scene& scene, const compiler::SourceMes
   return targets;
 }
 
-void measure_leaks(const Scene& scene, const compiler::SourceMesh& source, const Topology& topo, const Matching& m,
+void measure_leaks(const Scene& scene, const SourceGeometry& source, const Topology& topo, const Matching& m,
                    const std::vector<uint32_t>& first_copy, const Vec& lo, const Vec& hi, const CrackOptions& options,
                    CrackReport& r) {
   if (options.leak_rays == 0) return;
@@ -953,7 +953,7 @@ nlohmann::json CrackReport::to_json() const {
           {"leak_examples", examples}};
 }
 
-CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& source, const CrackOptions& options) {
+CrackReport measure_cracks(const Scene& scene, const SourceGeometry& source, const CrackOptions& options) {
   CrackReport r;
   if (source.positions.empty()) return r;
   Vec lo = source.positions.front(), hi = lo;

@@ -20,6 +20,7 @@
 // These are measurements. Whether they fail a file is the validator's call (validate.h).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,9 +28,16 @@
 #include <nlohmann/json.hpp>
 
 #include "qbvh16/scene.h"
-#include "source_mesh.h"
 
 namespace qbvh16::validate {
+
+// The mesh a file was compiled from, as far as the measures need it: welded positions (no two
+// bit-identical, as every importer leaves them) and triangles indexing them. The validator
+// imports nothing itself: the program hands it the importer's mesh (cmd_validate.cpp).
+struct SourceGeometry {
+  std::vector<std::array<double, 3>> positions;
+  std::vector<std::array<uint32_t, 3>> triangles;
+};
 
 struct CrackOptions {
   uint64_t leak_rays = 100000;  // rays shot at shared edges and vertices
@@ -67,6 +75,6 @@ struct CrackReport {
 
 // Measures gaps and leaks of `scene` against the mesh it was compiled from. Deterministic: the
 // same file, mesh and options give the same report.
-CrackReport measure_cracks(const Scene& scene, const compiler::SourceMesh& source, const CrackOptions& options = {});
+CrackReport measure_cracks(const Scene& scene, const SourceGeometry& source, const CrackOptions& options = {});
 
 }  // namespace qbvh16::validate

@@ -210,7 +210,7 @@ Report validate_file(const std::string& path) {
 }
 
 Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& name,
-                      const compiler::SourceMesh& source, const CrackOptions& options) {
+                      const SourceGeometry& source, const CrackOptions& options) {
   Report r = validate_bytes(data, size, name);
   // Decoding a damaged file says nothing about cracks; its failures are the report.
   if (!r.valid()) return r;
@@ -219,7 +219,7 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
   return r;
 }
 
-Report validate_file(const std::string& path, const compiler::SourceMesh& source, const CrackOptions& options) {
+Report validate_file(const std::string& path, const SourceGeometry& source, const CrackOptions& options) {
   return with_file(path, [&](const FileBuffer& b) { return validate_bytes(b.data(), b.size(), path, source, options); });
 }
 

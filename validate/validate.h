@@ -43,7 +43,7 @@ Report validate_file(const std::string& path);
 // The same, then (when the file is intact) the crack measurement against the mesh it was
 // compiled from.
 Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& name,
-                      const compiler::SourceMesh& source, const CrackOptions& options = {});
-Report validate_file(const std::string& path, const compiler::SourceMesh& source, const CrackOptions& options = {});
+                      const SourceGeometry& source, const CrackOptions& options = {});
+Report validate_file(const std::string& path, const SourceGeometry& source, const CrackOptions& options = {});
 
 }  // namespace qbvh16::validate

@@ -52,6 +52,20 @@ add_test(NAME determinism_by_hash
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/determinism.sh $<TARGET_FILE:qbvh16> ${QBVH16_CGAL_DATA}
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/determinism)
 
+# --- the layers: no forbidden edge between the libraries or in the include lines ---------------
+# Each library's direct link libraries as configured, read by layers.cmake (README, "Architecture").
+set(QBVH16_LINKS "")
+foreach(lib qbvh16_format qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_import qbvh16_compiler
+            qbvh16_validate qbvh16_tools)
+  if(TARGET ${lib})
+    string(APPEND QBVH16_LINKS "${lib}: $<JOIN:$<TARGET_PROPERTY:${lib},LINK_LIBRARIES>, >\n")
+  endif()
+endforeach()
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/layers/links.txt CONTENT "${QBVH16_LINKS}")
+add_test(NAME layers
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DLINKS=${CMAKE_CURRENT_BINARY_DIR}/layers/links.txt
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layers.cmake)
+
 # --- installation: an outside project consumes the installed package -------------------------
 add_test(NAME install_and_consume
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}

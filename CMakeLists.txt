@@ -77,8 +77,8 @@ if(QBVH16_BUILD_COMPILER)
   pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
   add_subdirectory(compiler)
   add_subdirectory(validate)
-  add_subdirectory(cli)
 endif()
+add_subdirectory(cli)  # without the compiler: the tools' helpers (qbvh16_tool_base) only
 
 option(QBVH16_BUILD_EXAMPLES "Build the example apps" ON)
 if(QBVH16_BUILD_EXAMPLES)

@@ -1,4 +1,5 @@
 // cmd_compile.cpp - `qbvh16 compile INPUT -o OUT.qbvh16`.
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <thread>
@@ -6,6 +7,7 @@
 
 #include "commands.h"
 #include "compile.h"
+#include "qbvh16/atomic_file.h"
 
 namespace qbvh16::cli {
 
@@ -107,7 +109,11 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.resource_roots = args->resource_roots;
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
-    const compiler::CompileStats stats = compiler::compile_files(args->inputs, args->output, o);
+    compiler::CompileStats stats;
+    const std::vector<uint8_t> bytes = compiler::compile_files(args->inputs, o, &stats);
+    const auto t0 = std::chrono::steady_clock::now();
+    write_file(bytes, args->output);
+    stats.seconds.emplace_back("write", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (args->json) {
       nlohmann::json j = stats.to_json();
       j["input"] = args->inputs.size() == 1 ? nlohmann::json(args->inputs[0]) : nlohmann::json(args->inputs);

@@ -5,10 +5,10 @@
 
 #include "commands.h"
 #include "io.h"
+#include "qbvh16/atomic_file.h"
 #include "qbvh16/npy.h"
 #include "qbvh16/scene.h"
 #include "rays.h"
-#include "writer.h"
 
 #if QBVH16_WITH_CUDA
 #include "qbvh16/cuda/device_scene.h"
@@ -49,7 +49,7 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
       scene.trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    compiler::write_file(hits_npy_bytes(hits), args->out);
+    write_file(hits_npy_bytes(hits), args->out);
     if (!global.quiet) {
       uint64_t hit_count = 0;
       for (const Hit& h : hits) hit_count += h.prim != kInvalidId;
@@ -95,7 +95,7 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
       rays = tools::shadow_rays(scene, args->width, args->height, args->count, args->seed);
     else
       rays = tools::feature_rays(scene, args->count, args->seed);
-    compiler::write_file(rays_npy_bytes(rays), args->out);
+    write_file(rays_npy_bytes(rays), args->out);
     if (!global.quiet) std::fprintf(stderr, "%s: %zu %s rays\n", args->out.c_str(), rays.size(), args->kind.c_str());
     return 0;
   };

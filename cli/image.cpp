@@ -13,7 +13,7 @@
 #define STB_IMAGE_WRITE_STATIC
 #include <stb/stb_image_write.h>
 
-#include "writer.h"
+#include "qbvh16/atomic_file.h"
 
 namespace qbvh16::tools {
 namespace {
@@ -46,7 +46,7 @@ void write_image(const std::string& path, int width, int height, const std::vect
     std::vector<uint8_t> png;
     if (!stbi_write_png_to_func(append_bytes, &png, width, height, 3, pixels.data(), width * 3))
       throw std::runtime_error(path + ": PNG encoding failed");
-    compiler::write_file(png, path);
+    write_file(png, path);
     return;
   }
   if (ext == ".exr") {

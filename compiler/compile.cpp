@@ -204,12 +204,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   return bytes;
 }
 
-CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options) {
-  return compile_files({input}, output, options);
-}
-
-CompileStats compile_files(const std::vector<std::string>& inputs, const std::string& output,
-                           const CompileOptions& options) {
+std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const CompileOptions& options,
+                                   CompileStats* stats_out) {
   if (inputs.empty()) throw WriteError("no input mesh");
   CompileStats stats;
   StageTimer timer(&stats, options.progress);
@@ -255,10 +251,8 @@ CompileStats compile_files(const std::vector<std::string>& inputs, const std::st
   } catch (const WriteError& e) {
     throw WriteError(label + ": " + e.what());
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  write_file(bytes, output);
-  stats.seconds.emplace_back("write", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  return stats;
+  if (stats_out) *stats_out = std::move(stats);
+  return bytes;
 }
 
 }  // namespace qbvh16::compiler

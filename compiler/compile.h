@@ -19,14 +19,14 @@ struct CompileOptions {
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
-  unsigned subdivide = 0;  // compile_file: midpoint subdivision levels applied after import
+  unsigned subdivide = 0;  // compile_files: midpoint subdivision levels applied after import
   bool keep_ids = false;   // write the hit id -> source triangle map (SourceTriangleIds)
   double max_error = 0;    // watertight: decode error budget in world units (0 = none)
   double max_error_relative = 0;  // the same relative to the scene diagonal (0 = none)
   FramePolicy frame = FramePolicy::Auto;  // scene frame (format 1.2) where world space fails
   bool progress = false;   // progress lines on stderr
   std::string source_name; // recorded in the metadata (a file name, never a full path)
-  std::vector<std::string> resource_roots;  // compile_file(s): where else an asset may read its
+  std::vector<std::string> resource_roots;  // compile_files: where else an asset may read its
                                             // buffers (ImportOptions, external_resource.h)
 
   uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (is_quantized(mode) ? 16 : 4); }
@@ -62,12 +62,11 @@ struct CompileStats {
 // Runs every stage after import and returns the file's bytes.
 std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats);
 
-// import_mesh + compile_mesh + write_file. Throws ImportError or WriteError.
-CompileStats compile_file(const std::string& input, const std::string& output, const CompileOptions& options);
-// The same for several inputs, each imported (and subdivided), then placed side by side in one
-// scene (side_by_side.h); one input is compile_file above.
-CompileStats compile_files(const std::vector<std::string>& inputs, const std::string& output,
-                           const CompileOptions& options);
+// import_mesh for each input (then subdivided), placed side by side in one scene when there are
+// several (side_by_side.h), then compile_mesh: the file's bytes, which the caller writes (the
+// program with write_file, atomic_file.h). Throws ImportError or WriteError naming the input.
+std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const CompileOptions& options,
+                                   CompileStats* stats);
 
 const char* mode_name(Mode mode);
 

@@ -1,10 +1,7 @@
 // writer.cpp - header, section table and 64-byte aligned sections; limits as hard errors.
 #include "writer.h"
 
-#include <cstdio>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 
 #include "qbvh16/crc32.h"
 #include "qbvh16/file_check.h"
@@ -125,37 +122,6 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   for (size_t i = 0; i < sections.size(); ++i)
     if (sections[i].size) std::memcpy(bytes.data() + table[i].offset, sections[i].data, sections[i].size);
   return bytes;
-}
-
-void write_file(const std::vector<uint8_t>& bytes, const std::string& path) {
-  namespace fs = std::filesystem;
-  if (path == "-") {
-    if (std::fwrite(bytes.data(), 1, bytes.size(), stdout) != bytes.size() || std::fflush(stdout) != 0)
-      throw WriteError("standard output: write failed");
-    return;
-  }
-  const fs::path target(path);
-  fs::path temp = target;
-  temp += ".tmp-qbvh16";
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) throw WriteError(path + ": cannot create " + temp.string());
-    out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      fs::remove(temp, ignored);
-      throw WriteError(path + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw WriteError(path + ": cannot rename the finished file into place: " + ec.message());
-  }
 }
 
 }  // namespace qbvh16::compiler

@@ -10,7 +10,7 @@
 
 namespace qbvh16::compiler {
 
-// A limit of the format would be exceeded, or the output cannot be written. what() says which.
+// A limit of the format would be exceeded. what() says which.
 class WriteError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -18,9 +18,5 @@ class WriteError : public std::runtime_error {
 
 // The bytes of the file. Checks every limit of the format first (WriteError).
 std::vector<uint8_t> serialize(const EncodedScene& scene);
-
-// Writes atomically: to a temporary file beside `path`, renamed over it only once complete,
-// so a failure never leaves a partial file behind. "-" writes to standard output.
-void write_file(const std::vector<uint8_t>& bytes, const std::string& path);
 
 }  // namespace qbvh16::compiler

@@ -4,7 +4,6 @@
 add_library(qbvh16_runtime_cpu STATIC
   src/c_api.cpp
   src/file_buffer.cpp
-  src/npy.cpp
   src/scene.cpp
   src/wide_bvh.cpp
   src/aligned_block.cpp

@@ -56,7 +56,7 @@ add_test(NAME determinism_by_hash
 # Each library's direct link libraries as configured, read by layers.cmake (README, "Architecture").
 set(QBVH16_LINKS "")
 foreach(lib qbvh16_format qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_import qbvh16_compiler
-            qbvh16_validate qbvh16_tools)
+            qbvh16_validate qbvh16_tool_base qbvh16_tools)
   if(TARGET ${lib})
     string(APPEND QBVH16_LINKS "${lib}: $<JOIN:$<TARGET_PROPERTY:${lib},LINK_LIBRARIES>, >\n")
   endif()

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "qbvh16/atomic_file.h"
 #include "qbvh16/decode.h"
 #include "quads.h"
 #include "quantize.h"
@@ -306,9 +307,9 @@ TEST(Compile, SideBySideScene) {
   const std::string a = tmp_path("side_a.qbvh16"), b = tmp_path("side_b.qbvh16");
   compiler::CompileOptions o;
   o.threads = 2;
-  compiler::compile_files(inputs, a, o);
+  write_file(compiler::compile_files(inputs, o, nullptr), a);
   o.threads = 1;
-  compiler::compile_files(inputs, b, o);
+  write_file(compiler::compile_files(inputs, o, nullptr), b);
   std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
   const std::string ba((std::istreambuf_iterator<char>(fa)), {}), bb((std::istreambuf_iterator<char>(fb)), {});
   EXPECT_EQ(ba, bb);
@@ -316,7 +317,7 @@ TEST(Compile, SideBySideScene) {
   EXPECT_EQ(scene.header().triangle_count, triangles);
   // A missing input is named.
   try {
-    compiler::compile_files({inputs[0], tmp_path("no_such_model.off")}, a, o);
+    compiler::compile_files({inputs[0], tmp_path("no_such_model.off")}, o, nullptr);
     ADD_FAILURE() << "expected an import error";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("no_such_model.off"), std::string::npos) << e.what();

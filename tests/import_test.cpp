@@ -692,6 +692,52 @@ TEST(ImportErrors, NoTriangles) {
 // Each crashed, hung or exhausted memory inside OpenMesh or Draco before mesh_file_checks.cpp
 // and import_draco.cpp learned to reject (or repair) them; now each is an ImportError naming the
 // file, or, for the binary STL, a correct import.
+// The importer fuzzer's first finding in Draco (1.1M runs, issue 12): a 78-byte edgebreaker
+// stream declaring ~10^8 faces made Draco's decoder allocate 3.8 GB before reading any face.
+// It is refused from its header now; the most compressible real mesh, a perfect grid quantized
+// at compression level 10, still imports (13.6 faces a byte here, 39 at 1000 x 1000; the bound is
+// 256).
+TEST(ImportFuzzFindings, DracoCompressionBombRefusedDenseGridKept) {
+  const std::string bomb_base64 = "RFJBQ08BLwEBEAEBAP8HAAAAAAcHBwcHBwcHBwcHBwcHCAcHBwcHBwj8AQgICAgIBgYGBgYGBgYGMAEGBgYGBgYGBgABAQAJIQMAAIwl";
+  std::vector<char> bomb;
+  uint32_t acc = 0;
+  int bits = 0;
+  for (char ch : bomb_base64) {
+    const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    acc = acc << 6 | uint32_t(std::strchr(table, ch) - table);
+    if ((bits += 6) >= 8) bomb.push_back(char(acc >> (bits -= 8) & 0xFF));
+  }
+  ASSERT_EQ(bomb.size(), 78u);
+  write_bytes(tmp("bomb.drc"), bomb);
+  expect_error(tmp("bomb.drc"), "compression bomb");
+
+  const int n = 300;
+  draco::Mesh grid;
+  grid.set_num_points((n + 1) * (n + 1));
+  draco::GeometryAttribute pos;
+  pos.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, sizeof(float) * 3, 0);
+  const int id = grid.AddAttribute(pos, true, (n + 1) * (n + 1));
+  for (int j = 0, k = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i, ++k) {
+      const float p[3] = {float(i), float(j), 0.0f};
+      grid.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(k), p);
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const uint32_t a = j * (n + 1) + i, b = a + 1, c = a + n + 1, d = c + 1;
+      grid.AddFace({draco::PointIndex(a), draco::PointIndex(b), draco::PointIndex(d)});
+      grid.AddFace({draco::PointIndex(a), draco::PointIndex(d), draco::PointIndex(c)});
+    }
+  draco::Encoder encoder;
+  encoder.SetSpeedOptions(0, 0);  // compression level 10
+  encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, 11);
+  draco::EncoderBuffer buffer;
+  ASSERT_TRUE(encoder.EncodeMeshToBuffer(grid, &buffer).ok());
+  EXPECT_GT(double(2 * n * n) / double(buffer.size()), 10.0) << "a dense stream: 13.6 faces a byte here";
+  write_bytes(tmp("dense_grid.drc"), std::vector<char>(buffer.data(), buffer.data() + buffer.size()));
+  EXPECT_EQ(import_mesh(tmp("dense_grid.drc")).triangles.size(), size_t(2 * n * n));
+}
+
 TEST(ImportFuzzFindings, Regressions) {
   // OBJ: an empty vertex field made OpenMesh's reader assert (abort); a non-number made it read
   // an uninitialised index.

@@ -11,6 +11,7 @@ add_library(qbvh16_import STATIC
   mesh_file_checks.cpp
   polygon_triangulation.cpp
   import_draco.cpp
+  draco_header.cpp
   import_gltf.cpp
   gltf_accessor.cpp
   tinygltf_impl.cpp

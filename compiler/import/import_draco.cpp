@@ -108,6 +108,7 @@ DracoGeometry decode_draco_mesh(const char* data, size_t size, const std::string
     fail(path, where + "corrupt Draco stream: unknown geometry type");
   }
 
+  check_draco_declared_counts(data, size, path, where);
   draco::Decoder decoder;
   auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
   if (!decoded.ok()) {

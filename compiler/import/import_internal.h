@@ -62,6 +62,10 @@ DracoGeometry decode_draco_mesh(const char* data, size_t size, const std::string
                                 const std::string& where, int position_unique_id,
                                 std::optional<bool> gltf_normalized);
 
+// Refuses (ImportError) a Draco stream whose header declares more faces or vertices than its
+// size could plausibly hold, before Draco's decoder allocates for them (draco_header.cpp).
+void check_draco_declared_counts(const char* data, size_t size, const std::string& path, const std::string& where);
+
 // The glTF dequantization rule for a normalized integer component (glTF 2.0, "Animations" and
 // KHR_mesh_quantization): signed values map to [-1, 1] with max(c / MAX, -1), unsigned to [0, 1].
 // `bits` is 8 or 16, `is_signed` tells the type.

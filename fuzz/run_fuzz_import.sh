@@ -4,7 +4,9 @@
 #   fuzz/run_fuzz_import.sh [SECONDS] [EXT...]
 # SECONDS per format (default 60; 0 only replays the corpora); EXT out of
 # obj ply off stl gltf glb drc (default: all of them). Our importer sources (compiler/import/)
-# are instrumented; OpenMesh, Draco and the C++ library are Debian's, uninstrumented.
+# are instrumented; OpenMesh, Draco, CGAL's GMP/MPFR and the C++ library are Debian's,
+# uninstrumented. QBVH16_FUZZ_RUNS=N stops each format after N executions instead (SECONDS then
+# only bounds the time). Each format has its dictionary, fuzz/dict/<ext>.dict.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
@@ -31,7 +33,8 @@ for src in compiler/import/*.cpp fuzz/fuzz_import.cpp; do
   fi
 done
 for pid in ${pids[@]+"${pids[@]}"}; do wait "$pid"; done  # fails the script if a compile failed
-clang++ "${common[@]}" -fsanitize=fuzzer,address,undefined "${objects[@]}" -lOpenMeshCore -ldraco -o build-fuzz/fuzz_import
+clang++ "${common[@]}" -fsanitize=fuzzer,address,undefined "${objects[@]}" -lOpenMeshCore -ldraco -lmpfr -lgmp \
+  -o build-fuzz/fuzz_import
 
 # Leaks inside the uninstrumented libraries, if any, are listed there (see fuzz/README.md).
 export LSAN_OPTIONS="suppressions=$PWD/fuzz/lsan_import.supp:print_suppressions=0${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
@@ -45,7 +48,10 @@ for ext in "${formats[@]}"; do
   else
     # New inputs go to build-fuzz/new-import-<ext> (not committed); merge good ones by hand.
     mkdir -p "build-fuzz/new-import-$ext"
-    QBVH16_FUZZ_EXT=$ext build-fuzz/fuzz_import -max_total_time="$seconds" -max_len=16384 \
-      "${limits[@]}" -artifact_prefix="build-fuzz/import-$ext-" "build-fuzz/new-import-$ext" "$corpus"
+    runs=()
+    [ -z "${QBVH16_FUZZ_RUNS:-}" ] || runs=(-runs="$QBVH16_FUZZ_RUNS")
+    QBVH16_FUZZ_EXT=$ext build-fuzz/fuzz_import -max_total_time="$seconds" ${runs[@]+"${runs[@]}"} \
+      -max_len=16384 -dict="fuzz/dict/$ext.dict" -print_final_stats=1 "${limits[@]}" \
+      -artifact_prefix="build-fuzz/import-$ext-" "build-fuzz/new-import-$ext" "$corpus"
   fi
 done

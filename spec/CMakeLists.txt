@@ -11,4 +11,9 @@ target_include_directories(qbvh16_format PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(qbvh16_format PROPERTIES EXPORT_NAME format POSITION_INDEPENDENT_CODE ON)
+# The numerical rules (spec/qbvh16.md, "Arithmetic") travel with the library: an app that
+# inlines the header-only decode and traversal must not fuse or reassociate them either (GCC
+# contracts a*b+c into an FMA by default in C++ wherever -march allows, and 14970 of 15129 hits
+# of a test changed). Target options come after the app's own flags, so they win.
+target_compile_options(qbvh16_format PUBLIC "$<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off;-fno-fast-math>")
 add_library(qbvh16::format ALIAS qbvh16_format)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "lattice.h"
 #include "parallel.h"
@@ -106,141 +107,191 @@ uint16_t quantize_box_hi(float origin, float step, float x) {
   return uint16_t(k);
 }
 
-EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const Bvh& bvh,
-                      const QuantizeOptions& options, QuantizeReport* report) {
-  const Mode mode = options.mode;
-  const unsigned threads = options.threads;
-  const bool keep_ids = options.keep_ids;
-  const std::vector<SourcePrimitive>& prims = pairing.primitives;
+namespace {
+
+// What the stages below share: the inputs, the leaf order, the decoded boxes, and the scene
+// being filled. One struct, so that each stage is a function of what it reads and writes.
+struct Quantizer {
+  const SourceMesh& mesh;
+  const std::vector<SourcePrimitive>& prims;
+  const Bvh& bvh;
+  const QuantizeOptions& options;
+  QuantizeReport* report;
+  const bool quantized;   // Q16 boxes and quads: paper and watertight modes
+  const bool watertight;  // vertices on the global lattice (a subset of quantized)
+
+  std::vector<uint32_t> leaf_nodes;    // BVH node of each leaf, in file order
+  std::vector<uint32_t> leaf_of_node;  // leaf index of each leaf node
+  LatticePlan lattice;                 // watertight mode
+  std::vector<Aabb> leaf_box;          // per leaf: box of what its primitives decode to
+  std::vector<double> leaf_error;      // per leaf: largest source-to-decoded vertex distance
+  std::vector<Aabb> box;               // per BVH node: box of its decoded geometry
+  std::vector<uint32_t> pair_of;       // per inner node: the pair holding its two children
+  uint32_t pair_count = 0;
   EncodedScene out;
-  out.mode = mode;
-  const bool paper = is_quantized(mode);  // Q16 boxes and quads: paper and watertight modes
-  const bool watertight = mode == Mode::Watertight;
 
-  // Leaves in depth-first order, which is the node order; primitives follow their leaves.
-  std::vector<uint32_t> leaf_nodes;
-  std::vector<uint32_t> leaf_of_node(bvh.nodes.size(), 0);
-  for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
-    if (bvh.nodes[n].leaf()) {
-      leaf_of_node[n] = uint32_t(leaf_nodes.size());
-      leaf_nodes.push_back(n);
-    }
-  const uint64_t leaf_count = leaf_nodes.size();
-  out.leaf_begin.resize(leaf_count + 1);
-  uint32_t first = 0;
-  for (uint64_t l = 0; l < leaf_count; ++l) {
-    out.leaf_begin[l] = first;
-    first += bvh.nodes[leaf_nodes[l]].count;
-    out.max_leaf_primitives = std::max(out.max_leaf_primitives, bvh.nodes[leaf_nodes[l]].count);
+  Quantizer(const SourceMesh& m, const QuadPairing& pairing, const Bvh& b, const QuantizeOptions& o,
+            QuantizeReport* r)
+      : mesh(m), prims(pairing.primitives), bvh(b), options(o), report(r),
+        quantized(is_quantized(o.mode)), watertight(o.mode == Mode::Watertight) {
+    out.mode = o.mode;
   }
-  out.leaf_begin[leaf_count] = first;
 
-  // Encode each leaf and keep the box of what it decodes to.
-  std::vector<Aabb> leaf_box(leaf_count);
-  std::vector<double> leaf_error(leaf_count, 0.0);
-  LatticePlan lattice;
-  if (watertight) {
-    lattice = plan_lattice(mesh, prims, bvh, leaf_nodes, options.max_lattice_shift);
-    out.lattice = lattice.lattice;
-    out.leaf_lattice = lattice.leaves;
-    out.quads.resize(prims.size());
-    // Wide leaves' high halves, compact in leaf order.
-    uint32_t wide_count = 0;
-    for (uint64_t l = 0; l < leaf_count; ++l)
-      if (lattice.wide[l]) wide_count += bvh.nodes[leaf_nodes[l]].count;
-    if (wide_count) {
-      out.leaf_wide_begin.assign(leaf_count, kInvalidId);
-      out.quads_high.resize(wide_count);
-      uint32_t next = 0;
-      for (uint64_t l = 0; l < leaf_count; ++l)
-        if (lattice.wide[l]) {
-          out.leaf_wide_begin[l] = next;
-          next += bvh.nodes[leaf_nodes[l]].count;
-        }
+  uint64_t leaf_count() const { return leaf_nodes.size(); }
+  const BuildNode& leaf_node(uint64_t l) const { return bvh.nodes[leaf_nodes[l]]; }
+
+  // Leaves in depth-first order, which is the node order; primitives follow their leaves, so
+  // a leaf's primitives are one range of every per-primitive section.
+  void order_leaves() {
+    leaf_of_node.assign(bvh.nodes.size(), 0);
+    for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
+      if (bvh.nodes[n].leaf()) {
+        leaf_of_node[n] = uint32_t(leaf_nodes.size());
+        leaf_nodes.push_back(n);
+      }
+    out.leaf_begin.resize(leaf_count() + 1);
+    uint32_t first = 0;
+    for (uint64_t l = 0; l < leaf_count(); ++l) {
+      out.leaf_begin[l] = first;
+      first += leaf_node(l).count;
+      out.max_leaf_primitives = std::max(out.max_leaf_primitives, leaf_node(l).count);
     }
-    if (report) report->wide_leaves = std::count(lattice.wide.begin(), lattice.wide.end(), uint8_t(1));
-  } else if (paper) {
-    out.leaf_decode.resize(leaf_count);
-    out.quads.resize(prims.size());
-  } else {
-    out.triangles.resize(prims.size());
+    out.leaf_begin[leaf_count()] = first;
   }
-  parallel_for(leaf_count, threads, [&](uint64_t l) {
-    const BuildNode& node = bvh.nodes[leaf_nodes[l]];
-    const uint32_t* order = bvh.order.data() + node.first;
-    Aabb box;
-    double error = 0;
+
+  // Sizes every per-leaf and per-primitive section up front, so that the leaves can then be
+  // encoded in parallel, each writing only its own ranges. Watertight mode plans its lattice
+  // here: each leaf's base and shift, and which leaves keep 32-bit offsets for the error budget.
+  void allocate_sections() {
     if (watertight) {
-      const LeafDecodeLattice& d = out.leaf_lattice[l];
-      const bool wide = lattice.wide[l];
-      for (uint32_t i = 0; i < node.count; ++i) {
-        QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
-        QuadQ16* high = wide ? &out.quads_high[out.leaf_wide_begin[l] + i] : nullptr;
-        for (int k = 0; k < 4; ++k) {
-          const uint32_t v = prims[order[i]].vertex[k];
-          // Exact: the snapped point and the base are both multiples of the leaf's step.
-          for (int a = 0; a < 3; ++a) {
-            const int32_t offset = (lattice.point[v][a] - d.base[a]) / (int32_t(1) << d.shift);
-            quad.v[k][a] = int16_t(uint16_t(uint32_t(offset) & 0xFFFFu));
-            if (high) high->v[k][a] = int16_t(uint16_t(uint32_t(offset) >> 16));
+      lattice = plan_lattice(mesh, prims, bvh, leaf_nodes, options.max_lattice_shift);
+      out.lattice = lattice.lattice;
+      out.leaf_lattice = lattice.leaves;
+      out.quads.resize(prims.size());
+      // Wide leaves' high halves, compact in leaf order.
+      uint32_t wide_count = 0;
+      for (uint64_t l = 0; l < leaf_count(); ++l)
+        if (lattice.wide[l]) wide_count += leaf_node(l).count;
+      if (wide_count) {
+        out.leaf_wide_begin.assign(leaf_count(), kInvalidId);
+        out.quads_high.resize(wide_count);
+        uint32_t next = 0;
+        for (uint64_t l = 0; l < leaf_count(); ++l)
+          if (lattice.wide[l]) {
+            out.leaf_wide_begin[l] = next;
+            next += leaf_node(l).count;
           }
-          float decoded[3];
-          if (high)
-            decode_wide_lattice_vertex(out.lattice, d, quad.v[k], high->v[k], decoded);
-          else
-            decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
-          box.grow(decoded);
-          error = std::max(error, distance(mesh.positions[v].data(), decoded));
-        }
       }
-    } else if (paper) {
-      const LeafDecodeQ16 d = leaf_cube(mesh, prims, order, node.count);
-      out.leaf_decode[l] = d;
-      for (uint32_t i = 0; i < node.count; ++i) {
-        QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
-        for (int k = 0; k < 4; ++k) {
-          const auto& p = mesh.positions[prims[order[i]].vertex[k]];
-          for (int a = 0; a < 3; ++a) quad.v[k][a] = quantize_vertex(d, a, p[a]);
-          float decoded[3];
-          decode_vertex(d, quad.v[k], decoded);
-          box.grow(decoded);
-          error = std::max(error, distance(p.data(), decoded));
-        }
-      }
+      if (report) report->wide_leaves = std::count(lattice.wide.begin(), lattice.wide.end(), uint8_t(1));
+    } else if (quantized) {
+      out.leaf_decode.resize(leaf_count());
+      out.quads.resize(prims.size());
     } else {
-      for (uint32_t i = 0; i < node.count; ++i) {
-        TriangleF32& tri = out.triangles[out.leaf_begin[l] + i];
-        for (int k = 0; k < 3; ++k) {
-          const auto& p = mesh.positions[prims[order[i]].vertex[k]];
-          for (int a = 0; a < 3; ++a) tri.v[k][a] = float(p[a]);
-          box.grow(tri.v[k]);
-          error = std::max(error, distance(p.data(), tri.v[k]));
-        }
-      }
+      out.triangles.resize(prims.size());
     }
-    leaf_box[l] = box;
-    leaf_error[l] = error;
-  });
-  if (report) {
-    report->max_vertex_error = 0;
-    for (double e : leaf_error) report->max_vertex_error = std::max(report->max_vertex_error, e);
   }
 
-  if (mesh.material_count > 1) {
+  // Watertight: offsets from the leaf's base on its step, split into low and high halves for a
+  // wide leaf. Box and error are taken from the decoded vertex, as the runtimes will see it.
+  void encode_lattice_leaf(uint64_t l, const uint32_t* order, uint32_t count, Aabb& box, double& error) {
+    const LeafDecodeLattice& d = out.leaf_lattice[l];
+    const bool wide = lattice.wide[l];
+    for (uint32_t i = 0; i < count; ++i) {
+      QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
+      QuadQ16* high = wide ? &out.quads_high[out.leaf_wide_begin[l] + i] : nullptr;
+      for (int k = 0; k < 4; ++k) {
+        const uint32_t v = prims[order[i]].vertex[k];
+        // Exact: the snapped point and the base are both multiples of the leaf's step.
+        for (int a = 0; a < 3; ++a) {
+          const int32_t offset = (lattice.point[v][a] - d.base[a]) / (int32_t(1) << d.shift);
+          quad.v[k][a] = int16_t(uint16_t(uint32_t(offset) & 0xFFFFu));
+          if (high) high->v[k][a] = int16_t(uint16_t(uint32_t(offset) >> 16));
+        }
+        float decoded[3];
+        if (high)
+          decode_wide_lattice_vertex(out.lattice, d, quad.v[k], high->v[k], decoded);
+        else
+          decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
+        box.grow(decoded);
+        error = std::max(error, distance(mesh.positions[v].data(), decoded));
+      }
+    }
+  }
+
+  // Paper: 16-bit vertices in the leaf's own cube (the paper's method).
+  void encode_cube_leaf(uint64_t l, const uint32_t* order, uint32_t count, Aabb& box, double& error) {
+    const LeafDecodeQ16 d = leaf_cube(mesh, prims, order, count);
+    out.leaf_decode[l] = d;
+    for (uint32_t i = 0; i < count; ++i) {
+      QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
+      for (int k = 0; k < 4; ++k) {
+        const auto& p = mesh.positions[prims[order[i]].vertex[k]];
+        for (int a = 0; a < 3; ++a) quad.v[k][a] = quantize_vertex(d, a, p[a]);
+        float decoded[3];
+        decode_vertex(d, quad.v[k], decoded);
+        box.grow(decoded);
+        error = std::max(error, distance(p.data(), decoded));
+      }
+    }
+  }
+
+  // Float: the source triangles rounded to float.
+  void encode_float_leaf(uint64_t l, const uint32_t* order, uint32_t count, Aabb& box, double& error) {
+    for (uint32_t i = 0; i < count; ++i) {
+      TriangleF32& tri = out.triangles[out.leaf_begin[l] + i];
+      for (int k = 0; k < 3; ++k) {
+        const auto& p = mesh.positions[prims[order[i]].vertex[k]];
+        for (int a = 0; a < 3; ++a) tri.v[k][a] = float(p[a]);
+        box.grow(tri.v[k]);
+        error = std::max(error, distance(p.data(), tri.v[k]));
+      }
+    }
+  }
+
+  // Every leaf independently (hence in parallel, and the same bytes for any thread count),
+  // keeping the box of what it decodes to: node boxes are built from these, not from the
+  // source, so they bound exactly the geometry the runtimes intersect.
+  void encode_leaves() {
+    leaf_box.assign(leaf_count(), Aabb{});
+    leaf_error.assign(leaf_count(), 0.0);
+    parallel_for(leaf_count(), options.threads, [&](uint64_t l) {
+      const BuildNode& node = leaf_node(l);
+      const uint32_t* order = bvh.order.data() + node.first;
+      Aabb leaf;
+      double error = 0;
+      if (watertight)
+        encode_lattice_leaf(l, order, node.count, leaf, error);
+      else if (quantized)
+        encode_cube_leaf(l, order, node.count, leaf, error);
+      else
+        encode_float_leaf(l, order, node.count, leaf, error);
+      leaf_box[l] = leaf;
+      leaf_error[l] = error;
+    });
+    if (report) {
+      report->max_vertex_error = 0;
+      for (double e : leaf_error) report->max_vertex_error = std::max(report->max_vertex_error, e);
+    }
+  }
+
+  // Per primitive, in file order; only a scene with several materials stores them.
+  void store_material_ids() {
+    if (mesh.material_count <= 1) return;
     out.material_ids.resize(prims.size());
-    for (uint64_t l = 0; l < leaf_count; ++l) {
-      const BuildNode& node = bvh.nodes[leaf_nodes[l]];
+    for (uint64_t l = 0; l < leaf_count(); ++l) {
+      const BuildNode& node = leaf_node(l);
       for (uint32_t i = 0; i < node.count; ++i)
         out.material_ids[out.leaf_begin[l] + i] = prims[bvh.order[node.first + i]].material;
     }
   }
 
-  if (keep_ids) {
-    // Hit id k of primitive p is 2p + k in the quantized modes, p in float mode.
-    const uint32_t per_primitive = paper ? 2 : 1;
+  // --keep-ids: hit id k of primitive p is 2p + k in the quantized modes, p in float mode.
+  void store_source_triangle_ids() {
+    if (!options.keep_ids) return;
+    const uint32_t per_primitive = quantized ? 2 : 1;
     out.source_triangle_ids.resize(prims.size() * per_primitive);
-    for (uint64_t l = 0; l < leaf_count; ++l) {
-      const BuildNode& node = bvh.nodes[leaf_nodes[l]];
+    for (uint64_t l = 0; l < leaf_count(); ++l) {
+      const BuildNode& node = leaf_node(l);
       for (uint32_t i = 0; i < node.count; ++i) {
         const SourcePrimitive& p = prims[bvh.order[node.first + i]];
         for (uint32_t k = 0; k < per_primitive; ++k)
@@ -250,102 +301,131 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   }
 
   // Boxes of the decoded geometry, bottom-up (children are stored after their parent).
-  std::vector<Aabb> box(bvh.nodes.size());
-  for (size_t n = bvh.nodes.size(); n-- > 0;) {
-    const BuildNode& node = bvh.nodes[n];
-    if (node.leaf()) {
-      box[n] = leaf_box[leaf_of_node[n]];
-    } else {
-      box[n] = box[node.child[0]];
-      box[n].grow(box[node.child[1]]);
+  void grow_node_boxes() {
+    box.assign(bvh.nodes.size(), Aabb{});
+    for (size_t n = bvh.nodes.size(); n-- > 0;) {
+      const BuildNode& node = bvh.nodes[n];
+      if (node.leaf()) {
+        box[n] = leaf_box[leaf_of_node[n]];
+      } else {
+        box[n] = box[node.child[0]];
+        box[n].grow(box[node.child[1]]);
+      }
     }
   }
 
-  // Triangles as stored: a quad whose v3 quantized onto v2 keeps only its first triangle (the
-  // second had collapsed to zero area), and the file counts it so.
-  out.triangle_count = 0;
-  // "Lone" as the readers decide it (decode.h), over a view of what is being written.
-  SceneView written;
-  written.quantized = paper;
-  written.watertight = watertight;
-  written.quads = out.quads.data();
-  written.leaf_begin = out.leaf_begin.data();
-  written.leaf_wide_begin = out.leaf_wide_begin.empty() ? nullptr : out.leaf_wide_begin.data();
-  written.quads_high = out.quads_high.data();
-  auto lone = [&](uint64_t leaf, uint64_t q) { return is_lone_primitive(written, uint32_t(leaf), uint32_t(q)); };
-  if (paper) {
-    for (uint64_t l = 0; l < leaf_count; ++l)
-      for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q) out.triangle_count += lone(l, q) ? 1 : 2;
-  } else {
-    out.triangle_count = out.triangles.size();
+  // "Lone" as the readers decide it (decode.h), over a view of what is being written, so that
+  // the compiler cannot count triangles differently from a reader.
+  SceneView written_view() const {
+    SceneView written;
+    written.quantized = quantized;
+    written.watertight = watertight;
+    written.quads = out.quads.data();
+    written.leaf_begin = out.leaf_begin.data();
+    written.leaf_wide_begin = out.leaf_wide_begin.empty() ? nullptr : out.leaf_wide_begin.data();
+    written.quads_high = out.quads_high.data();
+    return written;
   }
 
-  if (paper) {
+  // Triangles of primitive q of leaf l as stored: a quad whose v3 quantized onto v2 keeps only
+  // its first triangle (the second had collapsed to zero area).
+  uint32_t stored_triangles(const SceneView& written, uint64_t l, uint64_t q) const {
+    if (!quantized) return 1;
+    return is_lone_primitive(written, uint32_t(l), uint32_t(q)) ? 1 : 2;
+  }
+
+  // The header's triangle count is what the file holds, lone quads counted once.
+  void count_triangles() {
+    if (!quantized) {
+      out.triangle_count = out.triangles.size();
+      return;
+    }
+    const SceneView written = written_view();
+    out.triangle_count = 0;
+    for (uint64_t l = 0; l < leaf_count(); ++l)
+      for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q)
+        out.triangle_count += stored_triangles(written, l, q);
+  }
+
+  // The global 16-bit box grid: from the decoded root box's corner, a step just large enough
+  // that the top grid value still covers the root's far corner on every axis.
+  void place_box_grid() {
+    if (!quantized) return;
     for (int a = 0; a < 3; ++a) out.grid_origin[a] = box[0].lo[a];
     out.grid_step = box_grid_step(box[0], out.grid_origin);
   }
 
-  // Pairs: the children of inner node n go to pair pair_of[n], numbered in depth-first order
-  // so that every pair comes after the pair that references it.
-  std::vector<uint32_t> pair_of(bvh.nodes.size(), 0);
-  uint32_t pair_count = 0;
-  for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
-    if (!bvh.nodes[n].leaf()) pair_of[n] = pair_count++;
-  const bool root_is_leaf = bvh.nodes[0].leaf();
-  if (root_is_leaf) pair_count = 1;
-  auto info_of = [&](uint32_t n) {
-    return bvh.nodes[n].leaf() ? kLeafBit | leaf_of_node[n] : pair_of[n];
-  };
-  auto quantized_box = [&](const Aabb& b) {
+  BoxQ16 rounded_box(const Aabb& b) const {
     BoxQ16 q{};
     for (int a = 0; a < 3; ++a) {
       q.lo[a] = quantize_box_lo(out.grid_origin[a], out.grid_step, b.lo[a]);
       q.hi[a] = quantize_box_hi(out.grid_origin[a], out.grid_step, b.hi[a]);
     }
     return q;
-  };
-  auto float_box = [](const Aabb& b) {
+  }
+
+  static BoxF32 float_box(const Aabb& b) {
     BoxF32 f{};
     for (int a = 0; a < 3; ++a) {
       f.lo[a] = b.lo[a];
       f.hi[a] = b.hi[a];
     }
     return f;
-  };
-  const BoxQ16 empty_q16{{kQuantizedBoxMax, kQuantizedBoxMax, kQuantizedBoxMax}, {0, 0, 0}};
-  const BoxF32 empty_f32{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
-  if (paper)
-    out.pairs_q16.resize(pair_count);
-  else
-    out.pairs_f32.resize(pair_count);
-  auto set_child = [&](uint32_t pair, int slot, int64_t node) {
-    if (paper) {
-      out.pairs_q16[pair].box[slot] = node < 0 ? empty_q16 : quantized_box(box[node]);
+  }
+
+  NodeInfo info_of(uint32_t n) const { return bvh.nodes[n].leaf() ? kLeafBit | leaf_of_node[n] : pair_of[n]; }
+
+  // Child `slot` of pair `pair` is BVH node `node`, or empty for node < 0. Quantized boxes are
+  // rounded outward onto the grid, so they stay conservative.
+  void set_child(uint32_t pair, int slot, int64_t node) {
+    static const BoxQ16 empty_q16{{kQuantizedBoxMax, kQuantizedBoxMax, kQuantizedBoxMax}, {0, 0, 0}};
+    static const BoxF32 empty_f32{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
+    if (quantized) {
+      out.pairs_q16[pair].box[slot] = node < 0 ? empty_q16 : rounded_box(box[node]);
       out.pairs_q16[pair].info[slot] = node < 0 ? kEmptyNode : info_of(uint32_t(node));
     } else {
       out.pairs_f32[pair].box[slot] = node < 0 ? empty_f32 : float_box(box[node]);
       out.pairs_f32[pair].info[slot] = node < 0 ? kEmptyNode : info_of(uint32_t(node));
     }
-  };
-  if (root_is_leaf) {
-    set_child(0, 0, 0);
-    set_child(0, 1, -1);
-  } else {
-    for (uint32_t n = 0; n < bvh.nodes.size(); ++n) {
-      if (bvh.nodes[n].leaf()) continue;
-      set_child(pair_of[n], 0, bvh.nodes[n].child[0]);
-      set_child(pair_of[n], 1, bvh.nodes[n].child[1]);
-    }
   }
-  out.tree_depth = std::max(1u, bvh.depth - 1);
 
-  if (report) {
-    // SAH over the boxes the runtimes will test: decoded from the pairs just written.
+  // Pairs: the children of inner node n go to pair pair_of[n], numbered in depth-first order
+  // so that every pair comes after the pair that references it. A tree that is one leaf gets
+  // one pair, with the leaf and an empty slot: a reader always starts at pair 0.
+  void lay_out_pairs() {
+    pair_of.assign(bvh.nodes.size(), 0);
+    pair_count = 0;
+    for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
+      if (!bvh.nodes[n].leaf()) pair_of[n] = pair_count++;
+    const bool root_is_leaf = bvh.nodes[0].leaf();
+    if (root_is_leaf) pair_count = 1;
+    if (quantized)
+      out.pairs_q16.resize(pair_count);
+    else
+      out.pairs_f32.resize(pair_count);
+    if (root_is_leaf) {
+      set_child(0, 0, 0);
+      set_child(0, 1, -1);
+    } else {
+      for (uint32_t n = 0; n < bvh.nodes.size(); ++n) {
+        if (bvh.nodes[n].leaf()) continue;
+        set_child(pair_of[n], 0, bvh.nodes[n].child[0]);
+        set_child(pair_of[n], 1, bvh.nodes[n].child[1]);
+      }
+    }
+    out.tree_depth = std::max(1u, bvh.depth - 1);
+  }
+
+  // SAH over the boxes the runtimes will test: decoded from the pairs just written, so the
+  // figure includes what outward rounding cost.
+  void report_sah_cost() {
+    if (!report) return;
     const double root_area = std::max(box[0].half_area(), std::numeric_limits<double>::min());
+    const SceneView written = written_view();
     double cost = 0;
     auto decoded_area = [&](uint32_t pair, int slot) {
       Aabb b;
-      if (paper) {
+      if (quantized) {
         decode_box(out.pairs_q16[pair].box[slot], out.grid_origin, out.grid_step, b.lo, b.hi);
       } else {
         for (int a = 0; a < 3; ++a) {
@@ -357,13 +437,13 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
     };
     for (uint32_t p = 0; p < pair_count; ++p)
       for (int slot = 0; slot < 2; ++slot) {
-        const NodeInfo info = paper ? out.pairs_q16[p].info[slot] : out.pairs_f32[p].info[slot];
+        const NodeInfo info = quantized ? out.pairs_q16[p].info[slot] : out.pairs_f32[p].info[slot];
         if (info == kEmptyNode) continue;
         if (info & kLeafBit) {
           const uint32_t l = info & kNodeIndexMask;
           uint32_t triangles = 0;
           for (uint32_t i = out.leaf_begin[l]; i < out.leaf_begin[l + 1]; ++i)
-            triangles += paper ? (lone(l, i) ? 1 : 2) : 1;
+            triangles += stored_triangles(written, l, i);
           cost += decoded_area(p, slot) * triangles;
         } else {
           cost += decoded_area(p, slot);
@@ -371,7 +451,24 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
       }
     report->sah_cost = 1.0 + cost;  // the root's own traversal step
   }
-  return out;
+};
+
+}  // namespace
+
+EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const Bvh& bvh,
+                      const QuantizeOptions& options, QuantizeReport* report) {
+  Quantizer q(mesh, pairing, bvh, options, report);
+  q.order_leaves();
+  q.allocate_sections();
+  q.encode_leaves();
+  q.store_material_ids();
+  q.store_source_triangle_ids();
+  q.grow_node_boxes();
+  q.count_triangles();
+  q.place_box_grid();
+  q.lay_out_pairs();
+  q.report_sah_cost();
+  return std::move(q.out);
 }
 
 }  // namespace qbvh16::compiler

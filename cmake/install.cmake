@@ -1,6 +1,7 @@
 # Installation: headers, the runtime libraries, the qbvh16 program, a CMake package and a
 # pkg-config file, so that an app can say find_package(qbvh16) and link qbvh16::runtime_cpu
-# (and qbvh16::runtime_cuda when it was built), or qbvh16::format alone to read files.
+# (and qbvh16::runtime_cuda when it was built), or qbvh16::format alone to read files; and the
+# C API as a shared library (libqbvh16.so.1, target qbvh16::c) for other languages' FFIs.
 include(CMakePackageConfigHelpers)
 
 set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
@@ -8,7 +9,7 @@ set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
 install(DIRECTORY spec/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})  # the format library's headers
 install(FILES runtime-cpu/include/qbvh16.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY runtime-cpu/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-set(QBVH16_EXPORTED qbvh16_format qbvh16_runtime_cpu)
+set(QBVH16_EXPORTED qbvh16_format qbvh16_runtime_cpu qbvh16_c)  # qbvh16_c: libqbvh16.so, the C API
 if(QBVH16_HAVE_CUDA)
   install(DIRECTORY runtime-cuda/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   list(APPEND QBVH16_EXPORTED qbvh16_runtime_cuda)

@@ -11,6 +11,8 @@ build=$1 src=$2 scratch=$3 mesh=$4
 rm -rf "$scratch" && mkdir -p "$scratch"
 cmake --install "$build" --prefix "$scratch/prefix" >"$scratch/install.log"
 qbvh16="$scratch/prefix/bin/qbvh16"
+# The C API's shared library, by its SONAME.
+test -e "$scratch/prefix/lib/libqbvh16.so.1" || { echo "install_test: libqbvh16.so.1 not installed" >&2; exit 1; }
 app_flags="-O3 -march=native -ffp-contract=fast"
 
 cmake -S "$src/tests/outside" -B "$scratch/outside" -DCMAKE_PREFIX_PATH="$scratch/prefix" \

@@ -24,7 +24,8 @@ function(qbvh16_add_test name)
     QBVH16_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
     QBVH16_CLI="$<TARGET_FILE:qbvh16>")
   file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS fast)
+  set_property(GLOBAL APPEND PROPERTY QBVH16_GTEST_TARGETS ${name})
 endfunction()
 
 # --- format, compiler, runtime, validator, program ---------------------------------------------
@@ -32,6 +33,10 @@ set(QBVH16_CORE_LIBS qbvh16_compiler qbvh16_validate qbvh16_tools)
 qbvh16_add_test(runtime_test runtime_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(compile_test compile_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(format_test format_test.cpp LIBS ${QBVH16_CORE_LIBS})
+# The committed vectors of spec/vectors/ (also read by python_reader), through the C++ runtime.
+qbvh16_add_test(golden_vectors_test golden_vectors_test.cpp
+  LIBS qbvh16_runtime_cpu qbvh16_tool_base nlohmann_json::nlohmann_json)
+target_compile_definitions(golden_vectors_test PRIVATE QBVH16_VECTORS="${CMAKE_SOURCE_DIR}/spec/vectors")
 qbvh16_add_test(validate_test validate_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(cli_test cli_test.cpp LIBS ${QBVH16_CORE_LIBS})
 add_dependencies(cli_test qbvh16)
@@ -105,3 +110,31 @@ set_tests_properties(fuzz_loader_brief PROPERTIES TIMEOUT 300)
 # --- the importer fuzzer: replays fuzz/corpus/import-*, then fuzzes each of the 7 formats 6 s ----
 add_test(NAME fuzz_import_brief COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run_fuzz_import.sh 6)
 set_tests_properties(fuzz_import_brief PROPERTIES TIMEOUT 600)
+
+# CTest labels: `fast` (every test not below), `fuzz` (the libFuzzer runs), `gpu` (needs a GPU:
+# tests/gpu, skipped without one) and, in the sanitized build (QBVH16_SANITIZE=ON), `sanitize`
+# on every test as well. The GoogleTest cases got `fast` from qbvh16_add_test.
+get_property(QBVH16_PLAIN_TESTS DIRECTORY PROPERTY TESTS)
+foreach(t ${QBVH16_PLAIN_TESTS})
+  if(t MATCHES "^fuzz_")
+    set_property(TEST ${t} PROPERTY LABELS fuzz)
+  else()
+    set_property(TEST ${t} PROPERTY LABELS fast)
+  endif()
+  if(QBVH16_SANITIZE)
+    set_property(TEST ${t} APPEND PROPERTY LABELS sanitize)
+  endif()
+endforeach()
+if(QBVH16_SANITIZE)
+  # Discovered cases exist only when CTest reads gtest's include files, and a list does not pass
+  # through gtest_discover_tests' PROPERTIES: relabel them in one more include file, read after.
+  get_property(QBVH16_GTEST_TARGETS GLOBAL PROPERTY QBVH16_GTEST_TARGETS)
+  set(QBVH16_RELABEL "")
+  foreach(target ${QBVH16_GTEST_TARGETS})
+    string(APPEND QBVH16_RELABEL "foreach(t \${${target}_TESTS})\n"
+                                 "  set_tests_properties(\${t} PROPERTIES LABELS \"fast;sanitize\")\n"
+                                 "endforeach()\n")
+  endforeach()
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/sanitize_labels.cmake "${QBVH16_RELABEL}")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/sanitize_labels.cmake)
+endif()

@@ -2,3 +2,9 @@
 # run_gpu_checks.sh.
 add_executable(qbvh16_gpu_compare gpu_compare.cu)
 target_link_libraries(qbvh16_gpu_compare PRIVATE qbvh16_runtime_cuda qbvh16_tool_base)
+# The committed vectors on the GPU, against their committed hits (label gpu; CTest reports it
+# skipped where there is no CUDA device, as in CI).
+if(QBVH16_BUILD_COMPILER)  # the suite's CTest project (tests/CMakeLists.txt) is on
+  add_test(NAME golden_vectors_gpu COMMAND qbvh16_gpu_compare --golden ${CMAKE_SOURCE_DIR}/spec/vectors)
+  set_tests_properties(golden_vectors_gpu PROPERTIES LABELS gpu SKIP_RETURN_CODE 77)
+endif()

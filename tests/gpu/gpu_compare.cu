@@ -2,14 +2,22 @@
 // times the GPU. Run by tests/gpu/run_gpu_checks.sh on the GPU machine; compiled everywhere.
 //
 //   qbvh16_gpu_compare FILE.qbvh16 RAYS.npy [--any-hit] [--repeat N] [--label TEXT]
+//   qbvh16_gpu_compare --golden DIR         (DIR: spec/vectors)
 //
 // Prints every differing ray (up to 20) with both hits, then one line
 //   RESULT label=... rays=N differ=K gpu_mrays=... cpu_mrays=... device_bytes=... triangles=...
-// Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error.
+// --golden traces each committed NAME.rays.npy of DIR on the GPU and compares the closest hits
+// with the committed NAME.hits.npy (and any-hit with the CPU's), byte for byte, one line each:
+//   GOLDEN NAME rays=N differ=K any_hit_differ=K
+// Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error, 77 (the
+// CTest skip code) for --golden without a CUDA device.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <vector>
@@ -53,10 +61,77 @@ void print_hit(const char* who, const Hit& h) {
   std::printf("    %s t=%a u=%a v=%a prim=%u\n", who, double(h.t), double(h.u), double(h.v), h.prim);
 }
 
+// Traces `rays` on the GPU into host hits.
+std::vector<Hit> gpu_trace(const cuda::DeviceScene& device, const std::vector<Ray>& rays, bool any_hit) {
+  Ray* d_rays = nullptr;
+  Hit* d_hits = nullptr;
+  cuda::check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc rays");
+  cuda::check(cudaMalloc(&d_hits, rays.size() * sizeof(Hit)), "cudaMalloc hits");
+  cuda::check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
+  cuda::check(cudaMemset(d_hits, 0xA5, rays.size() * sizeof(Hit)), "poison hits");
+  device.trace(d_rays, d_hits, rays.size(), any_hit);
+  cuda::check(cudaDeviceSynchronize(), "trace");
+  std::vector<Hit> hits(rays.size());
+  cuda::check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
+  cudaFree(d_rays);
+  cudaFree(d_hits);
+  return hits;
+}
+
+uint64_t count_differ(const std::vector<Hit>& a, const std::vector<Hit>& b, const char* what) {
+  uint64_t differ = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::memcmp(&a[i], &b[i], sizeof(Hit)) == 0) continue;
+    if (++differ <= 20) {
+      std::printf("  ray %zu (%s):\n", i, what);
+      print_hit("expected", a[i]);
+      print_hit("gpu     ", b[i]);
+    }
+  }
+  return differ;
+}
+
+// The committed vectors of spec/vectors/ on the GPU (golden_vectors_test does it on the CPU).
+int golden(const std::string& dir) {
+  int devices = 0;
+  if (cudaGetDeviceCount(&devices) != cudaSuccess || devices == 0) {
+    std::printf("qbvh16_gpu_compare: no CUDA device, golden vectors skipped\n");
+    return 77;
+  }
+  namespace fs = std::filesystem;
+  std::vector<std::string> names;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".qbvh16") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  if (names.empty()) throw std::invalid_argument(dir + ": no .qbvh16 files");
+  uint64_t failed = 0;
+  for (const std::string& name : names) {
+    const std::string base = (fs::path(dir) / name).string();
+    const Scene scene = Scene::load(base + ".qbvh16");
+    const std::vector<Ray> rays = read_rays_npy(base + ".rays.npy");
+    std::ifstream in(base + ".hits.npy", std::ios::binary);
+    if (!in) throw std::invalid_argument(base + ".hits.npy: cannot open");
+    const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    const std::vector<Hit> expected = parse_hits_npy(bytes, base + ".hits.npy");
+    if (expected.size() != rays.size()) throw std::invalid_argument(base + ".hits.npy: not one hit per ray");
+    const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+    const uint64_t differ = count_differ(expected, gpu_trace(device, rays, false), "closest");
+    std::vector<Hit> cpu_any(rays.size());
+    scene.trace(rays.data(), cpu_any.data(), rays.size(), true, 1);
+    const uint64_t any_differ = count_differ(cpu_any, gpu_trace(device, rays, true), "any-hit, CPU expected");
+    std::printf("GOLDEN %s rays=%zu differ=%llu any_hit_differ=%llu\n", name.c_str(), rays.size(),
+                (unsigned long long)differ, (unsigned long long)any_differ);
+    failed += differ + any_differ != 0;
+  }
+  std::printf("GOLDEN files=%zu failed=%llu\n", names.size(), (unsigned long long)failed);
+  return failed ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
+    if (argc == 3 && std::string(argv[1]) == "--golden") return golden(argv[2]);
     const Args a = parse(argc, argv);
     const Scene scene = Scene::load(a.file);
     const std::vector<Ray> rays = read_rays_npy(a.rays);

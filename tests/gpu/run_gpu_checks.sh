@@ -27,6 +27,9 @@ q=gpu-tools/bin/qbvh16
 IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;bunny00 0;refined_elephant 3}"
 failed=0
 : >"$out/results.txt"
+# The committed vectors of spec/vectors/ first: the GPU's hits against the committed ones.
+if ! $compare --golden spec/vectors >"$out/logs/golden.log" 2>&1; then failed=1; fi
+grep "GOLDEN files" "$out/logs/golden.log" | tee -a "$out/results.txt" || echo "NO GOLDEN RESULT: $(tail -1 "$out/logs/golden.log")"
 for entry in "${scenes[@]}"; do
   read -r mesh levels extra <<<"$entry"
   tag=$(echo "${extra:-}" | tr -c 'a-zA-Z0-9\n' '-' | sed 's/^-*//')

@@ -84,9 +84,9 @@ TEST_P(GoldenVector, HeaderAndSectionsMatchExpected) {
   const std::vector<uint8_t> text = read_bytes(path(".expected.json"));
   const nlohmann::json e = nlohmann::json::parse(text.begin(), text.end());
   const FileHeader& h = scene.header();
-  const char* mode = (h.feature_flags & kFeatureWatertight) ? "watertight"
+  const char* mode = (h.feature_flags & kFeatureWatertight)  ? "watertight"
                      : (h.feature_flags & kFeatureQuantized) ? "paper"
-                                                              : "float";
+                                                             : "float";
   EXPECT_EQ(e.at("file").get<std::string>(), GetParam() + ".qbvh16");
   EXPECT_EQ(e.at("version").get<std::string>(),
             std::to_string(h.version_major) + "." + std::to_string(h.version_minor));
@@ -202,7 +202,8 @@ TEST_P(GoldenVector, HitsLieOnDecodedTriangles) {
     std::array<double, 3> p[3];
     for (int c = 0; c < 3; ++c) p[c] = scene.to_world(tri.p[c]);
     for (int k = 0; k < 3; ++k) {
-      const double on_triangle = (1 - double(h.u) - double(h.v)) * p[0][k] + double(h.u) * p[1][k] + double(h.v) * p[2][k];
+      const double on_triangle =
+          (1 - double(h.u) - double(h.v)) * p[0][k] + double(h.u) * p[1][k] + double(h.v) * p[2][k];
       const double on_ray = double(rays[i].org[k]) + double(h.t) * double(rays[i].dir[k]);
       EXPECT_LT(std::abs(on_triangle - on_ray), 1e-5 * diag) << "ray " << i << " axis " << k;
     }

@@ -21,6 +21,11 @@ add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>
                     $<$<COMPILE_LANGUAGE:CXX>:-fno-fast-math>
                     $<$<COMPILE_LANGUAGE:CXX>:-Wall>
                     $<$<COMPILE_LANGUAGE:CXX>:-Wextra>)
+# Warnings as errors (CI sets it, .ci/run): C and C++, host code of the CUDA build included.
+option(QBVH16_WERROR "Treat C and C++ compiler warnings as errors" OFF)
+if(QBVH16_WERROR)
+  add_compile_options($<$<COMPILE_LANGUAGE:C,CXX>:-Werror>)
+endif()
 
 # Sanitized build (scripts/test_sanitized.sh): every target of the project, C and C++, compiled
 # and linked with AddressSanitizer (LeakSanitizer included) and UBSan; any report aborts. The

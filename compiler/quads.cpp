@@ -3,7 +3,12 @@
 
 #include "manifold_filter.h"
 
+// GCC 12 at -O3 takes OpenMesh's default-constructed point property (PropertyT::push_back, an
+// uninitialized VectorT by design) for a use of uninitialized memory; it is never read here.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#pragma GCC diagnostic pop
 #include <algorithm>
 #include <cmath>
 

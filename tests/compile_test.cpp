@@ -364,7 +364,9 @@ TEST(Compile, ObjMaterialGroupsReachTheHits) {
     const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
     const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "groups");
     ASSERT_NE(scene.material_ids(), nullptr) << "two materials are stored";
-    if (mode != compiler::Mode::Float) EXPECT_GT(stats.quads, mesh.triangles.size() / 3);
+    if (mode != compiler::Mode::Float) {
+      EXPECT_GT(stats.quads, mesh.triangles.size() / 3);
+    }
     const uint32_t* ids = scene.source_triangle_ids();
     uint64_t seen[2] = {0, 0};
     for (uint32_t id = 0; id < scene.id_count(); ++id) {

@@ -209,7 +209,8 @@ ResourcePolicy::Located ResourcePolicy::locate_data_uri(const std::string& uri, 
 }
 
 void ResourcePolicy::decode_base64(const std::string& uri, const Located& at, uint64_t length,
-                                   const std::string& what, unsigned char* dest) const {
+                                   const std::string& /*what*/,
+                                   unsigned char* dest) const {
   uint32_t accumulator = 0;
   int bits = 0;
   uint64_t written = 0;

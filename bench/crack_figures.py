@@ -39,8 +39,9 @@ def main():
             out = os.path.join(work, f"{m}.cracks.qbvh16")
             s = run_json([exe, "compile", src, "-o", out, "--mode", mode.split(",")[0], "--json"] + extra)
             v = run_json([exe, "validate", out, "--source", src, "--json"])
-            wide = f", {s['wide_leaves']} leaves wide (+{s['wide_bytes'] / s['triangles']:.2f} B/tri)" if s.get("wide_leaves") else ""
-            print(f"| {m} | {mode}{wide} | {s['bytes_per_triangle']:.2f} | {s['max_vertex_error']:.3g} "
+            precise = (f", {s['precise_leaves']} precise leaves (+{s['precise_bytes'] / s['triangles']:.2f} B/tri)"
+                       if s.get("precise_leaves") else "")
+            print(f"| {m} | {mode}{precise} | {s['bytes_per_triangle']:.2f} | {s['max_vertex_error']:.3g} "
                   f"({s['max_vertex_error_relative']:.2g}) | {v['gaps']} / {v['cracks']['shared_vertices']} | "
                   f"{v['max_gap']:.3g} | {v['leaks']} / {v['rays_tested']} | {v['valid']} |")
 

@@ -27,10 +27,10 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
   std::printf("  max vertex error %.3g (%.3g of the scene diagonal)\n", s.max_vertex_error,
               s.max_vertex_error_relative);
   if (s.framed) std::printf("  scene frame      local space at 2^%d world units\n", s.frame_exponent);
-  if (s.wide_leaves)
+  if (s.precise_leaves)
     std::printf("  error budget     %llu leaves keep 32-bit offsets, %llu bytes (%.2f B/tri)\n",
-                (unsigned long long)s.wide_leaves, (unsigned long long)s.wide_bytes,
-                s.triangles ? double(s.wide_bytes) / double(s.triangles) : 0.0);
+                (unsigned long long)s.precise_leaves, (unsigned long long)s.precise_bytes,
+                s.triangles ? double(s.precise_bytes) / double(s.triangles) : 0.0);
   std::printf("  seconds         ");
   for (const auto& [stage, t] : s.seconds) std::printf(" %s %.3f", stage.c_str(), t);
   std::printf("\n");

@@ -81,8 +81,11 @@ nlohmann::json CompileStats::to_json() const {
   j["max_vertex_error"] = max_vertex_error;
   j["max_vertex_error_relative"] = max_vertex_error_relative;
   j["scene_diagonal"] = scene_diagonal;
-  j["wide_leaves"] = wide_leaves;
-  j["wide_bytes"] = wide_bytes;
+  j["precise_leaves"] = precise_leaves;
+  j["precise_bytes"] = precise_bytes;
+  // The keys before precise leaves had their name, kept for the scripts that read them.
+  j["wide_leaves"] = precise_leaves;
+  j["wide_bytes"] = precise_bytes;
   j["framed"] = framed;
   if (framed) j["frame_exponent"] = frame_exponent;
   nlohmann::json s = nlohmann::json::object();
@@ -197,8 +200,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     stats->bytes_by_section["header_table_padding"] = bytes.size() - counted;
     stats->scene_diagonal = box.diagonal();
     stats->max_vertex_error = report.max_vertex_error;
-    stats->wide_leaves = report.wide_leaves;
-    stats->wide_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_wide_begin.size() * 4;
+    stats->precise_leaves = report.precise_leaves;
+    stats->precise_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_high_begin.size() * 4;
     stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
   }
   return bytes;

@@ -48,8 +48,8 @@ struct CompileStats {
   double max_vertex_error = 0;
   double max_vertex_error_relative = 0;
   double scene_diagonal = 0;
-  uint64_t wide_leaves = 0;  // leaves at 32-bit precision to meet --max-error
-  uint64_t wide_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
+  uint64_t precise_leaves = 0;  // leaves at 32-bit precision to meet --max-error
+  uint64_t precise_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
   bool framed = false;       // stored in a scene frame (kFeatureFrame)
   int32_t frame_exponent = 0;
   std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order

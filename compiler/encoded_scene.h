@@ -33,8 +33,8 @@ struct EncodedScene {
   std::vector<LeafDecodeQ16> leaf_decode;     // paper mode
   VertexLattice lattice{};                    // watertight mode
   std::vector<LeafDecodeLattice> leaf_lattice;  // watertight mode
-  std::vector<uint32_t> leaf_wide_begin;      // watertight under a budget; empty if no wide leaf
-  std::vector<QuadQ16> quads_high;            // high offset halves of the wide leaves' quads
+  std::vector<uint32_t> leaf_high_begin;      // watertight under a budget; empty if no precise leaf
+  std::vector<QuadQ16> quads_high;            // high offset halves of the precise leaves' quads
   std::vector<QuadQ16> quads;                 // paper mode
   std::vector<NodePairF32> pairs_f32;         // float mode
   std::vector<TriangleF32> triangles;         // float mode

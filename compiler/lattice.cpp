@@ -104,11 +104,11 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
                                                    2.0 * double(kReach) * double(int64_t(1) << shift[leaf]))
       ++shift[leaf];
   }
-  plan.wide.assign(leaf_count, 0);
+  plan.precise.assign(leaf_count, 0);
   for (size_t leaf = 0; leaf < leaf_count; ++leaf)
     if (shift[leaf] > max_shift) {
       shift[leaf] = max_shift;
-      plan.wide[leaf] = 1;
+      plan.precise[leaf] = 1;
     }
   std::vector<uint32_t> vertex_shift(vertex_count, 0);
   plan.point.assign(vertex_count, {0, 0, 0});
@@ -139,9 +139,9 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
         d.base[a] = int32_t(round_to_multiple(0.5 * double(lo[a] + hi[a]), unit));
         fits = fits && hi[a] - d.base[a] <= kReach * unit && d.base[a] - lo[a] <= kReach * unit;
       }
-      if (!fits && !plan.wide[leaf]) {  // a wide leaf's 32-bit offsets reach the whole lattice
+      if (!fits && !plan.precise[leaf]) {  // a precise leaf's 32-bit offsets reach the whole lattice
         if (shift[leaf] == max_shift) {
-          plan.wide[leaf] = 1;
+          plan.precise[leaf] = 1;
         } else {
           ++shift[leaf];
         }

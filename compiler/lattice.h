@@ -24,7 +24,7 @@ struct LatticePlan {
   VertexLattice lattice{};
   std::vector<std::array<int32_t, 3>> point;  // per source vertex: its snapped lattice point
   std::vector<LeafDecodeLattice> leaves;       // per leaf, in the order of `leaf_nodes`
-  std::vector<uint8_t> wide;                   // per leaf: 32-bit offsets (error budget)
+  std::vector<uint8_t> precise;                // per leaf: 32-bit offsets (error budget)
 };
 
 // Largest leaf shift whose snapping error, sqrt(3)/2 * 2^shift lattice cells, stays within
@@ -34,7 +34,7 @@ struct LatticePlan {
 uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_world = 1.0);
 
 // leaf_nodes: the BVH's leaf nodes in file order. A leaf that would need a step above
-// max_shift keeps the step 2^max_shift and stores 32-bit offsets ("wide"), so that no vertex
+// max_shift keeps the step 2^max_shift and stores 32-bit offsets (a "precise" leaf), so that no vertex
 // is snapped coarser than max_shift: that is how an error budget is met.
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& primitives, const Bvh& bvh,
                          const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift = kMaxLatticeShift);

@@ -168,21 +168,21 @@ struct Quantizer {
       out.lattice = lattice.lattice;
       out.leaf_lattice = lattice.leaves;
       out.quads.resize(prims.size());
-      // Wide leaves' high halves, compact in leaf order.
-      uint32_t wide_count = 0;
+      // Precise leaves' high halves, compact in leaf order.
+      uint32_t precise_count = 0;
       for (uint64_t l = 0; l < leaf_count(); ++l)
-        if (lattice.wide[l]) wide_count += leaf_node(l).count;
-      if (wide_count) {
-        out.leaf_wide_begin.assign(leaf_count(), kInvalidId);
-        out.quads_high.resize(wide_count);
+        if (lattice.precise[l]) precise_count += leaf_node(l).count;
+      if (precise_count) {
+        out.leaf_high_begin.assign(leaf_count(), kInvalidId);
+        out.quads_high.resize(precise_count);
         uint32_t next = 0;
         for (uint64_t l = 0; l < leaf_count(); ++l)
-          if (lattice.wide[l]) {
-            out.leaf_wide_begin[l] = next;
+          if (lattice.precise[l]) {
+            out.leaf_high_begin[l] = next;
             next += leaf_node(l).count;
           }
       }
-      if (report) report->wide_leaves = std::count(lattice.wide.begin(), lattice.wide.end(), uint8_t(1));
+      if (report) report->precise_leaves = std::count(lattice.precise.begin(), lattice.precise.end(), uint8_t(1));
     } else if (quantized) {
       out.leaf_decode.resize(leaf_count());
       out.quads.resize(prims.size());
@@ -192,13 +192,13 @@ struct Quantizer {
   }
 
   // Watertight: offsets from the leaf's base on its step, split into low and high halves for a
-  // wide leaf. Box and error are taken from the decoded vertex, as the runtimes will see it.
+  // precise leaf. Box and error are taken from the decoded vertex, as the runtimes will see it.
   void encode_lattice_leaf(uint64_t l, const uint32_t* order, uint32_t count, Aabb& box, double& error) {
     const LeafDecodeLattice& d = out.leaf_lattice[l];
-    const bool wide = lattice.wide[l];
+    const bool precise = lattice.precise[l];
     for (uint32_t i = 0; i < count; ++i) {
       QuadQ16& quad = out.quads[out.leaf_begin[l] + i];
-      QuadQ16* high = wide ? &out.quads_high[out.leaf_wide_begin[l] + i] : nullptr;
+      QuadQ16* high = precise ? &out.quads_high[out.leaf_high_begin[l] + i] : nullptr;
       for (int k = 0; k < 4; ++k) {
         const uint32_t v = prims[order[i]].vertex[k];
         // Exact: the snapped point and the base are both multiples of the leaf's step.
@@ -209,7 +209,7 @@ struct Quantizer {
         }
         float decoded[3];
         if (high)
-          decode_wide_lattice_vertex(out.lattice, d, quad.v[k], high->v[k], decoded);
+          decode_precise_lattice_vertex(out.lattice, d, quad.v[k], high->v[k], decoded);
         else
           decode_lattice_vertex(out.lattice, d, quad.v[k], decoded);
         box.grow(decoded);
@@ -322,7 +322,7 @@ struct Quantizer {
     written.watertight = watertight;
     written.quads = out.quads.data();
     written.leaf_begin = out.leaf_begin.data();
-    written.leaf_wide_begin = out.leaf_wide_begin.empty() ? nullptr : out.leaf_wide_begin.data();
+    written.leaf_high_begin = out.leaf_high_begin.empty() ? nullptr : out.leaf_high_begin.data();
     written.quads_high = out.quads_high.data();
     return written;
   }

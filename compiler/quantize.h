@@ -18,13 +18,13 @@ struct QuantizeOptions {
   Mode mode = Mode::Paper;
   unsigned threads = 1;
   bool keep_ids = false;                       // also fill EncodedScene::source_triangle_ids
-  uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go wide
+  uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go precise
 };
 
 struct QuantizeReport {
   double max_vertex_error = 0;  // largest distance between a source and a decoded vertex
   double sah_cost = 0;          // SAH of the written tree, decoded boxes, relative to the root
-  uint64_t wide_leaves = 0;     // watertight leaves stored with 32-bit offsets (error budget)
+  uint64_t precise_leaves = 0;  // watertight leaves stored with 32-bit offsets (error budget)
 };
 
 // The scene bounds (EncodedScene::scene_min/max, world space) are the caller's to fill: the mesh

@@ -60,8 +60,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
     if (watertight) {
       sections.push_back(section(SectionType::VertexLattice, true, lattice));
       sections.push_back(section(SectionType::LeafDecodeLattice, true, s.leaf_lattice));
-      if (!s.leaf_wide_begin.empty()) {
-        sections.push_back(section(SectionType::LeafWideBegin, true, s.leaf_wide_begin));
+      if (!s.leaf_high_begin.empty()) {
+        sections.push_back(section(SectionType::LeafWideBegin, true, s.leaf_high_begin));
         sections.push_back(section(SectionType::QuadsHigh16, true, s.quads_high));
       }
     } else {

@@ -132,7 +132,7 @@ class QbvhFile:
         self.name = name
         self.sections: list[Section] = []
         self.known: dict[int, Section] = {}  # known section type -> its entry
-        self.wide_begin = self.quads_high = None  # §7.5 wide leaves (watertight only)
+        self.high_begin = self.quads_high = None  # §7.5 precise leaves (watertight only)
         self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
 
     # -- helpers --------------------------------------------------------------------------
@@ -193,13 +193,13 @@ class QbvhFile:
     def quad_offsets(self) -> np.ndarray:
         """Quantized modes: int64 (primitive_count, 4, 3) offsets q of every quad vertex.
 
-        For a wide leaf (§7.5) the offset is i32(u16(high) << 16 | u16(low)); elsewhere it is
+        For a precise leaf (§7.5) the offset is i32(u16(high) << 16 | u16(low)); elsewhere it is
         the i16 value of QuadsQ16."""
         q = self.quads.astype(np.int64)
-        if self.wide_begin is not None:
-            for leaf in np.nonzero(self.wide_begin != INVALID_ID)[0]:
+        if self.high_begin is not None:
+            for leaf in np.nonzero(self.high_begin != INVALID_ID)[0]:
                 b, e = int(self.begin[leaf]), int(self.begin[leaf + 1])
-                w = int(self.wide_begin[leaf])
+                w = int(self.high_begin[leaf])
                 low = self.quads[b:e].view(np.uint16).astype(np.uint32)
                 high = self.quads_high[w:w + (e - b)].view(np.uint16).astype(np.uint32)
                 q[b:e] = ((high << np.uint32(16)) | low).view(np.int32).astype(np.int64)
@@ -476,20 +476,20 @@ def _check_mode_sections(f: QbvhFile):
             # §3.3, §7.5: sections 12 and 13 together or not at all
             if (LEAF_WIDE_BEGIN in f.known) != (QUADS_HIGH16 in f.known):
                 f.fail("R33a: LeafWideBegin and QuadsHigh16 must appear together")
-            f.wide_begin = f.quads_high = None
+            f.high_begin = f.quads_high = None
             if LEAF_WIDE_BEGIN in f.known:
                 _section_of_size(f, LEAF_WIDE_BEGIN, 4 * L, "R33a")
                 high = f.known[QUADS_HIGH16]
                 if high.size % 24:
                     f.fail(f"R33a: QuadsHigh16 is {high.size} bytes, not a multiple of 24")
-                f.wide_begin = f.array(LEAF_WIDE_BEGIN, "<u4")
+                f.high_begin = f.array(LEAF_WIDE_BEGIN, "<u4")
                 f.quads_high = f.array(QUADS_HIGH16, QUAD_Q16_DT)
         else:
             _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16),
                     "R33a")
             _section_of_size(f, LEAF_DECODE_Q16, 16 * L, "R23")
             f.leaf_decode = f.array(LEAF_DECODE_Q16, LEAF_DECODE_Q16_DT)
-            f.wide_begin = f.quads_high = None
+            f.high_begin = f.quads_high = None
     else:
         _forbid(f, (NODE_PAIRS_Q16, LEAF_DECODE_Q16, QUADS_Q16), "R28")
         _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16), "R33a")
@@ -567,41 +567,41 @@ def _check_leaves(f: QbvhFile):
         f.fail(f"R34: leaf {leaf} holds {sizes[leaf]} primitives, not 1..{f.max_leaf_primitives}")
 
 
-def _check_wide_leaves(f: QbvhFile):
-    """§7.5 wide leaves: LeafWideBegin takes QuadsHigh16 entries in leaf order, covering the
+def _check_precise_leaves(f: QbvhFile):
+    """§7.5 precise leaves: LeafWideBegin takes QuadsHigh16 entries in leaf order, covering the
     section exactly, and |offset| <= 2^30 >> shift. Needs R34 (leaf sizes)."""
-    if f.wide_begin is None:
+    if f.high_begin is None:
         return
     sizes = np.diff(f.begin.astype(np.int64))
     next_entry = 0
     for leaf in range(f.leaf_count):
-        w = int(f.wide_begin[leaf])
+        w = int(f.high_begin[leaf])
         if w == INVALID_ID:
             continue
         if w != next_entry:
-            f.fail(f"R33a: LeafWideBegin[{leaf}] = {w}, expected {next_entry} (wide leaves "
+            f.fail(f"R33a: LeafWideBegin[{leaf}] = {w}, expected {next_entry} (precise leaves "
                    f"take QuadsHigh16 entries one after another in leaf order)")
         next_entry += int(sizes[leaf])
     if next_entry != len(f.quads_high):
-        f.fail(f"R33a: wide leaves use {next_entry} QuadsHigh16 entries, the section holds "
+        f.fail(f"R33a: precise leaves use {next_entry} QuadsHigh16 entries, the section holds "
                f"{len(f.quads_high)}")
     offsets = f.quad_offsets()
     shift = f.leaf_lattice["shift"].astype(np.int64)[f.primitive_leaf()]
     limit = (np.int64(1) << 30) >> shift
-    wide = f.wide_begin[f.primitive_leaf()] != INVALID_ID
-    bad = wide & np.any(np.abs(offsets) > limit[:, None, None], axis=(1, 2))
+    precise = f.high_begin[f.primitive_leaf()] != INVALID_ID
+    bad = precise & np.any(np.abs(offsets) > limit[:, None, None], axis=(1, 2))
     if bad.any():
         p = int(np.nonzero(bad)[0][0])
-        f.fail(f"R33a: quad {p} of a wide leaf has an offset beyond 2^30 >> shift")
+        f.fail(f"R33a: quad {p} of a precise leaf has an offset beyond 2^30 >> shift")
 
 
 def _check_quads(f: QbvhFile):
-    """R25 and R26 (§6.6; in wide leaves the low halves may hold -32768, §7.5)."""
+    """R25 and R26 (§6.6; in precise leaves the low halves may hold -32768, §7.5)."""
     if not f.quantized:
         return
     has_min = np.any(f.quads == -32768, axis=(1, 2))
-    if f.wide_begin is not None:
-        has_min &= f.wide_begin[f.primitive_leaf()] == INVALID_ID
+    if f.high_begin is not None:
+        has_min &= f.high_begin[f.primitive_leaf()] == INVALID_ID
     if has_min.any():
         f.fail(f"R25: quad {int(np.nonzero(has_min)[0][0])} holds the coordinate -32768")
     triangles = int(np.sum(np.where(f.lone(), 1, 2)))
@@ -636,7 +636,7 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     """Read and check a .qbvh16 file (a path, or the file's bytes); raise QbvhFormatError.
 
     Performs every reader check of spec §11 (R1-R35) and the 1.1 checks of §7.5 (lattice,
-    wide leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if verify_checksums
+    precise leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if verify_checksums
     is False."""
     if isinstance(source, (bytes, bytearray, memoryview)):
         data, name = bytes(source), ""
@@ -652,7 +652,7 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     _check_frame(f)                          # R33d (1.2)
     _check_decode_parameters(f)              # R24, §7.5 lattice
     _check_leaves(f)                         # R34
-    _check_wide_leaves(f)                    # §7.5 wide leaves (needs R34)
+    _check_precise_leaves(f)                    # §7.5 precise leaves (needs R34)
     _check_quads(f)                          # R25, R26
     _check_boxes_and_triangles(f)            # R27, R31, R32
     f.check_tree()                           # R35

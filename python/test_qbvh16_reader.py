@@ -455,13 +455,13 @@ class TestDamage(unittest.TestCase):
         for bad in ((ox, oy, oz, 161, r), (float("nan"), oy, oz, e, r), (ox, oy, oz, e, 1)):
             self.assertRejected(with_payload(f, q.SCENE_FRAME, q.SCENE_FRAME_STRUCT.pack(*bad)), "R33d")
 
-    def test_wide_leaf_damage(self):
+    def test_precise_leaf_damage(self):
         f = q.read(vector_bytes("strip.wide.qbvh16"))
-        self.assertGreater(int(np.sum(f.wide_begin != q.INVALID_ID)), 0)
+        self.assertGreater(int(np.sum(f.high_begin != q.INVALID_ID)), 0)
         base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
         no13 = [s for s in base if s[0] != q.QUADS_HIGH16]
         self.assertRejected(rebuild(f, no13), "together")
-        w = f.wide_begin.copy()
+        w = f.high_begin.copy()
         w[np.nonzero(w != q.INVALID_ID)[0][-1]] += 1
         self.assertRejected(with_payload(f, q.LEAF_WIDE_BEGIN, w.tobytes()), "LeafWideBegin")
         extra = f.payload(q.QUADS_HIGH16) + bytes(24)
@@ -469,9 +469,9 @@ class TestDamage(unittest.TestCase):
         high = f.quads_high.copy()
         high[0, 0, 0] = 0x4000  # offset 2^30 or more
         self.assertRejected(with_payload(f, q.QUADS_HIGH16, high.tobytes()), "2^30")
-        # -32768 is allowed in the low half of a wide leaf
-        leaf = int(np.nonzero(f.wide_begin != q.INVALID_ID)[0][0])
-        p, e = int(f.begin[leaf]), int(f.wide_begin[leaf])
+        # -32768 is allowed in the low half of a precise leaf
+        leaf = int(np.nonzero(f.high_begin != q.INVALID_ID)[0][0])
+        p, e = int(f.begin[leaf]), int(f.high_begin[leaf])
         quads, high = f.quads.copy(), f.quads_high.copy()
         quads[p, 0, 0], high[e, 0, 0] = -32768, 0
         g = q.read(rebuild(f, [(t, fl, quads.tobytes() if t == q.QUADS_Q16 else

@@ -109,6 +109,21 @@ TEST(Cli, OutputIsTheSameForEveryThreadCount) {
   EXPECT_EQ(read_bytes(a), read_bytes(b));
 }
 
+// Precise leaves (32-bit offsets under an error budget) were called wide leaves; the JSON keeps
+// the earlier keys with the same values, for scripts that read them.
+TEST(Cli, PreciseLeafStatisticsKeepTheirEarlierKeys) {
+  const std::string out = tmp_path("cli_precise.qbvh16");
+  CliRun r = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --max-error-relative 1e-6 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto stats = nlohmann::json::parse(r.out);
+  EXPECT_GT(stats["precise_leaves"].get<uint64_t>(), 0u) << "the budget should force some leaves precise";
+  EXPECT_EQ(stats["wide_leaves"], stats["precise_leaves"]);
+  EXPECT_EQ(stats["wide_bytes"], stats["precise_bytes"]);
+  const auto& sections = stats["bytes_by_section"];
+  EXPECT_EQ(stats["precise_bytes"].get<uint64_t>(),
+            sections["LeafWideBegin"].get<uint64_t>() + sections["QuadsHigh16"].get<uint64_t>());
+}
+
 // Every kind of bad input the issue lists, through the program as a pipeline step runs it:
 // exit 2, the file and the problem named on stderr, no output file and no temporary left.
 TEST(Cli, EveryBadInputFormatFailsCleanly) {

@@ -183,7 +183,7 @@ TEST(Cracks, WatertightUnderAnErrorBudgetIsStillClosed) {
   o.max_error_relative = 4e-7;
   Measured m;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh("armadillo.off"), o, &m.stats);
-  ASSERT_GT(m.stats.wide_leaves, 0u);
+  ASSERT_GT(m.stats.precise_leaves, 0u);
   EXPECT_LE(m.stats.max_vertex_error_relative, 4e-7);
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "budget.qbvh16");
   m.cracks = validate::measure_cracks(scene, geometry(mesh("armadillo.off")), {});

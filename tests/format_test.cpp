@@ -247,23 +247,23 @@ TEST(Writer, LimitsAreHardErrors) {
 namespace qbvh16::test {
 namespace {
 
-// In a file with some wide leaves, a 16-bit leaf's quads must still stay in [-32767, 32767];
-// only the wide leaves' low halves may use -32768.
-TEST(Reader, RejectsMinus32768InANarrowLeafOfAFileWithWideLeaves) {
+// In a file with some precise leaves, a 16-bit leaf's quads must still stay in [-32767, 32767];
+// only the precise leaves' low halves may use -32768.
+TEST(Reader, RejectsMinus32768InANarrowLeafOfAFileWithPreciseLeaves) {
   const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
   compiler::CompileOptions o;
   o.mode = compiler::Mode::Watertight;
   o.max_error_relative = 5e-7;
   compiler::CompileStats stats;
   std::vector<uint8_t> b = compiler::compile_mesh(mesh, o, &stats);
-  ASSERT_GT(stats.wide_leaves, 0u);
-  ASSERT_LT(stats.wide_leaves, stats.leaves);
+  ASSERT_GT(stats.precise_leaves, 0u);
+  ASSERT_LT(stats.precise_leaves, stats.leaves);
   EXPECT_EQ(load_error(b), "");
-  const SectionEntry wide = section_entry(b, SectionType::LeafWideBegin);
+  const SectionEntry high_begin = section_entry(b, SectionType::LeafWideBegin);
   const SectionEntry begin = section_entry(b, SectionType::LeafPrimitiveBegin);
   const SectionEntry quads = section_entry(b, SectionType::QuadsQ16);
   for (uint32_t l = 0; l < header_of(b).leaf_count; ++l) {
-    if (read_at<uint32_t>(b, wide.offset + 4ull * l) != kInvalidId) continue;
+    if (read_at<uint32_t>(b, high_begin.offset + 4ull * l) != kInvalidId) continue;
     const uint32_t first = read_at<uint32_t>(b, begin.offset + 4ull * l);
     write_at<int16_t>(b, quads.offset + uint64_t(first) * sizeof(QuadQ16), int16_t(-32768));
     refresh_checksums(b);

@@ -22,7 +22,7 @@ namespace {
 struct Case {
   compiler::Mode mode;
   uint32_t leaf_size;
-  double max_error_relative = 0;  // watertight: a budget tight enough to make wide leaves
+  double max_error_relative = 0;  // watertight: a budget tight enough to make precise leaves
   compiler::FramePolicy frame = compiler::FramePolicy::Auto;  // Always: rays go through the frame
 };
 
@@ -45,7 +45,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   compiler::CompileStats stats;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
   if (o.max_error_relative > 0) {
-    EXPECT_GT(stats.wide_leaves, 0u) << "the budget should force some leaves wide";
+    EXPECT_GT(stats.precise_leaves, 0u) << "the budget should force some leaves precise";
     EXPECT_LE(stats.max_vertex_error_relative, o.max_error_relative);
   }
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "fandisk");

@@ -109,7 +109,7 @@ DeviceScene DeviceScene::upload(const Scene& scene) {
   d.view_.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
   d.view_.lattice = rebase(h.lattice, host_base, device_base);
   d.view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
-  d.view_.leaf_wide_begin = rebase(h.leaf_wide_begin, host_base, device_base);
+  d.view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
   d.view_.quads_high = rebase(h.quads_high, host_base, device_base);
   return d;
 }

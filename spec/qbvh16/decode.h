@@ -64,9 +64,9 @@ QBVH16_HD void decode_lattice_vertex(const VertexLattice& lattice, const LeafDec
   for (int a = 0; a < 3; ++a) out[a] = decode_lattice_coordinate(lattice, leaf, a, q[a]);
 }
 
-// A wide leaf's vertex: 32-bit offsets split into a low and a high 16-bit half (format.h).
-QBVH16_HD void decode_wide_lattice_vertex(const VertexLattice& lattice, const LeafDecodeLattice& leaf,
-                                          const int16_t low[3], const int16_t high[3], float out[3]) {
+// A precise leaf's vertex: 32-bit offsets split into a low and a high 16-bit half (format.h).
+QBVH16_HD void decode_precise_lattice_vertex(const VertexLattice& lattice, const LeafDecodeLattice& leaf,
+                                             const int16_t low[3], const int16_t high[3], float out[3]) {
   for (int a = 0; a < 3; ++a) {
     const uint32_t bits = uint32_t(uint16_t(high[a])) << 16 | uint32_t(uint16_t(low[a]));
     const int32_t offset = int32_t(bits);
@@ -85,20 +85,20 @@ QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
 // --- Through a checked file's SceneView (scene_view.h) ---
 
 // Where a leaf's high offset halves start, or kInvalidId for a 16-bit leaf (watertight mode).
-QBVH16_HD uint32_t wide_begin(const SceneView& s, uint32_t leaf) {
-  return s.leaf_wide_begin ? s.leaf_wide_begin[leaf] : kInvalidId;
+QBVH16_HD uint32_t high_begin(const SceneView& s, uint32_t leaf) {
+  return s.leaf_high_begin ? s.leaf_high_begin[leaf] : kInvalidId;
 }
 
 // Whether quad `prim` of leaf `leaf` is a lone triangle: v3 repeats v2, in both offset halves
-// for a wide leaf.
+// for a precise leaf.
 QBVH16_HD bool is_lone_primitive(const SceneView& s, uint32_t leaf, uint32_t prim) {
   if (!is_lone_triangle(s.quads[prim])) return false;
-  const uint32_t wide = s.watertight ? wide_begin(s, leaf) : kInvalidId;
-  return wide == kInvalidId || is_lone_triangle(s.quads_high[wide + (prim - s.leaf_begin[leaf])]);
+  const uint32_t high = s.watertight ? high_begin(s, leaf) : kInvalidId;
+  return high == kInvalidId || is_lone_triangle(s.quads_high[high + (prim - s.leaf_begin[leaf])]);
 }
 
 // Corner k of quad `prim` of leaf `leaf`, decoded as the file's mode says: per-leaf cube
-// (paper) or global lattice (watertight, 16-bit or wide leaf). For code outside the traversal
+// (paper) or global lattice (watertight, 16-bit or precise leaf). For code outside the traversal
 // loop, which is specialised.
 QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t prim, int k, float out[3]) {
   const QuadQ16& quad = s.quads[prim];
@@ -106,12 +106,12 @@ QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t pr
     decode_vertex(s.leaf_decode[leaf], quad.v[k], out);
     return;
   }
-  const uint32_t wide = wide_begin(s, leaf);
-  if (wide == kInvalidId)
+  const uint32_t high = high_begin(s, leaf);
+  if (high == kInvalidId)
     decode_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k], out);
   else
-    decode_wide_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k],
-                               s.quads_high[wide + (prim - s.leaf_begin[leaf])].v[k], out);
+    decode_precise_lattice_vertex(*s.lattice, s.leaf_lattice[leaf], quad.v[k],
+                                  s.quads_high[high + (prim - s.leaf_begin[leaf])].v[k], out);
 }
 
 }  // namespace qbvh16

@@ -76,7 +76,7 @@ enum class SectionType : uint32_t {
   LeafDecodeLattice = 10,   // LeafDecodeLattice[leaf_count]         (watertight mode)
   SourceTriangleIds = 11,   // uint32_t[hit id count]                (optional, --keep-ids)
   LeafWideBegin = 12,       // uint32_t[leaf_count]                  (watertight, error budget)
-  QuadsHigh16 = 13,         // QuadQ16[wide primitives]              (watertight, error budget)
+  QuadsHigh16 = 13,         // QuadQ16[precise leaves' quads]       (watertight, error budget)
   SceneFrame = 14,          // SceneFrame (one)                      (with kFeatureFrame)
 };
 
@@ -199,10 +199,12 @@ struct LeafDecodeLattice {
   uint32_t shift;   // 0..kMaxLatticeShift
 };
 
-// Wide leaves (watertight mode under an error budget). A leaf whose 16-bit offsets would need a
-// step too coarse for the budget stores 32-bit offsets instead: QuadsQ16 holds their low 16
+// Precise leaves (watertight mode under an error budget). A leaf whose 16-bit offsets would
+// need a step too coarse for the budget stores 32-bit offsets instead: QuadsQ16 holds their low 16
 // bits (as int16 bit patterns) and QuadsHigh16, at LeafWideBegin[leaf] + (primitive - first
 // primitive of the leaf), their high 16 bits. LeafWideBegin is kInvalidId for a 16-bit leaf.
+// (The section's name is older than the word: its "wide" means these 32-bit offsets, not a
+// wide BVH node; the name is part of the format, spec/qbvh16.md §3.3.)
 //   offset = int32(uint32(uint16(high)) << 16 | uint16(low)),   n = base + offset * 2^shift
 // The writer keeps |n| within kLatticeCells, so no arithmetic overflows.
 

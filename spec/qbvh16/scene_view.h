@@ -24,8 +24,8 @@ struct SceneView {
   const QuadQ16* quads = nullptr;              // quantized mode
   const VertexLattice* lattice = nullptr;              // watertight mode
   const LeafDecodeLattice* leaf_lattice = nullptr;     // watertight mode (leaf_decode is null)
-  const uint32_t* leaf_wide_begin = nullptr;           // watertight with wide leaves, else null
-  const QuadQ16* quads_high = nullptr;                 // watertight with wide leaves, else null
+  const uint32_t* leaf_high_begin = nullptr;           // watertight with precise leaves, else null
+  const QuadQ16* quads_high = nullptr;                 // watertight with precise leaves, else null
   const NodePairF32* pairs_f32 = nullptr;     // float mode
   const TriangleF32* triangles = nullptr;      // float mode
   const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries

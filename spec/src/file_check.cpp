@@ -266,20 +266,20 @@ struct Checker {
       v.leaf_lattice = require<LeafDecodeLattice>(SectionType::LeafDecodeLattice, h.leaf_count);
       if (!v.pairs_q16 || !v.quads || !v.lattice || !v.leaf_lattice) return;
       check_lattice(*v.lattice, v.leaf_lattice, h.leaf_count);
-      const SectionEntry* wide = find(SectionType::LeafWideBegin);
+      const SectionEntry* precise = find(SectionType::LeafWideBegin);
       const SectionEntry* high = find(SectionType::QuadsHigh16);
-      if (bool(wide) != bool(high)) {
+      if (bool(precise) != bool(high)) {
         fail("sections LeafWideBegin and QuadsHigh16 come together or not at all");
         return;
       }
-      if (wide) {
-        v.leaf_wide_begin = require<uint32_t>(SectionType::LeafWideBegin, h.leaf_count);
+      if (precise) {
+        v.leaf_high_begin = require<uint32_t>(SectionType::LeafWideBegin, h.leaf_count);
         v.quads_high = reinterpret_cast<const QuadQ16*>(data + high->offset);
-        if (!v.leaf_wide_begin || high->size % sizeof(QuadQ16) != 0) {
+        if (!v.leaf_high_begin || high->size % sizeof(QuadQ16) != 0) {
           fail("section QuadsHigh16 is not a whole number of quads");
           return;
         }
-        wide_quads_ = high->size / sizeof(QuadQ16);
+        high_quads_ = high->size / sizeof(QuadQ16);
       }
     } else {
       forbid(SectionType::LeafWideBegin, "paper-mode");
@@ -330,17 +330,17 @@ struct Checker {
     }
   }
 
-  // Wide leaves, once the leaf ranges are known good: their high halves follow one another in
+  // Precise leaves, once the leaf ranges are known good: their high halves follow one another in
   // leaf order, cover QuadsHigh16 exactly, and keep every offset * 2^shift inside int32.
-  void check_wide_leaves() {
+  void check_precise_leaves() {
     const SceneView& v = out.view;
     uint64_t next = 0;
     for (uint32_t l = 0; l < v.leaf_count; ++l) {
-      const uint32_t w = v.leaf_wide_begin[l];
+      const uint32_t w = v.leaf_high_begin[l];
       if (w == kInvalidId) continue;
       const uint32_t count = v.leaf_begin[l + 1] - v.leaf_begin[l];
-      if (w != next || count > wide_quads_ - next) {
-        fail("leaf " + str(l) + ": wide offsets at " + str(w) + " out of order or past QuadsHigh16");
+      if (w != next || count > high_quads_ - next) {
+        fail("leaf " + str(l) + ": 32-bit offsets at " + str(w) + " out of order or past QuadsHigh16");
         return;
       }
       const int64_t limit = (int64_t(1) << 30) >> v.leaf_lattice[l].shift;
@@ -351,28 +351,28 @@ struct Checker {
                                   uint16_t(v.quads[v.leaf_begin[l] + i].v[k][a]);
             const int64_t offset = int32_t(bits);
             if (offset > limit || offset < -limit) {
-              fail("leaf " + str(l) + " has a wide offset that overflows the lattice arithmetic");
+              fail("leaf " + str(l) + " has a 32-bit offset that overflows the lattice arithmetic");
               return;
             }
           }
       next += count;
     }
-    if (next != wide_quads_) fail("QuadsHigh16 holds " + str(wide_quads_) + " quads, the wide leaves " + str(next));
+    if (next != high_quads_) fail("QuadsHigh16 holds " + str(high_quads_) + " quads, the precise leaves " + str(next));
   }
 
-  // Per quad, once the leaf ranges are known good: 16-bit coordinates in [-32767, 32767] (a wide
+  // Per quad, once the leaf ranges are known good: 16-bit coordinates in [-32767, 32767] (a precise
   // leaf's low halves use all 16 bits), and the triangles as the traversal sees them
   // (is_lone_primitive) against the header's count.
   void check_quads() {
     const SceneView& v = out.view;
     uint64_t triangles = 0;
     for (uint32_t l = 0; l < v.leaf_count; ++l) {
-      const bool wide = v.watertight && wide_begin(v, l) != kInvalidId;
+      const bool precise = v.watertight && high_begin(v, l) != kInvalidId;
       for (uint32_t q = v.leaf_begin[l]; q < v.leaf_begin[l + 1]; ++q) {
         bool in_range = true;
         for (int k = 0; k < 4; ++k)
           for (int a = 0; a < 3; ++a) in_range = in_range && v.quads[q].v[k][a] != -32768;
-        if (!in_range && !wide) {
+        if (!in_range && !precise) {
           fail("quad " + str(q) + " has the coordinate -32768, outside [-32767, 32767]");
           return;
         }
@@ -383,7 +383,7 @@ struct Checker {
       fail("the quads hold " + str(triangles) + " triangles, the header says " + str(out.header.triangle_count));
   }
 
-  uint64_t wide_quads_ = 0;
+  uint64_t high_quads_ = 0;
 
   // The scene frame (1.2): present exactly when kFeatureFrame is set, with a finite origin and
   // an exponent whose powers of two are normal doubles that keep a float ray in range.
@@ -486,7 +486,7 @@ struct Checker {
     if (!out.problems.empty()) return;
     check_leaf_ranges(v.leaf_begin);
     if (!out.problems.empty()) return;
-    if (v.leaf_wide_begin) check_wide_leaves();
+    if (v.leaf_high_begin) check_precise_leaves();
     if (v.quantized && out.problems.empty()) check_quads();
     if (v.quantized)
       check_tree(v.pairs_q16);

@@ -90,17 +90,17 @@ struct QuantizedLayoutT {
     uint32_t begin, end;          // the leaf's primitives
     LeafDecodeQ16 cube;           // paper mode
     LeafDecodeLattice on_lattice; // watertight mode
-    uint32_t wide;                // watertight mode: where the high halves start, or kInvalidId
+    uint32_t high;                // watertight mode: where the high halves start, or kInvalidId
   };
 
   QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
     LeafState l;
     l.begin = s.leaf_begin[leaf];
     l.end = s.leaf_begin[leaf + 1];
-    l.wide = kInvalidId;
+    l.high = kInvalidId;
     if (kLattice) {
       l.on_lattice = load_record(s.leaf_lattice + leaf);
-      l.wide = wide_begin(s, leaf);
+      l.high = high_begin(s, leaf);
     } else {
       l.cube = load_record(s.leaf_decode + leaf);
     }
@@ -110,23 +110,23 @@ struct QuantizedLayoutT {
   QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
                                             const RayPrecomp& r, HitRecorder& rec) {
     const QuadQ16 quad = load_record(s.quads + q);
-    QuadQ16 high;  // wide leaves only
-    if (kLattice && l.wide != kInvalidId) high = load_record(s.quads_high + l.wide + (q - l.begin));
+    QuadQ16 high;  // precise leaves only
+    if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
     float corner[4][3];
     QBVH16_UNROLL
     for (int k = 0; k < 4; ++k) {
       if (!kLattice)
         decode_vertex(l.cube, quad.v[k], corner[k]);
-      else if (l.wide == kInvalidId)
+      else if (l.high == kInvalidId)
         decode_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], corner[k]);
       else
-        decode_wide_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], high.v[k], corner[k]);
+        decode_precise_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], high.v[k], corner[k]);
     }
     // Each corner sheared once for both triangles.
     const ShearedVertex p[4] = {shear_vertex(r, corner[0]), shear_vertex(r, corner[1]), shear_vertex(r, corner[2]),
                                 shear_vertex(r, corner[3])};
     if (separated(p)) return false;  // neither triangle can be hit
-    const bool lone = is_lone_triangle(quad) && (!kLattice || l.wide == kInvalidId || is_lone_triangle(high));
+    const bool lone = is_lone_triangle(quad) && (!kLattice || l.high == kInvalidId || is_lone_triangle(high));
     return rec.record_quad(r, p, lone, q);
   }
 };

@@ -100,6 +100,12 @@ if(QBVH16_BUILD_TESTS AND QBVH16_HAVE_CUDA)
   add_subdirectory(tests/gpu)
 endif()
 
+# The libFuzzer targets (fuzz/CMakeLists.txt; clang++ only), in the build tree.
+option(QBVH16_FUZZ "Build the libFuzzer targets fuzz_loader and fuzz_import (needs clang++)" OFF)
+if(QBVH16_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # The benchmarks (bench/): the harness against Embree and the path-tracing workload.
 option(QBVH16_BUILD_BENCH "Build the benchmarks" ON)
 if(QBVH16_BUILD_BENCH AND QBVH16_BUILD_COMPILER)

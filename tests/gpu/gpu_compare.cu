@@ -61,21 +61,36 @@ void print_hit(const char* who, const Hit& h) {
   std::printf("    %s t=%a u=%a v=%a prim=%u\n", who, double(h.t), double(h.u), double(h.v), h.prim);
 }
 
+// Rays and hits in device memory, the hits poisoned so that a hit the kernel never writes shows.
+struct DeviceRays {
+  Ray* rays = nullptr;
+  Hit* hits = nullptr;
+  size_t count = 0;
+  explicit DeviceRays(const std::vector<Ray>& host) : count(host.size()) {
+    cuda::check(cudaMalloc(&rays, count * sizeof(Ray)), "cudaMalloc rays");
+    cuda::check(cudaMalloc(&hits, count * sizeof(Hit)), "cudaMalloc hits");
+    cuda::check(cudaMemcpy(rays, host.data(), count * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
+    cuda::check(cudaMemset(hits, 0xA5, count * sizeof(Hit)), "poison hits");
+  }
+  ~DeviceRays() {
+    cudaFree(rays);
+    cudaFree(hits);
+  }
+  DeviceRays(const DeviceRays&) = delete;
+  DeviceRays& operator=(const DeviceRays&) = delete;
+  std::vector<Hit> download() const {
+    std::vector<Hit> out(count);
+    cuda::check(cudaMemcpy(out.data(), hits, count * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
+    return out;
+  }
+};
+
 // Traces `rays` on the GPU into host hits.
 std::vector<Hit> gpu_trace(const cuda::DeviceScene& device, const std::vector<Ray>& rays, bool any_hit) {
-  Ray* d_rays = nullptr;
-  Hit* d_hits = nullptr;
-  cuda::check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc rays");
-  cuda::check(cudaMalloc(&d_hits, rays.size() * sizeof(Hit)), "cudaMalloc hits");
-  cuda::check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
-  cuda::check(cudaMemset(d_hits, 0xA5, rays.size() * sizeof(Hit)), "poison hits");
-  device.trace(d_rays, d_hits, rays.size(), any_hit);
+  const DeviceRays d(rays);
+  device.trace(d.rays, d.hits, d.count, any_hit);
   cuda::check(cudaDeviceSynchronize(), "trace");
-  std::vector<Hit> hits(rays.size());
-  cuda::check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
-  cudaFree(d_rays);
-  cudaFree(d_hits);
-  return hits;
+  return d.download();
 }
 
 uint64_t count_differ(const std::vector<Hit>& a, const std::vector<Hit>& b, const char* what) {
@@ -144,23 +159,17 @@ int main(int argc, char** argv) {
     const double cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
 
     // GPU: one warm-up, then the median of `repeat` timed launches.
-    Ray* d_rays = nullptr;
-    Hit* d_hits = nullptr;
-    cuda::check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc rays");
-    cuda::check(cudaMalloc(&d_hits, rays.size() * sizeof(Hit)), "cudaMalloc hits");
-    cuda::check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
-    cuda::check(cudaMemset(d_hits, 0xA5, rays.size() * sizeof(Hit)), "poison hits");
-    device.trace(d_rays, d_hits, rays.size(), a.any_hit);
+    const DeviceRays d(rays);
+    device.trace(d.rays, d.hits, d.count, a.any_hit);
     cuda::check(cudaDeviceSynchronize(), "warm-up trace");
-    std::vector<Hit> gpu(rays.size());
-    cuda::check(cudaMemcpy(gpu.data(), d_hits, gpu.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
+    const std::vector<Hit> gpu = d.download();
     cudaEvent_t start, stop;
     cuda::check(cudaEventCreate(&start), "event");
     cuda::check(cudaEventCreate(&stop), "event");
     std::vector<float> ms;
     for (int r = 0; r < a.repeat; ++r) {
       cuda::check(cudaEventRecord(start), "record");
-      device.trace(d_rays, d_hits, rays.size(), a.any_hit);
+      device.trace(d.rays, d.hits, d.count, a.any_hit);
       cuda::check(cudaEventRecord(stop), "record");
       cuda::check(cudaEventSynchronize(stop), "trace");
       float t = 0;
@@ -169,8 +178,6 @@ int main(int argc, char** argv) {
     }
     std::sort(ms.begin(), ms.end());
     const double median_ms = ms[ms.size() / 2];
-    cudaFree(d_rays);
-    cudaFree(d_hits);
 
     uint64_t differ = 0, hits = 0;
     for (size_t i = 0; i < rays.size(); ++i) {

@@ -84,11 +84,6 @@ set_target_properties(c_api_test PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99)
 add_test(NAME c_api
          COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16")
 
-# --- the C API's shared library, loaded by Python's ctypes as another language's FFI would ------
-add_test(NAME c_shared_ctypes
-         COMMAND ${QBVH16_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/c_shared_test.py $<TARGET_FILE:qbvh16_c>
-                 $<TARGET_FILE:qbvh16> ${QBVH16_CGAL_DATA}/bunny00.off ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_shared)
-
 # --- the CPU example app runs (the CUDA one is compiled only: no GPU here) ---------------------
 if(TARGET example_render_cpu)  # none with QBVH16_BUILD_EXAMPLES=OFF
   add_test(NAME example_render_cpu
@@ -103,6 +98,11 @@ endif()
 add_test(NAME python_reader
          COMMAND ${QBVH16_PYTHON} -m unittest discover -s ${CMAKE_SOURCE_DIR}/python -v
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+
+# --- the C API's shared library, loaded by Python's ctypes as another language's FFI would ------
+add_test(NAME c_shared_ctypes
+         COMMAND ${QBVH16_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/c_shared_test.py $<TARGET_FILE:qbvh16_c>
+                 $<TARGET_FILE:qbvh16> ${QBVH16_CGAL_DATA}/bunny00.off ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_shared)
 
 # --- the loader fuzzer: replays the seeds (spec/vectors, fuzz/corpus) and fuzzes briefly --------
 add_test(NAME fuzz_loader_brief COMMAND ${CMAKE_SOURCE_DIR}/fuzz/run_fuzz.sh 20)

@@ -44,9 +44,12 @@ rm -rf "$logs" && mkdir -p "$logs"
 #  - install_and_consume: it builds an outside app with plain c++ (and pkg-config) against the
 #    installed libqbvh16_runtime_cpu.a; a sanitized archive does not link into an unsanitized
 #    app (the installed package does not carry -fsanitize). The normal pass covers it.
+#  - c_shared_ctypes: it loads libqbvh16.so into an unsanitized Python with ctypes; a sanitized
+#    shared library cannot be loaded there (ASan's runtime must come first in the process). The
+#    normal pass covers it.
 status=0
 ctest --test-dir "$build" --output-on-failure -j "$jobs" \
-  -E '^(fuzz_loader_brief|fuzz_import_brief|install_and_consume)$' || status=$?
+  -E '^(fuzz_loader_brief|fuzz_import_brief|install_and_consume|c_shared_ctypes)$' || status=$?
 
 show_reports && status=1
 if [ "$status" -ne 0 ]; then

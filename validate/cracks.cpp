@@ -386,9 +386,7 @@ double decode_bound(const Scene& scene, uint32_t id, const Triangle& t) {
   const double ulp = std::ldexp(1.0, std::ilogb(std::max(largest, 1e-30f)) - 23);
   double step = ulp;
   if (v.quantized) {
-    // The leaf holding the quad: leaf_begin is ascending, leaf l holds [begin[l], begin[l + 1]).
-    const uint32_t* begin = v.leaf_begin;
-    const uint32_t leaf = uint32_t(std::upper_bound(begin, begin + v.leaf_count + 1, id / 2) - begin) - 1;
+    const uint32_t leaf = scene.leaf_of(id / 2);
     step = v.watertight ? std::ldexp(double(v.lattice->step), int(v.leaf_lattice[leaf].shift))
                         : double(v.leaf_decode[leaf].scale);
   }

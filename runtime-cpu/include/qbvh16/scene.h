@@ -68,9 +68,10 @@ class Scene {
   // (wide_bvh.h) that closest-hit queries walk.
   uint64_t memory_bytes() const { return bytes_.size() + wide_.bytes(); }
   const uint8_t* file_bytes() const { return bytes_.data(); }
+  // The leaf holding primitive `prim` (a quad in the quantized modes, hit id / 2).
+  uint32_t leaf_of(uint32_t prim) const;
 
  private:
-  uint32_t leaf_of(uint32_t prim) const;  // the leaf holding primitive `prim`
   static Scene adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options);
 
   FileBuffer bytes_;

@@ -42,8 +42,10 @@ endif()
 
 include(GNUInstallDirs)
 
-# The layers, bottom up: the format library (spec/), then the runtimes, then the tools.
+# The layers, bottom up: the format library (spec/), the kernel both runtimes compile (kernel/),
+# then the runtimes, then the tools.
 add_subdirectory(spec)
+add_subdirectory(kernel)
 add_subdirectory(runtime-cpu)
 
 # The CUDA runtime needs nvcc to build, never a GPU: configuring and compiling work anywhere.

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "qbvh16/decode.h"
+#include "qbvh16/detail/decode.h"
 #include "qbvh16/splitmix64.h"
 
 namespace qbvh16::tools {

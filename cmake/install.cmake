@@ -6,10 +6,18 @@ include(CMakePackageConfigHelpers)
 
 set(QBVH16_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/qbvh16)
 
-install(DIRECTORY spec/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})  # the format library's headers
+# Headers. The API is qbvh16.h (the C API), qbvh16/scene.h (Scene), qbvh16/ray.h (Ray, Hit) and,
+# with CUDA, qbvh16/cuda/device_scene.h and qbvh16/cuda/device_trace.cuh. What those include
+# lives in qbvh16/detail/ (the format library, the kernel, the CPU runtime's buffers): installed
+# because the API's headers and an app's inlined traversal need them, but not API (they may
+# change in any release). Private headers (runtime-cpu/src/, the tools') are never installed;
+# install_test.sh checks both rules.
 install(FILES runtime-cpu/include/qbvh16.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY runtime-cpu/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-set(QBVH16_EXPORTED qbvh16_format qbvh16_runtime_cpu qbvh16_c)  # qbvh16_c: libqbvh16.so, the C API
+install(FILES spec/qbvh16/ray.h runtime-cpu/include/qbvh16/scene.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qbvh16)
+install(DIRECTORY spec/qbvh16/detail kernel/qbvh16/detail runtime-cpu/include/qbvh16/detail
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/qbvh16
+        PATTERN crc32.h EXCLUDE)  # the writer's and the checks' own, included by no API header
+set(QBVH16_EXPORTED qbvh16_format qbvh16_kernel qbvh16_runtime_cpu qbvh16_c)  # qbvh16_c: libqbvh16.so, the C API
 if(QBVH16_HAVE_CUDA)
   install(DIRECTORY runtime-cuda/include/qbvh16 DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   list(APPEND QBVH16_EXPORTED qbvh16_runtime_cuda)

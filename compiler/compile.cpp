@@ -8,7 +8,7 @@
 #include <filesystem>
 
 #include "import/import.h"
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/file_check.h"
 #include "progress.h"
 #include "lattice.h"
 #include "quads.h"

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 
 namespace qbvh16::compiler {
 

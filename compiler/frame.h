@@ -9,7 +9,7 @@
 #pragma once
 
 #include "import/source_mesh.h"
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 
 namespace qbvh16::compiler {
 

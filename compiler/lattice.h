@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "import/source_mesh.h"
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 #include "quads.h"
 #include "sah_builder.h"
 

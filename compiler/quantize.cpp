@@ -8,7 +8,7 @@
 
 #include "lattice.h"
 #include "parallel.h"
-#include "qbvh16/decode.h"
+#include "qbvh16/detail/decode.h"
 
 namespace qbvh16::compiler {
 namespace {

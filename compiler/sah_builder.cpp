@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 
 namespace qbvh16::compiler {
 namespace {

@@ -3,8 +3,8 @@
 
 #include <cstring>
 
-#include "qbvh16/crc32.h"
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/crc32.h"
+#include "qbvh16/detail/file_check.h"
 
 namespace qbvh16::compiler {
 namespace {

@@ -8,8 +8,8 @@
 #include <cstring>
 #include <vector>
 
-#include "qbvh16/crc32.h"
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/crc32.h"
+#include "qbvh16/detail/file_check.h"
 #include "qbvh16/scene.h"
 
 namespace {

@@ -11,7 +11,7 @@ add_library(qbvh16_runtime_cpu STATIC
 target_include_directories(qbvh16_runtime_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(qbvh16_runtime_cpu PUBLIC qbvh16_format)
+target_link_libraries(qbvh16_runtime_cpu PUBLIC qbvh16_format qbvh16_kernel)
 find_package(Threads REQUIRED)
 # PUBLIC: a static library's users link its dependencies too.
 target_link_libraries(qbvh16_runtime_cpu PUBLIC Threads::Threads)

@@ -60,10 +60,15 @@ add_test(NAME determinism_by_hash
 # --- the layers: no forbidden edge between the libraries or in the include lines ---------------
 # Each library's direct link libraries as configured, read by layers.cmake (README, "Architecture").
 set(QBVH16_LINKS "")
-foreach(lib qbvh16_format qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_import qbvh16_compiler
+foreach(lib qbvh16_format qbvh16_kernel qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_import qbvh16_compiler
             qbvh16_validate qbvh16_tool_base qbvh16_tools)
   if(TARGET ${lib})
-    string(APPEND QBVH16_LINKS "${lib}: $<JOIN:$<TARGET_PROPERTY:${lib},LINK_LIBRARIES>, >\n")
+    get_target_property(type ${lib} TYPE)
+    set(property LINK_LIBRARIES)
+    if(type STREQUAL "INTERFACE_LIBRARY")  # header-only: what it passes on is all it links
+      set(property INTERFACE_LINK_LIBRARIES)
+    endif()
+    string(APPEND QBVH16_LINKS "${lib}: $<JOIN:$<TARGET_PROPERTY:${lib},${property}>, >\n")
   endif()
 endforeach()
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/layers/links.txt CONTENT "${QBVH16_LINKS}")

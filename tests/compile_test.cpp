@@ -9,7 +9,7 @@
 #include <cstring>
 
 #include "qbvh16/atomic_file.h"
-#include "qbvh16/decode.h"
+#include "qbvh16/detail/decode.h"
 #include "quads.h"
 #include "quantize.h"
 #include "rays.h"

@@ -23,7 +23,7 @@
 #include <random>
 #include <string>
 
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/traverse.h"
 #include "test_util.h"
 #include "validate.h"
 #include "writer.h"

@@ -24,7 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/file_check.h"
 #include "qbvh16/npy.h"
 #include "qbvh16/scene.h"
 

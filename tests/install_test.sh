@@ -15,6 +15,39 @@ qbvh16="$scratch/prefix/bin/qbvh16"
 test -e "$scratch/prefix/lib/libqbvh16.so.1" || { echo "install_test: libqbvh16.so.1 not installed" >&2; exit 1; }
 app_flags="-O3 -march=native -ffp-contract=fast"
 
+# The installed headers are the API (README, "Public headers") and what it includes: every header
+# outside qbvh16/detail/ must be an API header, every detail header must be reached from one
+# (else it is private and must not be installed), and each API header compiles on its own.
+python3 - "$scratch/prefix/include" <<'PY'
+import os, re, sys
+root = sys.argv[1]
+api = {"qbvh16.h", "qbvh16/scene.h", "qbvh16/ray.h", "qbvh16/cuda/device_scene.h", "qbvh16/cuda/device_trace.cuh"}
+installed = {os.path.relpath(os.path.join(d, f), root) for d, _, fs in os.walk(root) for f in fs}
+problems = [f"{h}: installed but neither API nor under qbvh16/detail/"
+            for h in sorted(installed) if h not in api and not h.startswith("qbvh16/detail/")]
+problems += [f"{h}: API header not installed" for h in sorted(api - installed) if "cuda" not in h]
+reached, todo = set(), [h for h in api if h in installed]
+while todo:
+    h = todo.pop()
+    if h in reached:
+        continue
+    reached.add(h)
+    for name in re.findall(r'#\s*include\s*"([^"]+)"', open(os.path.join(root, h)).read()):
+        if name not in installed:
+            problems.append(f"{h} includes \"{name}\", which is not installed")
+        else:
+            todo.append(name)
+problems += [f"{h}: installed, but no API header includes it" for h in sorted(installed - reached)]
+if problems:
+    sys.exit("install_test: the installed headers break the rule:\n  " + "\n  ".join(problems))
+PY
+for h in qbvh16.h qbvh16/scene.h qbvh16/ray.h; do
+  compiler=(c++ -x c++ -std=c++17)
+  [ "$h" = qbvh16.h ] && compiler=(cc -x c)
+  echo "#include \"$h\"" | "${compiler[@]}" -fsyntax-only -I"$scratch/prefix/include" - ||
+    { echo "install_test: $h does not compile on its own" >&2; exit 1; }
+done
+
 cmake -S "$src/tests/outside" -B "$scratch/outside" -DCMAKE_PREFIX_PATH="$scratch/prefix" \
   -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="$app_flags" >"$scratch/configure.log"
 cmake --build "$scratch/outside" >"$scratch/build.log"

@@ -9,9 +9,9 @@
 #include <cstring>
 #include <random>
 
-#include "qbvh16/decode.h"
-#include "qbvh16/intersect.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/decode.h"
+#include "qbvh16/detail/intersect.h"
+#include "qbvh16/detail/traverse.h"
 #include "rays.h"
 #include "test_util.h"
 

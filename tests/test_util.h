@@ -15,12 +15,12 @@
 
 #include "compile.h"
 #include "import/import.h"
-#include "qbvh16/crc32.h"
-#include "qbvh16/file_check.h"
-#include "qbvh16/format.h"
-#include "qbvh16/intersect.h"
+#include "qbvh16/detail/crc32.h"
+#include "qbvh16/detail/file_check.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/intersect.h"
 #include "qbvh16/scene.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/traverse.h"
 
 namespace qbvh16::test {
 

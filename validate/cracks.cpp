@@ -8,9 +8,9 @@
 #include <limits>
 #include <unordered_map>
 
-#include "qbvh16/decode.h"
+#include "qbvh16/detail/decode.h"
 #include "qbvh16/splitmix64.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/traverse.h"
 
 namespace qbvh16::validate {
 namespace {

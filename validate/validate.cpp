@@ -4,12 +4,12 @@
 #include <cstdio>
 #include <cstring>
 
-#include "qbvh16/decode.h"
-#include "qbvh16/file_buffer.h"
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/decode.h"
+#include "qbvh16/detail/file_buffer.h"
+#include "qbvh16/detail/file_check.h"
 #include "qbvh16/scene.h"
-#include "qbvh16/traverse.h"
-#include "qbvh16/format.h"
+#include "qbvh16/detail/traverse.h"
+#include "qbvh16/detail/format.h"
 
 namespace qbvh16::validate {
 namespace {

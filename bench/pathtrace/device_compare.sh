@@ -10,7 +10,7 @@ mkdir -p "$build"
 exe="$build/qbvh16_pathtrace_compare"
 nvcc -O3 -std=c++17 -arch=sm_90 -fmad=false --prec-div=true --prec-sqrt=true --ftz=false \
   -Xcompiler=-O2,-ffp-contract=off,-fno-fast-math -DQBVH16_PATHTRACE_CUDA=1 \
-  -Ispec -Iruntime-cpu/include -Iruntime-cuda/include -Icli -Ibench/pathtrace \
+  -Ispec -Ikernel -Iruntime-cpu/include -Iruntime-cuda/include -Icli -Ibench/pathtrace \
   runtime-cpu/src/*.cpp runtime-cuda/src/device_scene.cu cli/rays.cpp \
   bench/pathtrace/pathtrace_cpu.cpp bench/pathtrace/pathtrace_cuda.cu bench/pathtrace/device_compare.cu \
   -o "$exe"

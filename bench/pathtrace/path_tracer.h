@@ -22,8 +22,8 @@
 
 #include <cstdint>
 
-#include "qbvh16/host_device.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/host_device.h"
+#include "qbvh16/detail/traverse.h"
 
 namespace qbvh16::pathtrace {
 

@@ -1,13 +1,13 @@
 // file_buffer.cpp - reading with the standard library only (no mmap: the runtime stays
 // portable, and the checks read every byte anyway).
-#include "qbvh16/file_buffer.h"
+#include "qbvh16/detail/file_buffer.h"
 
-#include "qbvh16/aligned_block.h"
+#include "qbvh16/detail/aligned_block.h"
 
 #include <cstring>
 #include <fstream>
 
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 #include "qbvh16/scene.h"
 
 namespace qbvh16 {

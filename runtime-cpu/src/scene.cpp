@@ -6,9 +6,9 @@
 #include <cstring>
 #include <thread>
 
-#include "qbvh16/decode.h"
-#include "qbvh16/traverse.h"
-#include "qbvh16/wide_traverse.h"
+#include "qbvh16/detail/decode.h"
+#include "qbvh16/detail/traverse.h"
+#include "wide_traverse.h"
 
 namespace qbvh16 {
 Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options) {

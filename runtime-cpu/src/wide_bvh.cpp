@@ -1,5 +1,5 @@
 // wide_bvh.cpp - collapsing sibling pairs into nodes of four children.
-#include "qbvh16/wide_bvh.h"
+#include "qbvh16/detail/wide_bvh.h"
 
 #include <type_traits>
 #include <utility>

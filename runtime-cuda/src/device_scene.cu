@@ -18,8 +18,9 @@ constexpr int kRefillThreads = 8;
 // warp are free, they take the next rays of the warp's share. Incoherent rays differ widely in
 // cost, and without refilling most of a warp's threads sit idle most of the time (Nsight
 // Compute measured 4 to 6 active threads of 32). No counter is shared between warps, so
-// concurrent launches on several streams need nothing extra. Each ray runs the same traversal
-// steps as in trace_world, in the same order, hence the same hits.
+// concurrent launches on several streams need nothing extra. The kernel only schedules: each
+// ray is the kernel's Traversal (traverse.h), started, advanced round by round and finished by
+// the calls trace_world makes on the CPU, hence the same hits.
 //
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
@@ -42,8 +43,7 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
         const uint64_t k = taken + __popc(idle & ((1u << lane) - 1u));  // position in the share
         index = (k / 32u * warps + warp) * 32u + k % 32u;
         if (k < share && index < count) {
-          const Ray world = rays[index];
-          t.start(ray_to_local(scene, world), any_hit);  // through the frame, if any
+          t.start_world(scene, rays[index], any_hit);
           busy = true;
         }
       }
@@ -51,10 +51,9 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
     }
     if (__all_sync(kFullWarp, !busy)) return;
     if (busy) {
-      while (!t.done && !t.has_leaf_work()) t.visit_pair(scene, stack);
-      while (t.has_leaf_work()) t.step_primitive(scene, stack);
+      t.advance(scene, stack);
       if (t.done) {
-        hits[index] = hit_to_world(scene, rays[index], t.rec.best);
+        hits[index] = t.world_hit(scene, rays[index]);
         busy = false;
       }
     }
@@ -136,12 +135,9 @@ DeviceScene::~DeviceScene() {
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
-  if (view_.quantized && view_.watertight)
-    launch<WatertightLayout>(view_, device_rays, device_hits, count, any_hit, stream);
-  else if (view_.quantized)
-    launch<QuantizedLayout>(view_, device_rays, device_hits, count, any_hit, stream);
-  else
-    launch<FloatLayout>(view_, device_rays, device_hits, count, any_hit, stream);
+  with_layout(view_, [&](auto layout) {
+    launch<decltype(layout)>(view_, device_rays, device_hits, count, any_hit, stream);
+  });
   check(cudaGetLastError(), "trace kernel launch");
 }
 

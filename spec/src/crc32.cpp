@@ -1,6 +1,6 @@
 // crc32.cpp - CRC-32 by slicing-by-8: eight table look-ups per 8 bytes, about 1.5 GB/s per
 // core, so checking a file costs little next to reading it.
-#include "qbvh16/crc32.h"
+#include "qbvh16/detail/crc32.h"
 
 #include <array>
 #include <cstring>

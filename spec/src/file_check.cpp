@@ -3,15 +3,15 @@
 // Written for hostile input: every size is checked before it is multiplied or added, every
 // offset before it is dereferenced, and every loop is bounded by a count already checked
 // against the file size.
-#include "qbvh16/file_check.h"
+#include "qbvh16/detail/file_check.h"
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
 
-#include "qbvh16/crc32.h"
-#include "qbvh16/decode.h"
+#include "qbvh16/detail/crc32.h"
+#include "qbvh16/detail/decode.h"
 
 namespace qbvh16 {
 namespace {

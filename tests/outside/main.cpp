@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "qbvh16/scene.h"
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/traverse.h"
 
 namespace {
 

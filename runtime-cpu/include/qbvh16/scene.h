@@ -14,12 +14,12 @@
 #include <string>
 #include <vector>
 
-#include "qbvh16/file_buffer.h"
-#include "qbvh16/file_check.h"
-#include "qbvh16/format.h"
+#include "qbvh16/detail/file_buffer.h"
+#include "qbvh16/detail/file_check.h"
+#include "qbvh16/detail/format.h"
 #include "qbvh16/ray.h"
-#include "qbvh16/scene_view.h"
-#include "qbvh16/wide_bvh.h"
+#include "qbvh16/detail/scene_view.h"
+#include "qbvh16/detail/wide_bvh.h"
 
 namespace qbvh16 {
 

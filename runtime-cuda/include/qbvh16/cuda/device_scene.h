@@ -18,7 +18,7 @@
 
 #include "qbvh16/ray.h"
 #include "qbvh16/scene.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16::cuda {
 

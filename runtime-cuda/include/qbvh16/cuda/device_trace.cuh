@@ -7,4 +7,4 @@
 // differently from the CPU's separate multiply and add.
 #pragma once
 
-#include "qbvh16/traverse.h"
+#include "qbvh16/detail/traverse.h"

@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "qbvh16/host_device.h"
+#include "qbvh16/detail/host_device.h"
 
 namespace qbvh16 {
 
@@ -36,6 +36,24 @@ QBVH16_HD T load_record(const T* record) {
 #else
   return *record;
 #endif
+}
+
+// Asks for the cache line of p (prefetch) or the lines of [begin, end) (prefetch_range) before
+// they are read: a leaf's quads span up to six lines, and a CPU that fetches them one miss at a
+// time stalls on each. The GPU's threads hide the latency instead, so there it is nothing.
+QBVH16_HD void prefetch(const void* p) {
+#if !defined(__CUDA_ARCH__)
+  __builtin_prefetch(p);
+#else
+  (void)p;
+#endif
+}
+
+QBVH16_HD void prefetch_range(const void* begin, const void* end) {
+  const char* first = static_cast<const char*>(begin);
+  const char* last = static_cast<const char*>(end) - 1;
+  for (const char* line = first; line <= last; line += 64) prefetch(line);
+  prefetch(last);
 }
 
 }  // namespace qbvh16

@@ -1,17 +1,19 @@
 // wide_traverse.h - the CPU runtime's closest-hit traversal of the four-wide view (wide_bvh.h).
 //
 // Four boxes per step, tested by the one slab test written for both runtimes (intersect.h),
-// instantiated on four lanes; leaves are intersected by the layouts of traverse.h. Children hit
+// instantiated on four lanes; leaves are intersected by the kernel's intersect_leaf (traverse.h),
+// the code the binary traversal runs on both runtimes. Children hit
 // are taken nearest first: leaves at once, inner nodes onto the stack. Boxes are culled against
 // the best hit exactly as in the binary traversal (cull_distance), so the result is the closest
 // hit of spec/qbvh16.md 8.4, the same bits as trace_layout. CPU only.
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
-#include "qbvh16/lanes4.h"
-#include "qbvh16/traverse.h"
-#include "qbvh16/wide_bvh.h"
+#include "qbvh16/detail/lanes4.h"
+#include "qbvh16/detail/traverse.h"
+#include "qbvh16/detail/wide_bvh.h"
 
 namespace qbvh16 {
 
@@ -32,54 +34,6 @@ inline void load_wide_boxes(const SceneView&, const WideNodeF32& node, Lanes4 lo
     hi[a] = Lanes4::load(node.hi[a]);
   }
 }
-
-// A leaf's primitives, one by one, as the binary traversal tests them.
-template <class Layout>
-struct WideLeaf {
-  static void intersect(const SceneView& s, uint32_t leaf, const RayPrecomp& r, HitRecorder& rec) {
-    const typename Layout::LeafState l = Layout::open_leaf(s, leaf);
-    for (uint32_t p = l.begin; p < l.end; ++p) Layout::intersect_primitive(s, l, p, r, rec);
-  }
-};
-
-// Paper mode: a quad's four corners are decoded and sheared in four lanes, with the formulas of
-// decode.h and intersect.h (each lane computes what QuantizedLayout computes for that corner),
-// and a quad whose corners are separated from the ray is dropped at once. The others' triangles
-// are tested from the lanes' values by the shared triangle test.
-template <>
-struct WideLeaf<QuantizedLayout> {
-  static bool separated(const ShearedT<Lanes4>& c) {
-    const Lanes4 zero(0.0f);
-    return (c.x > zero).bits() == 15 || (c.x < zero).bits() == 15 || (c.y > zero).bits() == 15 ||
-           (c.y < zero).bits() == 15;
-  }
-
-  static void intersect(const SceneView& s, uint32_t leaf, const RayPrecomp& r, HitRecorder& rec) {
-    const QuantizedLayout::LeafState l = QuantizedLayout::open_leaf(s, leaf);
-    const Lanes4 scale(l.cube.scale);
-    const Lanes4 centre_kx(l.cube.centre[r.kx]), centre_ky(l.cube.centre[r.ky]), centre_kz(l.cube.centre[r.kz]);
-    // The leaf's quads span up to six cache lines: ask for all of them before the first stalls.
-    const char* first = reinterpret_cast<const char*>(s.quads + l.begin);
-    const char* last = reinterpret_cast<const char*>(s.quads + l.end) - 1;
-    for (const char* line = first; line <= last; line += 64) prefetch(line);
-    prefetch(last);
-    for (uint32_t q = l.begin; q < l.end; ++q) {
-      const QuadQ16& quad = s.quads[q];
-      const int16_t* v = &quad.v[0][0];
-      const ShearedT<Lanes4> c = shear_permuted<Lanes4>(
-          r, decode_vertex_coordinate<Lanes4>(centre_kx, scale, Lanes4::from_i16_stride3(v + r.kx)),
-          decode_vertex_coordinate<Lanes4>(centre_ky, scale, Lanes4::from_i16_stride3(v + r.ky)),
-          decode_vertex_coordinate<Lanes4>(centre_kz, scale, Lanes4::from_i16_stride3(v + r.kz)));
-      if (separated(c)) continue;
-      float x[4], y[4], z[4];
-      c.x.store(x);
-      c.y.store(y);
-      c.z.store(z);
-      const ShearedVertex p[4] = {{x[0], y[0], z[0]}, {x[1], y[1], z[1]}, {x[2], y[2], z[2]}, {x[3], y[3], z[3]}};
-      rec.record_quad(r, p, is_lone_triangle(quad), q);
-    }
-  }
-};
 
 template <class Layout, class Node>
 Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
@@ -128,7 +82,7 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
         node_index = node.child[i];
         continue;
       }
-      WideLeaf<Layout>::intersect(s, node.child[i] & kNodeIndexMask, r, rec);
+      intersect_leaf<Layout>(s, node.child[i] & kNodeIndexMask, r, rec);
       if (!pop()) return rec.best;
       continue;
     }
@@ -146,7 +100,7 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
     for (int k = 0; k < count; ++k) {
       const int i = order[k];
       if (!(node.child[i] & kLeafBit) || t_entry[i] > rec.cull) continue;
-      WideLeaf<Layout>::intersect(s, node.child[i] & kNodeIndexMask, r, rec);
+      intersect_leaf<Layout>(s, node.child[i] & kNodeIndexMask, r, rec);
     }
     // Inner children: the nearest is visited next, the others wait on the stack, farther below.
     int next = -1;
@@ -169,13 +123,13 @@ Hit trace_wide_layout(const SceneView& s, const Node* nodes, const Ray& ray) {
 // as trace() does.
 inline Hit trace_wide(const SceneView& s, const WideBvh& wide, const Ray& ray) {
   const Ray local = ray_to_local(s, ray);
-  Hit hit;
-  if (!s.quantized)
-    hit = trace_wide_layout<FloatLayout>(s, wide.f32.data(), local);
-  else if (s.watertight)
-    hit = trace_wide_layout<WatertightLayout>(s, wide.q16.data(), local);
-  else
-    hit = trace_wide_layout<QuantizedLayout>(s, wide.q16.data(), local);
+  const Hit hit = with_layout(s, [&](auto layout) {
+    using Layout = decltype(layout);
+    if constexpr (std::is_same_v<Layout, FloatLayout>)
+      return trace_wide_layout<Layout>(s, wide.f32.data(), local);
+    else
+      return trace_wide_layout<Layout>(s, wide.q16.data(), local);
+  });
   return hit_to_world(s, ray, hit);
 }
 

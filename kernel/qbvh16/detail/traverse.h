@@ -10,14 +10,18 @@
 
 #include <cstdint>
 
-#include "qbvh16/decode.h"
-#include "qbvh16/format.h"
-#include "qbvh16/host_device.h"
-#include "qbvh16/intersect.h"
-#include "qbvh16/load_record.h"
+#include "qbvh16/detail/decode.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/host_device.h"
+#include "qbvh16/detail/intersect.h"
+#include "qbvh16/detail/load_record.h"
 #include "qbvh16/ray.h"
-#include "qbvh16/scene_frame.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/scene_frame.h"
+#include "qbvh16/detail/scene_view.h"
+
+#if !defined(__CUDACC__)
+#include "qbvh16/detail/lanes4.h"  // the CPU decodes a paper-mode quad's corners in four lanes
+#endif
 
 namespace qbvh16 {
 
@@ -104,14 +108,31 @@ struct QuantizedLayoutT {
     } else {
       l.cube = load_record(s.leaf_decode + leaf);
     }
+    prefetch_range(s.quads + l.begin, s.quads + l.end);
     return l;
   }
 
-  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
-                                            const RayPrecomp& r, HitRecorder& rec) {
-    const QuadQ16 quad = load_record(s.quads + q);
-    QuadQ16 high;  // precise leaves only
-    if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
+  // The quad's four corners decoded (decode.h) and sheared into the ray's space (intersect.h).
+  QBVH16_HD static void shear_corners(const SceneView& s, const LeafState& l, const QuadQ16& quad,
+                                      const QuadQ16& high, const RayPrecomp& r, ShearedVertex p[4]) {
+#if !defined(__CUDACC__)
+    if (!kLattice) {
+      // Paper mode on the CPU: the four corners in four lanes, each lane computing exactly what
+      // the scalar code below computes for its corner (lanes4.h), so the values are the same.
+      const int16_t* v = &quad.v[0][0];
+      const Lanes4 scale(l.cube.scale);
+      const ShearedT<Lanes4> c = shear_permuted<Lanes4>(
+          r, decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kx]), scale, Lanes4::from_i16_stride3(v + r.kx)),
+          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.ky]), scale, Lanes4::from_i16_stride3(v + r.ky)),
+          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kz]), scale, Lanes4::from_i16_stride3(v + r.kz)));
+      float x[4], y[4], z[4];
+      c.x.store(x);
+      c.y.store(y);
+      c.z.store(z);
+      for (int k = 0; k < 4; ++k) p[k] = ShearedVertex{x[k], y[k], z[k]};
+      return;
+    }
+#endif
     float corner[4][3];
     QBVH16_UNROLL
     for (int k = 0; k < 4; ++k) {
@@ -123,8 +144,17 @@ struct QuantizedLayoutT {
         decode_precise_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], high.v[k], corner[k]);
     }
     // Each corner sheared once for both triangles.
-    const ShearedVertex p[4] = {shear_vertex(r, corner[0]), shear_vertex(r, corner[1]), shear_vertex(r, corner[2]),
-                                shear_vertex(r, corner[3])};
+    QBVH16_UNROLL
+    for (int k = 0; k < 4; ++k) p[k] = shear_vertex(r, corner[k]);
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    const QuadQ16 quad = load_record(s.quads + q);
+    QuadQ16 high;  // precise leaves only
+    if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
+    ShearedVertex p[4];
+    shear_corners(s, l, quad, high, r, p);
     if (separated(p)) return false;  // neither triangle can be hit
     const bool lone = is_lone_triangle(quad) && (!kLattice || l.high == kInvalidId || is_lone_triangle(high));
     return rec.record_quad(r, p, lone, q);
@@ -161,6 +191,30 @@ struct FloatLayout {
     return rec.record(r, shear_vertex(r, tri.v[0]), shear_vertex(r, tri.v[1]), shear_vertex(r, tri.v[2]), i);
   }
 };
+
+// Calls f(Layout{}) with the layout of the scene's mode, and returns what it returns: the one
+// place where a mode chooses its code (both runtimes, any traversal).
+#if defined(__CUDACC__)
+// Host code passes host-only functions too (the CUDA runtime's kernel launch): an instantiation
+// runs where its f runs, which is what nvcc's execution-space check cannot see for a template.
+#pragma nv_exec_check_disable
+#endif
+template <class F>
+QBVH16_HD auto with_layout(const SceneView& s, F&& f) {
+  if (!s.quantized) return f(FloatLayout{});
+  if (s.watertight) return f(WatertightLayout{});
+  return f(QuantizedLayout{});
+}
+
+// Every primitive of a leaf, in order; true as soon as the recorder says stop (any-hit). The
+// binary traversal below takes the same steps one primitive at a time (step_primitive).
+template <class Layout>
+QBVH16_HD bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r, HitRecorder& rec) {
+  const typename Layout::LeafState l = Layout::open_leaf(s, leaf);
+  for (uint32_t p = l.begin; p < l.end; ++p)
+    if (Layout::intersect_primitive(s, l, p, r, rec)) return true;
+  return false;
+}
 
 // Pending subtrees of a traversal: at most kMaxTreeDepth (check_file() bounds the depth). Kept
 // outside Traversal, so that a GPU holds the state's scalars in registers; only the stack,
@@ -202,6 +256,15 @@ struct Traversal {
     leaf.begin = leaf.end = prim = 0;
     later = kInvalidId;
     stack_size = 0;
+  }
+
+  // A world-space ray, moved into the scene's frame when the file has one; world_hit() moves
+  // the answer back.
+  QBVH16_HD void start_world(const SceneView& s, const Ray& world_ray, bool any_hit) {
+    start(ray_to_local(s, world_ray), any_hit);
+  }
+  QBVH16_HD Hit world_hit(const SceneView& s, const Ray& world_ray) const {
+    return hit_to_world(s, world_ray, rec.best);
   }
 
   QBVH16_HD bool has_leaf_work() const { return prim < leaf.end; }
@@ -282,13 +345,16 @@ struct Traversal {
     done = true;
   }
 
-  // Pairs until leaf work or the end, then that leaf work: on a GPU the threads of a warp that
-  // reach a leaf wait for the others, and then all test their leaves together.
+  // One round: pairs until leaf work or the end, then that leaf work. On a GPU the threads of a
+  // warp that reach a leaf wait for the others, and then all test their leaves together; the
+  // CUDA runtime's persistent kernel runs rounds between taking new rays.
+  QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
+    while (!done && !has_leaf_work()) visit_pair(s, stack);
+    while (has_leaf_work()) step_primitive(s, stack);
+  }
+
   QBVH16_HD void run(const SceneView& s, StackEntry* stack) {
-    while (!done) {
-      while (!done && !has_leaf_work()) visit_pair(s, stack);
-      while (has_leaf_work()) step_primitive(s, stack);
-    }
+    while (!done) advance(s, stack);
   }
 };
 
@@ -301,26 +367,25 @@ QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
   return t.rec.best;
 }
 
-// Closest hit or first hit of a ray already in the scene's local space.
-QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
-  if (!s.quantized) return trace_layout<FloatLayout>(s, ray, any_hit);
-  return s.watertight ? trace_layout<WatertightLayout>(s, ray, any_hit)
-                      : trace_layout<QuantizedLayout>(s, ray, any_hit);
-}
-
 // A world-space ray through one layout, moved into the frame and back when the file has one.
-// One call of trace_layout, so a GPU kernel keeps one traversal stack.
 template <class Layout>
 QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
-  return hit_to_world(s, ray, trace_layout<Layout>(s, ray_to_local(s, ray), any_hit));
+  StackEntry stack[kMaxTreeDepth];
+  Traversal<Layout> t;
+  t.start_world(s, ray, any_hit);
+  t.run(s, stack);
+  return t.world_hit(s, ray);
+}
+
+// Closest hit or first hit of a ray already in the scene's local space.
+QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
+  return with_layout(s, [&](auto layout) { return trace_layout<decltype(layout)>(s, ray, any_hit); });
 }
 
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)
 // of a world-space ray.
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
-  if (!s.quantized) return trace_world<FloatLayout>(s, ray, any_hit);
-  return s.watertight ? trace_world<WatertightLayout>(s, ray, any_hit)
-                      : trace_world<QuantizedLayout>(s, ray, any_hit);
+  return with_layout(s, [&](auto layout) { return trace_world<decltype(layout)>(s, ray, any_hit); });
 }
 
 }  // namespace qbvh16

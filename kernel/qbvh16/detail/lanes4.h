@@ -55,8 +55,6 @@ inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_max_ps(a.v, b.v
 // which no comparison tells apart, and far distances are only compared.
 inline Lanes4 abs_float(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)); }
 
-inline void prefetch(const void* p) { _mm_prefetch(static_cast<const char*>(p), _MM_HINT_T0); }
-
 // Bit i set where word i of four equals 0xFFFFFFFF (kEmptyNode).
 inline int empty_lanes(const uint32_t w[4]) {
   const __m128i words = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w));
@@ -64,8 +62,6 @@ inline int empty_lanes(const uint32_t w[4]) {
 }
 
 #else  // portable fallback: the same operations, lane by lane
-
-inline void prefetch(const void*) {}
 
 inline int empty_lanes(const uint32_t w[4]) {
   return int(w[0] == 0xFFFFFFFFu) | int(w[1] == 0xFFFFFFFFu) << 1 | int(w[2] == 0xFFFFFFFFu) << 2 |

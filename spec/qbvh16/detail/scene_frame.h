@@ -3,10 +3,10 @@
 // the identity for a file without a frame.
 #pragma once
 
-#include "qbvh16/format.h"
-#include "qbvh16/host_device.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/host_device.h"
 #include "qbvh16/ray.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16 {
 

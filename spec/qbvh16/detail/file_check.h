@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "qbvh16/format.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16 {
 

@@ -5,9 +5,9 @@
 
 #include <cstdint>
 
-#include "qbvh16/format.h"
-#include "qbvh16/host_device.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/host_device.h"
+#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16 {
 

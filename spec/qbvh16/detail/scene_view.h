@@ -7,7 +7,7 @@
 
 #include <cstdint>
 
-#include "qbvh16/format.h"
+#include "qbvh16/detail/format.h"
 
 namespace qbvh16 {
 

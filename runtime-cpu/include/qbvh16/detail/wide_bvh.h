@@ -15,9 +15,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "qbvh16/aligned_block.h"
-#include "qbvh16/format.h"
-#include "qbvh16/scene_view.h"
+#include "qbvh16/detail/aligned_block.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16 {
 

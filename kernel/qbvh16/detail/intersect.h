@@ -9,7 +9,7 @@
 
 #include <cstdint>
 
-#include "qbvh16/host_device.h"
+#include "qbvh16/detail/host_device.h"
 #include "qbvh16/ray.h"
 
 namespace qbvh16 {

@@ -1,6 +1,7 @@
 // cmd_trace.cpp - `qbvh16 trace FILE --rays RAYS.npy --out HITS.npy` and `qbvh16 rays`.
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <thread>
 
 #include "commands.h"
@@ -32,21 +33,26 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
   app.add_flag("--any-hit", args->any_hit, "Stop at the first hit found (shadow rays)");
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
-    const Scene scene = load_scene(args->file);
     if (args->file == "-" && args->rays == "-") throw std::runtime_error("the scene and the rays cannot both come from stdin");
+    // On the GPU a file goes from its memory map to the device (DeviceScene::load, no host
+    // copy); from stdin it is read, checked and uploaded as the CPU runtime loaded it.
+    const bool cuda_from_file = args->device == "cuda" && args->file != "-";
+    std::optional<Scene> scene;
+    if (!cuda_from_file) scene.emplace(load_scene(args->file));
     const std::vector<Ray> rays = parse_rays_npy(read_input(args->rays), display_name(args->rays));
     std::vector<Hit> hits(rays.size());
     auto t0 = std::chrono::steady_clock::now();
     if (args->device == "cuda") {
 #if QBVH16_WITH_CUDA
-      const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+      const cuda::DeviceScene device =
+          cuda_from_file ? cuda::DeviceScene::load(args->file) : cuda::DeviceScene::upload(*scene);
       t0 = std::chrono::steady_clock::now();  // the time of copies in and out and the trace
       hits = device.trace(rays, args->any_hit);
 #else
       throw std::runtime_error("this qbvh16 was built without the CUDA runtime (configure with -DQBVH16_CUDA=ON)");
 #endif
     } else {
-      scene.trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
+      scene->trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     write_file(hits_npy_bytes(hits), args->out);

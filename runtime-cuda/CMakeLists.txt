@@ -1,7 +1,8 @@
-# The CUDA runtime: upload of a checked file and the shared traversal as a kernel.
-# Depends on the CPU runtime (host-side checks, the shared headers) and CUDA only.
+# The CUDA runtime: a checked file uploaded from its memory map, and the kernel's traversal as
+# a CUDA kernel. Depends on the format library (checks), the kernel, the CPU runtime (LoadError,
+# upload of a loaded Scene) and CUDA only.
 
-add_library(qbvh16_runtime_cuda STATIC src/device_scene.cu)
+add_library(qbvh16_runtime_cuda STATIC src/device_scene.cu src/mapped_file.cpp)
 target_include_directories(qbvh16_runtime_cuda PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -15,12 +15,7 @@ Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions
   Scene scene;
   scene.bytes_ = std::move(bytes);
   scene.check_ = check_file(scene.bytes_.data(), scene.bytes_.size(), options);
-  if (!scene.check_.ok()) {
-    std::string message = name + ": " + scene.check_.problems.front();
-    if (scene.check_.problems.size() > 1)
-      message += " (and " + std::to_string(scene.check_.problems.size() - 1) + " more problems)";
-    throw LoadError(message);
-  }
+  if (!scene.check_.ok()) throw LoadError(check_failure_message(name, scene.check_));
   scene.wide_ = build_wide_bvh(scene.check_.view);
   return scene;
 }

@@ -1,6 +1,9 @@
 // device_scene.cu - upload and the trace kernel of the CUDA runtime.
+#include <algorithm>
+#include <cstring>
 #include <utility>
 
+#include "mapped_file.h"
 #include "qbvh16/cuda/device_scene.h"
 #include "qbvh16/cuda/device_trace.cuh"
 
@@ -91,38 +94,104 @@ void check(cudaError_t status, const char* what) {
   if (status != cudaSuccess) throw CudaError(std::string(what) + ": " + cudaGetErrorString(status));
 }
 
+void DeviceScene::rebase_view(const SceneView& h, const uint8_t* host_base) {
+  const auto* device_base = static_cast<const uint8_t*>(memory_);
+  view_ = h;
+  view_.pairs_q16 = rebase(h.pairs_q16, host_base, device_base);
+  view_.leaf_decode = rebase(h.leaf_decode, host_base, device_base);
+  view_.quads = rebase(h.quads, host_base, device_base);
+  view_.pairs_f32 = rebase(h.pairs_f32, host_base, device_base);
+  view_.triangles = rebase(h.triangles, host_base, device_base);
+  view_.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
+  view_.lattice = rebase(h.lattice, host_base, device_base);
+  view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
+  view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
+  view_.quads_high = rebase(h.quads_high, host_base, device_base);
+}
+
 DeviceScene DeviceScene::upload(const Scene& scene) {
   DeviceScene d;
   d.bytes_ = scene.file_size();
   check(cudaMalloc(&d.memory_, d.bytes_), "cudaMalloc (scene)");
   check(cudaMemcpy(d.memory_, scene.file_bytes(), d.bytes_, cudaMemcpyHostToDevice), "cudaMemcpy (scene)");
-  const SceneView& h = scene.view();
-  const uint8_t* host_base = scene.file_bytes();
-  const auto* device_base = static_cast<const uint8_t*>(d.memory_);
-  d.view_ = h;
-  d.view_.pairs_q16 = rebase(h.pairs_q16, host_base, device_base);
-  d.view_.leaf_decode = rebase(h.leaf_decode, host_base, device_base);
-  d.view_.quads = rebase(h.quads, host_base, device_base);
-  d.view_.pairs_f32 = rebase(h.pairs_f32, host_base, device_base);
-  d.view_.triangles = rebase(h.triangles, host_base, device_base);
-  d.view_.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
-  d.view_.lattice = rebase(h.lattice, host_base, device_base);
-  d.view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
-  d.view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
-  d.view_.quads_high = rebase(h.quads_high, host_base, device_base);
+  d.rebase_view(scene.view(), scene.file_bytes());
   return d;
 }
 
-DeviceScene DeviceScene::load(const std::string& path) { return upload(Scene::load(path)); }
+namespace {
+
+// The upload's CUDA resources: two pinned halves, a stream and an event per half. Released
+// in every case, an exception halfway included (cudaFreeHost waits for pending copies).
+struct Staging {
+  uint8_t* half[2] = {nullptr, nullptr};
+  cudaEvent_t copied[2] = {nullptr, nullptr};
+  bool pending[2] = {false, false};
+  cudaStream_t stream = nullptr;
+  uint64_t half_bytes = 0;
+
+  explicit Staging(uint64_t bytes) : half_bytes(bytes) {
+    check(cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking), "cudaStreamCreate (upload)");
+    for (int k = 0; k < 2; ++k) {
+      check(cudaMallocHost(reinterpret_cast<void**>(&half[k]), half_bytes), "cudaMallocHost (staging)");
+      check(cudaEventCreateWithFlags(&copied[k], cudaEventDisableTiming), "cudaEventCreate (upload)");
+    }
+  }
+  ~Staging() {
+    if (stream) cudaStreamSynchronize(stream);
+    for (int k = 0; k < 2; ++k) {
+      if (copied[k]) cudaEventDestroy(copied[k]);
+      if (half[k]) cudaFreeHost(half[k]);
+    }
+    if (stream) cudaStreamDestroy(stream);
+  }
+  Staging(const Staging&) = delete;
+  Staging& operator=(const Staging&) = delete;
+};
+
+}  // namespace
+
+DeviceScene DeviceScene::load(const std::string& path, const DeviceLoadOptions& options) {
+  const MappedFile file = MappedFile::open(path);
+  const FileCheck checked = check_file(file.data(), file.size(), options.check);
+  if (!checked.ok()) throw LoadError(check_failure_message(path, checked));
+  file.release(0, file.size());  // the checks' pages: the upload reads them again in order
+
+  DeviceScene d;
+  d.bytes_ = file.size();
+  check(cudaMalloc(&d.memory_, d.bytes_ ? d.bytes_ : 1), "cudaMalloc (scene)");
+  // Halves of whole pages, at least one, at most what the file needs.
+  constexpr uint64_t kPage = 4096;
+  uint64_t half = std::max<uint64_t>(options.staging_bytes / 2 / kPage, 1) * kPage;
+  half = std::min<uint64_t>(half, (d.bytes_ + kPage - 1) / kPage * kPage);
+  Staging staging(std::max<uint64_t>(half, kPage));
+  d.staging_bytes_ = 2 * staging.half_bytes;
+  auto* device = static_cast<uint8_t*>(d.memory_);
+  int k = 0;
+  for (uint64_t offset = 0; offset < d.bytes_; offset += staging.half_bytes, k ^= 1) {
+    const uint64_t n = std::min(staging.half_bytes, d.bytes_ - offset);
+    if (staging.pending[k]) check(cudaEventSynchronize(staging.copied[k]), "cudaEventSynchronize (upload)");
+    std::memcpy(staging.half[k], file.data() + offset, n);  // the disk read, overlapping the other half's copy
+    file.release(offset, n);
+    check(cudaMemcpyAsync(device + offset, staging.half[k], n, cudaMemcpyHostToDevice, staging.stream),
+          "cudaMemcpyAsync (scene)");
+    check(cudaEventRecord(staging.copied[k], staging.stream), "cudaEventRecord (upload)");
+    staging.pending[k] = true;
+  }
+  check(cudaStreamSynchronize(staging.stream), "cudaStreamSynchronize (upload)");
+  d.rebase_view(checked.view, file.data());
+  return d;
+}
 
 DeviceScene::DeviceScene(DeviceScene&& o) noexcept
-    : memory_(std::exchange(o.memory_, nullptr)), bytes_(std::exchange(o.bytes_, 0)), view_(o.view_) {}
+    : memory_(std::exchange(o.memory_, nullptr)), bytes_(std::exchange(o.bytes_, 0)),
+      staging_bytes_(std::exchange(o.staging_bytes_, 0)), view_(o.view_) {}
 
 DeviceScene& DeviceScene::operator=(DeviceScene&& o) noexcept {
   if (this != &o) {
     if (memory_) cudaFree(memory_);
     memory_ = std::exchange(o.memory_, nullptr);
     bytes_ = std::exchange(o.bytes_, 0);
+    staging_bytes_ = std::exchange(o.staging_bytes_, 0);
     view_ = o.view_;
   }
   return *this;

@@ -553,4 +553,11 @@ FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& opt
   return out;
 }
 
+std::string check_failure_message(const std::string& name, const FileCheck& check) {
+  std::string message = name + ": " + (check.problems.empty() ? "no problem" : check.problems.front());
+  if (check.problems.size() > 1)
+    message += " (and " + std::to_string(check.problems.size() - 1) + " more problems)";
+  return message;
+}
+
 }  // namespace qbvh16

@@ -61,6 +61,18 @@ for entry in "${scenes[@]}"; do
     done
   done
 done
+# The loader's host-memory bound: a watertight armadillo at 3.3M triangles (about 50 MB), loaded
+# by DeviceScene::load with 8 MiB of staging under an allowance of 24 MiB of host memory, which
+# the CPU runtime's copying load must exceed (tests/gpu/gpu_load_bound.cu). QBVH16_GPU_BOUND=0
+# skips it.
+if [ "${QBVH16_GPU_BOUND:-1}" != 0 ]; then
+  big=work-gpu/bound-armadillo-s2.qbvh16
+  $q compile gpu-tools/data/armadillo.off -o "$big" --subdivide 2 -q
+  $q rays "$big" --kind diffuse --count 1000000 -o work-gpu/bound-rays.npy -q
+  if ! build-gpu/tests/gpu/qbvh16_gpu_load_bound "$big" work-gpu/bound-rays.npy --staging $((8 << 20)) \
+      >"$out/logs/bound.log" 2>&1; then failed=1; fi
+  grep BOUND "$out/logs/bound.log" | tee -a "$out/results.txt" || echo "NO BOUND RESULT: $(tail -1 "$out/logs/bound.log")"
+fi
 # Few files come back from a remote run: the summary (results.txt, gpu.txt) and one archive.
 tar czf "$out/logs.tgz" -C "$out" logs && rm -rf "$out/logs"
 [ "$failed" = 0 ] && echo "gpu checks: all hits identical" || echo "gpu checks: DIFFERENCES (see $out/logs.tgz)"

@@ -2,7 +2,7 @@
 //   outside FILE.qbvh16                      prints the hit of a ray through the centre of the
 //                                            scene's bounds
 //   outside FILE.qbvh16 RAYS.npy HITS.bin    traces every ray with the header-only traversal
-//                                            (qbvh16/traverse.h), compiled here with this app's
+//                                            (qbvh16/detail/traverse.h), compiled with this app's
 //                                            own flags, and writes the raw Hit records
 // The second form is how install_test.sh checks that the numerical flags travel with the
 // package: an app built with -O3 -march=native -ffp-contract=fast inlines the traversal, and its

@@ -157,12 +157,19 @@ QBVH16_HD bool separated(const ShearedVertex& a, const ShearedVertex& b, const S
          all_negative(a.y, b.y, c.y);
 }
 
-// A quad's four corners: separated implies that both its triangles are.
+// A quad's four corners: separated implies that both its triangles are. Most quads a ray
+// tests are rejected here, so the comparisons are combined without branches (& and |, not &&
+// and ||): the same answer, without a mispredicted jump per comparison on the CPU.
 QBVH16_HD bool separated(const ShearedVertex p[4]) {
-  return (p[3].x > 0.0f && all_positive(p[0].x, p[1].x, p[2].x)) ||
-         (p[3].x < 0.0f && all_negative(p[0].x, p[1].x, p[2].x)) ||
-         (p[3].y > 0.0f && all_positive(p[0].y, p[1].y, p[2].y)) ||
-         (p[3].y < 0.0f && all_negative(p[0].y, p[1].y, p[2].y));
+  bool px = true, nx = true, py = true, ny = true;
+  QBVH16_UNROLL
+  for (int k = 0; k < 4; ++k) {
+    px &= p[k].x > 0.0f;
+    nx &= p[k].x < 0.0f;
+    py &= p[k].y > 0.0f;
+    ny &= p[k].y < 0.0f;
+  }
+  return px | nx | py | ny;
 }
 
 // Watertight ray/triangle test on sheared vertices. Accepts hits with tmin <= t <= tmax,

@@ -116,7 +116,7 @@ struct QuantizedLayoutT {
   QBVH16_HD static void shear_corners(const SceneView& s, const LeafState& l, const QuadQ16& quad,
                                       const QuadQ16& high, const RayPrecomp& r, ShearedVertex p[4]) {
 #if !defined(__CUDACC__)
-    if (!kLattice) {
+    if constexpr (!kLattice) {
       // Paper mode on the CPU: the four corners in four lanes, each lane computing exactly what
       // the scalar code below computes for its corner (lanes4.h), so the values are the same.
       const int16_t* v = &quad.v[0][0];

@@ -48,6 +48,10 @@ struct FileCheck {
 // stops early only where going on would mean reading outside the file.
 FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& options = {});
 
+// What a reader reports for a file that failed its checks: "NAME: first problem (and N more
+// problems)". The CPU and CUDA loaders throw it, so both name a bad file alike.
+std::string check_failure_message(const std::string& name, const FileCheck& check);
+
 // The header CRC as the spec defines it: the header with header_crc = 0, then the table.
 uint32_t header_checksum(const FileHeader& header, const SectionEntry* table, uint32_t count);
 

@@ -1,5 +1,5 @@
-// device_scene.h - the CUDA runtime: a qbvh16 file in GPU memory, traced by the same
-// traversal code as the CPU runtime (qbvh16/traverse.h), so both return identical hits.
+// device_scene.h - the CUDA runtime: a qbvh16 file in GPU memory, traced by the same traversal
+// code as the CPU runtime (the kernel, qbvh16/detail/traverse.h), so both return identical hits.
 //
 //   qbvh16::cuda::DeviceScene scene = qbvh16::cuda::DeviceScene::load("model.qbvh16");
 //   scene.trace(device_rays, device_hits, count, /*any_hit=*/false, stream);
@@ -16,9 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "qbvh16/detail/file_check.h"
+#include "qbvh16/detail/scene_view.h"
 #include "qbvh16/ray.h"
 #include "qbvh16/scene.h"
-#include "qbvh16/detail/scene_view.h"
 
 namespace qbvh16::cuda {
 
@@ -28,12 +29,24 @@ class CudaError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+struct DeviceLoadOptions {
+  CheckOptions check;
+  // Pinned host memory the upload goes through, in two halves (one filled while the other is
+  // copied to the GPU). With the file's own pages released as they are read, this is all the
+  // host memory a load holds beyond the checks' per-node bookkeeping, whatever the file's size.
+  uint64_t staging_bytes = uint64_t(64) << 20;
+};
+
 class DeviceScene {
  public:
-  // The file is checked on the host (the CPU runtime's check_file, via Scene), then uploaded
-  // as it is: one allocation, one copy, sections at their file offsets (64-byte aligned).
+  // The file is memory-mapped, checked there (check_file, the CPU runtime's checks) and
+  // uploaded in chunks through a bounded pinned buffer: no host copy of the file is made, so a
+  // file larger than host memory loads. On the GPU it is one allocation holding the file as it
+  // is, sections at their file offsets (64-byte aligned). Throws LoadError (bad file) or
+  // CudaError.
+  static DeviceScene load(const std::string& path, const DeviceLoadOptions& options = {});
+  // A scene the CPU runtime has loaded already, copied as it is.
   static DeviceScene upload(const Scene& scene);
-  static DeviceScene load(const std::string& path);
 
   DeviceScene(DeviceScene&& other) noexcept;
   DeviceScene& operator=(DeviceScene&& other) noexcept;
@@ -44,6 +57,8 @@ class DeviceScene {
   // Pointers into device memory: pass it by value to a kernel and call qbvh16::trace().
   const SceneView& view() const { return view_; }
   uint64_t device_bytes() const { return bytes_; }
+  // The pinned staging memory load() used (0 after upload()).
+  uint64_t staging_bytes() const { return staging_bytes_; }
 
   // Traces device_rays[0..count) into device_hits on `stream` (asynchronous).
   void trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
@@ -53,8 +68,12 @@ class DeviceScene {
 
  private:
   DeviceScene() = default;
+  // Points view_ at the device copy of the file whose host image started at host_base.
+  void rebase_view(const SceneView& host, const uint8_t* host_base);
+
   void* memory_ = nullptr;
   uint64_t bytes_ = 0;
+  uint64_t staging_bytes_ = 0;
   SceneView view_;
 };
 

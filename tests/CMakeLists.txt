@@ -49,6 +49,12 @@ qbvh16_add_test(import_test import_test.cpp
 # Hostile assets: what a glTF may make the program read (external_resource.h), through the CLI.
 qbvh16_add_test(hostile_asset_test hostile_asset_test.cpp LIBS ${QBVH16_CORE_LIBS})
 add_dependencies(hostile_asset_test qbvh16)
+# The CUDA runtime's file map (runtime-cuda/src/mapped_file.cpp is host C++): tested here, where
+# there is no GPU and in the sanitized pass, which builds without CUDA.
+qbvh16_add_test(mapped_file_test mapped_file_test.cpp ${CMAKE_SOURCE_DIR}/runtime-cuda/src/mapped_file.cpp
+  LIBS ${QBVH16_CORE_LIBS})
+target_include_directories(mapped_file_test PRIVATE ${CMAKE_SOURCE_DIR}/runtime-cuda/src)
+add_dependencies(mapped_file_test qbvh16)
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(extreme_test extreme_test.cpp LIBS ${QBVH16_CORE_LIBS})
 # Same bytes for every thread count and on every run: SHA-256 per mesh and mode against the

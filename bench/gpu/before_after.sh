@@ -16,7 +16,7 @@ mkdir -p w
 pids=()
 for spec in "armadillo 0" "refined_elephant 3"; do
   read -r m l <<<"$spec"
-  for mode in paper float; do $q compile gpu-tools/data/$m.off --subdivide $l --mode $mode -o w/$m$l-$mode.qbvh16 -q & pids+=($!); done
+  for mode in watertight paper float; do $q compile gpu-tools/data/$m.off --subdivide $l --mode $mode -o w/$m$l-$mode.qbvh16 -q & pids+=($!); done
 done
 wait "${pids[@]}"
 for spec in armadillo0 refined_elephant3; do
@@ -25,7 +25,7 @@ for spec in armadillo0 refined_elephant3; do
 done
 wait
 ls -la build-gpu/tests/gpu/qbvh16_gpu_compare scratch-gpu/base/build-gpu/tests/gpu/qbvh16_gpu_compare || { tail -30 $OUT/build-*.log; exit 1; }
-for spec in armadillo0 refined_elephant3; do for mode in paper float; do for kind in diffuse camera; do
+for spec in armadillo0 refined_elephant3; do for mode in watertight paper float; do for kind in diffuse camera; do
   for v in base new alt alt2; do
     b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v != new ] && b=scratch-gpu/$v/$b
     [ -x $b ] || continue

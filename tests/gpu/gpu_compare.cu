@@ -129,7 +129,7 @@ int golden(const std::string& dir) {
     const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
     const std::vector<Hit> expected = parse_hits_npy(bytes, base + ".hits.npy");
     if (expected.size() != rays.size()) throw std::invalid_argument(base + ".hits.npy: not one hit per ray");
-    const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+    const cuda::DeviceScene device = cuda::DeviceScene::load(base + ".qbvh16");  // from the file's map
     const uint64_t differ = count_differ(expected, gpu_trace(device, rays, false), "closest");
     std::vector<Hit> cpu_any(rays.size());
     scene.trace(rays.data(), cpu_any.data(), rays.size(), true, 1);
@@ -150,7 +150,7 @@ int main(int argc, char** argv) {
     const Args a = parse(argc, argv);
     const Scene scene = Scene::load(a.file);
     const std::vector<Ray> rays = read_rays_npy(a.rays);
-    const cuda::DeviceScene device = cuda::DeviceScene::upload(scene);
+    const cuda::DeviceScene device = cuda::DeviceScene::load(a.file);  // from the file's map, as apps load
 
     // CPU reference, all cores.
     std::vector<Hit> cpu(rays.size());

@@ -8,9 +8,9 @@
 #include <filesystem>
 
 #include "import/import.h"
-#include "qbvh16/detail/file_check.h"
-#include "progress.h"
 #include "lattice.h"
+#include "progress.h"
+#include "qbvh16/detail/file_check.h"
 #include "quads.h"
 #include "quantize.h"
 #include "sah_builder.h"

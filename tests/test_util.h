@@ -19,8 +19,8 @@
 #include "qbvh16/detail/file_check.h"
 #include "qbvh16/detail/format.h"
 #include "qbvh16/detail/intersect.h"
-#include "qbvh16/scene.h"
 #include "qbvh16/detail/traverse.h"
+#include "qbvh16/scene.h"
 
 namespace qbvh16::test {
 

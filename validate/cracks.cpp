@@ -9,8 +9,8 @@
 #include <unordered_map>
 
 #include "qbvh16/detail/decode.h"
-#include "qbvh16/splitmix64.h"
 #include "qbvh16/detail/traverse.h"
+#include "qbvh16/splitmix64.h"
 
 namespace qbvh16::validate {
 namespace {

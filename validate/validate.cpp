@@ -7,9 +7,9 @@
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/file_buffer.h"
 #include "qbvh16/detail/file_check.h"
-#include "qbvh16/scene.h"
-#include "qbvh16/detail/traverse.h"
 #include "qbvh16/detail/format.h"
+#include "qbvh16/detail/traverse.h"
+#include "qbvh16/scene.h"
 
 namespace qbvh16::validate {
 namespace {

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "qbvh16/scene.h"
 #include "qbvh16/detail/traverse.h"
+#include "qbvh16/scene.h"
 
 namespace {
 

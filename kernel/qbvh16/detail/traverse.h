@@ -15,9 +15,9 @@
 #include "qbvh16/detail/host_device.h"
 #include "qbvh16/detail/intersect.h"
 #include "qbvh16/detail/load_record.h"
-#include "qbvh16/ray.h"
 #include "qbvh16/detail/scene_frame.h"
 #include "qbvh16/detail/scene_view.h"
+#include "qbvh16/ray.h"
 
 #if !defined(__CUDACC__)
 #include "qbvh16/detail/lanes4.h"  // the CPU decodes a paper-mode quad's corners in four lanes

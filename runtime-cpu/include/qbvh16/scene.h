@@ -17,9 +17,9 @@
 #include "qbvh16/detail/file_buffer.h"
 #include "qbvh16/detail/file_check.h"
 #include "qbvh16/detail/format.h"
-#include "qbvh16/ray.h"
 #include "qbvh16/detail/scene_view.h"
 #include "qbvh16/detail/wide_bvh.h"
+#include "qbvh16/ray.h"
 
 namespace qbvh16 {
 

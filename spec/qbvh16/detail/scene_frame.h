@@ -5,8 +5,8 @@
 
 #include "qbvh16/detail/format.h"
 #include "qbvh16/detail/host_device.h"
-#include "qbvh16/ray.h"
 #include "qbvh16/detail/scene_view.h"
+#include "qbvh16/ray.h"
 
 namespace qbvh16 {
 

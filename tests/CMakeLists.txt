@@ -55,6 +55,8 @@ qbvh16_add_test(mapped_file_test mapped_file_test.cpp ${CMAKE_SOURCE_DIR}/runtim
   LIBS ${QBVH16_CORE_LIBS})
 target_include_directories(mapped_file_test PRIVATE ${CMAKE_SOURCE_DIR}/runtime-cuda/src)
 add_dependencies(mapped_file_test qbvh16)
+# The SAH collapse into wide nodes and their 8-bit child boxes (compiler/wide_collapse.h).
+qbvh16_add_test(wide_collapse_test wide_collapse_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(cracks_test cracks_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(extreme_test extreme_test.cpp LIBS ${QBVH16_CORE_LIBS})
 # Same bytes for every thread count and on every run: SHA-256 per mesh and mode against the

@@ -41,7 +41,8 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
     std::vector<std::string> inputs;
-    std::string output, mode = "watertight", frame = "auto";
+    std::string output, mode = "watertight", frame = "auto", nodes = "pairs";
+    uint32_t node_width = 8;
     uint32_t leaf_size = 0;
     unsigned threads = 0;
     uint32_t sah_bins = 32;
@@ -61,9 +62,16 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "identically), paper (16-bit per-leaf cubes, as in the paper; cracks can open between leaves) "
                  "or float (uncompressed)")
       ->check(CLI::IsMember({"paper", "watertight", "float"}));
+  app.add_option("--nodes", args->nodes,
+                 "pairs (the default: binary nodes, sibling boxes 16-bit on one global grid) or wide (format 1.3, "
+                 "watertight mode: nodes of up to 8 children with 8-bit boxes in each node's frame, small leaves; "
+                 "experimental)")
+      ->check(CLI::IsMember({"pairs", "wide"}));
+  app.add_option("--node-width", args->node_width, "With --nodes wide: children per node, 2..8 (default 8)")
+      ->check(CLI::Range(2, 8));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
-                 "Primitives per leaf, 1..32: quads in paper and watertight modes (default 16), triangles in float mode "
-                 "(default 4)")
+                 "Primitives per leaf, 1..32: quads in paper and watertight modes (default 16; with --nodes wide 1..7, "
+                 "default 4), triangles in float mode (default 4)")
       ->check(CLI::Range(1, 32));
   app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
   app.add_option("--sah-bins", args->sah_bins, "SAH bins per axis (default 32); 0 sweeps every object split exactly")
@@ -98,6 +106,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
              : args->mode == "watertight" ? compiler::Mode::Watertight
                                           : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
+    o.wide_nodes = args->nodes == "wide";
+    o.node_width = args->node_width;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;

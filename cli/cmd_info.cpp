@@ -31,7 +31,9 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     j["triangles"] = h.triangle_count;
     j["bytes_per_triangle"] = h.triangle_count ? double(scene.file_size()) / double(h.triangle_count) : 0.0;
     j["primitives"] = h.primitive_count;
-    j["node_pairs"] = h.node_pair_count;
+    const bool wide = (h.feature_flags & kFeatureWideNodes) != 0;
+    j["tree"] = wide ? "wide" : "pairs";
+    j[wide ? "wide_nodes" : "node_pairs"] = h.node_pair_count;
     j["leaves"] = h.leaf_count;
     j["max_leaf_primitives"] = h.max_leaf_primitives;
     j["tree_depth"] = h.tree_depth;
@@ -61,9 +63,9 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     }
     std::printf("%s: qbvh16 %s, %s mode\n", args->file.c_str(), j["version"].get<std::string>().c_str(),
                 j["mode"].get<std::string>().c_str());
-    std::printf("  triangles %llu in %llu primitives, %u leaves (at most %u primitives), %u node pairs, depth %u\n",
+    std::printf("  triangles %llu in %llu primitives, %u leaves (at most %u primitives), %u %s, depth %u\n",
                 (unsigned long long)h.triangle_count, (unsigned long long)h.primitive_count, h.leaf_count,
-                h.max_leaf_primitives, h.node_pair_count, h.tree_depth);
+                h.max_leaf_primitives, h.node_pair_count, wide ? "wide nodes" : "node pairs", h.tree_depth);
     std::printf("  bounds    [%g %g %g] - [%g %g %g]\n", h.scene_min[0], h.scene_min[1], h.scene_min[2], h.scene_max[0],
                 h.scene_max[1], h.scene_max[2]);
     if (v.framed)

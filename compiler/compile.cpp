@@ -105,6 +105,16 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     throw WriteError("leaf size " + std::to_string(leaf_size) + " is outside the format's 1.." +
                      std::to_string(kMaxLeafPrimitives));
   if (world_mesh.triangles.empty()) throw WriteError("the scene has no triangles");
+  if (options.wide_nodes) {
+    if (options.mode != Mode::Watertight) throw WriteError("wide nodes (--nodes wide) need --mode watertight");
+    if (options.node_width < 2 || options.node_width > kWideNodeWidth)
+      throw WriteError("node width " + std::to_string(options.node_width) + " is outside 2.." +
+                       std::to_string(kWideNodeWidth));
+    if (leaf_size > kMaxWideLeafPrimitives || leaf_size * options.node_width > kMaxLeafPrimitives)
+      throw WriteError("with wide nodes a leaf holds 1.." + std::to_string(kMaxWideLeafPrimitives) +
+                       " quads and a node's leaves at most " + std::to_string(kMaxLeafPrimitives) + " (leaf size " +
+                       std::to_string(leaf_size) + ", width " + std::to_string(options.node_width) + ")");
+  }
   StageTimer timer(stats, options.progress);
 
   // Every stage below works in the frame's local space when the scene has one.
@@ -126,7 +136,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
 
   timer.begin("build");
   BuildOptions build;
-  build.max_leaf = leaf_size;
+  // Wide nodes: a binary tree down to single primitives, which the collapse regroups.
+  build.max_leaf = options.wide_nodes ? 1 : leaf_size;
   build.threads = options.threads;
   build.bins = options.sah_bins;
   Bvh bvh;
@@ -157,7 +168,15 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
       throw WriteError(e.what());
     }
   }
-  EncodedScene scene = quantize(mesh, pairing, bvh, quantize_options, &report);
+  EncodedScene scene;
+  if (options.wide_nodes) {
+    CollapseOptions collapse;
+    collapse.width = options.node_width;
+    collapse.max_leaf = leaf_size;
+    scene = quantize_wide(mesh, pairing, collapse_wide(bvh, collapse), quantize_options, &report);
+  } else {
+    scene = quantize(mesh, pairing, bvh, quantize_options, &report);
+  }
   report.max_vertex_error *= to_world;
   scene.framed = frame.framed;
   scene.frame = frame.frame;
@@ -169,6 +188,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);
   meta["leaf_size"] = leaf_size;
+  if (options.wide_nodes) meta["node_width"] = options.node_width;
   if (!options.source_name.empty()) meta["source"] = options.source_name;
   scene.metadata = meta.dump();
   timer.end();
@@ -186,7 +206,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     stats->lone_triangles = pairing.lone_triangles;
     stats->unpairable_triangles = pairing.unpairable_triangles;
     stats->primitives = scene.primitive_count();
-    stats->nodes = 2 * scene.node_pair_count();
+    stats->nodes = scene.wide() ? scene.node_pair_count() : 2 * scene.node_pair_count();
     stats->leaves = scene.leaf_count();
     stats->depth = scene.tree_depth;
     stats->sah_cost = report.sah_cost;

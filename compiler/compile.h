@@ -17,6 +17,8 @@ namespace qbvh16::compiler {
 struct CompileOptions {
   Mode mode = Mode::Watertight;  // the default: as small as paper mode, and crack-free
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
+  bool wide_nodes = false;  // watertight: WideNodeQ8 instead of pairs (format 1.3)
+  uint32_t node_width = 8;  // with wide_nodes: children per node, 2..kWideNodeWidth
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
   unsigned subdivide = 0;  // compile_files: midpoint subdivision levels applied after import
@@ -29,7 +31,9 @@ struct CompileOptions {
   std::vector<std::string> resource_roots;  // compile_files: where else an asset may read its
                                             // buffers (ImportOptions, external_resource.h)
 
-  uint32_t effective_leaf_size() const { return leaf_size ? leaf_size : (is_quantized(mode) ? 16 : 4); }
+  uint32_t effective_leaf_size() const {
+    return leaf_size ? leaf_size : wide_nodes ? 4 : is_quantized(mode) ? 16 : 4;
+  }
 };
 
 struct CompileStats {

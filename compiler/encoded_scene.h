@@ -29,7 +29,8 @@ struct EncodedScene {
   bool framed = false;               // every coordinate below is in frame's local space
   SceneFrame frame{};
 
-  std::vector<NodePairQ16> pairs_q16;         // paper mode
+  std::vector<NodePairQ16> pairs_q16;         // paper mode, and watertight without wide nodes
+  std::vector<WideNodeQ8> wide_nodes;         // watertight with wide nodes (format 1.3)
   std::vector<LeafDecodeQ16> leaf_decode;     // paper mode
   VertexLattice lattice{};                    // watertight mode
   std::vector<LeafDecodeLattice> leaf_lattice;  // watertight mode
@@ -45,8 +46,10 @@ struct EncodedScene {
 
   uint64_t primitive_count() const { return is_quantized(mode) ? quads.size() : triangles.size(); }
   uint64_t leaf_count() const { return leaf_begin.empty() ? 0 : leaf_begin.size() - 1; }
+  bool wide() const { return !wide_nodes.empty(); }
+  // The header's node_pair_count: pairs, or wide nodes in a file with them.
   uint64_t node_pair_count() const {
-    return is_quantized(mode) ? pairs_q16.size() : pairs_f32.size();
+    return wide() ? wide_nodes.size() : is_quantized(mode) ? pairs_q16.size() : pairs_f32.size();
   }
 };
 

@@ -1,6 +1,7 @@
 // quantize.cpp - leaf encoding, bottom-up decoded boxes, outward box rounding, pair layout.
 #include "quantize.h"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -453,7 +454,139 @@ struct Quantizer {
   }
 };
 
+// The wide tree's leaf groups as a tree of leaves only, which the Quantizer's leaf stages
+// encode: group g is node g of `groups`, its primitives the node's leaf children's, slot by slot.
+struct WideGroups {
+  Bvh groups;
+  std::vector<uint32_t> group_of;                       // per wide node, or kInvalidId
+  std::vector<std::array<uint8_t, kWideNodeWidth>> offset;  // per wide node and leaf slot
+
+  explicit WideGroups(const WideTree& t) : group_of(t.nodes.size(), kInvalidId), offset(t.nodes.size()) {
+    groups.order.reserve(t.order.size());
+    for (size_t i = 0; i < t.nodes.size(); ++i) {
+      const WideBuildNode& n = t.nodes[i];
+      BuildNode g;
+      g.first = uint32_t(groups.order.size());
+      for (uint32_t c = 0; c < n.child_count; ++c) {
+        if (!n.child[c].leaf) continue;
+        offset[i][c] = uint8_t(groups.order.size() - g.first);
+        for (uint32_t p = 0; p < n.child[c].count; ++p) groups.order.push_back(t.order[n.child[c].index + p]);
+      }
+      g.count = uint32_t(groups.order.size()) - g.first;
+      if (g.count == 0) continue;
+      for (uint32_t c = 0; c < n.child_count; ++c) g.box.grow(n.child[c].box);
+      group_of[i] = uint32_t(groups.nodes.size());
+      groups.nodes.push_back(g);
+    }
+    groups.depth = 1;
+  }
+};
+
 }  // namespace
+
+EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, const WideTree& wide,
+                           const QuantizeOptions& options, QuantizeReport* report) {
+  if (options.mode != Mode::Watertight) throw std::invalid_argument("wide nodes are written in watertight mode only");
+  const WideGroups g(wide);
+  Quantizer q(mesh, pairing, g.groups, options, report);
+  q.order_leaves();
+  q.allocate_sections();
+  q.encode_leaves();
+  q.store_material_ids();
+  q.store_source_triangle_ids();
+  q.count_triangles();
+  EncodedScene& out = q.out;
+  if (out.max_leaf_primitives > kMaxLeafPrimitives)
+    throw std::invalid_argument("a wide node's leaves hold " + std::to_string(out.max_leaf_primitives) +
+                                " quads, more than the format's " + std::to_string(kMaxLeafPrimitives));
+  SceneView written = q.written_view();
+  written.lattice = &out.lattice;
+  written.leaf_lattice = out.leaf_lattice.data();
+
+  // Boxes of the decoded geometry, children before parents (they are stored after them).
+  std::vector<Aabb> node_box(wide.nodes.size());
+  std::vector<std::array<Aabb, kWideNodeWidth>> child_box(wide.nodes.size());
+  for (size_t i = wide.nodes.size(); i-- > 0;) {
+    const WideBuildNode& n = wide.nodes[i];
+    for (uint32_t c = 0; c < n.child_count; ++c) {
+      Aabb b;
+      if (n.child[c].leaf) {
+        const uint32_t group = g.group_of[i];
+        const uint32_t first = out.leaf_begin[group] + g.offset[i][c];
+        for (uint32_t p = first; p < first + n.child[c].count; ++p)
+          for (int k = 0; k < 4; ++k) {
+            float v[3];
+            decode_quad_vertex(written, group, p, k, v);
+            b.grow(v);
+          }
+      } else {
+        b = node_box[n.child[c].index];
+      }
+      child_box[i][c] = b;
+      node_box[i].grow(b);
+    }
+  }
+  // The header's global box grid bounds the root as in a pair tree (readers that place rays
+  // by it, and the checks, need it), though wide nodes decode in their own frames.
+  for (int a = 0; a < 3; ++a) out.grid_origin[a] = node_box[0].lo[a];
+  out.grid_step = box_grid_step(node_box[0], out.grid_origin);
+  out.wide_nodes.resize(wide.nodes.size());
+  for (size_t i = 0; i < wide.nodes.size(); ++i) {
+    const WideBuildNode& n = wide.nodes[i];
+    const WideFrame frame = wide_frame(node_box[i]);
+    WideNodeQ8& w = out.wide_nodes[i];
+    w = WideNodeQ8{};
+    w.group = g.group_of[i];
+    w.child_base = kInvalidId;
+    for (int a = 0; a < 3; ++a) {
+      w.origin[a] = frame.origin[a];
+      w.exponent[a] = frame.exponent[a];
+    }
+    for (uint32_t c = 0; c < n.child_count; ++c) {
+      const QuantizedChildBox qb = quantize_child_box(frame, child_box[i][c]);
+      for (int a = 0; a < 3; ++a) {
+        w.lo[a][c] = qb.lo[a];
+        w.hi[a][c] = qb.hi[a];
+      }
+      if (n.child[c].leaf) {
+        w.leaf_meta[c] = uint8_t(n.child[c].count << kWideLeafCountShift | g.offset[i][c]);
+      } else {
+        w.inner_mask |= uint8_t(1u << c);
+        if (w.child_base == kInvalidId) w.child_base = n.child[c].index;
+      }
+    }
+    if (w.child_base == kInvalidId) w.child_base = 0;
+  }
+  out.tree_depth = wide.depth;
+  if (report) {
+    // SAH over the boxes the runtimes test, as for a pair tree: 1 for the root, then each
+    // child's decoded area relative to the root's, times its triangles for a leaf.
+    const double root_area = std::max(node_box[0].half_area(), std::numeric_limits<double>::min());
+    double cost = 1.0;
+    for (size_t i = 0; i < wide.nodes.size(); ++i)
+      for (uint32_t c = 0; c < wide.nodes[i].child_count; ++c) {
+        const WideNodeQ8& w = out.wide_nodes[i];
+        const QuantizedChildBox qb{{w.lo[0][c], w.lo[1][c], w.lo[2][c]}, {w.hi[0][c], w.hi[1][c], w.hi[2][c]}};
+        WideFrame f;
+        for (int a = 0; a < 3; ++a) {
+          f.origin[a] = w.origin[a];
+          f.exponent[a] = w.exponent[a];
+        }
+        const double area = decode_child_box(f, qb).half_area() / root_area;
+        if (!wide.nodes[i].child[c].leaf) {
+          cost += area;
+          continue;
+        }
+        const uint32_t first = out.leaf_begin[w.group] + (w.leaf_meta[c] & kWideLeafOffsetMask);
+        uint32_t triangles = 0;
+        for (uint32_t p = first; p < first + wide.nodes[i].child[c].count; ++p)
+          triangles += q.stored_triangles(written, w.group, p);
+        cost += area * triangles;
+      }
+    report->sah_cost = cost;
+  }
+  return std::move(q.out);
+}
 
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const Bvh& bvh,
                       const QuantizeOptions& options, QuantizeReport* report) {

@@ -11,6 +11,7 @@
 #include "import/source_mesh.h"
 #include "quads.h"
 #include "sah_builder.h"
+#include "wide_collapse.h"
 
 namespace qbvh16::compiler {
 
@@ -31,6 +32,12 @@ struct QuantizeReport {
 // here may be in a scene frame's local space.
 EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& primitives, const Bvh& bvh,
                       const QuantizeOptions& options, QuantizeReport* report);
+
+// Watertight mode with wide nodes (format 1.3): the tree of `wide` written as WideNodeQ8, each
+// node's leaf children sharing one leaf of the file (its group, encoded as any watertight leaf),
+// child boxes those of the decoded geometry, rounded outward in the node's frame.
+EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& primitives, const WideTree& wide,
+                           const QuantizeOptions& options, QuantizeReport* report);
 
 // The smallest q in [0, kQuantizedBoxMax] with decode(q) >= x, and the largest with
 // decode(q) <= x: the outward rounding of a box's hi and lo. Exposed for tests.

@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "qbvh16/detail/decode.h"
 
@@ -13,8 +14,8 @@ namespace qbvh16::compiler {
 namespace {
 
 constexpr double kNever = std::numeric_limits<double>::infinity();
-constexpr int kFrameMinExponent = -126;  // 2^e stays a normal float, so q * 2^e is exact
-constexpr int kFrameMaxExponent = 127;
+constexpr int kFrameMinExponent = kMinWideExponent;  // 2^e stays a normal float: q * 2^e exact
+constexpr int kFrameMaxExponent = kMaxWideExponent;
 constexpr uint32_t kChildQMax = 255;
 
 // What the dynamic programme decided for one binary node. cost(n, i) is the least SAH cost of
@@ -143,14 +144,17 @@ struct Emitter {
     }
     w.frame = wide_frame(w.box);
     for (uint32_t c = 0; c < w.child_count; ++c) w.q[c] = quantize_child_box(w.frame, w.child[c].box);
-    uint32_t depth = 1;
+    // The inner children get consecutive indices (the file addresses them from one base),
+    // all after this node; then each is filled, depth first.
+    std::vector<std::pair<uint32_t, uint32_t>> inner;  // (binary node, wide index)
     for (uint32_t c = 0; c < w.child_count; ++c) {
-      if (tree.nodes[index].child[c].leaf) continue;
-      const uint32_t child_index = uint32_t(tree.nodes.size());
-      tree.nodes.emplace_back();  // invalidates w: the node is re-read by index
-      tree.nodes[index].child[c].index = child_index;
-      depth = std::max(depth, 1 + emit(members[c], child_index, width));
+      if (w.child[c].leaf) continue;
+      w.child[c].index = uint32_t(tree.nodes.size()) + uint32_t(inner.size());
+      inner.emplace_back(members[c], w.child[c].index);
     }
+    tree.nodes.resize(tree.nodes.size() + inner.size());  // invalidates w
+    uint32_t depth = 1;
+    for (const auto& [m, child_index] : inner) depth = std::max(depth, 1 + emit(m, child_index, width));
     return depth;
   }
 };
@@ -162,7 +166,7 @@ float decode(float origin, float scale, uint32_t q) {
 
 }  // namespace
 
-float WideFrame::scale(int a) const { return std::ldexp(1.0f, exponent[a]); }
+float WideFrame::scale(int a) const { return wide_scale(exponent[a]); }
 
 WideFrame wide_frame(const Aabb& box) {
   WideFrame f;

@@ -61,7 +61,7 @@ struct WideBuildNode {
 };
 
 struct WideTree {
-  std::vector<WideBuildNode> nodes;  // node 0 is the root; children after their parent
+  std::vector<WideBuildNode> nodes;  // node 0 is the root; a node's inner children consecutive, after it
   std::vector<uint32_t> order;       // primitive indices, leaf by leaf (the binary tree's order)
   double sah_cost = 0;               // of the collapse, in units of the root's area
   uint32_t depth = 0;                // wide levels, root = 1

@@ -45,6 +45,8 @@ void check_limits(const EncodedScene& s) {
   const uint64_t ids = is_quantized(s.mode) ? 2 * s.primitive_count() : s.primitive_count();
   if (!s.source_triangle_ids.empty() && s.source_triangle_ids.size() != ids)
     throw WriteError("source triangle ids do not match the hit ids");
+  if (s.wide() && (s.mode != Mode::Watertight || !s.pairs_q16.empty()))
+    throw WriteError("wide nodes are for watertight mode, instead of node pairs");
 }
 
 }  // namespace
@@ -56,7 +58,10 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   const std::vector<VertexLattice> lattice = {s.lattice};
   std::vector<PendingSection> sections;
   if (paper) {
-    sections.push_back(section(SectionType::NodePairsQ16, true, s.pairs_q16));
+    if (s.wide())
+      sections.push_back(section(SectionType::WideNodesQ8, true, s.wide_nodes));
+    else
+      sections.push_back(section(SectionType::NodePairsQ16, true, s.pairs_q16));
     if (watertight) {
       sections.push_back(section(SectionType::VertexLattice, true, lattice));
       sections.push_back(section(SectionType::LeafDecodeLattice, true, s.leaf_lattice));
@@ -85,11 +90,14 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   FileHeader h{};
   std::memcpy(h.magic, kMagic, sizeof kMagic);
   h.version_major = kVersionMajor;
-  h.version_minor = kVersionMinor;
+  // The oldest minor version that has every feature used, so that a file without wide nodes
+  // stays byte for byte what format 1.2 wrote (1.2 writers wrote 2 for every file).
+  h.version_minor = s.wide() ? 3 : 2;
   h.header_size = sizeof(FileHeader);
   h.feature_flags = (paper ? uint32_t{kFeatureQuantized} : uint32_t{0}) |
                     (watertight ? uint32_t{kFeatureWatertight} : uint32_t{0}) |
-                    (s.framed ? uint32_t{kFeatureFrame} : uint32_t{0});
+                    (s.framed ? uint32_t{kFeatureFrame} : uint32_t{0}) |
+                    (s.wide() ? uint32_t{kFeatureWideNodes} : uint32_t{0});
   h.section_count = uint32_t(sections.size());
   h.section_table_offset = sizeof(FileHeader);
   for (int a = 0; a < 3; ++a) {

@@ -1,10 +1,10 @@
 // format_test.cpp - the reader's defences and the writer's limits: damaged, truncated, foreign
 // and future files are rejected with a reason, never trusted; limits are hard errors.
-#include <gtest/gtest.h>
-
+#include <cstring>
+#include <functional>
 #include <limits>
 
-#include <cstring>
+#include <gtest/gtest.h>
 
 #include "test_util.h"
 #include "validate.h"
@@ -115,7 +115,7 @@ TEST(Reader, NamesTheProblem) {
   h.version_major = 2;
   write_at(b, 0, h);
   refresh_checksums(b);
-  EXPECT_NE(load_error(b).find("version 2." + std::to_string(kVersionMinor) + " is not supported"), std::string::npos)
+  EXPECT_NE(load_error(b).find("version 2." + std::to_string(h.version_minor) + " is not supported"), std::string::npos)
       << load_error(b);
 
   b = fandisk(compiler::Mode::Paper);
@@ -134,7 +134,7 @@ TEST(Reader, VersionPolicy) {
   refresh_checksums(b);
   EXPECT_EQ(load_error(b), "");
   // Unknown required features are refused, unknown optional ones ignored.
-  for (uint32_t bit : {1u << 3, 1u << 20}) {
+  for (uint32_t bit : {1u << 4, 1u << 20}) {  // 1 << 4: the first required bit no version defines
     b = fandisk(compiler::Mode::Paper);
     h = header_of(b);
     h.feature_flags |= bit;
@@ -213,6 +213,74 @@ TEST(Reader, RejectsCyclesSharedChildrenAndBadIndices) {
   EXPECT_NE(with_info(info0, kLeafBit | 0x7FFFFFF0u).find("references leaf"), std::string::npos);
   EXPECT_NE(with_info(info0, 0x7FFFFFF0u).find("references pair"), std::string::npos);
   EXPECT_NE(with_info(info0, kEmptyNode).find("is empty"), std::string::npos);
+}
+
+// Wide nodes (format 1.3): the tree's structure is checked as a pair tree's is, node by node.
+TEST(Reader, RejectsDamagedWideNodes) {
+  static const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  compiler::CompileOptions o;
+  o.mode = compiler::Mode::Watertight;
+  o.wide_nodes = true;
+  const std::vector<uint8_t> full = compiler::compile_mesh(mesh, o, nullptr);
+  ASSERT_EQ(load_error(full), "");
+  const FileHeader h = header_of(full);
+  EXPECT_EQ(h.version_minor, 3);
+  EXPECT_TRUE(h.feature_flags & kFeatureWideNodes);
+  const uint64_t nodes = section_entry(full, SectionType::WideNodesQ8).offset;
+  const WideNodeQ8 root = read_at<WideNodeQ8>(full, nodes);
+  ASSERT_NE(root.inner_mask, 0) << "fandisk's root has inner children";
+  auto with_node = [&](uint32_t index, const std::function<void(WideNodeQ8&)>& change) {
+    std::vector<uint8_t> b = full;
+    WideNodeQ8 n = read_at<WideNodeQ8>(b, nodes + uint64_t(index) * sizeof(WideNodeQ8));
+    change(n);
+    write_at(b, nodes + uint64_t(index) * sizeof(WideNodeQ8), n);
+    refresh_checksums(b);
+    return load_error(b);
+  };
+  // The first node with a leaf child, and that slot.
+  uint32_t with_leaf = 0, leaf_slot = 0;
+  for (;; ++with_leaf) {
+    const WideNodeQ8 n = read_at<WideNodeQ8>(full, nodes + uint64_t(with_leaf) * sizeof(WideNodeQ8));
+    if (n.group == kInvalidId) continue;
+    while (n.leaf_meta[leaf_slot] == 0) ++leaf_slot;
+    break;
+  }
+  EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.child_base = 0; }).find("must be after 0"), std::string::npos);
+  EXPECT_NE(with_node(0, [&](WideNodeQ8& n) { n.child_base = h.node_pair_count; }).find("references node"),
+            std::string::npos);
+  EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.exponent[1] = -127; }).find("exponent below -126"), std::string::npos);
+  EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.origin[2] = NAN; }).find("non-finite origin"), std::string::npos);
+  // A leaf child made larger than its group, overlapping another, or gone (a quad unreached).
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] |= 7u << kWideLeafCountShift; })
+                .find("of a leaf of"),
+            std::string::npos);
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
+              n.leaf_meta[leaf_slot] = 0;
+            }).find("do not hold each quad"),
+            std::string::npos);
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
+              for (uint32_t c = 0; c < kWideNodeWidth; ++c)
+                if (c != leaf_slot && n.leaf_meta[c]) n.leaf_meta[c] = n.leaf_meta[leaf_slot];
+            }).find("shares quads"),
+            std::string::npos);
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.lo[0][leaf_slot] = uint8_t(n.hi[0][leaf_slot] + 1); })
+                .find("inverted box"),
+            std::string::npos);
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.group = kInvalidId; }).find("is not a leaf of the file"),
+            std::string::npos);
+  // The feature without watertight mode, and pairs in a wide file's place.
+  std::vector<uint8_t> b = full;
+  FileHeader flags = header_of(b);
+  flags.feature_flags &= ~uint32_t(kFeatureWatertight);
+  write_at(b, 0, flags);
+  refresh_checksums(b);
+  EXPECT_NE(load_error(b).find("needs the watertight one"), std::string::npos) << load_error(b);
+  b = fandisk(compiler::Mode::Paper);
+  flags = header_of(b);
+  flags.feature_flags |= kFeatureWideNodes | kFeatureWatertight;
+  write_at(b, 0, flags);
+  refresh_checksums(b);
+  EXPECT_NE(load_error(b), "");
 }
 
 TEST(Writer, LimitsAreHardErrors) {

@@ -41,15 +41,21 @@ std::vector<uint8_t> read_all(const std::string& path) {
 }
 
 // A float-mode armadillo at 832k triangles, about 50 MB: larger than the allowances below,
-// quick to compile (no quad pairing). Made once per test binary.
+// quick to compile (no quad pairing). Made once per test process (CTest runs each case in its
+// own, in parallel: each writes its own file).
+struct RemovedAtExit {
+  std::string path;
+  ~RemovedAtExit() { std::remove(path.c_str()); }
+};
+
 const std::string& big_scene() {
-  static const std::string path = [] {
-    const std::string p = tmp_path("mapped-armadillo-s2-float.qbvh16");
+  static const RemovedAtExit file = [] {
+    const std::string p = tmp_path("mapped-armadillo-s2-float-" + std::to_string(getpid()) + ".qbvh16");
     const CliRun r = run_cli("compile " + cgal_mesh("armadillo.off") + " -o " + p + " --mode float --subdivide 2 -q");
     EXPECT_EQ(r.code, 0) << r.err;
-    return p;
+    return RemovedAtExit{p};
   }();
-  return path;
+  return file.path;
 }
 
 TEST(MappedFile, HoldsTheFileBytesAndChecksLikeALoadedScene) {

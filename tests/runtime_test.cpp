@@ -24,6 +24,7 @@ struct Case {
   uint32_t leaf_size;
   double max_error_relative = 0;  // watertight: a budget tight enough to make precise leaves
   compiler::FramePolicy frame = compiler::FramePolicy::Auto;  // Always: rays go through the frame
+  uint32_t node_width = 0;  // watertight: wide nodes of this width (format 1.3); 0 = pairs
 };
 
 // Test names print the case, not its bytes (padding included, which differ between builds).
@@ -31,6 +32,7 @@ void PrintTo(const Case& c, std::ostream* os) {
   *os << compiler::mode_name(c.mode) << " leaf " << c.leaf_size;
   if (c.max_error_relative > 0) *os << " budget " << c.max_error_relative;
   if (c.frame == compiler::FramePolicy::Always) *os << " framed";
+  if (c.node_width) *os << " wide " << c.node_width;
 }
 
 class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
@@ -42,6 +44,8 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   o.leaf_size = GetParam().leaf_size;
   o.max_error_relative = GetParam().max_error_relative;
   o.frame = GetParam().frame;
+  o.wide_nodes = GetParam().node_width != 0;
+  o.node_width = GetParam().node_width ? GetParam().node_width : 8;
   compiler::CompileStats stats;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
   if (o.max_error_relative > 0) {
@@ -88,7 +92,14 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                                            Case{compiler::Mode::Float, 1},
                                            Case{compiler::Mode::Paper, 16, 0, compiler::FramePolicy::Always},
                                            Case{compiler::Mode::Watertight, 16, 0, compiler::FramePolicy::Always},
-                                           Case{compiler::Mode::Float, 4, 0, compiler::FramePolicy::Always}));
+                                           Case{compiler::Mode::Float, 4, 0, compiler::FramePolicy::Always},
+                                           // Wide nodes (format 1.3): Scene::intersect and trace
+                                           // both walk the file's nodes.
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Auto, 8},
+                                           Case{compiler::Mode::Watertight, 1, 0, compiler::FramePolicy::Auto, 8},
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Auto, 4},
+                                           Case{compiler::Mode::Watertight, 3, 4e-7, compiler::FramePolicy::Auto, 8},
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8}));
 
 compiler::SourceMesh two_triangles() {
   compiler::SourceMesh m;

@@ -56,6 +56,47 @@ TEST(Validate, CatchesAPlantedNonConservativeQuantizedBox) {
   EXPECT_EQ(r.to_json()["valid"], false);
 }
 
+std::vector<uint8_t> wide_file(const compiler::SourceMesh& mesh) {
+  compiler::CompileOptions o;
+  o.mode = compiler::Mode::Watertight;
+  o.wide_nodes = true;
+  o.threads = 2;
+  return compiler::compile_mesh(mesh, o, nullptr);
+}
+
+// Wide nodes (format 1.3): every child box must hold the geometry below it, exactly. Pulling the
+// root's inner child's or a leaf child's upper x bound in by one step must be caught (the
+// writer's step is the smallest that reaches the geometry).
+TEST(Validate, WideNodesPassAndAPulledInChildBoxIsCaught) {
+  const std::vector<uint8_t> good = wide_file(elephant());
+  const validate::Report ok = check(good);
+  ASSERT_TRUE(ok.valid()) << (ok.failures.empty() ? "" : ok.failures.front());
+  EXPECT_EQ(ok.primitives_reached, ok.primitives);
+  const SectionEntry e = section_entry(good, SectionType::WideNodesQ8);
+  ASSERT_GT(e.size, 0u);
+  for (const bool inner : {true, false}) {
+    // The first node with a child of the kind, and that child.
+    uint32_t node = 0, slot = kWideNodeWidth;
+    for (; node < header_of(good).node_pair_count && slot == kWideNodeWidth; ++node) {
+      const WideNodeQ8 n = read_at<WideNodeQ8>(good, e.offset + uint64_t(node) * sizeof(WideNodeQ8));
+      for (uint32_t c = 0; c < kWideNodeWidth && slot == kWideNodeWidth; ++c)
+        if ((inner ? (n.inner_mask >> c) & 1u : n.leaf_meta[c] != 0) && n.hi[0][c] > n.lo[0][c]) slot = c;
+    }
+    ASSERT_LT(slot, kWideNodeWidth);
+    --node;
+    std::vector<uint8_t> b = good;
+    const uint64_t at = e.offset + uint64_t(node) * sizeof(WideNodeQ8);
+    WideNodeQ8 n = read_at<WideNodeQ8>(b, at);
+    n.hi[0][slot] -= 1;
+    write_at(b, at, n);
+    refresh_checksums(b);
+    const validate::Report r = check(b);
+    EXPECT_FALSE(r.valid()) << (inner ? "inner" : "leaf") << " child of node " << node;
+    EXPECT_TRUE(mentions(r, inner ? "does not hold the geometry below it" : "decoded vertices lie outside its box"))
+        << r.to_json().dump();
+  }
+}
+
 TEST(Validate, CatchesAChildBoxOutsideItsParentInFloatMode) {
   std::vector<uint8_t> b = compile_bytes(elephant(), compiler::Mode::Float);
   const SectionEntry e = section_entry(b, SectionType::NodePairsF32);

@@ -127,6 +127,9 @@ TEST_P(CollapseOnMesh, IsAWideTreeOverEveryPrimitiveOnceWithConservativeChildBox
         for (int a = 0; a < 3; ++a) ASSERT_EQ(exact.lo[a], ch.box.lo[a]);
       } else {
         ASSERT_GT(ch.index, i) << "children after their parent";
+        if (c > 0 && !n.child[c - 1].leaf) {
+          ASSERT_EQ(ch.index, n.child[c - 1].index + 1) << "inner siblings consecutive";
+        }
         ASSERT_LT(ch.index, t.nodes.size());
         ++referenced[ch.index];
       }

@@ -1,6 +1,7 @@
 // validate.cpp - integrity and exact conservativeness checks.
 #include "validate.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 
@@ -51,7 +52,10 @@ class Checker {
       }
     }
     reached_.assign(h.primitive_count, 0);
-    walk(0, root, 1);
+    if (v_.wide_nodes)
+      walk_wide(0, 1);
+    else
+      walk(0, root, 1);
     uint64_t unreached = 0;
     for (uint8_t n : reached_) unreached += n == 0;
     if (unreached) fail(str(unreached) + " primitives are not reachable from the root");
@@ -93,9 +97,58 @@ class Checker {
     }
   }
 
+  // Wide nodes (1.3): each child's 8-bit box decoded in the node's frame, as the runtimes do,
+  // must hold all the geometry below it (the decoded vertices of its leaves). A child's box
+  // need not lie inside its parent's: each is rounded outward in its own frame, and a ray that
+  // misses a box may skip only what that box holds. Returns the box of the subtree's vertices.
+  Box walk_wide(uint32_t node, uint32_t depth) {
+    const WideNodeQ8& n = v_.wide_nodes[node];
+    Box below{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+    uint32_t inner = 0;
+    for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+      const bool is_inner = (n.inner_mask >> c) & 1u;
+      if (!is_inner && n.leaf_meta[c] == 0) continue;
+      Box box{};
+      for (int a = 0; a < 3; ++a) {
+        const float scale = wide_scale(n.exponent[a]);
+        box.lo[a] = decode_box_coordinate(n.origin[a], scale, float(n.lo[a][c]));
+        box.hi[a] = decode_box_coordinate(n.origin[a], scale, float(n.hi[a][c]));
+      }
+      ++r_.boxes_checked;
+      const std::string where = "wide node " + str(node) + " child " + str(c);
+      Box held{};
+      if (is_inner) {
+        if (depth >= kMaxTreeDepth) continue;
+        held = walk_wide(n.child_base + inner++, depth + 1);
+        if (!contains(box, held)) fail(where + ": box does not hold the geometry below it");
+      } else {
+        const uint32_t first = v_.leaf_begin[n.group] + (n.leaf_meta[c] & kWideLeafOffsetMask);
+        held = check_primitives(n.group, first, first + (n.leaf_meta[c] >> kWideLeafCountShift), box, where);
+      }
+      for (int a = 0; a < 3; ++a) {
+        below.lo[a] = std::min(below.lo[a], held.lo[a]);
+        below.hi[a] = std::max(below.hi[a], held.hi[a]);
+      }
+    }
+    return below;
+  }
+
   void check_leaf(uint32_t leaf, const Box& box, const std::string& where) {
+    check_primitives(leaf, v_.leaf_begin[leaf], v_.leaf_begin[leaf + 1], box, where);
+  }
+
+  // Primitives [first, end) of a leaf, against the box that holds them; the box of their
+  // decoded vertices.
+  Box check_primitives(uint32_t leaf, uint32_t first, uint32_t end, const Box& box, const std::string& where) {
+    Box held{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+    auto grow = [&](const float p[3]) {
+      for (int a = 0; a < 3; ++a) {
+        held.lo[a] = std::min(held.lo[a], p[a]);
+        held.hi[a] = std::max(held.hi[a], p[a]);
+      }
+    };
     uint64_t outside = 0;
-    for (uint32_t p = v_.leaf_begin[leaf]; p < v_.leaf_begin[leaf + 1]; ++p) {
+    for (uint32_t p = first; p < end; ++p) {
       if (reached_[p]++) fail("primitive " + str(p) + " is reached more than once");
       ++r_.primitives_reached;
       if (v_.quantized) {
@@ -103,17 +156,20 @@ class Checker {
           float q[3];
           decode_quad_vertex(v_, leaf, p, k, q);
           outside += !contains(box, q);
+          grow(q);
           ++r_.vertices_checked;
         }
       } else {
         for (int k = 0; k < 3; ++k) {
           outside += !contains(box, v_.triangles[p].v[k]);
+          grow(v_.triangles[p].v[k]);
           ++r_.vertices_checked;
         }
       }
     }
     if (outside)
       fail(where + " (leaf " + str(leaf) + "): " + str(outside) + " decoded vertices lie outside its box");
+    return held;
   }
 
   const FileCheck& c_;

@@ -16,7 +16,8 @@ Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions
   scene.bytes_ = std::move(bytes);
   scene.check_ = check_file(scene.bytes_.data(), scene.bytes_.size(), options);
   if (!scene.check_.ok()) throw LoadError(check_failure_message(name, scene.check_));
-  scene.wide_ = build_wide_bvh(scene.check_.view);
+  // A file with wide nodes is walked as it is; a pair tree gets the four-wide view.
+  if (!scene.check_.view.wide_nodes) scene.wide_ = build_wide_bvh(scene.check_.view);
   return scene;
 }
 
@@ -29,9 +30,12 @@ Scene Scene::load(const std::string& path, const CheckOptions& options) {
   return adopt(FileBuffer::read(path), path, options);
 }
 
-// Closest hits walk the four-wide view; any-hit queries the file's pairs, in the reference
-// order that makes their answer the GPU's too (spec/qbvh16.md 8.5).
-Hit Scene::intersect(const Ray& ray) const { return trace_wide(view(), wide_, ray); }
+// Closest hits walk the file's wide nodes, or the four-wide view of its pairs; any-hit queries
+// the file's tree, in the reference order that makes their answer the GPU's too (spec/qbvh16.md
+// 8.5).
+Hit Scene::intersect(const Ray& ray) const {
+  return view().wide_nodes ? qbvh16::trace(view(), ray, false) : trace_wide(view(), wide_, ray);
+}
 Hit Scene::occluded(const Ray& ray) const { return qbvh16::trace(view(), ray, true); }
 
 void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,

@@ -5,7 +5,7 @@
 // the code the binary traversal runs on both runtimes. Children hit
 // are taken nearest first: leaves at once, inner nodes onto the stack. Boxes are culled against
 // the best hit exactly as in the binary traversal (cull_distance), so the result is the closest
-// hit of spec/qbvh16.md 8.4, the same bits as trace_layout. CPU only.
+// hit of spec/qbvh16.md 8.4, the same bits as trace_with. CPU only.
 #pragma once
 
 #include <cstdint>

@@ -27,7 +27,7 @@ constexpr int kRefillThreads = 8;
 //
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
-template <class Layout>
+template <class T>
 __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
                              uint64_t count, bool any_hit) {
   const unsigned lane = threadIdx.x & 31u;
@@ -35,8 +35,8 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
   const uint64_t warps = uint64_t(gridDim.x) * blockDim.x / 32u;
   uint64_t taken = 0;  // rays of this warp's share handed out so far (the same in every thread)
   const uint64_t share = count > warp * 32u ? (count - warp * 32u + warps * 32u - 1) / (warps * 32u) * 32u : 0;
-  StackEntry stack[kMaxTreeDepth];
-  Traversal<Layout> t;
+  StackEntry stack[T::kStackSize];
+  T t;
   uint64_t index = 0;
   bool busy = false;
   for (;;) {
@@ -64,21 +64,21 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
 }
 
 // Enough blocks to fill every multiprocessor once (the kernel's occupancy), or fewer for few rays.
-template <class Layout>
+template <class T>
 unsigned persistent_blocks(uint64_t count) {
   int device = 0, multiprocessors = 0, per_multiprocessor = 0;
   check(cudaGetDevice(&device), "cudaGetDevice");
   check(cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device), "cudaDeviceGetAttribute");
-  check(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_multiprocessor, trace_kernel<Layout>, kBlockSize, 0),
+  check(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&per_multiprocessor, trace_kernel<T>, kBlockSize, 0),
         "cudaOccupancyMaxActiveBlocksPerMultiprocessor");
   const uint64_t needed = (count + kBlockSize - 1) / kBlockSize;
   const uint64_t full = uint64_t(multiprocessors) * uint64_t(per_multiprocessor > 0 ? per_multiprocessor : 1);
   return unsigned(needed < full ? needed : full);
 }
 
-template <class Layout>
+template <class T>
 void launch(const SceneView& view, const Ray* rays, Hit* hits, uint64_t count, bool any_hit, cudaStream_t stream) {
-  trace_kernel<Layout><<<persistent_blocks<Layout>(count), kBlockSize, 0, stream>>>(view, rays, hits, count, any_hit);
+  trace_kernel<T><<<persistent_blocks<T>(count), kBlockSize, 0, stream>>>(view, rays, hits, count, any_hit);
 }
 
 // The same pointer, moved from the host image to the device copy.
@@ -107,6 +107,7 @@ void DeviceScene::rebase_view(const SceneView& h, const uint8_t* host_base) {
   view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
   view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
   view_.quads_high = rebase(h.quads_high, host_base, device_base);
+  view_.wide_nodes = rebase(h.wide_nodes, host_base, device_base);
 }
 
 DeviceScene DeviceScene::upload(const Scene& scene) {
@@ -204,8 +205,8 @@ DeviceScene::~DeviceScene() {
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
-  with_layout(view_, [&](auto layout) {
-    launch<decltype(layout)>(view_, device_rays, device_hits, count, any_hit, stream);
+  with_traversal(view_, [&](auto kind) {
+    launch<typename decltype(kind)::type>(view_, device_rays, device_hits, count, any_hit, stream);
   });
   check(cudaGetLastError(), "trace kernel launch");
 }

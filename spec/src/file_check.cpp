@@ -5,6 +5,7 @@
 // against the file size.
 #include "qbvh16/detail/file_check.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -19,7 +20,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::SceneFrame);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::WideNodesQ8);
 }
 
 struct Checker {
@@ -207,6 +208,68 @@ struct Checker {
       fail("header tree_depth is " + str(h.tree_depth) + ", the tree has " + str(max_depth));
   }
 
+  // The wide tree (1.3): each node referenced once, its inner children after it, depth within
+  // the limit; each leaf (group) referenced by one node, whose leaf slots hold each of its
+  // quads exactly once; frames finite, exponents in range, boxes not inverted.
+  void check_wide_tree(const WideNodeQ8* nodes, const uint32_t* begin) {
+    const FileHeader& h = out.header;
+    std::vector<uint8_t> depth(h.node_pair_count, 0);  // 0 = not referenced (yet)
+    std::vector<uint8_t> leaf_seen(h.leaf_count, 0);
+    depth[0] = 1;
+    uint32_t max_depth = 1;
+    for (uint32_t i = 0; i < h.node_pair_count; ++i) {
+      const WideNodeQ8& n = nodes[i];
+      const std::string where = "wide node " + str(i);
+      if (depth[i] == 0) return fail(where + " is not referenced by any node");
+      bool frame_ok = true;
+      for (int a = 0; a < 3; ++a)
+        frame_ok = frame_ok && std::isfinite(n.origin[a]) && n.exponent[a] >= kMinWideExponent;
+      if (!frame_ok) return fail(where + " has a non-finite origin or an exponent below " + std::to_string(kMinWideExponent));
+      uint32_t inner = 0, covered = 0, children = 0;
+      const bool has_group = n.group != kInvalidId;
+      const uint32_t group_size = has_group && n.group < h.leaf_count ? begin[n.group + 1] - begin[n.group] : 0;
+      for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+        const bool is_inner = (n.inner_mask >> c) & 1u;
+        const uint32_t meta = n.leaf_meta[c];
+        if (!is_inner && meta == 0) continue;  // empty slot
+        ++children;
+        const std::string child = where + " child " + str(c);
+        if (n.lo[0][c] > n.hi[0][c] || n.lo[1][c] > n.hi[1][c] || n.lo[2][c] > n.hi[2][c])
+          return fail(child + " has an inverted box");
+        if (is_inner) {
+          if (meta != 0) return fail(child + " is inner and has leaf bits");
+          const uint64_t index = uint64_t(n.child_base) + inner++;
+          if (index <= i || index >= h.node_pair_count)
+            return fail(child + " references node " + str(index) + " (must be after " + str(i) + " and below " +
+                        str(h.node_pair_count) + ")");
+          if (depth[index] != 0) return fail(child + " references node " + str(index) + " a second time");
+          if (depth[i] >= kMaxTreeDepth) return fail(child + " is deeper than the limit of " + str(kMaxTreeDepth) + " levels");
+          depth[index] = uint8_t(depth[i] + 1);
+          max_depth = std::max<uint32_t>(max_depth, depth[index]);
+          continue;
+        }
+        const uint32_t count = meta >> kWideLeafCountShift, offset = meta & kWideLeafOffsetMask;
+        if (!has_group || n.group >= h.leaf_count)
+          return fail(child + " is a leaf, but the node's group " + str(n.group) + " is not a leaf of the file");
+        if (offset + count > group_size)
+          return fail(child + " holds quads [" + str(offset) + ", +" + str(count) + ") of a leaf of " + str(group_size));
+        const uint32_t bits = uint32_t((uint64_t(1) << (offset + count)) - (uint64_t(1) << offset));
+        if (covered & bits) return fail(child + " shares quads with another leaf child");
+        covered |= bits;
+      }
+      if (children == 0) return fail(where + " has no children");
+      if (has_group) {
+        if (n.group >= h.leaf_count) return fail(where + " names leaf " + str(n.group) + " of " + str(h.leaf_count));
+        if (leaf_seen[n.group]++) return fail(where + " names leaf " + str(n.group) + ", which another node has");
+        if (group_size > 32 || covered != uint32_t((uint64_t(1) << group_size) - 1))
+          return fail(where + ": its leaf children do not hold each quad of leaf " + str(n.group) + " once");
+      }
+    }
+    for (uint32_t l = 0; l < h.leaf_count; ++l)
+      if (!leaf_seen[l]) return fail("leaf " + str(l) + " is not referenced by any wide node");
+    if (max_depth != h.tree_depth) fail("header tree_depth is " + str(h.tree_depth) + ", the tree has " + str(max_depth));
+  }
+
   void check_leaf_ranges(const uint32_t* begin) {
     const FileHeader& h = out.header;
     if (begin[0] != 0) fail("leaf 0 does not start at primitive 0");
@@ -236,9 +299,10 @@ struct Checker {
     if (h.tree_depth == 0 || h.tree_depth > kMaxTreeDepth)
       fail("tree_depth " + str(h.tree_depth) + " is out of range 1.." + str(kMaxTreeDepth));
     // A binary tree with L leaves has L - 1 inner nodes, stored as L - 1 pairs (the root's
-    // children are pair 0); a one-leaf scene still stores pair 0.
+    // children are pair 0); a one-leaf scene still stores pair 0. (A wide tree's node count
+    // is checked with its structure.)
     const uint64_t expected_pairs = h.leaf_count > 1 ? uint64_t(h.leaf_count) - 1 : 1;
-    if (h.node_pair_count != expected_pairs)
+    if (!(h.feature_flags & kFeatureWideNodes) && h.node_pair_count != expected_pairs)
       fail("a tree of " + str(h.leaf_count) + " leaves has " + str(expected_pairs) +
            " node pairs, the header says " + str(h.node_pair_count));
     for (int a = 0; a < 3; ++a)
@@ -257,14 +321,23 @@ struct Checker {
       if (!std::isfinite(h.box_grid_origin[a])) fail("box grid origin is not finite");
     forbid(SectionType::NodePairsF32, "quantized");
     forbid(SectionType::TrianglesF32, "quantized");
-    v.pairs_q16 = require<NodePairQ16>(SectionType::NodePairsQ16, h.node_pair_count);
-    v.quads = require<QuadQ16>(SectionType::QuadsQ16, h.primitive_count);
     v.watertight = (h.feature_flags & kFeatureWatertight) != 0;
+    const bool wide = (h.feature_flags & kFeatureWideNodes) != 0;
+    if (wide && !v.watertight) fail("the wide-nodes feature needs the watertight one");
+    if (wide) {
+      forbid(SectionType::NodePairsQ16, "wide-node");
+      v.wide_nodes = require<WideNodeQ8>(SectionType::WideNodesQ8, h.node_pair_count);
+    } else {
+      forbid(SectionType::WideNodesQ8, "pair-tree (kFeatureWideNodes clear)");
+      v.pairs_q16 = require<NodePairQ16>(SectionType::NodePairsQ16, h.node_pair_count);
+    }
+    const bool have_nodes = wide ? v.wide_nodes != nullptr : v.pairs_q16 != nullptr;
+    v.quads = require<QuadQ16>(SectionType::QuadsQ16, h.primitive_count);
     if (v.watertight) {
       forbid(SectionType::LeafDecodeQ16, "watertight");
       v.lattice = require<VertexLattice>(SectionType::VertexLattice, 1);
       v.leaf_lattice = require<LeafDecodeLattice>(SectionType::LeafDecodeLattice, h.leaf_count);
-      if (!v.pairs_q16 || !v.quads || !v.lattice || !v.leaf_lattice) return;
+      if (!have_nodes || !v.quads || !v.lattice || !v.leaf_lattice) return;
       check_lattice(*v.lattice, v.leaf_lattice, h.leaf_count);
       const SectionEntry* precise = find(SectionType::LeafWideBegin);
       const SectionEntry* high = find(SectionType::QuadsHigh16);
@@ -298,7 +371,7 @@ struct Checker {
         break;
       }
     }
-    for (uint32_t i = 0; i < h.node_pair_count; ++i)
+    for (uint32_t i = 0; v.pairs_q16 && i < h.node_pair_count; ++i)
       for (int c = 0; c < 2; ++c) {
         const BoxQ16& b = v.pairs_q16[i].box[c];
         if (v.pairs_q16[i].info[c] == kEmptyNode) continue;
@@ -414,6 +487,8 @@ struct Checker {
     SceneView& v = out.view;
     v.quantized = false;
     forbid(SectionType::NodePairsQ16, "float");
+    forbid(SectionType::WideNodesQ8, "float");
+    if (h.feature_flags & kFeatureWideNodes) fail("the wide-nodes feature needs the watertight one");
     forbid(SectionType::LeafDecodeQ16, "float");
     forbid(SectionType::QuadsQ16, "float");
     forbid(SectionType::VertexLattice, "float");
@@ -488,7 +563,9 @@ struct Checker {
     if (!out.problems.empty()) return;
     if (v.leaf_high_begin) check_precise_leaves();
     if (v.quantized && out.problems.empty()) check_quads();
-    if (v.quantized)
+    if (v.wide_nodes)
+      check_wide_tree(v.wide_nodes, v.leaf_begin);
+    else if (v.quantized)
       check_tree(v.pairs_q16);
     else
       check_tree(v.pairs_f32);
@@ -507,6 +584,7 @@ uint32_t header_checksum(const FileHeader& header, const SectionEntry* table, ui
 const char* section_type_name(uint32_t type) {
   switch (SectionType(type)) {
     case SectionType::NodePairsQ16: return "NodePairsQ16";
+    case SectionType::WideNodesQ8: return "WideNodesQ8";
     case SectionType::NodePairsF32: return "NodePairsF32";
     case SectionType::LeafDecodeQ16: return "LeafDecodeQ16";
     case SectionType::LeafPrimitiveBegin: return "LeafPrimitiveBegin";
@@ -527,6 +605,7 @@ const char* section_type_name(uint32_t type) {
 const char* section_purpose(uint32_t type) {
   switch (SectionType(type)) {
     case SectionType::NodePairsQ16: return "BVH node boxes, 16-bit on the global grid";
+    case SectionType::WideNodesQ8: return "8-wide BVH nodes, 8-bit child boxes in each node's frame";
     case SectionType::NodePairsF32: return "BVH node boxes, float";
     case SectionType::LeafDecodeQ16: return "per-leaf cube to decode the quads (paper mode)";
     case SectionType::LeafPrimitiveBegin: return "which primitives each leaf holds";

@@ -33,6 +33,13 @@ struct Lanes4 {
     const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
     return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(q, _mm_setzero_si128())));
   }
+  // Four 8-bit unsigned values (a wide node's child coordinates), converted exactly.
+  static Lanes4 from_u8(const uint8_t* p) {
+    const __m128i zero = _mm_setzero_si128();
+    const __m128i bytes = _mm_cvtsi32_si128(int(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
+                                                 uint32_t(p[3]) << 24));
+    return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero)));
+  }
   // p[0], p[3], p[6], p[9]: one coordinate of a quad's four corners (QuadQ16), exactly.
   static Lanes4 from_i16_stride3(const int16_t* p) {
     return Lanes4(_mm_cvtepi32_ps(_mm_setr_epi32(p[0], p[3], p[6], p[9])));
@@ -79,6 +86,7 @@ struct Lanes4 {
   explicit Lanes4(float x) : v{x, x, x, x} {}
   static Lanes4 load(const float* p) { return Lanes4{{p[0], p[1], p[2], p[3]}}; }
   static Lanes4 from_u16(const uint16_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
+  static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
   void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
 };

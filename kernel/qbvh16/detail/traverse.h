@@ -225,7 +225,7 @@ struct StackEntry {
 };
 
 // The traversal of one ray, as a state that advances one step at a time: visit a pair (test
-// its two boxes), or test one primitive of a leaf the pair's box test opened. trace_layout runs
+// its two boxes), or test one primitive of a leaf the pair's box test opened. trace_with runs
 // it to the end; the CUDA runtime's persistent kernel interleaves it with fetching new rays, so
 // that a thread whose ray has ended takes another instead of idling until its warp is done. The
 // steps are the same, in the same order, either way, hence the same hits (any-hit queries
@@ -356,22 +356,183 @@ struct Traversal {
   QBVH16_HD void run(const SceneView& s, StackEntry* stack) {
     while (!done) advance(s, stack);
   }
+  static constexpr int kStackSize = int(kMaxTreeDepth);  // a pair pushes at most one entry
 };
 
+// --- Wide nodes (format 1.3) ----------------------------------------------------------------
+
+QBVH16_HD uint32_t popcount8(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+  return uint32_t(__popc(x));
+#else
+  return uint32_t(__builtin_popcount(x));
+#endif
+}
+
+// Child c's box test of a wide node, over a lane type F holding kLanes children at once: F =
+// float one child at a time (the GPU, and any CPU), F = Lanes4 four at a time (the CPU with
+// SSE2). Each lane computes what the float code computes for its child (decode.h, intersect.h),
+// so the children entered, and where, are the same either way.
+QBVH16_HD float lane_load_u8(const uint8_t* p, float) { return static_cast<float>(*p); }
+QBVH16_HD uint32_t lane_bits(bool m) { return m ? 1u : 0u; }
+QBVH16_HD void lane_store(float v, float* out) { *out = v; }
+#if !defined(__CUDACC__)
+inline Lanes4 lane_load_u8(const uint8_t* p, Lanes4) { return Lanes4::from_u8(p); }
+inline uint32_t lane_bits(Mask4 m) { return uint32_t(m.bits()); }
+inline void lane_store(Lanes4 v, float* out) { v.store(out); }
+#endif
+
+// The slots of node n whose boxes the ray enters before `cull` (bit c), with where it enters
+// them (t_entry[c]; unset for the others).
+template <class F, int kLanes>
+QBVH16_HD uint32_t enter_children(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
+  const F org[3] = {F(r.org[0]), F(r.org[1]), F(r.org[2])};
+  const F inv_dir[3] = {F(r.inv_dir[0]), F(r.inv_dir[1]), F(r.inv_dir[2])};
+  const F origin[3] = {F(n.origin[0]), F(n.origin[1]), F(n.origin[2])};
+  const F scale[3] = {F(wide_scale(n.exponent[0])), F(wide_scale(n.exponent[1])), F(wide_scale(n.exponent[2]))};
+  uint32_t entered = 0;
+  QBVH16_UNROLL
+  for (int c = 0; c < int(kWideNodeWidth); c += kLanes) {
+    F lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = decode_box_coordinate<F>(origin[a], scale[a], lane_load_u8(&n.lo[a][c], F()));
+      hi[a] = decode_box_coordinate<F>(origin[a], scale[a], lane_load_u8(&n.hi[a][c], F()));
+    }
+    F t;
+    entered |= lane_bits(intersect_slabs<F>(org, inv_dir, F(r.tmin), lo, hi, F(cull), &t)) << c;
+    lane_store(t, t_entry + c);
+  }
+  uint32_t occupied = n.inner_mask;
+  QBVH16_UNROLL
+  for (uint32_t c = 0; c < kWideNodeWidth; ++c) occupied |= n.leaf_meta[c] != 0 ? 1u << c : 0u;
+  return entered & occupied;
+}
+
+QBVH16_HD uint32_t children_entered(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
+#if !defined(__CUDACC__)
+  return enter_children<Lanes4, 4>(n, r, cull, t_entry);
+#else
+  return enter_children<float, 1>(n, r, cull, t_entry);
+#endif
+}
+
+// Pending wide nodes: a node pushes at most kWideNodeWidth - 1 and the tree is at most
+// kMaxTreeDepth deep.
+constexpr int kWideStackSize = int(kWideNodeWidth - 1) * int(kMaxTreeDepth) + 1;
+
+// The traversal of one ray through a wide tree, one node a step (advance), with the interface
+// of Traversal so that the CUDA kernel schedules either. Per node: the children entered, in
+// order of entry distance (a tie: the lower slot); their leaves intersected in that order while
+// the cull distance has not passed them (an any-hit query stops at the first hit); their inner
+// nodes pushed farthest first, so the nearest is visited next. Closest hits do not depend on
+// the order (a box is skipped only when it starts beyond the best hit's cull distance).
 template <class Layout>
-QBVH16_HD Hit trace_layout(const SceneView& s, const Ray& ray, bool any_hit) {
-  StackEntry stack[kMaxTreeDepth];
-  Traversal<Layout> t;
+struct WideTraversal {
+  HitRecorder rec;
+  RayPrecomp r;
+  bool done;
+  uint32_t node;  // the node to visit next
+  int stack_size;
+
+  QBVH16_HD void start(const Ray& ray, bool any_hit) {
+    rec = HitRecorder::start(ray, any_hit);
+    done = !prepare_ray(ray, &r);
+    node = 0;
+    stack_size = 0;
+  }
+  QBVH16_HD void start_world(const SceneView& s, const Ray& world_ray, bool any_hit) {
+    start(ray_to_local(s, world_ray), any_hit);
+  }
+  QBVH16_HD Hit world_hit(const SceneView& s, const Ray& world_ray) const {
+    return hit_to_world(s, world_ray, rec.best);
+  }
+
+  QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
+    const WideNodeQ8 n = load_record(s.wide_nodes + node);
+    float t_entry[kWideNodeWidth];
+    uint32_t entered = children_entered(n, r, rec.cull, t_entry);
+    // Slots entered, nearest first.
+    int order[kWideNodeWidth];
+    int count = 0;
+    for (int c = 0; c < int(kWideNodeWidth); ++c) {
+      if (!((entered >> c) & 1u)) continue;
+      int k = count++;
+      for (; k > 0 && t_entry[c] < t_entry[order[k - 1]]; --k) order[k] = order[k - 1];
+      order[k] = c;
+    }
+    // Leaves, nearest first.
+    if (entered & ~uint32_t(n.inner_mask)) {
+      const typename Layout::LeafState leaf = Layout::open_leaf(s, n.group);
+      for (int k = 0; k < count; ++k) {
+        const int c = order[k];
+        if (((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
+        const uint32_t first = leaf.begin + (n.leaf_meta[c] & kWideLeafOffsetMask);
+        const uint32_t end = first + (n.leaf_meta[c] >> kWideLeafCountShift);
+        for (uint32_t q = first; q < end; ++q)
+          if (Layout::intersect_primitive(s, leaf, q, r, rec)) {  // any-hit: the answer
+            done = true;
+            return;
+          }
+      }
+    }
+    // Inner nodes, farthest pushed first.
+    for (int k = count - 1; k >= 0; --k) {
+      const int c = order[k];
+      if (!((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
+      const uint32_t below = n.inner_mask & ((1u << c) - 1u);
+      stack[stack_size++] = StackEntry{n.child_base + popcount8(below), t_entry[c]};
+    }
+    while (stack_size > 0) {
+      const StackEntry e = stack[--stack_size];
+      if (e.t_entry <= rec.cull) {
+        node = e.pair;
+        return;
+      }
+    }
+    done = true;
+  }
+
+  QBVH16_HD void run(const SceneView& s, StackEntry* stack) {
+    while (!done) advance(s, stack);
+  }
+  static constexpr int kStackSize = kWideStackSize;
+};
+
+// --- Running a traversal ---------------------------------------------------------------------
+
+// Calls f(TraversalKind<T>{}) with the traversal T of the scene's tree and mode, and returns
+// what it returns: a wide tree's, or the pair tree's of its layout (with_layout).
+template <class T>
+struct TraversalKind {
+  using type = T;
+};
+
+#if defined(__CUDACC__)
+#pragma nv_exec_check_disable
+#endif
+template <class F>
+QBVH16_HD auto with_traversal(const SceneView& s, F&& f) {
+  if (s.wide_nodes) return f(TraversalKind<WideTraversal<WatertightLayout>>{});
+  if (!s.quantized) return f(TraversalKind<Traversal<FloatLayout>>{});
+  if (s.watertight) return f(TraversalKind<Traversal<WatertightLayout>>{});
+  return f(TraversalKind<Traversal<QuantizedLayout>>{});
+}
+
+// A ray in the scene's local space through traversal T.
+template <class T>
+QBVH16_HD Hit trace_with(const SceneView& s, const Ray& ray, bool any_hit) {
+  StackEntry stack[T::kStackSize];
+  T t;
   t.start(ray, any_hit);
   t.run(s, stack);
   return t.rec.best;
 }
 
-// A world-space ray through one layout, moved into the frame and back when the file has one.
-template <class Layout>
+// A world-space ray through traversal T, moved into the frame and back when the file has one.
+template <class T>
 QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
-  StackEntry stack[kMaxTreeDepth];
-  Traversal<Layout> t;
+  StackEntry stack[T::kStackSize];
+  T t;
   t.start_world(s, ray, any_hit);
   t.run(s, stack);
   return t.world_hit(s, ray);
@@ -379,13 +540,13 @@ QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
 
 // Closest hit or first hit of a ray already in the scene's local space.
 QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
-  return with_layout(s, [&](auto layout) { return trace_layout<decltype(layout)>(s, ray, any_hit); });
+  return with_traversal(s, [&](auto kind) { return trace_with<typename decltype(kind)::type>(s, ray, any_hit); });
 }
 
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)
 // of a world-space ray.
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
-  return with_layout(s, [&](auto layout) { return trace_world<decltype(layout)>(s, ray, any_hit); });
+  return with_traversal(s, [&](auto kind) { return trace_world<typename decltype(kind)::type>(s, ray, any_hit); });
 }
 
 }  // namespace qbvh16

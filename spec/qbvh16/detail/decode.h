@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "qbvh16/detail/format.h"
 #include "qbvh16/detail/host_device.h"
@@ -31,6 +32,16 @@ QBVH16_HD void decode_box(const BoxQ16& box, const float origin[3], float step, 
     lo[a] = decode_box_coordinate(origin[a], step, box.lo[a]);
     hi[a] = decode_box_coordinate(origin[a], step, box.hi[a]);
   }
+}
+
+// Wide nodes (1.3): the scale 2^exponent of a node's frame, made from its bits, so it is exact
+// and the same everywhere (exponent in kMinWideExponent..kMaxWideExponent, a normal float). A
+// child's coordinate is then decode_box_coordinate(origin, wide_scale(exponent), float(q)).
+QBVH16_HD float wide_scale(int8_t exponent) {
+  const uint32_t bits = uint32_t(int32_t(exponent) + 127) << 23;
+  float scale;
+  memcpy(&scale, &bits, sizeof scale);
+  return scale;
 }
 
 // Quantized vertex coordinate: centre + float(q) * scale. float(q) is exact for 16-bit q.

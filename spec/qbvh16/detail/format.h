@@ -1,4 +1,4 @@
-// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.2.
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.3.
 //
 // This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
 // the normative prose around it and names these structures. Every part of the project
@@ -20,9 +20,10 @@ namespace qbvh16 {
 // "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
 constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
 constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
-constexpr uint16_t kVersionMinor = 2;  // a reader accepts any minor version of its major
+constexpr uint16_t kVersionMinor = 3;  // a reader accepts any minor version of its major
                                        // 1.1 adds watertight mode (kFeatureWatertight),
-                                       // 1.2 the scene frame (kFeatureFrame)
+                                       // 1.2 the scene frame (kFeatureFrame),
+                                       // 1.3 wide nodes (kFeatureWideNodes)
 
 // Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
 // to a GPU as one block with every section naturally aligned.
@@ -56,9 +57,12 @@ enum FeatureFlag : uint32_t {
                                 // lattice (LeafDecodeLattice), so shared vertices agree
   kFeatureFrame = 1u << 2,      // (1.2) geometry is stored in the local space of a SceneFrame:
                                 // readers move each ray into it before the query
+  kFeatureWideNodes = 1u << 3,  // (1.3) with kFeatureWatertight: the tree is WideNodesQ8
+                                // (eight children a node, 8-bit boxes in the node's frame)
+                                // instead of NodePairsQ16
 };
 constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
-constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight | kFeatureFrame;
+constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight | kFeatureFrame | kFeatureWideNodes;
 
 // ---------------------------------------------------------------------------------------------
 // Sections. Values are never reused; new sections get new numbers.
@@ -78,6 +82,7 @@ enum class SectionType : uint32_t {
   LeafWideBegin = 12,       // uint32_t[leaf_count]                  (watertight, error budget)
   QuadsHigh16 = 13,         // QuadQ16[precise leaves' quads]       (watertight, error budget)
   SceneFrame = 14,          // SceneFrame (one)                      (with kFeatureFrame)
+  WideNodesQ8 = 15,         // WideNodeQ8[node_pair_count]           (with kFeatureWideNodes)
 };
 
 enum SectionFlag : uint32_t {
@@ -222,6 +227,39 @@ struct SceneFrame {
   uint32_t reserved; // 0
 };
 
+// Wide nodes (1.3, with kFeatureWideNodes; watertight mode only). The tree is a list of
+// WideNodeQ8, node 0 the root (stored and tested, unlike a pair tree's root); the header's
+// node_pair_count counts them and tree_depth gives their levels (root = 1). A node has up to
+// kWideNodeWidth children, each in a slot c:
+//   inner:  bit c of inner_mask; the child is node child_base + (number of inner slots before
+//           c), so a node's inner children are consecutive, and after the node itself;
+//   leaf:   leaf_meta[c] != 0: (count << 5) | offset, the child's quads are quads
+//           [offset, offset + count) of leaf `group` (LeafPrimitiveBegin), decoded with that
+//           leaf's LeafDecodeLattice. A node's leaf children share its one leaf (the "group"),
+//           and together hold each of its quads exactly once; group is kInvalidId for a node
+//           without leaf children;
+//   empty:  neither (leaf_meta[c] == 0, bit c clear).
+// Child box coordinates are 8-bit in the node's frame, decoded as a box grid coordinate
+// (decode.h): origin[a] + float(q) * 2^exponent[a]; the writer rounds them outward, so the
+// decoded box holds what the child decodes to.
+constexpr uint32_t kWideNodeWidth = 8;
+constexpr uint32_t kWideLeafOffsetMask = 0x1Fu;  // leaf_meta bits 0..4
+constexpr uint32_t kWideLeafCountShift = 5;      // leaf_meta bits 5..7: 1..7 quads
+constexpr uint32_t kMaxWideLeafPrimitives = 7;
+constexpr int32_t kMinWideExponent = -126;       // 2^exponent is a normal float
+constexpr int32_t kMaxWideExponent = 127;
+
+struct WideNodeQ8 {  // 80 bytes
+  float origin[3];                  // finite
+  int8_t exponent[3];               // kMinWideExponent..kMaxWideExponent
+  uint8_t inner_mask;
+  uint32_t child_base;              // the first inner child, if any
+  uint32_t group;                   // leaf holding the leaf children's quads, or kInvalidId
+  uint8_t leaf_meta[kWideNodeWidth];
+  uint8_t lo[3][kWideNodeWidth];    // per axis, per slot
+  uint8_t hi[3][kWideNodeWidth];
+};
+
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.
 constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
@@ -268,6 +306,14 @@ static_assert(sizeof(LeafDecodeLattice) == 16, "LeafDecodeLattice size");
 static_assert(sizeof(SceneFrame) == 32, "SceneFrame size");
 static_assert(offsetof(SceneFrame, exponent) == 24, "SceneFrame layout");
 static_assert(offsetof(LeafDecodeLattice, shift) == 12, "LeafDecodeLattice layout");
+static_assert(sizeof(WideNodeQ8) == 80, "WideNodeQ8 size");
+static_assert(offsetof(WideNodeQ8, exponent) == 12, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, inner_mask) == 15, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, child_base) == 16, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, group) == 20, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, leaf_meta) == 24, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, lo) == 32, "WideNodeQ8 layout");
+static_assert(offsetof(WideNodeQ8, hi) == 56, "WideNodeQ8 layout");
 // The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
 static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),
               "lattice limits overflow int32");

@@ -19,7 +19,8 @@ struct SceneView {
   uint64_t primitive_count = 0;
   float grid_origin[3] = {0, 0, 0};
   float grid_step = 0;
-  const NodePairQ16* pairs_q16 = nullptr;     // quantized mode
+  const NodePairQ16* pairs_q16 = nullptr;     // quantized mode without wide nodes
+  const WideNodeQ8* wide_nodes = nullptr;     // watertight with wide nodes (node_pair_count of them)
   const LeafDecodeQ16* leaf_decode = nullptr;  // quantized mode
   const QuadQ16* quads = nullptr;              // quantized mode
   const VertexLattice* lattice = nullptr;              // watertight mode

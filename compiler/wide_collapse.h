@@ -26,10 +26,13 @@ constexpr uint32_t kMaxWideWidth = 8;
 struct CollapseOptions {
   uint32_t width = 8;      // children per wide node, 2..kMaxWideWidth
   uint32_t max_leaf = 4;   // primitives per leaf
-  // SAH costs of visiting a node and of testing one primitive (a quad: two triangles, against a
-  // node's `width` boxes tested together). Only their ratio matters.
+  // SAH costs of visiting a node (its `width` boxes tested together) and of testing one quad.
+  // Only their ratio matters. 0.3 is Ylitie et al.'s ratio, and measured best here too: on
+  // armadillo at 832k triangles, 2 CPU threads, width 8, leaves of up to 4 quads, diffuse rays
+  // ran at 2.25 Mrays/s with 0.3 against 2.15 (0.1), 2.19 (0.2, 0.5) and 2.12 (1.0), and files
+  // grow with the ratio (16.3, 16.8, 17.9, 19.7, 22.0 bytes/triangle for 0.1, 0.2, 0.3, 0.5, 1).
   double node_cost = 1.0;
-  double primitive_cost = 1.0;
+  double primitive_cost = 0.3;
 };
 
 struct WideChild {

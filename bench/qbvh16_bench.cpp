@@ -109,10 +109,16 @@ struct RaySet {
 };
 
 struct ModeConfig {
-  const char* mode;
+  const char* name;  // the result's "mode"
+  const char* mode;  // --mode
   uint32_t leaf_size;
+  std::vector<std::string> extra;  // further compile options
 };
-const ModeConfig kModes[] = {{"float", 4}, {"paper", 16}, {"watertight", 16}};
+// "wide": watertight mode on wide nodes (format 1.3, --nodes wide), the layout of issue 14.
+const ModeConfig kModes[] = {{"float", "float", 4, {}},
+                             {"paper", "paper", 16, {}},
+                             {"watertight", "watertight", 16, {}},
+                             {"wide", "watertight", 4, {"--nodes", "wide"}}};
 
 uint64_t count_hits(const std::vector<Hit>& hits) {
   uint64_t n = 0;
@@ -144,11 +150,14 @@ nlohmann::json run(const Options& o) {
   std::vector<Scene> scenes;
   nlohmann::json modes = nlohmann::json::array();
   for (const ModeConfig& m : kModes) {
-    const std::string file = o.work + "/" + o.name + "." + m.mode + ".qbvh16";
-    const ChildRun c = run_child({o.qbvh16, "-q", "compile", o.mesh, "-o", file, "--mode", m.mode, "--leaf-size",
-                                  std::to_string(m.leaf_size), "--subdivide", std::to_string(o.subdivide),
-                                  "--threads", std::to_string(build_threads), "--json"});
+    const std::string file = o.work + "/" + o.name + "." + m.name + ".qbvh16";
+    std::vector<std::string> argv = {o.qbvh16, "-q", "compile", o.mesh, "-o", file, "--mode", m.mode, "--leaf-size",
+                                     std::to_string(m.leaf_size), "--subdivide", std::to_string(o.subdivide),
+                                     "--threads", std::to_string(build_threads), "--json"};
+    argv.insert(argv.end(), m.extra.begin(), m.extra.end());
+    const ChildRun c = run_child(argv);
     nlohmann::json stats = nlohmann::json::parse(c.out);
+    stats["mode"] = m.name;
     stats["peak_rss_mb"] = c.peak_rss_mb;
     stats["wall_seconds"] = c.seconds;
     modes.push_back(stats);

@@ -25,7 +25,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 CGAL_MESHES = ["armadillo", "bunny00", "refined_elephant", "fandisk_large", "ChineseDragon-10kv"]
 LARGE = [("armadillo", 3), ("armadillo", 4)]  # 3.3M and 13.3M triangles
-MODES = ["float", "paper", "watertight"]
+MODES = ["float", "paper", "watertight", "wide"]  # wide: watertight on wide nodes (1.3)
 KINDS = ["camera", "shadow", "diffuse"]
 
 
@@ -108,16 +108,19 @@ def speed_section(results):
            "points near the scene centre: rtcOccluded for Embree), diffuse (1M cosine bounces from",
            "the camera hits, closest hit). Embree i1 = rtcIntersect1/rtcOccluded1 per ray, i8 =",
            "packets of 8 consecutive rays. The last column is paper mode over Embree high i1, 2 threads.", "",
-           "| scene | rays | float | paper | watertight | Embree high i1 | high i8 | compact i1 | compact i8 | paper / high i1 |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| scene | rays | float | paper | watertight | wide | Embree high i1 | high i8 | compact i1 | compact i8 | paper / high i1 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         modes = {m["mode"]: m for m in r["modes"]}
         embree = {e["config"]: e for e in r.get("embree", [])}
         for kind in KINDS:
             cells = []
             for mode in MODES:
+                if mode not in modes:  # results from before the mode existed
+                    cells.append("-")
+                    continue
                 t = modes[mode]["speed"][kind]["mrays"]
-                cells.append(f"{t['1']:.2f} / {t['2']:.2f}")
+                cells.append(f"{t['1']:.2f} / {t['2']:.2f}" if "1" in t else f"- / {t['2']:.2f}")
             for config in ("high", "compact"):
                 for packet in ("intersect1", "intersect8"):
                     t = embree[config]["speed"][kind]["mrays"][packet] if config in embree else None

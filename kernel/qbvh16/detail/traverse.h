@@ -361,6 +361,15 @@ struct Traversal {
 
 // --- Wide nodes (format 1.3) ----------------------------------------------------------------
 
+// The index of the lowest set bit of x != 0.
+QBVH16_HD int lowest_bit(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+  return __ffs(int(x)) - 1;
+#else
+  return __builtin_ctz(x);
+#endif
+}
+
 QBVH16_HD uint32_t popcount8(uint32_t x) {
 #if defined(__CUDA_ARCH__)
   return uint32_t(__popc(x));
@@ -454,8 +463,8 @@ struct WideTraversal {
     // Slots entered, nearest first.
     int order[kWideNodeWidth];
     int count = 0;
-    for (int c = 0; c < int(kWideNodeWidth); ++c) {
-      if (!((entered >> c) & 1u)) continue;
+    for (uint32_t rest = entered; rest != 0; rest &= rest - 1) {
+      const int c = lowest_bit(rest);
       int k = count++;
       for (; k > 0 && t_entry[c] < t_entry[order[k - 1]]; --k) order[k] = order[k - 1];
       order[k] = c;
@@ -480,7 +489,9 @@ struct WideTraversal {
       const int c = order[k];
       if (!((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
       const uint32_t below = n.inner_mask & ((1u << c) - 1u);
-      stack[stack_size++] = StackEntry{n.child_base + popcount8(below), t_entry[c]};
+      const uint32_t child = n.child_base + popcount8(below);
+      prefetch_range(s.wide_nodes + child, s.wide_nodes + child + 1);  // the CPU: fetch it now
+      stack[stack_size++] = StackEntry{child, t_entry[c]};
     }
     while (stack_size > 0) {
       const StackEntry e = stack[--stack_size];

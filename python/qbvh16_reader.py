@@ -7,6 +7,10 @@ numbers (Rn) refer to spec/qbvh16.md.
     f = qbvh16_reader.read("scene.qbvh16")      # raises QbvhFormatError on any failed check
     lo, hi = f.node_boxes()                      # (pairs, 2, 3) float32 each
     tris, present = f.decoded_triangles()        # (hit ids, 3, 3) float32, (hit ids,) bool
+
+    g = qbvh16_reader.read("wide.qbvh16")       # format 1.3, wide nodes (feature bit 3)
+    lo, hi = g.wide_child_boxes()                # (nodes, 8, 3) float32 each, §6.10
+    g.check_conservative()                       # §6.10/§13.4 writer rule (not a §11 check)
 """
 
 from __future__ import annotations
@@ -42,8 +46,9 @@ INVALID_ID = 0xFFFFFFFF
 FEATURE_QUANTIZED = 1 << 0
 FEATURE_WATERTIGHT = 1 << 1
 FEATURE_FRAME = 1 << 2
+FEATURE_WIDE_NODES = 1 << 3  # (1.3) the tree is WideNodesQ8, §6.10
 REQUIRED_FEATURE_MASK = 0x0000FFFF
-KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME
+KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME | FEATURE_WIDE_NODES
 MAX_FRAME_EXPONENT = 160
 SCENE_FRAME_STRUCT = struct.Struct("<3diI")  # §3.3 type 14
 
@@ -65,12 +70,19 @@ SOURCE_TRIANGLE_IDS = 11
 LEAF_WIDE_BEGIN = 12
 QUADS_HIGH16 = 13
 SCENE_FRAME = 14
+WIDE_NODES_Q8 = 15
 SECTION_NAMES = {
     1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
     5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
     10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
-    14: "SceneFrame",
+    14: "SceneFrame", 15: "WideNodesQ8",
 }
+
+# §6.10 wide nodes (1.3)
+WIDE_NODE_WIDTH = 8
+WIDE_LEAF_OFFSET_MASK = 0x1F  # leaf_meta bits 0..4
+WIDE_LEAF_COUNT_SHIFT = 5     # leaf_meta bits 5..7: 1..7 quads
+MIN_WIDE_EXPONENT = -126      # 2^exponent is a normal float32
 
 # --------------------------------------------------------------------------------------------
 # Layouts (§3.1, §3.2, §6), all little-endian
@@ -89,7 +101,13 @@ VERTEX_LATTICE_DT = np.dtype([("origin", "<f4", 3), ("step", "<f4")])  # §6.4b
 LEAF_DECODE_LATTICE_DT = np.dtype([("base", "<i4", 3), ("shift", "<u4")])  # §6.4b
 QUAD_Q16_DT = np.dtype(("<i2", (4, 3)))  # §6.6
 TRIANGLE_F32_DT = np.dtype(("<f4", (3, 3)))  # §6.7
+WIDE_NODE_Q8_DT = np.dtype([("origin", "<f4", 3), ("exponent", "i1", 3), ("inner_mask", "u1"),
+                            ("child_base", "<u4"), ("group", "<u4"),
+                            ("leaf_meta", "u1", WIDE_NODE_WIDTH),
+                            ("lo", "u1", (3, WIDE_NODE_WIDTH)),
+                            ("hi", "u1", (3, WIDE_NODE_WIDTH))])  # §6.10
 assert NODE_PAIR_Q16.itemsize == 32 and NODE_PAIR_F32.itemsize == 64
+assert WIDE_NODE_Q8_DT.itemsize == 80 and WIDE_NODE_Q8_DT.fields["hi"][1] == 56
 assert QUAD_Q16_DT.itemsize == 24 and TRIANGLE_F32_DT.itemsize == 36
 
 
@@ -133,6 +151,8 @@ class QbvhFile:
         self.sections: list[Section] = []
         self.known: dict[int, Section] = {}  # known section type -> its entry
         self.high_begin = self.quads_high = None  # §7.5 precise leaves (watertight only)
+        self.node_pairs = None  # NodePairsQ16 or NodePairsF32 records (pair trees)
+        self.wide_nodes = None  # WideNodesQ8 records (1.3, feature bit 3)
         self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
 
     # -- helpers --------------------------------------------------------------------------
@@ -146,6 +166,11 @@ class QbvhFile:
     @property
     def watertight(self) -> bool:
         return self.quantized and bool(self.feature_flags & FEATURE_WATERTIGHT)
+
+    @property
+    def wide(self) -> bool:
+        """Format 1.3 wide nodes (feature bit 3): the tree is WideNodesQ8, not node pairs."""
+        return bool(self.feature_flags & FEATURE_WIDE_NODES)
 
     @property
     def mode(self) -> str:
@@ -171,7 +196,9 @@ class QbvhFile:
         Quantized modes (§7.1): coord(q) = box_grid_origin[a] + float(q) * box_grid_step,
         the product rounded to float32, then the sum rounded to float32. Float mode (§6.2): the
         stored values. The empty child of a one-leaf scene (§6.3 rule 6) is decoded like any
-        other box; callers skip it by its NodeInfo (see node_info())."""
+        other box; callers skip it by its NodeInfo (see node_info()). Pair trees only: a
+        wide-node file has wide_child_boxes()."""
+        self._require_pairs()
         if self.quantized:
             p = self.node_pairs
             q_lo = np.stack([p["lo0"], p["lo1"]], axis=1).astype(np.float32)  # exact
@@ -187,8 +214,69 @@ class QbvhFile:
                 np.stack([p["hi0"], p["hi1"]], axis=1).astype(np.float32))
 
     def node_info(self) -> np.ndarray:
-        """NodeInfo words (§6.3), uint32 of shape (node_pair_count, 2)."""
+        """NodeInfo words (§6.3), uint32 of shape (node_pair_count, 2). Pair trees only."""
+        self._require_pairs()
         return np.array(self.node_pairs["info"], dtype=np.uint32)
+
+    def _require_pairs(self):
+        if self.wide:
+            raise ValueError("a wide-node file (feature bit 3) has no node pairs: use "
+                             "wide_child_boxes() and wide_slots()")
+
+    # -- §6.10 wide nodes (1.3) -----------------------------------------------------------
+    def _require_wide(self):
+        if not self.wide:
+            raise ValueError("not a wide-node file (feature bit 3 clear)")
+
+    def wide_scales(self) -> np.ndarray:
+        """float32 (nodes, 3): 2^exponent of every node's frame, built from its bits as
+        (exponent + 127) << 23 (a normal float32 for the checked -126..127)."""
+        self._require_wide()
+        e = self.wide_nodes["exponent"].astype(np.int64)
+        return ((e + 127) << 23).astype(np.uint32).view(np.float32)
+
+    def wide_child_boxes(self):
+        """Decoded child boxes of every wide node: (lo, hi), float32 of shape (nodes, 8, 3),
+        indexed [node, slot, axis].
+
+        §6.10 (as §7.1): coordinate = origin[a] + float(q) * 2^exponent[a], the product
+        rounded to float32 (it is exact), then the sum rounded to float32, never fused. Empty
+        slots decode like the others; callers skip them by wide_slots()."""
+        self._require_wide()
+        n = self.wide_nodes
+        origin = n["origin"].astype(np.float32)[:, None, :]  # (nodes, 1, 3)
+        scale = self.wide_scales()[:, None, :]
+        q_lo = np.swapaxes(n["lo"], 1, 2).astype(np.float32)  # (nodes, slot, axis), exact
+        q_hi = np.swapaxes(n["hi"], 1, 2).astype(np.float32)
+        lo = origin + (q_lo * scale)  # float32 product, then float32 sum (§7, §9)
+        hi = origin + (q_hi * scale)
+        assert lo.dtype == np.float32 and hi.dtype == np.float32
+        return lo, hi
+
+    def wide_slots(self):
+        """What each slot of each wide node holds (§6.10), as arrays of shape (nodes, 8):
+        inner (bool), leaf (bool), child (int64 node index of an inner slot, else -1), and
+        first, end (int64 quad range [first, end) of a leaf slot, else 0, 0). Slots neither
+        inner nor leaf are empty. Meaningful once R35w has passed (read() checks it)."""
+        self._require_wide()
+        n = self.wide_nodes
+        bits = np.arange(WIDE_NODE_WIDTH, dtype=np.uint32)
+        mask = n["inner_mask"].astype(np.uint32)[:, None]
+        inner = ((mask >> bits) & 1).astype(bool)
+        meta = n["leaf_meta"].astype(np.int64)
+        leaf = ~inner & (meta != 0)
+        below = mask & ((np.uint32(1) << bits) - np.uint32(1))  # inner slots before slot c
+        rank = np.zeros(below.shape, np.int64)
+        for b in range(WIDE_NODE_WIDTH):  # popcount
+            rank += ((below >> np.uint32(b)) & 1).astype(np.int64)
+        child = np.where(inner, n["child_base"].astype(np.int64)[:, None] + rank, -1)
+        group = n["group"].astype(np.int64)
+        has = group != INVALID_ID
+        start = np.zeros(len(n), np.int64)
+        start[has] = self.begin.astype(np.int64)[group[has]]
+        first = start[:, None] + (meta & WIDE_LEAF_OFFSET_MASK)
+        end = first + (meta >> WIDE_LEAF_COUNT_SHIFT)
+        return inner, leaf, child, np.where(leaf, first, 0), np.where(leaf, end, 0)
 
     def quad_offsets(self) -> np.ndarray:
         """Quantized modes: int64 (primitive_count, 4, 3) offsets q of every quad vertex.
@@ -290,7 +378,10 @@ class QbvhFile:
         return None if p is None else json.loads(p.decode("utf-8"))
 
     def check_tree(self) -> int:
-        """§6.3 structural rules as checked by R35; returns the largest depth."""
+        """§6.3 structural rules as checked by R35 (R35w for wide nodes, §6.10); returns the
+        largest depth."""
+        if self.wide:
+            return self.check_wide_tree()
         info = self.node_info().tolist()
         n, leaves = self.node_pair_count, self.leaf_count
         depth = [0] * n
@@ -331,6 +422,157 @@ class QbvhFile:
         if largest != self.tree_depth:
             self.fail(f"R35: tree_depth {self.tree_depth} but the largest depth is {largest}")
         return largest
+
+    def check_wide_tree(self) -> int:
+        """§6.10 structural rules as checked by R35w (1.3, instead of R35); returns the largest
+        depth. Visits nodes in index order, as R35w does; needs R34 (the leaf sizes)."""
+        nodes = self.wide_nodes
+        n, leaves = self.node_pair_count, self.leaf_count
+        begin = self.begin.tolist()
+        finite = np.all(np.isfinite(nodes["origin"]), axis=1).tolist()
+        origin, exponent = nodes["origin"].tolist(), nodes["exponent"].tolist()
+        inner_mask, child_base = nodes["inner_mask"].tolist(), nodes["child_base"].tolist()
+        group, leaf_meta = nodes["group"].tolist(), nodes["leaf_meta"].tolist()
+        lo, hi = nodes["lo"].tolist(), nodes["hi"].tolist()
+        depth = [0] * n  # 0: not referenced (yet)
+        depth[0] = 1
+        owner = [-1] * leaves  # the node whose group each leaf is
+        for i in range(n):
+            where = f"wide node {i}"
+            if depth[i] == 0:
+                self.fail(f"R35w: {where} is not referenced by an earlier node")
+            if not finite[i] or min(exponent[i]) < MIN_WIDE_EXPONENT:
+                self.fail(f"R35w: {where} has origin {origin[i]} exponent {exponent[i]} (a finite "
+                          f"origin and exponents >= {MIN_WIDE_EXPONENT} required)")
+            g = group[i]
+            has_group = g != INVALID_ID
+            group_size = begin[g + 1] - begin[g] if has_group and g < leaves else 0
+            children = rank = covered = 0
+            for c in range(WIDE_NODE_WIDTH):
+                is_inner = (inner_mask[i] >> c) & 1
+                meta = leaf_meta[i][c]
+                if not is_inner and meta == 0:
+                    continue  # empty slot
+                children += 1
+                slot = f"{where} slot {c}"
+                box_lo, box_hi = [lo[i][a][c] for a in range(3)], [hi[i][a][c] for a in range(3)]
+                if any(l > h for l, h in zip(box_lo, box_hi)):
+                    self.fail(f"R35w: {slot} has an inverted box lo {box_lo} hi {box_hi}")
+                if is_inner:
+                    if meta != 0:
+                        self.fail(f"R35w: {slot} is inner and has leaf_meta 0x{meta:02x} (must be 0)")
+                    j = child_base[i] + rank
+                    rank += 1
+                    if not i < j < n:
+                        self.fail(f"R35w: {slot} names node {j} (child_base {child_base[i]}), "
+                                  f"not in ({i}, {n})")
+                    if depth[j]:
+                        self.fail(f"R35w: node {j} referenced twice ({slot})")
+                    if depth[i] >= MAX_TREE_DEPTH:
+                        self.fail(f"R35w: tree deeper than {MAX_TREE_DEPTH} at {slot}")
+                    depth[j] = depth[i] + 1
+                    continue
+                count, offset = meta >> WIDE_LEAF_COUNT_SHIFT, meta & WIDE_LEAF_OFFSET_MASK
+                if not has_group or g >= leaves:
+                    self.fail(f"R35w: {slot} is a leaf slot, but the node's group {g} is not a "
+                              f"leaf of the file (leaf_count {leaves})")
+                if count == 0:  # §6.10: count 1..7
+                    self.fail(f"R35w: {slot} leaf_meta 0x{meta:02x} has count 0 (1..7 required)")
+                if offset + count > group_size:
+                    self.fail(f"R35w: {slot} holds quads [{offset}, +{count}) of a group of "
+                              f"{group_size}")
+                bits = ((1 << count) - 1) << offset
+                if covered & bits:
+                    self.fail(f"R35w: {slot} shares quads with another leaf slot")
+                covered |= bits
+            if children == 0:
+                self.fail(f"R35w: {where} has no children")
+            if has_group:
+                if g >= leaves:
+                    self.fail(f"R35w: {where} names group {g}, not a leaf (leaf_count {leaves})")
+                if covered == 0:
+                    self.fail(f"R35w: {where} names group {g} but has no leaf slot (group must be "
+                              f"kInvalidId exactly when a node has no leaf slot)")
+                if owner[g] >= 0:
+                    self.fail(f"R35w: {where} names group {g}, which node {owner[g]} names too")
+                owner[g] = i
+                if covered != (1 << group_size) - 1:
+                    self.fail(f"R35w: {where}: its leaf slots do not hold each of the "
+                              f"{group_size} quads of group {g} (leaf {g}) exactly once")
+        missing = [l for l in range(leaves) if owner[l] < 0]
+        if missing:
+            self.fail(f"R35w: leaf {missing[0]} is the group of no node ({len(missing)} such leaves)")
+        largest = max(depth)
+        if largest != self.tree_depth:
+            self.fail(f"R35w: tree_depth {self.tree_depth} but the largest depth is {largest}")
+        return largest
+
+    # -- conservativeness (a writer rule, §13.4, §13.5, §6.10; not a §11 reader check) ------
+    def primitive_bounds(self):
+        """float32 (primitive_count, 3) lower and upper bounds of every primitive's decoded
+        vertices: the four of a quad (v3 too, §13.4) or the three of a float triangle."""
+        v = np.asarray(self.triangles if not self.quantized else self.decoded_vertices(),
+                       dtype=np.float32)
+        return v.min(axis=1), v.max(axis=1)
+
+    def check_conservative(self):
+        """Raise QbvhFormatError unless every non-empty child box holds the decoded vertices of
+        every primitive below it: a leaf child's own primitives, an inner child's whole subtree.
+
+        Pair trees: §13.4 (quantized, §7.1 decode) and §13.5 (float). Wide nodes: §6.10, the boxes
+        of wide_child_boxes(). §11 leaves this to writers (readers need not check it); it is what
+        makes any culling traversal, §8.6 or §8.6b, find the closest hit of §8.4."""
+        pmin, pmax = self.primitive_bounds()
+        if self.wide:
+            return self._check_conservative_wide(pmin, pmax)
+        rule = "§13.4" if self.quantized else "§13.5"
+        begin = self.begin.astype(np.int64)
+        leaf_min = np.minimum.reduceat(pmin, begin[:-1], axis=0)  # R34: no leaf is empty
+        leaf_max = np.maximum.reduceat(pmax, begin[:-1], axis=0)
+        lo, hi = self.node_boxes()
+        info = self.node_info().tolist()
+        below = [None] * self.node_pair_count  # per pair: bounds of everything under it
+        for i in reversed(range(self.node_pair_count)):  # children come after their parents
+            bmin = np.full(3, np.inf, np.float32)
+            bmax = np.full(3, -np.inf, np.float32)
+            for slot in (0, 1):
+                word = info[i][slot]
+                if word == EMPTY_NODE:
+                    continue
+                index = word & NODE_INDEX_MASK
+                cmin, cmax = ((leaf_min[index], leaf_max[index]) if word & LEAF_BIT
+                              else below[index])
+                what = f"leaf {index}" if word & LEAF_BIT else f"the subtree of pair {index}"
+                if not (np.all(lo[i, slot] <= cmin) and np.all(cmax <= hi[i, slot])):
+                    self.fail(f"{rule}: pair {i} slot {slot} box lo {lo[i, slot].tolist()} hi "
+                              f"{hi[i, slot].tolist()} does not hold the decoded vertices of "
+                              f"{what} (bounds {cmin.tolist()} {cmax.tolist()})")
+                bmin, bmax = np.minimum(bmin, cmin), np.maximum(bmax, cmax)
+            below[i] = (bmin, bmax)
+
+    def _check_conservative_wide(self, pmin, pmax):
+        lo, hi = self.wide_child_boxes()
+        inner, leaf, child, first, end = self.wide_slots()
+        below = [None] * self.node_pair_count
+        for i in reversed(range(self.node_pair_count)):  # inner children come after the node
+            bmin = np.full(3, np.inf, np.float32)
+            bmax = np.full(3, -np.inf, np.float32)
+            for c in range(WIDE_NODE_WIDTH):
+                if leaf[i, c]:
+                    b, e = int(first[i, c]), int(end[i, c])
+                    cmin, cmax = pmin[b:e].min(axis=0), pmax[b:e].max(axis=0)
+                    what = f"quads [{b}, {e})"
+                elif inner[i, c]:
+                    cmin, cmax = below[int(child[i, c])]
+                    what = f"the subtree of node {int(child[i, c])}"
+                else:
+                    continue
+                if not (np.all(lo[i, c] <= cmin) and np.all(cmax <= hi[i, c])):
+                    self.fail(f"§6.10: wide node {i} slot {c} box lo {lo[i, c].tolist()} hi "
+                              f"{hi[i, c].tolist()} does not hold the decoded vertices of "
+                              f"{what} (bounds {cmin.tolist()} {cmax.tolist()})")
+                bmin, bmax = np.minimum(bmin, cmin), np.maximum(bmax, cmax)
+            below[i] = (bmin, bmax)
 
 
 # --------------------------------------------------------------------------------------------
@@ -421,8 +663,10 @@ def _check_counts(f: QbvhFile):
                f"1..{MAX_LEAF_PRIMITIVES}")
     if not 1 <= f.tree_depth <= MAX_TREE_DEPTH:
         f.fail(f"R17: tree_depth {f.tree_depth} is not in 1..{MAX_TREE_DEPTH}")
-    expected = f.leaf_count - 1 if f.leaf_count > 1 else 1  # R18, §6.3 rule 5
-    if f.node_pair_count != expected:
+    # R18, §6.3 rule 5; not with wide nodes (1.3), whose node count R17 bounds (1..2^31 - 2)
+    # and R35w ties to the tree
+    expected = f.leaf_count - 1 if f.leaf_count > 1 else 1
+    if not f.wide and f.node_pair_count != expected:
         f.fail(f"R18: node_pair_count {f.node_pair_count} with {f.leaf_count} leaves "
                f"(expected {expected})")
     for a in range(3):  # R19
@@ -450,10 +694,14 @@ def _forbid(f: QbvhFile, types, rule: str):
 
 
 def _check_mode_sections(f: QbvhFile):
-    """R20-R33, R33a, R33b: presence and sizes of the sections of each mode (§3.3, §5)."""
+    """R20-R33, R33a-R33c, R33e: presence and sizes of the sections of each mode (§3.3, §5)."""
     L, P = f.leaf_count, f.primitive_count
     if f.feature_flags & FEATURE_WATERTIGHT and not f.quantized:  # R33a, §4.2
         f.fail("R33a: feature bit 1 (watertight) set without bit 0 (quantized)")
+    if f.wide and not f.feature_flags & FEATURE_WATERTIGHT:  # R33e, §4.2
+        f.fail("R33e: feature bit 3 (wide nodes) set without bit 1 (watertight)")
+    if not f.wide and WIDE_NODES_Q8 in f.known:  # R33e
+        f.fail("R33e: section WideNodesQ8 without feature bit 3 (wide nodes)")
     _section_of_size(f, LEAF_PRIMITIVE_BEGIN, 4 * (L + 1), "R20")
     f.begin = f.array(LEAF_PRIMITIVE_BEGIN, "<u4")
     if f.quantized:
@@ -463,9 +711,16 @@ def _check_mode_sections(f: QbvhFile):
         if not all(math.isfinite(c) for c in f.box_grid_origin):
             f.fail(f"R21: box_grid_origin {f.box_grid_origin} is not finite")
         _forbid(f, (NODE_PAIRS_F32, TRIANGLES_F32), "R22")
-        _section_of_size(f, NODE_PAIRS_Q16, 32 * f.node_pair_count, "R23")
+        if f.wide:  # R33e (1.3): WideNodesQ8 in the place of NodePairsQ16
+            if NODE_PAIRS_Q16 in f.known:
+                f.fail("R33e: section NodePairsQ16 must not be present with wide nodes "
+                       "(feature bit 3)")
+            _section_of_size(f, WIDE_NODES_Q8, 80 * f.node_pair_count, "R33e")
+            f.wide_nodes = f.array(WIDE_NODES_Q8, WIDE_NODE_Q8_DT)
+        else:
+            _section_of_size(f, NODE_PAIRS_Q16, 32 * f.node_pair_count, "R23")
+            f.node_pairs = f.array(NODE_PAIRS_Q16, NODE_PAIR_Q16)
         _section_of_size(f, QUADS_Q16, 24 * P, "R23")
-        f.node_pairs = f.array(NODE_PAIRS_Q16, NODE_PAIR_Q16)
         f.quads = f.array(QUADS_Q16, QUAD_Q16_DT)
         if f.watertight:
             _forbid(f, (LEAF_DECODE_Q16,), "R33a")
@@ -475,24 +730,25 @@ def _check_mode_sections(f: QbvhFile):
             f.leaf_lattice = f.array(LEAF_DECODE_LATTICE, LEAF_DECODE_LATTICE_DT)
             # §3.3, §7.5: sections 12 and 13 together or not at all
             if (LEAF_WIDE_BEGIN in f.known) != (QUADS_HIGH16 in f.known):
-                f.fail("R33a: LeafWideBegin and QuadsHigh16 must appear together")
+                f.fail("R33b: LeafWideBegin and QuadsHigh16 must appear together")
             f.high_begin = f.quads_high = None
             if LEAF_WIDE_BEGIN in f.known:
-                _section_of_size(f, LEAF_WIDE_BEGIN, 4 * L, "R33a")
+                _section_of_size(f, LEAF_WIDE_BEGIN, 4 * L, "R33b")
                 high = f.known[QUADS_HIGH16]
                 if high.size % 24:
-                    f.fail(f"R33a: QuadsHigh16 is {high.size} bytes, not a multiple of 24")
+                    f.fail(f"R33b: QuadsHigh16 is {high.size} bytes, not a multiple of 24")
                 f.high_begin = f.array(LEAF_WIDE_BEGIN, "<u4")
                 f.quads_high = f.array(QUADS_HIGH16, QUAD_Q16_DT)
         else:
-            _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16),
-                    "R33a")
+            _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE), "R33a")
+            _forbid(f, (LEAF_WIDE_BEGIN, QUADS_HIGH16), "R33b")
             _section_of_size(f, LEAF_DECODE_Q16, 16 * L, "R23")
             f.leaf_decode = f.array(LEAF_DECODE_Q16, LEAF_DECODE_Q16_DT)
             f.high_begin = f.quads_high = None
     else:
         _forbid(f, (NODE_PAIRS_Q16, LEAF_DECODE_Q16, QUADS_Q16), "R28")
-        _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN, QUADS_HIGH16), "R33a")
+        _forbid(f, (VERTEX_LATTICE, LEAF_DECODE_LATTICE), "R33a")
+        _forbid(f, (LEAF_WIDE_BEGIN, QUADS_HIGH16), "R33b")
         _section_of_size(f, NODE_PAIRS_F32, 64 * f.node_pair_count, "R29")
         _section_of_size(f, TRIANGLES_F32, 36 * P, "R29")
         f.node_pairs = f.array(NODE_PAIRS_F32, NODE_PAIR_F32)
@@ -501,8 +757,8 @@ def _check_mode_sections(f: QbvhFile):
             f.fail(f"R30: triangle_count {f.triangle_count} != primitive_count {P}")
     if MATERIAL_IDS in f.known:  # R33
         _section_of_size(f, MATERIAL_IDS, 4 * P, "R33")
-    if SOURCE_TRIANGLE_IDS in f.known:  # R33b, §3.3 type 11
-        _section_of_size(f, SOURCE_TRIANGLE_IDS, 4 * f.hit_id_count, "R33b")
+    if SOURCE_TRIANGLE_IDS in f.known:  # R33c, §3.3 type 11
+        _section_of_size(f, SOURCE_TRIANGLE_IDS, 4 * f.hit_id_count, "R33c")
 
 
 def _check_frame(f: QbvhFile):
@@ -579,11 +835,11 @@ def _check_precise_leaves(f: QbvhFile):
         if w == INVALID_ID:
             continue
         if w != next_entry:
-            f.fail(f"R33a: LeafWideBegin[{leaf}] = {w}, expected {next_entry} (precise leaves "
+            f.fail(f"R33b: LeafWideBegin[{leaf}] = {w}, expected {next_entry} (precise leaves "
                    f"take QuadsHigh16 entries one after another in leaf order)")
         next_entry += int(sizes[leaf])
     if next_entry != len(f.quads_high):
-        f.fail(f"R33a: precise leaves use {next_entry} QuadsHigh16 entries, the section holds "
+        f.fail(f"R33b: precise leaves use {next_entry} QuadsHigh16 entries, the section holds "
                f"{len(f.quads_high)}")
     offsets = f.quad_offsets()
     shift = f.leaf_lattice["shift"].astype(np.int64)[f.primitive_leaf()]
@@ -592,7 +848,7 @@ def _check_precise_leaves(f: QbvhFile):
     bad = precise & np.any(np.abs(offsets) > limit[:, None, None], axis=(1, 2))
     if bad.any():
         p = int(np.nonzero(bad)[0][0])
-        f.fail(f"R33a: quad {p} of a precise leaf has an offset beyond 2^30 >> shift")
+        f.fail(f"R33b: quad {p} of a precise leaf has an offset beyond 2^30 >> shift")
 
 
 def _check_quads(f: QbvhFile):
@@ -610,7 +866,10 @@ def _check_quads(f: QbvhFile):
 
 
 def _check_boxes_and_triangles(f: QbvhFile):
-    """R27 (quantized), R31 and R32 (float)."""
+    """R27 (quantized), R31 and R32 (float). A wide-node file's boxes are checked with its tree
+    (R35w: no inverted child box), in QbvhFile.check_wide_tree."""
+    if f.wide:
+        return
     info = f.node_info()
     nonempty = info != EMPTY_NODE
     p = f.node_pairs
@@ -635,9 +894,10 @@ def _check_boxes_and_triangles(f: QbvhFile):
 def read(source, verify_checksums: bool = True) -> QbvhFile:
     """Read and check a .qbvh16 file (a path, or the file's bytes); raise QbvhFormatError.
 
-    Performs every reader check of spec §11 (R1-R35) and the 1.1 checks of §7.5 (lattice,
-    precise leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if verify_checksums
-    is False."""
+    Performs every reader check of spec §11 (R1-R35, R35w for wide nodes) and the 1.1 checks
+    of §7.5 (lattice, precise leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if
+    verify_checksums is False. Box conservativeness is a writer rule that §11 does not ask of
+    readers: call QbvhFile.check_conservative() for it."""
     if isinstance(source, (bytes, bytearray, memoryview)):
         data, name = bytes(source), ""
     else:
@@ -648,12 +908,12 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     _check_header(f)                         # R1-R10
     _check_section_table(f, verify_checksums)  # R11-R16
     _check_counts(f)                         # R17-R19
-    _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a, R33b
+    _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a-R33c, R33e
     _check_frame(f)                          # R33d (1.2)
     _check_decode_parameters(f)              # R24, §7.5 lattice
     _check_leaves(f)                         # R34
     _check_precise_leaves(f)                    # §7.5 precise leaves (needs R34)
     _check_quads(f)                          # R25, R26
     _check_boxes_and_triangles(f)            # R27, R31, R32
-    f.check_tree()                           # R35
+    f.check_tree()                           # R35, or R35w with wide nodes (1.3)
     return f

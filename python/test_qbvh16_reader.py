@@ -22,6 +22,7 @@ import qbvh16_reader as q  # noqa: E402
 
 VECTORS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "spec", "vectors")
 VECTOR_FILES = sorted(glob.glob(os.path.join(VECTORS, "*.qbvh16")))
+WIDE_VECTOR_FILES = [p for p in VECTOR_FILES if ".wide-nodes" in os.path.basename(p)]
 HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])  # §14
 
 
@@ -175,6 +176,12 @@ class TestVectors(unittest.TestCase):
         self.assertEqual(modes, {"paper", "watertight", "float"})
         self.assertTrue(any(q.SOURCE_TRIANGLE_IDS in q.read(p).known for p in VECTOR_FILES))
         self.assertTrue(any(q.QUADS_HIGH16 in q.read(p).known for p in VECTOR_FILES))
+        # wide nodes (1.3): single-node trees, trees with inner nodes, and a framed one
+        self.assertEqual([p for p in VECTOR_FILES if q.read(p).wide], WIDE_VECTOR_FILES)
+        wide = [q.read(p) for p in WIDE_VECTOR_FILES]
+        self.assertTrue(any(f.tree_depth > 1 for f in wide))
+        self.assertTrue(any(f.frame_exponent is not None for f in wide))
+        self.assertFalse(any(".wide." in os.path.basename(p) for p in VECTOR_FILES))
 
     def test_header_and_sections_match_cpp_info(self):
         for path in VECTOR_FILES:
@@ -184,7 +191,8 @@ class TestVectors(unittest.TestCase):
                 self.assertEqual(f"{f.version_major}.{f.version_minor}", e["version"])
                 self.assertEqual(f.mode, e["mode"])
                 self.assertEqual(f.leaf_count, e["leaves"])
-                self.assertEqual(f.node_pair_count, e["node_pairs"])
+                self.assertEqual(e.get("tree", "pairs"), "wide" if f.wide else "pairs")
+                self.assertEqual(f.node_pair_count, e["wide_nodes" if f.wide else "node_pairs"])
                 self.assertEqual(f.primitive_count, e["primitives"])
                 self.assertEqual(f.triangle_count, e["triangles"])
                 self.assertEqual(f.tree_depth, e["tree_depth"])
@@ -242,14 +250,25 @@ class TestVectors(unittest.TestCase):
                     self.assertEqual(hits[name].tobytes(), mine.astype("<f4").tobytes(), name)
 
     def test_node_boxes_contain_decoded_vertices(self):
-        """§13.4/§13.5 conservativeness, a check of both decodes: every decoded vertex of a
-        leaf lies inside that leaf's decoded box."""
+        """§13.4/§13.5 (§6.10 for wide nodes) conservativeness, a check of both decodes: every
+        decoded vertex of a leaf lies inside that leaf's decoded box; and, by
+        check_conservative(), every child box holds everything below it."""
         for path in VECTOR_FILES:
             with self.subTest(os.path.basename(path)):
                 f = q.read(path)
+                f.check_conservative()
+                tris, present = f.decoded_triangles()
+                if f.wide:
+                    lo, hi = f.wide_child_boxes()
+                    self.assertEqual((lo.dtype, hi.dtype), (np.float32, np.float32))
+                    _, leaf, _, first, end = f.wide_slots()
+                    for node, slot in zip(*np.nonzero(leaf)):
+                        ids = range(2 * int(first[node, slot]), 2 * int(end[node, slot]))
+                        pts = tris[[i for i in ids if present[i]]].reshape(-1, 3)
+                        self.assertTrue(np.all(pts >= lo[node, slot]) and np.all(pts <= hi[node, slot]))
+                    continue
                 lo, hi = f.node_boxes()
                 self.assertEqual((lo.dtype, hi.dtype), (np.float32, np.float32))
-                tris, present = f.decoded_triangles()
                 info = f.node_info()
                 for pair, slot in zip(*np.nonzero((info != q.EMPTY_NODE) & (info >= q.LEAF_BIT))):
                     leaf = int(info[pair, slot]) & q.NODE_INDEX_MASK
@@ -284,8 +303,9 @@ class TestVectors(unittest.TestCase):
 
 
 class TestDamage(unittest.TestCase):
-    SAMPLE = ["strip.paper.qbvh16", "grid2x2.wide.qbvh16", "tetra.float.qbvh16",
-              "lone.watertight.qbvh16", "strip.watertight-ids.qbvh16"]
+    SAMPLE = ["strip.paper.qbvh16", "grid2x2.precise.qbvh16", "tetra.float.qbvh16",
+              "lone.watertight.qbvh16", "strip.watertight-ids.qbvh16",
+              "strip.wide-nodes-w2.qbvh16", "tetra.wide-nodes-framed.qbvh16"]
 
     def assertRejected(self, data, *words):
         with self.assertRaises(q.QbvhFormatError) as cm:
@@ -368,10 +388,14 @@ class TestDamage(unittest.TestCase):
             data = vector_bytes(name)
             flags = q.read(data).feature_flags
             q.read(set_header(data, 24, "<I", flags | (1 << 16) | (1 << 31)))  # optional hints
-            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 3)), "R6")
             if not flags & q.FEATURE_FRAME:  # bit 2 (1.2) needs its section
                 self.assertRejected(set_header(data, 24, "<I", flags | q.FEATURE_FRAME), "R33d")
-            self.assertRejected(set_header(data, 24, "<I", flags | (1 << 15)), "R6")
+            # bit 3 (1.3) needs bit 1 and WideNodesQ8 in the place of the pairs; a wide file
+            # without it has a section of no place (or, with several nodes, the wrong count)
+            msg = self.assertRejected(set_header(data, 24, "<I", flags ^ q.FEATURE_WIDE_NODES))
+            self.assertTrue("R33e" in msg or (flags & q.FEATURE_WIDE_NODES and "R18" in msg), msg)
+            for bit in (4, 15):  # unassigned required bits in 1.3
+                self.assertRejected(set_header(data, 24, "<I", flags | (1 << bit)), "R6")
         # watertight without quantized
         data = vector_bytes("tetra.float.qbvh16")
         self.assertRejected(set_header(data, 24, "<I", q.FEATURE_WATERTIGHT))
@@ -380,7 +404,7 @@ class TestDamage(unittest.TestCase):
         for name in self.SAMPLE:
             f = q.read(vector_bytes(name))
             base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
-            for t in (0, 15, 99, 0xFFFFFFFF):
+            for t in (0, 16, 99, 0xFFFFFFFF):  # 15 (WideNodesQ8) is known in 1.3
                 with self.subTest(name, type=t):
                     extra = (t, 0, b"opaque payload")
                     g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped
@@ -456,7 +480,7 @@ class TestDamage(unittest.TestCase):
             self.assertRejected(with_payload(f, q.SCENE_FRAME, q.SCENE_FRAME_STRUCT.pack(*bad)), "R33d")
 
     def test_precise_leaf_damage(self):
-        f = q.read(vector_bytes("strip.wide.qbvh16"))
+        f = q.read(vector_bytes("strip.precise.qbvh16"))
         self.assertGreater(int(np.sum(f.high_begin != q.INVALID_ID)), 0)
         base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
         no13 = [s for s in base if s[0] != q.QUADS_HIGH16]
@@ -478,6 +502,204 @@ class TestDamage(unittest.TestCase):
                                 high.tobytes() if t == q.QUADS_HIGH16 else pl)
                                for t, fl, pl in base]))
         self.assertEqual(int(g.quad_offsets()[p, 0, 0]), 32768)
+
+
+class TestWideNodes(unittest.TestCase):
+    """Format 1.3 wide nodes (feature bit 3, WideNodesQ8, §6.10, R33e, R35w)."""
+
+    assertRejected = TestDamage.assertRejected
+
+    def test_reads_wide_files_and_reports_the_tree(self):
+        self.assertGreaterEqual(len(WIDE_VECTOR_FILES), 6)
+        for path in WIDE_VECTOR_FILES:
+            with self.subTest(os.path.basename(path)):
+                f = q.read(path)
+                e = read_json(path[:-len(".qbvh16")] + ".expected.json")
+                self.assertTrue(f.wide and f.watertight)
+                self.assertEqual((f.version_major, f.version_minor), (1, 3))
+                self.assertEqual((e["tree"], e["wide_nodes"], e["version"]),
+                                 ("wide", f.node_pair_count, "1.3"))
+                self.assertIn(q.WIDE_NODES_Q8, f.known)
+                self.assertNotIn(q.NODE_PAIRS_Q16, f.known)
+                self.assertEqual(len(f.wide_nodes), f.node_pair_count)
+                self.assertEqual(f.check_tree(), f.tree_depth)
+                with self.assertRaises(ValueError):
+                    f.node_boxes()
+                lo, hi = f.wide_child_boxes()
+                self.assertEqual(lo.shape, (f.node_pair_count, q.WIDE_NODE_WIDTH, 3))
+                self.assertEqual((lo.dtype, hi.dtype), (np.float32, np.float32))
+                # the leaf slots reach every quad exactly once, each in its node's group
+                inner, leaf, child, first, end = f.wide_slots()
+                self.assertFalse(np.any(inner & leaf))
+                reached = np.zeros(f.primitive_count, np.int64)
+                for node, slot in zip(*np.nonzero(leaf)):
+                    g = int(f.wide_nodes["group"][node])
+                    b, e2 = int(first[node, slot]), int(end[node, slot])
+                    self.assertTrue(f.begin[g] <= b < e2 <= f.begin[g + 1])
+                    reached[b:e2] += 1
+                self.assertTrue(np.all(reached == 1))
+                # every node but the root is the inner child of one node
+                self.assertEqual(sorted(child[inner].tolist()), list(range(1, f.node_pair_count)))
+                # every box holds the decoded vertices below it
+                f.check_conservative()
+        # the trees of --node-width 2: a root with only inner slots (no group) and one with
+        # both kinds
+        g = q.read(vector_bytes("grid2x2.wide-nodes-w2.qbvh16"))
+        self.assertEqual(int(g.wide_nodes["group"][0]), q.INVALID_ID)
+        s = q.read(vector_bytes("strip.wide-nodes-w2.qbvh16"))
+        inner, leaf, _, _, _ = s.wide_slots()
+        self.assertTrue(inner[0].any() and leaf[0].any())
+
+    def test_box_decode_arithmetic(self):
+        """§6.10: origin + float(q) * 2^exponent, the product exact, the sum rounded once to
+        float32 (round to nearest even); 2^exponent from its bits, down to 2^-126."""
+        f = q.read(vector_bytes("tetra.wide-nodes.qbvh16"))
+        n = f.wide_nodes.copy()
+        n["origin"][0] = (1.0, -7.25, 0.0)
+        n["exponent"][0] = (-24, 3, -126)
+        n["lo"][0, :, 0], n["hi"][0, :, 0] = (1, 1, 1), (3, 255, 255)
+        f.wide_nodes = n
+        self.assertEqual(f.wide_scales()[0].view("<u4").tolist(), [0x33800000, 0x41000000, 0x00800000])
+        lo, hi = f.wide_child_boxes()
+        # 1 + 2^-24 ties to 1; 1 + 3 * 2^-24 ties to 1 + 2^-22 (even); in float64 neither rounds
+        self.assertEqual(lo[0, 0].view("<u4").tolist()[0], 0x3F800000)
+        self.assertEqual(hi[0, 0].view("<u4").tolist()[0], 0x3F800002)
+        self.assertEqual(hi[0, 0].tolist()[1:], [-7.25 + 255 * 8, 255 * 2.0 ** -126])
+
+    def _damaged(self, name, node, change):
+        """The vector `name` with wide node `node` changed in place by `change(record)`,
+        re-laid out with every CRC right."""
+        f = q.read(vector_bytes(name))
+        nodes = f.wide_nodes.copy()
+        change(nodes[node])
+        return with_payload(f, q.WIDE_NODES_Q8, nodes.tobytes())
+
+    @staticmethod
+    def _first_leaf_slot(f):
+        for i, g in enumerate(f.wide_nodes["group"].tolist()):
+            if g != q.INVALID_ID:
+                meta = f.wide_nodes["leaf_meta"][i].tolist()
+                return i, next(c for c, m in enumerate(meta) if m)
+        raise AssertionError("no node with a leaf slot")
+
+    def test_planted_damage_is_rejected(self):
+        """As tests/format_test.cpp Reader.RejectsDamagedWideNodes, each naming R35w or R33e."""
+        for name in ("grid2x2.wide-nodes-w2.qbvh16", "strip.wide-nodes-w2.qbvh16",
+                     "grid2x2.wide-nodes.qbvh16"):
+            f = q.read(vector_bytes(name))
+            n_nodes = f.node_pair_count
+            node, slot = self._first_leaf_slot(f)
+            others = [c for c, m in enumerate(f.wide_nodes["leaf_meta"][node].tolist())
+                      if m and c != slot]
+
+            def set_field(field, value, index=None):
+                def change(r):
+                    if index is None:
+                        r[field] = value
+                    else:
+                        r[field][index] = value
+                return change
+
+            def meta_or(r):
+                r["leaf_meta"][slot] |= 7 << q.WIDE_LEAF_COUNT_SHIFT
+
+            def overlap(r):
+                for c in others:
+                    r["leaf_meta"][c] = r["leaf_meta"][slot]
+
+            def invert(r):
+                r["lo"][0][slot] = r["hi"][0][slot] + 1
+
+            cases = [
+                (0, set_field("exponent", -127, 1), ("exponent",)),
+                (0, set_field("origin", np.nan, 2), ("origin",)),
+                (node, meta_or, ("of a group of",)),
+                (node, set_field("leaf_meta", 0, slot), ("exactly once",) if others else ()),
+                (node, set_field("group", q.INVALID_ID), ("not a leaf of the file",)),
+                (node, set_field("leaf_meta", 1, slot), ("count 0",)),
+            ]
+            if others:
+                cases.append((node, overlap, ("shares quads",)))
+            if f.wide_nodes["hi"][node][0][slot] < 255:
+                cases.append((node, invert, ("inverted",)))
+            if f.wide_nodes["inner_mask"][0]:  # the root has inner children
+                cases += [(0, set_field("child_base", 0), ("names node 0",)),
+                          (0, set_field("child_base", n_nodes), (f"names node {n_nodes}",))]
+                inner_slot = int(np.nonzero(f.wide_slots()[0][0])[0][0])
+                cases.append((0, set_field("leaf_meta", 0x21, inner_slot), ("inner and has leaf_meta",)))
+            else:  # a single node: all leaf slots gone
+                cases.append((0, lambda r: r["leaf_meta"].fill(0), ("has no children",)))
+            for i, (where, change, words) in enumerate(cases):
+                with self.subTest(name, case=i, words=words):
+                    self.assertRejected(self._damaged(name, where, change), "R35w", *words)
+        # a group named by two nodes; a group on a node without leaf slots
+        f = q.read(vector_bytes("grid2x2.wide-nodes-w2.qbvh16"))
+        self.assertRejected(with_payload(f, q.WIDE_NODES_Q8, self._set(f, 2, "group", 0)),
+                            "R35w", "node 1 names too")
+        self.assertRejected(with_payload(f, q.WIDE_NODES_Q8, self._set(f, 0, "group", 0)),
+                            "R35w", "no leaf slot")
+        self.assertRejected(rebuild(f, tree_depth=f.tree_depth + 1), "R35w", "tree_depth")
+
+    @staticmethod
+    def _set(f, node, field, value):
+        nodes = f.wide_nodes.copy()
+        nodes[node][field] = value
+        return nodes.tobytes()
+
+    def test_sections_and_feature_bits(self):
+        """R33e: bit 3 with bit 1, WideNodesQ8 of 80 bytes a node, no NodePairsQ16; R18 not
+        applied (several nodes over fewer leaves read)."""
+        f = q.read(vector_bytes("grid2x2.wide-nodes-w2.qbvh16"))
+        self.assertNotEqual(f.node_pair_count, max(f.leaf_count - 1, 1))  # R18 would reject it
+        base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+        # bit 3 without bit 1 (bit 0 stays: a paper-mode file would lack LeafDecodeQ16 too)
+        self.assertRejected(rebuild(f, feature_flags=f.feature_flags & ~q.FEATURE_WATERTIGHT),
+                            "R33e", "bit 1")
+        self.assertRejected(rebuild(f, [s for s in base if s[0] != q.WIDE_NODES_Q8]),
+                            "R33e", "WideNodesQ8", "missing")
+        pairs = (q.NODE_PAIRS_Q16, 1, bytes(32 * f.node_pair_count))
+        self.assertRejected(rebuild(f, [pairs] + base), "R33e", "NodePairsQ16")
+        self.assertRejected(with_payload(f, q.WIDE_NODES_Q8, f.payload(q.WIDE_NODES_Q8) + bytes(80)),
+                            "R33e", "WideNodesQ8")
+        self.assertRejected(rebuild(f, node_pair_count=f.node_pair_count + 1), "R33e")
+        self.assertRejected(rebuild(f, node_pair_count=0), "R17")
+        # WideNodesQ8 in a pair-tree file
+        g = q.read(vector_bytes("grid2x2.watertight.qbvh16"))
+        extra = [(s.type, s.flags, g.data[s.offset:s.offset + s.size]) for s in g.sections]
+        self.assertRejected(rebuild(g, extra + [(q.WIDE_NODES_Q8, 1, bytes(80))]), "R33e")
+
+    def test_a_box_pulled_in_fails_conservativeness(self):
+        """One step in on one side of any child box (hi -= 1 where hi > lo) leaves a decoded
+        vertex outside: the file still reads (§11 does not check it), check_conservative()
+        rejects it."""
+        tried = 0
+        for path in WIDE_VECTOR_FILES:
+            f = q.read(path)
+            inner, leaf, _, _, _ = f.wide_slots()
+            for node, slot in zip(*np.nonzero(inner | leaf)):
+                for axis in range(3):
+                    if f.wide_nodes["hi"][node][axis][slot] <= f.wide_nodes["lo"][node][axis][slot]:
+                        continue
+                    nodes = f.wide_nodes.copy()
+                    nodes[node]["hi"][axis][slot] -= 1
+                    g = q.read(with_payload(f, q.WIDE_NODES_Q8, nodes.tobytes()))
+                    with self.subTest(os.path.basename(path), node=int(node), slot=int(slot), axis=axis):
+                        with self.assertRaises(q.QbvhFormatError) as cm:
+                            g.check_conservative()
+                        self.assertIn("§6.10", str(cm.exception))
+                        self.assertIn(f"wide node {node} slot {slot}", str(cm.exception))
+                    tried += 1
+                    break
+        self.assertGreater(tried, 10)
+        # the same for a pair tree (§13.4)
+        f = q.read(vector_bytes("grid2x2.watertight.qbvh16"))
+        pairs = f.node_pairs.copy()
+        axis = int(np.nonzero(pairs["hi0"][0] > pairs["lo0"][0])[0][0])
+        pairs["hi0"][0, axis] -= 1
+        g = q.read(with_payload(f, q.NODE_PAIRS_Q16, pairs.tobytes()))
+        with self.assertRaises(q.QbvhFormatError) as cm:
+            g.check_conservative()
+        self.assertIn("§13.4", str(cm.exception))
 
 
 class TestCrc(unittest.TestCase):

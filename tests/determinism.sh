@@ -12,11 +12,13 @@ actual=$work/determinism.sha256
 : > "$actual"
 status=0
 for mesh in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do
-  for mode in paper watertight float; do
+  for mode in paper watertight float wide; do  # wide: watertight on wide nodes (format 1.3)
     first=
+    options=(--mode "$mode")
+    [ "$mode" = wide ] && options=(--mode watertight --nodes wide)
     for threads in 1 2 5; do
       out=$work/$mesh.$mode.t$threads.qbvh16
-      "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" --mode "$mode" --threads "$threads"
+      "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" "${options[@]}" --threads "$threads"
       hash=$(sha256sum "$out" | cut -d' ' -f1)
       rm -f "$out"
       if [ -z "$first" ]; then

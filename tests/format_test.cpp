@@ -251,8 +251,9 @@ TEST(Reader, RejectsDamagedWideNodes) {
   EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.exponent[1] = -127; }).find("exponent below -126"), std::string::npos);
   EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.origin[2] = NAN; }).find("non-finite origin"), std::string::npos);
   // A leaf child made larger than its group, overlapping another, or gone (a quad unreached).
-  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] |= 7u << kWideLeafCountShift; })
-                .find("of a leaf of"),
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
+              n.leaf_meta[leaf_slot] = uint8_t(7u << kWideLeafCountShift | kWideLeafOffsetMask);  // quads 31..37
+            }).find("of a leaf of"),
             std::string::npos);
   EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
               n.leaf_meta[leaf_slot] = 0;
@@ -267,6 +268,8 @@ TEST(Reader, RejectsDamagedWideNodes) {
                 .find("inverted box"),
             std::string::npos);
   EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.group = kInvalidId; }).find("is not a leaf of the file"),
+            std::string::npos);
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] = 1; }).find("a leaf of 0 quads"),
             std::string::npos);
   // The feature without watertight mode, and pairs in a wide file's place.
   std::vector<uint8_t> b = full;

@@ -94,7 +94,9 @@ TEST_P(GoldenVector, HeaderAndSectionsMatchExpected) {
   EXPECT_EQ(e.at("bytes_total").get<uint64_t>(), scene.file_size());
   EXPECT_EQ(e.at("triangles").get<uint64_t>(), h.triangle_count);
   EXPECT_EQ(e.at("primitives").get<uint64_t>(), h.primitive_count);
-  EXPECT_EQ(e.at("node_pairs").get<uint64_t>(), h.node_pair_count);
+  const bool wide = (h.feature_flags & kFeatureWideNodes) != 0;
+  EXPECT_EQ(e.at("tree").get<std::string>(), wide ? "wide" : "pairs");
+  EXPECT_EQ(e.at(wide ? "wide_nodes" : "node_pairs").get<uint64_t>(), h.node_pair_count);
   EXPECT_EQ(e.at("leaves").get<uint64_t>(), h.leaf_count);
   EXPECT_EQ(e.at("max_leaf_primitives").get<uint64_t>(), h.max_leaf_primitives);
   EXPECT_EQ(e.at("tree_depth").get<uint64_t>(), h.tree_depth);

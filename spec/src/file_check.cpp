@@ -249,6 +249,7 @@ struct Checker {
           continue;
         }
         const uint32_t count = meta >> kWideLeafCountShift, offset = meta & kWideLeafOffsetMask;
+        if (count == 0) return fail(child + " is a leaf of 0 quads (leaf_meta " + str(meta) + ")");
         if (!has_group || n.group >= h.leaf_count)
           return fail(child + " is a leaf, but the node's group " + str(n.group) + " is not a leaf of the file");
         if (offset + count > group_size)

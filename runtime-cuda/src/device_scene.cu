@@ -22,8 +22,8 @@ constexpr int kRefillThreads = 8;
 // cost, and without refilling most of a warp's threads sit idle most of the time (Nsight
 // Compute measured 4 to 6 active threads of 32). No counter is shared between warps, so
 // concurrent launches on several streams need nothing extra. The kernel only schedules: each
-// ray is the kernel's Traversal (traverse.h), started, advanced round by round and finished by
-// the calls trace_world makes on the CPU, hence the same hits.
+// ray is the kernel's traversal T (traverse.h: Traversal or WideTraversal), started, advanced
+// round by round and finished by the calls trace_world makes on the CPU, hence the same hits.
 //
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
@@ -46,7 +46,7 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
         const uint64_t k = taken + __popc(idle & ((1u << lane) - 1u));  // position in the share
         index = (k / 32u * warps + warp) * 32u + k % 32u;
         if (k < share && index < count) {
-          t.start_world(scene, rays[index], any_hit);
+          start_world(t, scene, rays[index], any_hit);
           busy = true;
         }
       }
@@ -56,7 +56,7 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
     if (busy) {
       t.advance(scene, stack);
       if (t.done) {
-        hits[index] = t.world_hit(scene, rays[index]);
+        hits[index] = world_hit(t, scene, rays[index]);
         busy = false;
       }
     }

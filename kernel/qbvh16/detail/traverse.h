@@ -258,15 +258,6 @@ struct Traversal {
     stack_size = 0;
   }
 
-  // A world-space ray, moved into the scene's frame when the file has one; world_hit() moves
-  // the answer back.
-  QBVH16_HD void start_world(const SceneView& s, const Ray& world_ray, bool any_hit) {
-    start(ray_to_local(s, world_ray), any_hit);
-  }
-  QBVH16_HD Hit world_hit(const SceneView& s, const Ray& world_ray) const {
-    return hit_to_world(s, world_ray, rec.best);
-  }
-
   QBVH16_HD bool has_leaf_work() const { return prim < leaf.end; }
 
   // Tests the children of `pair`: opens the nearer leaf hit, keeps the inner children hit for
@@ -449,12 +440,6 @@ struct WideTraversal {
     node = 0;
     stack_size = 0;
   }
-  QBVH16_HD void start_world(const SceneView& s, const Ray& world_ray, bool any_hit) {
-    start(ray_to_local(s, world_ray), any_hit);
-  }
-  QBVH16_HD Hit world_hit(const SceneView& s, const Ray& world_ray) const {
-    return hit_to_world(s, world_ray, rec.best);
-  }
 
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
     const WideNodeQ8 n = load_record(s.wide_nodes + node);
@@ -511,6 +496,17 @@ struct WideTraversal {
 
 // --- Running a traversal ---------------------------------------------------------------------
 
+// A world-space ray through traversal t (Traversal or WideTraversal): moved into the scene's
+// frame when the file has one, and the answer moved back.
+template <class T>
+QBVH16_HD void start_world(T& t, const SceneView& s, const Ray& world_ray, bool any_hit) {
+  t.start(ray_to_local(s, world_ray), any_hit);
+}
+template <class T>
+QBVH16_HD Hit world_hit(const T& t, const SceneView& s, const Ray& world_ray) {
+  return hit_to_world(s, world_ray, t.rec.best);
+}
+
 // Calls f(TraversalKind<T>{}) with the traversal T of the scene's tree and mode, and returns
 // what it returns: a wide tree's, or the pair tree's of its layout (with_layout).
 template <class T>
@@ -544,9 +540,9 @@ template <class T>
 QBVH16_HD Hit trace_world(const SceneView& s, const Ray& ray, bool any_hit) {
   StackEntry stack[T::kStackSize];
   T t;
-  t.start_world(s, ray, any_hit);
+  start_world(t, s, ray, any_hit);
   t.run(s, stack);
-  return t.world_hit(s, ray);
+  return world_hit(t, s, ray);
 }
 
 // Closest hit or first hit of a ray already in the scene's local space.

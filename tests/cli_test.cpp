@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "qbvh16/npy.h"
 #include "test_util.h"
@@ -246,6 +247,43 @@ TEST(Cli, DashMeansStandardInputAndOutput) {
   EXPECT_EQ(std::vector<uint8_t>(r.out.begin(), r.out.end()), expected);
   // both on stdout is refused
   EXPECT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o - --json").code, 2);
+}
+
+// Wide nodes (format 1.3) through the program: compiled, described, validated and traced like
+// any file; the options they cannot take are refused by name, leaving no output.
+TEST(Cli, WideNodesCompileInfoValidateAndRefuseWhatTheyCannotHold) {
+  const std::string mesh = cgal_mesh("fandisk.off"), out = tmp_path("cli_wide.qbvh16");
+  std::remove(out.c_str());
+  ASSERT_EQ(run("compile " + mesh + " -o " + out + " --nodes wide -q").code, 0);
+  const CliRun info = run("info " + out + " --json");
+  ASSERT_EQ(info.code, 0) << info.err;
+  const nlohmann::json j = nlohmann::json::parse(info.out);
+  EXPECT_EQ(j["version"], "1.3");
+  EXPECT_EQ(j["tree"], "wide");
+  EXPECT_GT(j["wide_nodes"].get<uint64_t>(), 0u);
+  EXPECT_FALSE(j.contains("node_pairs"));
+  EXPECT_EQ(j["metadata"]["node_width"], 8);
+  const CliRun valid = run("validate " + out + " --source " + mesh + " -q");
+  EXPECT_EQ(valid.code, 0) << valid.out << valid.err;
+  const std::string rays = tmp_path("cli_wide.rays.npy"), hits = tmp_path("cli_wide.hits.npy");
+  ASSERT_EQ(run("rays " + out + " --kind diffuse --count 20000 -o " + rays + " -q").code, 0);
+  EXPECT_EQ(run("trace " + out + " --rays " + rays + " --out " + hits + " --threads 2 -q").code, 0);
+  // Each refusal and what its message must name.
+  const std::pair<std::string, std::string> refusals[] = {
+      {"--nodes wide --mode paper", "need --mode watertight"},
+      {"--nodes wide --mode float", "need --mode watertight"},
+      {"--nodes wide --leaf-size 8", "a leaf holds 1..7 quads"},
+      {"--nodes wide --leaf-size 5 --node-width 8", "at most 32"},
+      {"--nodes wide --node-width 9", "--node-width"},
+      {"--nodes ternary", "--nodes"}};
+  for (const auto& [bad, says] : refusals) {
+    const std::string refused = tmp_path("cli_wide_refused.qbvh16");
+    std::remove(refused.c_str());
+    const CliRun r = run("compile " + mesh + " -o " + refused + " " + bad);
+    EXPECT_EQ(r.code, 2) << bad;
+    EXPECT_FALSE(std::ifstream(refused).good()) << bad << ": left an output file";
+    EXPECT_NE(r.err.find(says), std::string::npos) << bad << ": " << r.err;
+  }
 }
 
 TEST(Cli, UsageErrorsAndHelp) {

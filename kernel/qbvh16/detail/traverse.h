@@ -422,9 +422,9 @@ constexpr int kWideStackSize = int(kWideNodeWidth - 1) * int(kMaxTreeDepth) + 1;
 
 // The traversal of one ray through a wide tree, one node a step (advance), with the interface
 // of Traversal so that the CUDA kernel schedules either. Per node: the children entered, in
-// order of entry distance (a tie: the lower slot); their leaves intersected in that order while
-// the cull distance has not passed them (an any-hit query stops at the first hit); their inner
-// nodes pushed farthest first, so the nearest is visited next. Closest hits do not depend on
+// order of entry distance (a tie: the lower slot; an any-hit query: slot order); their leaves
+// intersected in that order while the cull distance has not passed them (an any-hit query stops
+// at the first hit); their inner nodes pushed in the reverse order, so the first is visited next. Closest hits do not depend on
 // the order (a box is skipped only when it starts beyond the best hit's cull distance).
 template <class Layout>
 struct WideTraversal {
@@ -445,16 +445,18 @@ struct WideTraversal {
     const WideNodeQ8 n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
     uint32_t entered = children_entered(n, r, rec.cull, t_entry);
-    // Slots entered, nearest first.
+    // Slots entered, nearest first; an any-hit query keeps slot order (spec/qbvh16.md 8.6b), as
+    // in a pair tree: any hit ends it, so the order buys little, and the sort costs.
     int order[kWideNodeWidth];
     int count = 0;
     for (uint32_t rest = entered; rest != 0; rest &= rest - 1) {
       const int c = lowest_bit(rest);
       int k = count++;
-      for (; k > 0 && t_entry[c] < t_entry[order[k - 1]]; --k) order[k] = order[k - 1];
+      if (!rec.any_hit)
+        for (; k > 0 && t_entry[c] < t_entry[order[k - 1]]; --k) order[k] = order[k - 1];
       order[k] = c;
     }
-    // Leaves, nearest first.
+    // Leaves, in that order.
     if (entered & ~uint32_t(n.inner_mask)) {
       const typename Layout::LeafState leaf = Layout::open_leaf(s, n.group);
       for (int k = 0; k < count; ++k) {

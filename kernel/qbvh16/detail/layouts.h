@@ -1,0 +1,224 @@
+// layouts.h - how each mode's tree boxes and leaves are read, for both runtimes' traversals.
+//
+// A layout (paper, watertight, float) supplies how a sibling pair's boxes are decoded and how a
+// leaf's primitives are decoded and intersected; the HitRecorder decides what a hit does (keep
+// the nearest, or stop at the first). with_layout is the one place a mode chooses its code.
+#pragma once
+
+#include <cstdint>
+
+#include "qbvh16/detail/decode.h"
+#include "qbvh16/detail/format.h"
+#include "qbvh16/detail/host_device.h"
+#include "qbvh16/detail/intersect.h"
+#include "qbvh16/detail/load_record.h"
+#include "qbvh16/detail/scene_view.h"
+#include "qbvh16/ray.h"
+
+#if !defined(__CUDACC__)
+#include "qbvh16/detail/lanes4.h"  // the CPU decodes a paper-mode quad's corners in four lanes
+#endif
+
+namespace qbvh16 {
+
+// Boxes are culled against the best hit's distance plus this fraction of it. The slab
+// distances and the triangle's distance are rounded differently, so a box whose face holds the
+// hit point can appear to start an ulp or a few beyond the hit; without slack, a triangle in it
+// at an equal distance but with a smaller id would be skipped, and the result would depend on
+// the visiting order. The slack is far above those roundings and costs nothing measurable.
+constexpr float kCullSlack = 0x1.0p-12f;
+
+QBVH16_HD float cull_distance(float t) { return t + abs_float(t) * kCullSlack; }
+
+// What the traversal does with each candidate triangle; returns true to stop (any-hit).
+struct HitRecorder {
+  bool any_hit;
+  Hit best;
+  float tmax;  // the ray's tmax, then the best hit's distance
+  float cull;  // cull_distance(tmax): boxes entered beyond it cannot hold a better hit
+
+  // Nothing found yet on `ray`.
+  QBVH16_HD static HitRecorder start(const Ray& ray, bool any_hit) {
+    return HitRecorder{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
+  }
+
+  QBVH16_HD bool record(const RayPrecomp& r, const ShearedVertex& a, const ShearedVertex& b,
+                        const ShearedVertex& c, uint32_t id) {
+    TriangleHit h;
+    if (!intersect_sheared(r, a, b, c, tmax, &h)) return false;
+    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
+      best.t = h.t;
+      best.u = h.u;
+      best.v = h.v;
+      best.prim = id;
+      tmax = h.t;
+      cull = cull_distance(h.t);
+    }
+    return any_hit;
+  }
+
+  // Quad q's two triangles (p0, p1, p2) and (p0, p2, p3), ids 2q and 2q + 1, from its sheared
+  // corners; a lone triangle has no second. A quad whose corners are separated from the ray is
+  // neither triangle's hit: the callers drop it before they come here.
+  QBVH16_HD bool record_quad(const RayPrecomp& r, const ShearedVertex p[4], bool lone, uint32_t q) {
+    if (record(r, p[0], p[1], p[2], 2 * q)) return true;
+    return !lone && record(r, p[0], p[2], p[3], 2 * q + 1);
+  }
+};
+
+// A layout supplies the sibling pairs' boxes and the leaves' primitives:
+//   load_pair(scene, pair, lo, hi, info)      both children's boxes and NodeInfo words
+//   LeafState open_leaf(scene, leaf)          what decoding the leaf's primitives needs
+//   intersect_primitive(scene, leaf_state, i, ray, recorder)
+//                                             primitive i of the open leaf; true to stop
+// Records are read with load_record, so a GPU fetches them as whole words.
+
+// Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
+// mode) or on the global vertex lattice (kLattice = true, watertight mode).
+template <bool kLattice>
+struct QuantizedLayoutT {
+  QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
+                                  float hi[2][3], NodeInfo info[2]) {
+    const NodePairQ16 p = load_record(s.pairs_q16 + pair);
+    for (int c = 0; c < 2; ++c) {
+      decode_box(p.box[c], s.grid_origin, s.grid_step, lo[c], hi[c]);
+      info[c] = p.info[c];
+    }
+  }
+
+  struct LeafState {
+    uint32_t begin, end;          // the leaf's primitives
+    LeafDecodeQ16 cube;           // paper mode
+    LeafDecodeLattice on_lattice; // watertight mode
+    uint32_t high;                // watertight mode: where the high halves start, or kInvalidId
+  };
+
+  QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
+    LeafState l;
+    l.begin = s.leaf_begin[leaf];
+    l.end = s.leaf_begin[leaf + 1];
+    l.high = kInvalidId;
+    if (kLattice) {
+      l.on_lattice = load_record(s.leaf_lattice + leaf);
+      l.high = high_begin(s, leaf);
+    } else {
+      l.cube = load_record(s.leaf_decode + leaf);
+    }
+    prefetch_range(s.quads + l.begin, s.quads + l.end);
+    return l;
+  }
+
+  // The quad's four corners decoded (decode.h) and sheared into the ray's space (intersect.h).
+  QBVH16_HD static void shear_corners(const SceneView& s, const LeafState& l, const QuadQ16& quad,
+                                      const QuadQ16& high, const RayPrecomp& r, ShearedVertex p[4]) {
+#if !defined(__CUDACC__)
+    if constexpr (!kLattice) {
+      // Paper mode on the CPU: the four corners in four lanes, each lane computing exactly what
+      // the scalar code below computes for its corner (lanes4.h), so the values are the same.
+      const int16_t* v = &quad.v[0][0];
+      const Lanes4 scale(l.cube.scale);
+      const ShearedT<Lanes4> c = shear_permuted<Lanes4>(
+          r, decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kx]), scale, Lanes4::from_i16_stride3(v + r.kx)),
+          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.ky]), scale, Lanes4::from_i16_stride3(v + r.ky)),
+          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kz]), scale, Lanes4::from_i16_stride3(v + r.kz)));
+      float x[4], y[4], z[4];
+      c.x.store(x);
+      c.y.store(y);
+      c.z.store(z);
+      for (int k = 0; k < 4; ++k) p[k] = ShearedVertex{x[k], y[k], z[k]};
+      return;
+    }
+#endif
+    float corner[4][3];
+    QBVH16_UNROLL
+    for (int k = 0; k < 4; ++k) {
+      if (!kLattice)
+        decode_vertex(l.cube, quad.v[k], corner[k]);
+      else if (l.high == kInvalidId)
+        decode_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], corner[k]);
+      else
+        decode_precise_lattice_vertex(*s.lattice, l.on_lattice, quad.v[k], high.v[k], corner[k]);
+    }
+    // Each corner sheared once for both triangles.
+    QBVH16_UNROLL
+    for (int k = 0; k < 4; ++k) p[k] = shear_vertex(r, corner[k]);
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    const QuadQ16 quad = load_record(s.quads + q);
+    QuadQ16 high;  // precise leaves only
+    if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
+    ShearedVertex p[4];
+    shear_corners(s, l, quad, high, r, p);
+    if (separated(p)) return false;  // neither triangle can be hit
+    const bool lone = is_lone_triangle(quad) && (!kLattice || l.high == kInvalidId || is_lone_triangle(high));
+    return rec.record_quad(r, p, lone, q);
+  }
+};
+
+using QuantizedLayout = QuantizedLayoutT<false>;
+using WatertightLayout = QuantizedLayoutT<true>;
+
+struct FloatLayout {
+  QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
+                                  float hi[2][3], NodeInfo info[2]) {
+    const NodePairF32 p = load_record(s.pairs_f32 + pair);
+    for (int c = 0; c < 2; ++c) {
+      for (int a = 0; a < 3; ++a) {
+        lo[c][a] = p.box[c].lo[a];
+        hi[c][a] = p.box[c].hi[a];
+      }
+      info[c] = p.info[c];
+    }
+  }
+
+  struct LeafState {
+    uint32_t begin, end;
+  };
+
+  QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
+    return {s.leaf_begin[leaf], s.leaf_begin[leaf + 1]};
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState&, uint32_t i,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    const TriangleF32& tri = s.triangles[i];
+    return rec.record(r, shear_vertex(r, tri.v[0]), shear_vertex(r, tri.v[1]), shear_vertex(r, tri.v[2]), i);
+  }
+};
+
+// Calls f(Layout{}) with the layout of the scene's mode, and returns what it returns: the one
+// place where a mode chooses its code (both runtimes, any traversal).
+#if defined(__CUDACC__)
+// Host code passes host-only functions too (the CUDA runtime's kernel launch): an instantiation
+// runs where its f runs, which is what nvcc's execution-space check cannot see for a template.
+#pragma nv_exec_check_disable
+#endif
+template <class F>
+QBVH16_HD auto with_layout(const SceneView& s, F&& f) {
+  if (!s.quantized) return f(FloatLayout{});
+  if (s.watertight) return f(WatertightLayout{});
+  return f(QuantizedLayout{});
+}
+
+// Every primitive of a leaf, in order; true as soon as the recorder says stop (any-hit). The
+// binary traversal below takes the same steps one primitive at a time (step_primitive).
+template <class Layout>
+QBVH16_HD bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r, HitRecorder& rec) {
+  const typename Layout::LeafState l = Layout::open_leaf(s, leaf);
+  for (uint32_t p = l.begin; p < l.end; ++p)
+    if (Layout::intersect_primitive(s, l, p, r, rec)) return true;
+  return false;
+}
+
+// A pending subtree of a traversal: a pair (Traversal) or a wide node (WideTraversal) and where
+// the ray enters its box. The stack is kept outside the traversal state, so that a GPU holds
+// the state's scalars in registers; only the stack, indexed at run time, lives in the thread's
+// local memory. Each traversal says how deep it can grow (kStackSize).
+struct StackEntry {
+  uint32_t node;
+  float t_entry;
+};
+
+}  // namespace qbvh16

@@ -221,4 +221,17 @@ struct StackEntry {
   float t_entry;
 };
 
+// Pops entries until one the ray may still reach (entered no farther than cull) and stores its
+// node; false when the stack runs out, which ends the traversal.
+QBVH16_HD bool pop_reachable(StackEntry* stack, int& stack_size, float cull, uint32_t* node) {
+  while (stack_size > 0) {
+    const StackEntry e = stack[--stack_size];
+    if (e.t_entry <= cull) {
+      *node = e.node;
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace qbvh16

@@ -110,14 +110,7 @@ struct Traversal {
       pair = take[0] ? inner[0] : inner[1];
       return;
     }
-    while (stack_size > 0) {
-      const StackEntry e = stack[--stack_size];
-      if (e.t_entry <= rec.cull) {
-        pair = e.node;
-        return;
-      }
-    }
-    done = true;
+    done = !pop_reachable(stack, stack_size, rec.cull, &pair);
   }
 
   // One round: pairs until leaf work or the end, then that leaf work. On a GPU the threads of a

@@ -136,14 +136,7 @@ struct WideTraversal {
       prefetch_range(s.wide_nodes + child, s.wide_nodes + child + 1);  // the CPU: fetch it now
       stack[stack_size++] = StackEntry{child, t_entry[c]};
     }
-    while (stack_size > 0) {
-      const StackEntry e = stack[--stack_size];
-      if (e.t_entry <= rec.cull) {
-        node = e.node;
-        return;
-      }
-    }
-    done = true;
+    done = !pop_reachable(stack, stack_size, rec.cull, &node);
   }
 
   QBVH16_HD void run(const SceneView& s, StackEntry* stack) {

@@ -474,7 +474,8 @@ struct WideGroups {
       }
       g.count = uint32_t(groups.order.size()) - g.first;
       if (g.count == 0) continue;
-      for (uint32_t c = 0; c < n.child_count; ++c) g.box.grow(n.child[c].box);
+      for (uint32_t c = 0; c < n.child_count; ++c)
+        if (n.child[c].leaf) g.box.grow(n.child[c].box);  // the group's own primitives
       group_of[i] = uint32_t(groups.nodes.size());
       groups.nodes.push_back(g);
     }
@@ -566,13 +567,9 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
     for (size_t i = 0; i < wide.nodes.size(); ++i)
       for (uint32_t c = 0; c < wide.nodes[i].child_count; ++c) {
         const WideNodeQ8& w = out.wide_nodes[i];
-        const QuantizedChildBox qb{{w.lo[0][c], w.lo[1][c], w.lo[2][c]}, {w.hi[0][c], w.hi[1][c], w.hi[2][c]}};
-        WideFrame f;
-        for (int a = 0; a < 3; ++a) {
-          f.origin[a] = w.origin[a];
-          f.exponent[a] = w.exponent[a];
-        }
-        const double area = decode_child_box(f, qb).half_area() / root_area;
+        Aabb decoded;
+        decode_wide_box(w, c, decoded.lo, decoded.hi);
+        const double area = decoded.half_area() / root_area;
         if (!wide.nodes[i].child[c].leaf) {
           cost += area;
           continue;

@@ -418,9 +418,13 @@ class QbvhFile:
         missing = [l for l in range(leaves) if not leaf_referenced[l]]
         if missing:
             self.fail(f"R35: leaf {missing[0]} is not referenced ({len(missing)} leaves unreferenced)")
+        return self._check_tree_depth(depth, "R35")
+
+    def _check_tree_depth(self, depth, rule: str) -> int:
+        """The header's tree_depth against the largest depth the walk found; returns it."""
         largest = max(depth)
         if largest != self.tree_depth:
-            self.fail(f"R35: tree_depth {self.tree_depth} but the largest depth is {largest}")
+            self.fail(f"{rule}: tree_depth {self.tree_depth} but the largest depth is {largest}")
         return largest
 
     def check_wide_tree(self) -> int:
@@ -502,10 +506,7 @@ class QbvhFile:
         missing = [l for l in range(leaves) if owner[l] < 0]
         if missing:
             self.fail(f"R35w: leaf {missing[0]} is the group of no node ({len(missing)} such leaves)")
-        largest = max(depth)
-        if largest != self.tree_depth:
-            self.fail(f"R35w: tree_depth {self.tree_depth} but the largest depth is {largest}")
-        return largest
+        return self._check_tree_depth(depth, "R35w")
 
     # -- conservativeness (a writer rule, §13.4, §13.5, §6.10; not a §11 reader check) ------
     def primitive_bounds(self):

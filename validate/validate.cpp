@@ -104,22 +104,17 @@ class Checker {
   Box walk_wide(uint32_t node, uint32_t depth) {
     const WideNodeQ8& n = v_.wide_nodes[node];
     Box below{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
-    uint32_t inner = 0;
     for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
       const bool is_inner = (n.inner_mask >> c) & 1u;
       if (!is_inner && n.leaf_meta[c] == 0) continue;
       Box box{};
-      for (int a = 0; a < 3; ++a) {
-        const float scale = wide_scale(n.exponent[a]);
-        box.lo[a] = decode_box_coordinate(n.origin[a], scale, float(n.lo[a][c]));
-        box.hi[a] = decode_box_coordinate(n.origin[a], scale, float(n.hi[a][c]));
-      }
+      decode_wide_box(n, c, box.lo, box.hi);
       ++r_.boxes_checked;
       const std::string where = "wide node " + str(node) + " child " + str(c);
       Box held{};
       if (is_inner) {
         if (depth >= kMaxTreeDepth) continue;
-        held = walk_wide(n.child_base + inner++, depth + 1);
+        held = walk_wide(wide_inner_child(n, c), depth + 1);
         if (!contains(box, held)) fail(where + ": box does not hold the geometry below it");
       } else {
         const uint32_t first = v_.leaf_begin[n.group] + (n.leaf_meta[c] & kWideLeafOffsetMask);

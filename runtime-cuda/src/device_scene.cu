@@ -159,12 +159,12 @@ DeviceScene DeviceScene::load(const std::string& path, const DeviceLoadOptions& 
 
   DeviceScene d;
   d.bytes_ = file.size();
-  check(cudaMalloc(&d.memory_, d.bytes_ ? d.bytes_ : 1), "cudaMalloc (scene)");
+  check(cudaMalloc(&d.memory_, d.bytes_), "cudaMalloc (scene)");  // > 0: the file passed its checks
   // Halves of whole pages, at least one, at most what the file needs.
   constexpr uint64_t kPage = 4096;
   uint64_t half = std::max<uint64_t>(options.staging_bytes / 2 / kPage, 1) * kPage;
   half = std::min<uint64_t>(half, (d.bytes_ + kPage - 1) / kPage * kPage);
-  Staging staging(std::max<uint64_t>(half, kPage));
+  Staging staging(half);
   d.staging_bytes_ = 2 * staging.half_bytes;
   auto* device = static_cast<uint8_t*>(d.memory_);
   int k = 0;

@@ -228,6 +228,8 @@ struct Checker {
       uint32_t inner = 0, covered = 0, children = 0;
       const bool has_group = n.group != kInvalidId;
       const uint32_t group_size = has_group && n.group < h.leaf_count ? begin[n.group + 1] - begin[n.group] : 0;
+      if (group_size > 32)  // the slots' 5-bit offsets address 32 quads
+        return fail(where + " names leaf " + str(n.group) + " of " + str(group_size) + " quads, more than 32");
       for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
         const bool is_inner = (n.inner_mask >> c) & 1u;
         const uint32_t meta = n.leaf_meta[c];
@@ -262,7 +264,7 @@ struct Checker {
       if (has_group) {
         if (n.group >= h.leaf_count) return fail(where + " names leaf " + str(n.group) + " of " + str(h.leaf_count));
         if (leaf_seen[n.group]++) return fail(where + " names leaf " + str(n.group) + ", which another node has");
-        if (group_size > 32 || covered != uint32_t((uint64_t(1) << group_size) - 1))
+        if (covered != uint32_t((uint64_t(1) << group_size) - 1))
           return fail(where + ": its leaf children do not hold each quad of leaf " + str(n.group) + " once");
       }
     }

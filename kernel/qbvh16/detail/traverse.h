@@ -32,15 +32,27 @@ struct TraversalKind {
   using type = T;
 };
 
+// For with_traversal: the layout with_layout chose, passed on as its pair traversal (a named
+// functor, not a lambda, so that nvcc's execution-space check can be lifted as for f itself).
+template <class F>
+struct PairTraversalOf {
+  F& f;
+#if defined(__CUDACC__)
+#pragma nv_exec_check_disable
+#endif
+  template <class Layout>
+  QBVH16_HD auto operator()(Layout) const {
+    return f(TraversalKind<Traversal<Layout>>{});
+  }
+};
+
 #if defined(__CUDACC__)
 #pragma nv_exec_check_disable
 #endif
 template <class F>
 QBVH16_HD auto with_traversal(const SceneView& s, F&& f) {
-  if (s.wide_nodes) return f(TraversalKind<WideTraversal<WatertightLayout>>{});
-  if (!s.quantized) return f(TraversalKind<Traversal<FloatLayout>>{});
-  if (s.watertight) return f(TraversalKind<Traversal<WatertightLayout>>{});
-  return f(TraversalKind<Traversal<QuantizedLayout>>{});
+  if (s.wide_nodes) return f(TraversalKind<WideTraversal<WatertightLayout>>{});  // watertight only
+  return with_layout(s, PairTraversalOf<F>{f});
 }
 
 // A ray in the scene's local space through traversal T.

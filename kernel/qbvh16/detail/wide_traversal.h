@@ -17,14 +17,6 @@ QBVH16_HD int lowest_bit(uint32_t x) {
 #endif
 }
 
-QBVH16_HD uint32_t popcount8(uint32_t x) {
-#if defined(__CUDA_ARCH__)
-  return uint32_t(__popc(x));
-#else
-  return uint32_t(__builtin_popcount(x));
-#endif
-}
-
 // Child c's box test of a wide node, over a lane type F holding kLanes children at once: F =
 // float one child at a time (the GPU, and any CPU), F = Lanes4 four at a time (the CPU with
 // SSE2). Each lane computes what the float code computes for its child (decode.h, intersect.h),
@@ -80,8 +72,9 @@ constexpr int kWideStackSize = int(kWideNodeWidth - 1) * int(kMaxTreeDepth) + 1;
 // of Traversal so that the CUDA kernel schedules either. Per node: the children entered, in
 // order of entry distance (a tie: the lower slot; an any-hit query: slot order); their leaves
 // intersected in that order while the cull distance has not passed them (an any-hit query stops
-// at the first hit); their inner nodes pushed in the reverse order, so the first is visited next. Closest hits do not depend on
-// the order (a box is skipped only when it starts beyond the best hit's cull distance).
+// at the first hit); their inner nodes pushed in the reverse order, so the first is visited
+// next. Closest hits do not depend on the order (a box is skipped only when it starts beyond
+// the best hit's cull distance).
 template <class Layout>
 struct WideTraversal {
   HitRecorder rec;
@@ -127,12 +120,11 @@ struct WideTraversal {
           }
       }
     }
-    // Inner nodes, farthest pushed first.
+    // Inner nodes, the last of that order pushed first.
     for (int k = count - 1; k >= 0; --k) {
       const int c = order[k];
       if (!((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
-      const uint32_t below = n.inner_mask & ((1u << c) - 1u);
-      const uint32_t child = n.child_base + popcount8(below);
+      const uint32_t child = wide_inner_child(n, uint32_t(c));
       prefetch_range(s.wide_nodes + child, s.wide_nodes + child + 1);  // the CPU: fetch it now
       stack[stack_size++] = StackEntry{child, t_entry[c]};
     }

@@ -44,6 +44,27 @@ QBVH16_HD float wide_scale(int8_t exponent) {
   return scale;
 }
 
+// Slot c of a wide node: the node index of its child when the slot is inner (bit c of
+// inner_mask): child_base plus the inner slots before c (format.h).
+QBVH16_HD uint32_t wide_inner_child(const WideNodeQ8& n, uint32_t c) {
+  const uint32_t before = n.inner_mask & ((1u << c) - 1u);
+#if defined(__CUDA_ARCH__)
+  return n.child_base + uint32_t(__popc(before));
+#else
+  return n.child_base + uint32_t(__builtin_popcount(before));
+#endif
+}
+
+// Slot c's decoded box. (The traversal decodes a node's slots by the same formula, several at
+// once over a lane type.)
+QBVH16_HD void decode_wide_box(const WideNodeQ8& n, uint32_t c, float lo[3], float hi[3]) {
+  for (int a = 0; a < 3; ++a) {
+    const float scale = wide_scale(n.exponent[a]);
+    lo[a] = decode_box_coordinate<float>(n.origin[a], scale, static_cast<float>(n.lo[a][c]));
+    hi[a] = decode_box_coordinate<float>(n.origin[a], scale, static_cast<float>(n.hi[a][c]));
+  }
+}
+
 // Quantized vertex coordinate: centre + float(q) * scale. float(q) is exact for 16-bit q.
 // Over a float type F as decode_box_coordinate, for the CPU's four-corner decode.
 template <class F>

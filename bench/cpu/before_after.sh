@@ -29,6 +29,6 @@ for mode in ${MODES:-watertight paper float}; do
       a+=("$(mrays "$after" "$file" "$rays" $any)")
     done
     mb=$(printf '%s\n' "${b[@]}" | median) ma=$(printf '%s\n' "${a[@]}" | median)
-    printf "%-11s %-8s %10.2f %10.2f %7.3f\n" "$mode" "$kind" "$mb" "$ma" "$(echo "$ma / $mb" | bc -l)"
+    printf "%-11s %-8s %10.2f %10.2f %7.3f\n" "$mode" "$kind" "$mb" "$ma" "$(awk -v a="$ma" -v b="$mb" 'BEGIN {print a / b}')"
   done
 done

@@ -4,11 +4,13 @@
 # against the working tree (and variants in scratch-gpu/alt, scratch-gpu/alt2 if present), built
 # and timed in one call on the same card; NCU_MODES="paper float"
 # adds an Nsight Compute summary of each kernel on the 5.7M-triangle elephant. Needs gpu-tools/
-# (tests/gpu/package_tools.sh). Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
+# (tests/gpu/package_tools.sh). MODES (default "watertight paper float wide"; wide = watertight
+# with --nodes wide, traced by builds that have it) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
 set -uo pipefail
 OUT=${OUT:-out}; mkdir -p $OUT
 export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 q=gpu-tools/bin/qbvh16
+MODES=${MODES:-watertight paper float wide}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee $OUT/gpu.txt
 ( cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-new.log 2>&1 ) &
 for v in base alt alt2; do [ -d scratch-gpu/$v ] && ( cd scratch-gpu/$v && cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-$v.log 2>&1 ) & done
@@ -16,20 +18,26 @@ mkdir -p w
 pids=()
 for spec in "armadillo 0" "refined_elephant 3"; do
   read -r m l <<<"$spec"
-  for mode in watertight paper float; do $q compile gpu-tools/data/$m.off --subdivide $l --mode $mode -o w/$m$l-$mode.qbvh16 -q & pids+=($!); done
+  for mode in $MODES; do
+    opts=(--mode $mode); [ $mode = wide ] && opts=(--mode watertight --nodes wide)
+    $q compile gpu-tools/data/$m.off --subdivide $l "${opts[@]}" -o w/$m$l-$mode.qbvh16 -q & pids+=($!)
+  done
 done
 wait "${pids[@]}"
 for spec in armadillo0 refined_elephant3; do
   $q rays w/$spec-paper.qbvh16 --kind camera --width 1000 --height 1000 -o w/$spec-camera.npy -q
   $q rays w/$spec-paper.qbvh16 --kind diffuse --count 1000000 --width 1000 --height 1000 -o w/$spec-diffuse.npy -q
+  $q rays w/$spec-paper.qbvh16 --kind shadow --count 1000000 --width 1000 --height 1000 -o w/$spec-shadow.npy -q
 done
 wait
 ls -la build-gpu/tests/gpu/qbvh16_gpu_compare scratch-gpu/base/build-gpu/tests/gpu/qbvh16_gpu_compare || { tail -30 $OUT/build-*.log; exit 1; }
-for spec in armadillo0 refined_elephant3; do for mode in watertight paper float; do for kind in diffuse camera; do
+for spec in armadillo0 refined_elephant3; do for mode in $MODES; do for kind in diffuse camera shadow; do
+  any=(); [ $kind = shadow ] && any=(--any-hit)
   for v in base new alt alt2; do
     b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v != new ] && b=scratch-gpu/$v/$b
     [ -x $b ] || continue
-    $b w/$spec-$mode.qbvh16 w/$spec-$kind.npy --label $v-$spec-$mode-$kind 2>&1 | grep RESULT | tee -a $OUT/results.txt
+    [ $mode = wide ] && [ $v = base ] && ! [ -f scratch-gpu/base/kernel/qbvh16/detail/wide_traversal.h ] && continue
+    $b w/$spec-$mode.qbvh16 w/$spec-$kind.npy "${any[@]}" --label $v-$spec-$mode-$kind 2>&1 | grep RESULT | tee -a $OUT/results.txt
   done
 done; done; done
 for mode in ${NCU_MODES:-}; do

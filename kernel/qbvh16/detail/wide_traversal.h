@@ -8,12 +8,31 @@
 
 namespace qbvh16 {
 
-// The index of the lowest set bit of x != 0.
+// The index of the lowest set bit of x != 0, and the zero bits above the highest.
 QBVH16_HD int lowest_bit(uint32_t x) {
 #if defined(__CUDA_ARCH__)
   return __ffs(int(x)) - 1;
 #else
   return __builtin_ctz(x);
+#endif
+}
+QBVH16_HD int highest_zeros(uint32_t x) {
+#if defined(__CUDA_ARCH__)
+  return __clz(int(x));
+#else
+  return __builtin_clz(x);
+#endif
+}
+
+// leaf_meta[c] for a run-time slot c: the GPU selects among the node's (registers) words.
+QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
+#if defined(__CUDA_ARCH__)
+  uint32_t v = n.leaf_meta[0];
+  QBVH16_UNROLL
+  for (int k = 1; k < int(kWideNodeWidth); ++k) v = c == k ? n.leaf_meta[k] : v;
+  return v;
+#else
+  return n.leaf_meta[c];
 #endif
 }
 
@@ -68,13 +87,57 @@ QBVH16_HD uint32_t children_entered(const WideNodeQ8& n, const RayPrecomp& r, fl
 // kMaxTreeDepth deep.
 constexpr int kWideStackSize = int(kWideNodeWidth - 1) * int(kMaxTreeDepth) + 1;
 
+// t[c] for a run-time slot c: on the GPU by selection over the constant slots, which keeps t
+// in registers where indexing would move it to local memory (as component() in intersect.h).
+QBVH16_HD float slot_value(const float t[kWideNodeWidth], int c) {
+#if defined(__CUDA_ARCH__)
+  float v = t[0];
+  QBVH16_UNROLL
+  for (int k = 1; k < int(kWideNodeWidth); ++k) v = c == k ? t[k] : v;
+  return v;
+#else
+  return t[c];
+#endif
+}
+
+// The slot of `slots` (!= 0) to take first: the nearest entry (a tie: the lower slot), or, for
+// an any-hit query (in_slot_order), the lowest slot. first_slot and last_slot together order a
+// node's children as a stable sort by entry distance would, without the sort's memory.
+QBVH16_HD int first_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_slot_order) {
+  int best = lowest_bit(slots);
+  if (in_slot_order) return best;
+  float best_t = slot_value(t, best);
+  QBVH16_UNROLL
+  for (int k = 0; k < int(kWideNodeWidth); ++k) {
+    const bool nearer = ((slots >> k) & 1u) && t[k] < best_t;
+    best = nearer ? k : best;
+    best_t = nearer ? t[k] : best_t;
+  }
+  return best;
+}
+
+// The slot of `slots` (!= 0) to take last: the farthest (a tie: the higher slot), or the
+// highest slot in slot order.
+QBVH16_HD int last_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_slot_order) {
+  int best = 31 - highest_zeros(slots);
+  if (in_slot_order) return best;
+  float best_t = slot_value(t, best);
+  QBVH16_UNROLL
+  for (int k = 0; k < int(kWideNodeWidth); ++k) {
+    const bool farther = ((slots >> k) & 1u) && t[k] > best_t;
+    best = farther ? k : best;
+    best_t = farther ? t[k] : best_t;
+  }
+  return best;
+}
+
 // The traversal of one ray through a wide tree, one node a step (advance), with the interface
 // of Traversal so that the CUDA kernel schedules either. Per node: the children entered, in
 // order of entry distance (a tie: the lower slot; an any-hit query: slot order); their leaves
 // intersected in that order while the cull distance has not passed them (an any-hit query stops
-// at the first hit); their inner nodes pushed in the reverse order, so the first is visited
-// next. Closest hits do not depend on the order (a box is skipped only when it starts beyond
-// the best hit's cull distance).
+// at the first hit); their inner nodes pushed in the reverse order, the first visited next
+// (without going through the stack). Closest hits do not depend on the order (a box is skipped
+// only when it starts beyond the best hit's cull distance).
 template <class Layout>
 struct WideTraversal {
   HitRecorder rec;
@@ -93,40 +156,42 @@ struct WideTraversal {
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
     const WideNodeQ8 n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
-    uint32_t entered = children_entered(n, r, rec.cull, t_entry);
-    // Slots entered, nearest first; an any-hit query keeps slot order (spec/qbvh16.md 8.6b), as
-    // in a pair tree: any hit ends it, so the order buys little, and the sort costs.
-    int order[kWideNodeWidth];
-    int count = 0;
-    for (uint32_t rest = entered; rest != 0; rest &= rest - 1) {
-      const int c = lowest_bit(rest);
-      int k = count++;
-      if (!rec.any_hit)
-        for (; k > 0 && t_entry[c] < t_entry[order[k - 1]]; --k) order[k] = order[k - 1];
-      order[k] = c;
-    }
-    // Leaves, in that order.
-    if (entered & ~uint32_t(n.inner_mask)) {
+    const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
+    const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query
+    // Leaves, nearest first.
+    uint32_t leaves = entered & ~uint32_t(n.inner_mask);
+    if (leaves != 0) {
       const typename Layout::LeafState leaf = Layout::open_leaf(s, n.group);
-      for (int k = 0; k < count; ++k) {
-        const int c = order[k];
-        if (((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
-        const uint32_t first = leaf.begin + (n.leaf_meta[c] & kWideLeafOffsetMask);
-        const uint32_t end = first + (n.leaf_meta[c] >> kWideLeafCountShift);
+      do {
+        const int c = first_slot(leaves, t_entry, in_slot_order);
+        leaves &= ~(1u << c);
+        if (slot_value(t_entry, c) > rec.cull) continue;
+        const uint32_t meta = slot_meta(n, c);
+        const uint32_t first = leaf.begin + (meta & kWideLeafOffsetMask);
+        const uint32_t end = first + (meta >> kWideLeafCountShift);
         for (uint32_t q = first; q < end; ++q)
           if (Layout::intersect_primitive(s, leaf, q, r, rec)) {  // any-hit: the answer
             done = true;
             return;
           }
-      }
+      } while (leaves != 0);
     }
-    // Inner nodes, the last of that order pushed first.
-    for (int k = count - 1; k >= 0; --k) {
-      const int c = order[k];
-      if (!((n.inner_mask >> c) & 1u) || t_entry[c] > rec.cull) continue;
+    // Inner nodes, the farthest pushed first; the nearest is visited next.
+    uint32_t inner = entered & uint32_t(n.inner_mask);
+    while (inner != 0) {
+      const bool nearest = (inner & (inner - 1)) == 0;
+      const int c = nearest ? lowest_bit(inner) : last_slot(inner, t_entry, in_slot_order);
+      inner &= ~(1u << c);
+      const float t = slot_value(t_entry, c);
+      if (t > rec.cull) continue;
       const uint32_t child = wide_inner_child(n, uint32_t(c));
-      prefetch_range(s.wide_nodes + child, s.wide_nodes + child + 1);  // the CPU: fetch it now
-      stack[stack_size++] = StackEntry{child, t_entry[c]};
+      if (nearest) {
+        node = child;
+        return;
+      }
+      prefetch(s.wide_nodes + child);  // the CPU: fetch it now (one node is 80 bytes)
+      prefetch(reinterpret_cast<const char*>(s.wide_nodes + child) + 64);
+      stack[stack_size++] = StackEntry{child, t};
     }
     done = !pop_reachable(stack, stack_size, rec.cull, &node);
   }

@@ -51,7 +51,11 @@ QBVH16_HD uint32_t wide_inner_child(const WideNodeQ8& n, uint32_t c) {
 #if defined(__CUDA_ARCH__)
   return n.child_base + uint32_t(__popc(before));
 #else
-  return n.child_base + uint32_t(__builtin_popcount(before));
+  // Eight bits counted in three steps: __builtin_popcount is a library call on an x86-64
+  // without POPCNT, the baseline the runtime compiles for.
+  uint32_t x = before - ((before >> 1) & 0x55u);
+  x = (x & 0x33u) + ((x >> 2) & 0x33u);
+  return n.child_base + ((x + (x >> 4)) & 0x0Fu);
 #endif
 }
 

@@ -44,6 +44,13 @@ struct Lanes4 {
   static Lanes4 from_i16_stride3(const int16_t* p) {
     return Lanes4(_mm_cvtepi32_ps(_mm_setr_epi32(p[0], p[3], p[6], p[9])));
   }
+  // float(base + q * 2^shift) of the same four values: a watertight quad's lattice coordinates
+  // (decode.h, decode_lattice_coordinate; the file check keeps them in int32 and exact in float).
+  // The shift gives the product's bits, as two's complement multiplication does.
+  static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {
+    const __m128i q = _mm_sll_epi32(_mm_setr_epi32(p[0], p[3], p[6], p[9]), _mm_cvtsi32_si128(int(shift)));
+    return Lanes4(_mm_cvtepi32_ps(_mm_add_epi32(q, _mm_set1_epi32(base))));
+  }
   void store(float* p) const { _mm_storeu_ps(p, v); }
 };
 
@@ -88,6 +95,11 @@ struct Lanes4 {
   static Lanes4 from_u16(const uint16_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
+  static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {
+    Lanes4 r;
+    for (int i = 0; i < 4; ++i) r.v[i] = float(base + int32_t(p[3 * i]) * (int32_t(1) << shift));
+    return r;
+  }
   void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
 };
 

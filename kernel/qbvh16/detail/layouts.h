@@ -108,24 +108,38 @@ struct QuantizedLayoutT {
     return l;
   }
 
+#if !defined(__CUDACC__)
+  static void store_sheared(const ShearedT<Lanes4>& c, ShearedVertex p[4]) {
+    float x[4], y[4], z[4];
+    c.x.store(x);
+    c.y.store(y);
+    c.z.store(z);
+    for (int k = 0; k < 4; ++k) p[k] = ShearedVertex{x[k], y[k], z[k]};
+  }
+#endif
+
   // The quad's four corners decoded (decode.h) and sheared into the ray's space (intersect.h).
   QBVH16_HD static void shear_corners(const SceneView& s, const LeafState& l, const QuadQ16& quad,
                                       const QuadQ16& high, const RayPrecomp& r, ShearedVertex p[4]) {
 #if !defined(__CUDACC__)
+    // The CPU: the four corners in four lanes, each lane computing exactly what the scalar code
+    // below computes for its corner (lanes4.h), so the values are the same.
+    const int16_t* v = &quad.v[0][0];
     if constexpr (!kLattice) {
-      // Paper mode on the CPU: the four corners in four lanes, each lane computing exactly what
-      // the scalar code below computes for its corner (lanes4.h), so the values are the same.
-      const int16_t* v = &quad.v[0][0];
       const Lanes4 scale(l.cube.scale);
-      const ShearedT<Lanes4> c = shear_permuted<Lanes4>(
-          r, decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kx]), scale, Lanes4::from_i16_stride3(v + r.kx)),
-          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.ky]), scale, Lanes4::from_i16_stride3(v + r.ky)),
-          decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[r.kz]), scale, Lanes4::from_i16_stride3(v + r.kz)));
-      float x[4], y[4], z[4];
-      c.x.store(x);
-      c.y.store(y);
-      c.z.store(z);
-      for (int k = 0; k < 4; ++k) p[k] = ShearedVertex{x[k], y[k], z[k]};
+      auto coordinate = [&](int a) {
+        return decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[a]), scale, Lanes4::from_i16_stride3(v + a));
+      };
+      store_sheared(shear_permuted<Lanes4>(r, coordinate(r.kx), coordinate(r.ky), coordinate(r.kz)), p);
+      return;
+    } else if (l.high == kInvalidId) {  // 16-bit offsets (a precise leaf takes the scalar path)
+      const Lanes4 step(s.lattice->step);
+      auto coordinate = [&](int a) {
+        return decode_lattice_value<Lanes4>(
+            Lanes4(s.lattice->origin[a]), step,
+            Lanes4::from_lattice_i16_stride3(v + a, l.on_lattice.base[a], l.on_lattice.shift));
+      };
+      store_sheared(shear_permuted<Lanes4>(r, coordinate(r.kx), coordinate(r.ky), coordinate(r.kz)), p);
       return;
     }
 #endif

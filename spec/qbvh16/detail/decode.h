@@ -88,11 +88,18 @@ QBVH16_HD void decode_vertex(const LeafDecodeQ16& leaf, const int16_t q[3], floa
 // Watertight mode: lattice coordinate, then world coordinate. The product by a power of two
 // is exact and float(n) is exact for |n| <= 2^24, so the result depends on n alone: every leaf
 // holding a vertex computes the same bits.
+// Over a float type F as decode_box_coordinate, for the CPU's four-corner decode: n_value is
+// float(n) of the lattice coordinate n.
+template <class F>
+QBVH16_HD F decode_lattice_value(F origin, F step, F n_value) {
+  const F scaled = n_value * step;
+  return origin + scaled;
+}
+
 QBVH16_HD float decode_lattice_coordinate(const VertexLattice& lattice, const LeafDecodeLattice& leaf, int axis,
                                           int16_t q) {
   const int32_t n = leaf.base[axis] + int32_t(q) * (int32_t(1) << leaf.shift);
-  const float scaled = static_cast<float>(n) * lattice.step;
-  return lattice.origin[axis] + scaled;
+  return decode_lattice_value<float>(lattice.origin[axis], lattice.step, static_cast<float>(n));
 }
 
 QBVH16_HD void decode_lattice_vertex(const VertexLattice& lattice, const LeafDecodeLattice& leaf,

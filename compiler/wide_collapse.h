@@ -27,12 +27,13 @@ struct CollapseOptions {
   uint32_t width = 8;      // children per wide node, 2..kMaxWideWidth
   uint32_t max_leaf = 4;   // primitives per leaf
   // SAH costs of visiting a node (its `width` boxes tested together) and of testing one quad.
-  // Only their ratio matters. 0.3 is Ylitie et al.'s ratio, and measured best here too: on
-  // armadillo at 832k triangles, 2 CPU threads, width 8, leaves of up to 4 quads, diffuse rays
-  // ran at 2.25 Mrays/s with 0.3 against 2.15 (0.1), 2.19 (0.2, 0.5) and 2.12 (1.0), and files
-  // grow with the ratio (16.3, 16.8, 17.9, 19.7, 22.0 bytes/triangle for 0.1, 0.2, 0.3, 0.5, 1).
+  // Only their ratio matters. Ylitie et al. use 0.3; here 0.1 costs no measurable speed and
+  // gives fewer, fuller leaves, so smaller files: armadillo at 3.3M triangles, width 8, leaves of
+  // up to 4 quads, 2 CPU threads, interleaved medians of 5: 15.91 against 17.70 bytes/triangle
+  // (0.3), camera 0.97x, diffuse 1.01x, shadow 0.98x of 0.3's speed (16.46 at 0.2, 15.82 at
+  // 0.05). At 832k triangles 0.1 had 0.96x of 0.3's diffuse speed (16.3 against 17.9 B/tri).
   double node_cost = 1.0;
-  double primitive_cost = 0.3;
+  double primitive_cost = 0.1;
 };
 
 struct WideChild {

@@ -107,46 +107,59 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
     partner[t1] = t0;
   }
 
-  // Greedy leaves lone triangles that a local exchange can still pair: for a lone t next to a
-  // quad (a, b) where b has a lone neighbour t2, the two quads (t, a) and (b, t2) replace one.
-  // Each exchange adds a quad, so the passes end; the perimeter order keeps its say for all
-  // triangles that were never lone.
+  // Greedy leaves lone triangles (about 5% on CGAL's meshes) that augmenting paths can still
+  // pair: from a lone t, an alternating path t - a = b - c = d - ... - u (- shared edge, =
+  // quad) that ends at another lone u; re-pairing along it (t = a, b = c, ..., . = u) adds one
+  // quad and keeps every other triangle paired. Each lone triangle, in index order, gets one
+  // breadth-first search bounded by kSearchLimit triangles, so the pass is linear in the mesh
+  // and deterministic. Without blossom contraction a search can miss a path (odd cycles of the
+  // dual graph), never take an invalid one: every triangle enters the search tree once.
+  // Perimeter order keeps its say for the triangles no path passes through.
   std::vector<TriMesh::FaceHandle> face_of_triangle(n);
   for (const auto f : tm.faces()) face_of_triangle[triangle_of_face[f.idx()]] = f;
   auto neighbours = [&](uint32_t t, uint32_t out[3]) {
     int k = 0;
     for (const auto h : tm.fh_range(face_of_triangle[t])) {
       const auto g = tm.opposite_halfedge_handle(h);
-      out[k++] = tm.is_boundary(g) ? kNoTriangle : triangle_of_face[tm.face_handle(g).idx()];
+      const uint32_t u = tm.is_boundary(g) ? kNoTriangle : triangle_of_face[tm.face_handle(g).idx()];
+      out[k++] = u != kNoTriangle && mesh.triangle_material[u] == mesh.triangle_material[t] ? u : kNoTriangle;
     }
   };
-  for (bool improved = true; improved;) {
-    improved = false;
-    for (uint32_t t = 0; t < n; ++t) {
-      if (!in_mesh[t] || partner[t] != kNoTriangle) continue;
-      uint32_t around_t[3];
-      neighbours(t, around_t);
-      for (uint32_t a : around_t) {
-        if (a == kNoTriangle || mesh.triangle_material[a] != mesh.triangle_material[t]) continue;
+  constexpr size_t kSearchLimit = 512;
+  std::vector<uint32_t> seen_in(n, kNoTriangle);  // the search (its root) that reached a triangle
+  std::vector<uint32_t> reached_from(n);          // a's outer triangle on the path (t, b, d, ...)
+  std::vector<uint32_t> frontier;                 // outer triangles: the root and partners
+  for (uint32_t t = 0; t < n; ++t) {
+    if (!in_mesh[t] || partner[t] != kNoTriangle) continue;
+    frontier.assign(1, t);
+    seen_in[t] = t;
+    uint32_t end = kNoTriangle;  // the lone triangle that the path found ends at
+    for (size_t next = 0; next < frontier.size() && end == kNoTriangle && frontier.size() < kSearchLimit; ++next) {
+      const uint32_t outer = frontier[next];
+      uint32_t around[3];
+      neighbours(outer, around);
+      for (const uint32_t a : around) {
+        if (a == kNoTriangle || seen_in[a] == t) continue;
+        seen_in[a] = t;
+        reached_from[a] = outer;
         const uint32_t b = partner[a];
-        if (b == kNoTriangle) continue;
-        uint32_t around_b[3];
-        neighbours(b, around_b);
-        uint32_t t2 = kNoTriangle;
-        for (uint32_t c : around_b)
-          if (c != kNoTriangle && c != a && c != t && partner[c] == kNoTriangle &&
-              mesh.triangle_material[c] == mesh.triangle_material[b]) {
-            t2 = c;
-            break;
-          }
-        if (t2 == kNoTriangle) continue;
-        partner[t] = a;
-        partner[a] = t;
-        partner[b] = t2;
-        partner[t2] = b;
-        improved = true;
-        break;
+        if (b == kNoTriangle) {  // a is lone: the path ends here
+          end = a;
+          break;
+        }
+        if (seen_in[b] == t) continue;
+        seen_in[b] = t;
+        frontier.push_back(b);
       }
+    }
+    // Re-pair along the path, from its end back to t: a takes its outer, whose old partner
+    // (the next a towards t) does the same, until the root.
+    for (uint32_t a = end; a != kNoTriangle;) {
+      const uint32_t outer = reached_from[a];
+      const uint32_t previous = outer == t ? kNoTriangle : partner[outer];
+      partner[a] = outer;
+      partner[outer] = a;
+      a = previous;
     }
   }
 

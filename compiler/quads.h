@@ -1,8 +1,9 @@
 // quads.h - pairing triangles into quads (the paper's first step).
 //
 // Two triangles that share an edge and a material become one quad; candidates are taken
-// greedily, smallest quad perimeter first, so that quads stay compact and their leaves small.
-// Triangles left without a partner are stored alone.
+// greedily, smallest quad perimeter first, so that quads stay compact and their leaves small;
+// augmenting paths then pair most triangles the greedy order left alone (quads.cpp). Triangles
+// still without a partner are stored alone.
 #pragma once
 
 #include <array>

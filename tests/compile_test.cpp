@@ -176,6 +176,19 @@ TEST(Compile, QuadsKeepBothSourceTrianglesWithTheirWinding) {
   for (int s : seen) ASSERT_EQ(s, 1);
 }
 
+// The greedy pairing alone leaves about 5% of these meshes' triangles lone; the augmenting
+// paths after it pair all but a few, and the result keeps every triangle once with its winding
+// (the test above, on a mesh that takes paths).
+TEST(Compile, AugmentingPathsPairNearlyEveryTriangle) {
+  for (const char* name : {"armadillo.off", "bunny00.off", "refined_elephant.off", "fandisk_large.off"}) {
+    const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh(name));
+    const compiler::QuadPairing pairing = compiler::pair_triangles(mesh);
+    const uint64_t lone_by_choice = pairing.lone_triangles - pairing.unpairable_triangles;
+    EXPECT_LE(lone_by_choice, mesh.triangles.size() / 200) << name << ": " << lone_by_choice << " of "
+                                                            << mesh.triangles.size() << " triangles lone";
+  }
+}
+
 }  // namespace
 }  // namespace qbvh16::test
 

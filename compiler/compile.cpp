@@ -110,10 +110,9 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     if (options.node_width < 2 || options.node_width > kWideNodeWidth)
       throw WriteError("node width " + std::to_string(options.node_width) + " is outside 2.." +
                        std::to_string(kWideNodeWidth));
-    if (leaf_size > kMaxWideLeafPrimitives || leaf_size * options.node_width > kMaxLeafPrimitives)
-      throw WriteError("with wide nodes a leaf holds 1.." + std::to_string(kMaxWideLeafPrimitives) +
-                       " quads and a node's leaves at most " + std::to_string(kMaxLeafPrimitives) + " (leaf size " +
-                       std::to_string(leaf_size) + ", width " + std::to_string(options.node_width) + ")");
+    if (leaf_size > kMaxWideLeafPrimitives)
+      throw WriteError("with wide nodes a leaf holds 1.." + std::to_string(kMaxWideLeafPrimitives) + " quads (leaf size " +
+                       std::to_string(leaf_size) + ")");
   }
   StageTimer timer(stats, options.progress);
 

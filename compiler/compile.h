@@ -32,7 +32,7 @@ struct CompileOptions {
                                             // buffers (ImportOptions, external_resource.h)
 
   uint32_t effective_leaf_size() const {
-    return leaf_size ? leaf_size : wide_nodes ? 4 : is_quantized(mode) ? 16 : 4;
+    return leaf_size ? leaf_size : wide_nodes ? 6 : is_quantized(mode) ? 16 : 4;
   }
 };
 

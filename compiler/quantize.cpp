@@ -497,9 +497,9 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
   q.store_source_triangle_ids();
   q.count_triangles();
   EncodedScene& out = q.out;
-  if (out.max_leaf_primitives > kMaxLeafPrimitives)
+  if (out.max_leaf_primitives > kMaxWideGroupPrimitives)
     throw std::invalid_argument("a wide node's leaves hold " + std::to_string(out.max_leaf_primitives) +
-                                " quads, more than the format's " + std::to_string(kMaxLeafPrimitives));
+                                " quads, more than the format's " + std::to_string(kMaxWideGroupPrimitives));
   SceneView written = q.written_view();
   written.lattice = &out.lattice;
   written.leaf_lattice = out.leaf_lattice.data();
@@ -550,7 +550,7 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
         w.hi[a][c] = qb.hi[a];
       }
       if (n.child[c].leaf) {
-        w.leaf_meta[c] = uint8_t(n.child[c].count << kWideLeafCountShift | g.offset[i][c]);
+        w.leaf_meta[c] = uint8_t(n.child[c].count);  // its offset: the slots before it (WideGroups)
       } else {
         w.inner_mask |= uint8_t(1u << c);
         if (w.child_base == kInvalidId) w.child_base = n.child[c].index;
@@ -574,7 +574,7 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
           cost += area;
           continue;
         }
-        const uint32_t first = out.leaf_begin[w.group] + (w.leaf_meta[c] & kWideLeafOffsetMask);
+        const uint32_t first = out.leaf_begin[w.group] + wide_leaf_offset(w, c);
         uint32_t triangles = 0;
         for (uint32_t p = first; p < first + wide.nodes[i].child[c].count; ++p)
           triangles += q.stored_triangles(written, w.group, p);

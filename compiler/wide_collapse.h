@@ -25,7 +25,11 @@ constexpr uint32_t kMaxWideWidth = 8;
 
 struct CollapseOptions {
   uint32_t width = 8;      // children per wide node, 2..kMaxWideWidth
-  uint32_t max_leaf = 4;   // primitives per leaf
+  // Primitives per leaf. The compiler's default is 6 (compile.h): on armadillo at 3.3M
+  // triangles, width 8, leaves of up to 4, 6 and 8 quads gave 15.28, 14.38 and 13.92
+  // bytes/triangle at speeds within this CPU's noise of each other (2 threads, interleaved
+  // medians of 5: diffuse 1.03x and 0.98x of 4's, shadow 0.99x, camera 0.92x and 0.97x).
+  uint32_t max_leaf = 4;
   // SAH costs of visiting a node (its `width` boxes tested together) and of testing one quad.
   // Only their ratio matters. Ylitie et al. use 0.3; here 0.1 costs no measurable speed and
   // gives fewer, fuller leaves, so smaller files: armadillo at 3.3M triangles, width 8, leaves of

@@ -34,9 +34,10 @@ void check_limits(const EncodedScene& s) {
   if (s.node_pair_count() > kMaxNodePairs)
     throw WriteError(limit + std::to_string(s.node_pair_count()) + " node pairs, at most " +
                      std::to_string(kMaxNodePairs));
-  if (s.max_leaf_primitives < 1 || s.max_leaf_primitives > kMaxLeafPrimitives)
-    throw WriteError(limit + "a leaf of " + std::to_string(s.max_leaf_primitives) +
-                     " primitives, at most " + std::to_string(kMaxLeafPrimitives));
+  const uint32_t max_leaf = s.wide_nodes.empty() ? kMaxLeafPrimitives : kMaxWideGroupPrimitives;
+  if (s.max_leaf_primitives < 1 || s.max_leaf_primitives > max_leaf)
+    throw WriteError(limit + "a leaf of " + std::to_string(s.max_leaf_primitives) + " primitives, at most " +
+                     std::to_string(max_leaf));
   if (s.tree_depth < 1 || s.tree_depth > kMaxTreeDepth)
     throw WriteError(limit + "tree depth " + std::to_string(s.tree_depth) + ", at most " +
                      std::to_string(kMaxTreeDepth));

@@ -80,8 +80,8 @@ SECTION_NAMES = {
 
 # §6.10 wide nodes (1.3)
 WIDE_NODE_WIDTH = 8
-WIDE_LEAF_OFFSET_MASK = 0x1F  # leaf_meta bits 0..4
-WIDE_LEAF_COUNT_SHIFT = 5     # leaf_meta bits 5..7: 1..7 quads
+MAX_WIDE_LEAF_PRIMITIVES = 16  # leaf_meta: a leaf slot's quad count, 1..16
+MAX_WIDE_GROUP_PRIMITIVES = WIDE_NODE_WIDTH * MAX_WIDE_LEAF_PRIMITIVES  # R17 with wide nodes
 MIN_WIDE_EXPONENT = -126      # 2^exponent is a normal float32
 
 # --------------------------------------------------------------------------------------------
@@ -274,8 +274,10 @@ class QbvhFile:
         has = group != INVALID_ID
         start = np.zeros(len(n), np.int64)
         start[has] = self.begin.astype(np.int64)[group[has]]
-        first = start[:, None] + (meta & WIDE_LEAF_OFFSET_MASK)
-        end = first + (meta >> WIDE_LEAF_COUNT_SHIFT)
+        # a slot's quads follow those of the slots before it (§6.10)
+        offset = np.cumsum(meta, axis=1) - meta
+        first = start[:, None] + offset
+        end = first + meta
         return inner, leaf, child, np.where(leaf, first, 0), np.where(leaf, end, 0)
 
     def quad_offsets(self) -> np.ndarray:
@@ -476,19 +478,12 @@ class QbvhFile:
                         self.fail(f"R35w: tree deeper than {MAX_TREE_DEPTH} at {slot}")
                     depth[j] = depth[i] + 1
                     continue
-                count, offset = meta >> WIDE_LEAF_COUNT_SHIFT, meta & WIDE_LEAF_OFFSET_MASK
                 if not has_group or g >= leaves:
                     self.fail(f"R35w: {slot} is a leaf slot, but the node's group {g} is not a "
                               f"leaf of the file (leaf_count {leaves})")
-                if count == 0:  # §6.10: count 1..7
-                    self.fail(f"R35w: {slot} leaf_meta 0x{meta:02x} has count 0 (1..7 required)")
-                if offset + count > group_size:
-                    self.fail(f"R35w: {slot} holds quads [{offset}, +{count}) of a group of "
-                              f"{group_size}")
-                bits = ((1 << count) - 1) << offset
-                if covered & bits:
-                    self.fail(f"R35w: {slot} shares quads with another leaf slot")
-                covered |= bits
+                if meta > MAX_WIDE_LEAF_PRIMITIVES:  # §6.10: 1..16 quads
+                    self.fail(f"R35w: {slot} holds {meta} quads (1..{MAX_WIDE_LEAF_PRIMITIVES})")
+                covered += meta  # slots take the group's quads one after another
             if children == 0:
                 self.fail(f"R35w: {where} has no children")
             if has_group:
@@ -500,9 +495,9 @@ class QbvhFile:
                 if owner[g] >= 0:
                     self.fail(f"R35w: {where} names group {g}, which node {owner[g]} names too")
                 owner[g] = i
-                if covered != (1 << group_size) - 1:
-                    self.fail(f"R35w: {where}: its leaf slots do not hold each of the "
-                              f"{group_size} quads of group {g} (leaf {g}) exactly once")
+                if covered != group_size:
+                    self.fail(f"R35w: {where}: its leaf slots hold {covered} quads, group {g} "
+                              f"(leaf {g}) has {group_size}")
         missing = [l for l in range(leaves) if owner[l] < 0]
         if missing:
             self.fail(f"R35w: leaf {missing[0]} is the group of no node ({len(missing)} such leaves)")
@@ -659,9 +654,9 @@ def _check_counts(f: QbvhFile):
         value = getattr(f, name)
         if not 1 <= value <= MAX_COUNT:
             f.fail(f"R17: {name} {value} is not in 1..{MAX_COUNT}")
-    if not 1 <= f.max_leaf_primitives <= MAX_LEAF_PRIMITIVES:
-        f.fail(f"R17: max_leaf_primitives {f.max_leaf_primitives} is not in "
-               f"1..{MAX_LEAF_PRIMITIVES}")
+    max_leaf = MAX_WIDE_GROUP_PRIMITIVES if f.wide else MAX_LEAF_PRIMITIVES
+    if not 1 <= f.max_leaf_primitives <= max_leaf:
+        f.fail(f"R17: max_leaf_primitives {f.max_leaf_primitives} is not in 1..{max_leaf}")
     if not 1 <= f.tree_depth <= MAX_TREE_DEPTH:
         f.fail(f"R17: tree_depth {f.tree_depth} is not in 1..{MAX_TREE_DEPTH}")
     # R18, §6.3 rule 5; not with wide nodes (1.3), whose node count R17 bounds (1..2^31 - 2)

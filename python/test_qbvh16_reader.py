@@ -600,12 +600,8 @@ class TestWideNodes(unittest.TestCase):
                         r[field][index] = value
                 return change
 
-            def meta_or(r):
-                r["leaf_meta"][slot] |= 7 << q.WIDE_LEAF_COUNT_SHIFT
-
-            def overlap(r):
-                for c in others:
-                    r["leaf_meta"][c] = r["leaf_meta"][slot]
+            def one_more(r):
+                r["leaf_meta"][slot] += 1
 
             def invert(r):
                 r["lo"][0][slot] = r["hi"][0][slot] + 1
@@ -613,13 +609,11 @@ class TestWideNodes(unittest.TestCase):
             cases = [
                 (0, set_field("exponent", -127, 1), ("exponent",)),
                 (0, set_field("origin", np.nan, 2), ("origin",)),
-                (node, meta_or, ("of a group of",)),
-                (node, set_field("leaf_meta", 0, slot), ("exactly once",) if others else ()),
+                (node, one_more, ("quads, group",)),
+                (node, set_field("leaf_meta", 0, slot), ("quads, group",) if others else ()),
                 (node, set_field("group", q.INVALID_ID), ("not a leaf of the file",)),
-                (node, set_field("leaf_meta", 1, slot), ("count 0",)),
+                (node, set_field("leaf_meta", 17, slot), ("holds 17 quads",)),
             ]
-            if others:
-                cases.append((node, overlap, ("shares quads",)))
             if f.wide_nodes["hi"][node][0][slot] < 255:
                 cases.append((node, invert, ("inverted",)))
             if f.wide_nodes["inner_mask"][0]:  # the root has inner children

@@ -272,8 +272,7 @@ TEST(Cli, WideNodesCompileInfoValidateAndRefuseWhatTheyCannotHold) {
   const std::pair<std::string, std::string> refusals[] = {
       {"--nodes wide --mode paper", "need --mode watertight"},
       {"--nodes wide --mode float", "need --mode watertight"},
-      {"--nodes wide --leaf-size 8", "a leaf holds 1..7 quads"},
-      {"--nodes wide --leaf-size 5 --node-width 8", "at most 32"},
+      {"--nodes wide --leaf-size 17", "a leaf holds 1..16 quads"},
       {"--nodes wide --node-width 9", "--node-width"},
       {"--nodes ternary", "--nodes"}};
   for (const auto& [bad, says] : refusals) {

@@ -250,26 +250,19 @@ TEST(Reader, RejectsDamagedWideNodes) {
             std::string::npos);
   EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.exponent[1] = -127; }).find("exponent below -126"), std::string::npos);
   EXPECT_NE(with_node(0, [](WideNodeQ8& n) { n.origin[2] = NAN; }).find("non-finite origin"), std::string::npos);
-  // A leaf child made larger than its group, overlapping another, or gone (a quad unreached).
-  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
-              n.leaf_meta[leaf_slot] = uint8_t(7u << kWideLeafCountShift | kWideLeafOffsetMask);  // quads 31..37
-            }).find("of a leaf of"),
+  // A leaf child holding more quads than its group has, or fewer (a quad unreached), or more
+  // than a slot may.
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { ++n.leaf_meta[leaf_slot]; }).find("quads, leaf"),
             std::string::npos);
-  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
-              n.leaf_meta[leaf_slot] = 0;
-            }).find("do not hold each quad"),
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] = 0; }).find("quads, leaf"),
             std::string::npos);
-  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) {
-              for (uint32_t c = 0; c < kWideNodeWidth; ++c)
-                if (c != leaf_slot && n.leaf_meta[c]) n.leaf_meta[c] = n.leaf_meta[leaf_slot];
-            }).find("shares quads"),
+  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] = uint8_t(kMaxWideLeafPrimitives + 1); })
+                .find("more than 16"),
             std::string::npos);
   EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.lo[0][leaf_slot] = uint8_t(n.hi[0][leaf_slot] + 1); })
                 .find("inverted box"),
             std::string::npos);
   EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.group = kInvalidId; }).find("is not a leaf of the file"),
-            std::string::npos);
-  EXPECT_NE(with_node(with_leaf, [&](WideNodeQ8& n) { n.leaf_meta[leaf_slot] = 1; }).find("a leaf of 0 quads"),
             std::string::npos);
   // The feature without watertight mode, and pairs in a wide file's place.
   std::vector<uint8_t> b = full;

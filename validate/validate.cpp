@@ -117,8 +117,8 @@ class Checker {
         held = walk_wide(wide_inner_child(n, c), depth + 1);
         if (!contains(box, held)) fail(where + ": box does not hold the geometry below it");
       } else {
-        const uint32_t first = v_.leaf_begin[n.group] + (n.leaf_meta[c] & kWideLeafOffsetMask);
-        held = check_primitives(n.group, first, first + (n.leaf_meta[c] >> kWideLeafCountShift), box, where);
+        const uint32_t first = v_.leaf_begin[n.group] + wide_leaf_offset(n, c);
+        held = check_primitives(n.group, first, first + n.leaf_meta[c], box, where);
       }
       for (int a = 0; a < 3; ++a) {
         below.lo[a] = std::min(below.lo[a], held.lo[a]);

@@ -228,8 +228,6 @@ struct Checker {
       uint32_t inner = 0, covered = 0, children = 0;
       const bool has_group = n.group != kInvalidId;
       const uint32_t group_size = has_group && n.group < h.leaf_count ? begin[n.group + 1] - begin[n.group] : 0;
-      if (group_size > 32)  // the slots' 5-bit offsets address 32 quads
-        return fail(where + " names leaf " + str(n.group) + " of " + str(group_size) + " quads, more than 32");
       for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
         const bool is_inner = (n.inner_mask >> c) & 1u;
         const uint32_t meta = n.leaf_meta[c];
@@ -250,22 +248,19 @@ struct Checker {
           max_depth = std::max<uint32_t>(max_depth, depth[index]);
           continue;
         }
-        const uint32_t count = meta >> kWideLeafCountShift, offset = meta & kWideLeafOffsetMask;
-        if (count == 0) return fail(child + " is a leaf of 0 quads (leaf_meta " + str(meta) + ")");
+        if (meta > kMaxWideLeafPrimitives)
+          return fail(child + " is a leaf of " + str(meta) + " quads, more than " + str(kMaxWideLeafPrimitives));
         if (!has_group || n.group >= h.leaf_count)
           return fail(child + " is a leaf, but the node's group " + str(n.group) + " is not a leaf of the file");
-        if (offset + count > group_size)
-          return fail(child + " holds quads [" + str(offset) + ", +" + str(count) + ") of a leaf of " + str(group_size));
-        const uint32_t bits = uint32_t((uint64_t(1) << (offset + count)) - (uint64_t(1) << offset));
-        if (covered & bits) return fail(child + " shares quads with another leaf child");
-        covered |= bits;
+        covered += meta;  // slots take the group's quads one after another (wide_leaf_offset)
       }
       if (children == 0) return fail(where + " has no children");
       if (has_group) {
         if (n.group >= h.leaf_count) return fail(where + " names leaf " + str(n.group) + " of " + str(h.leaf_count));
         if (leaf_seen[n.group]++) return fail(where + " names leaf " + str(n.group) + ", which another node has");
-        if (covered != uint32_t((uint64_t(1) << group_size) - 1))
-          return fail(where + ": its leaf children do not hold each quad of leaf " + str(n.group) + " once");
+        if (covered != group_size)
+          return fail(where + ": its leaf children hold " + str(covered) + " quads, leaf " + str(n.group) + " has " +
+                      str(group_size));
       }
     }
     for (uint32_t l = 0; l < h.leaf_count; ++l)
@@ -296,9 +291,9 @@ struct Checker {
       fail("leaf_count " + str(h.leaf_count) + " is out of range");
     if (h.primitive_count == 0 || h.primitive_count > kMaxPrimitives)
       fail("primitive_count " + str(h.primitive_count) + " is out of range");
-    if (h.max_leaf_primitives == 0 || h.max_leaf_primitives > kMaxLeafPrimitives)
-      fail("max_leaf_primitives " + str(h.max_leaf_primitives) + " is out of range 1.." +
-           str(kMaxLeafPrimitives));
+    const uint32_t max_leaf = (h.feature_flags & kFeatureWideNodes) ? kMaxWideGroupPrimitives : kMaxLeafPrimitives;
+    if (h.max_leaf_primitives == 0 || h.max_leaf_primitives > max_leaf)
+      fail("max_leaf_primitives " + str(h.max_leaf_primitives) + " is out of range 1.." + str(max_leaf));
     if (h.tree_depth == 0 || h.tree_depth > kMaxTreeDepth)
       fail("tree_depth " + str(h.tree_depth) + " is out of range 1.." + str(kMaxTreeDepth));
     // A binary tree with L leaves has L - 1 inner nodes, stored as L - 1 pairs (the root's

@@ -24,7 +24,7 @@ QBVH16_HD int highest_zeros(uint32_t x) {
 #endif
 }
 
-// leaf_meta[c] for a run-time slot c: the GPU selects among the node's (registers) words.
+// leaf_meta[c] (a leaf slot's quad count) for a run-time slot c: the GPU selects among the node's (registers) words.
 QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
 #if defined(__CUDA_ARCH__)
   uint32_t v = n.leaf_meta[0];
@@ -166,9 +166,8 @@ struct WideTraversal {
         const int c = first_slot(leaves, t_entry, in_slot_order);
         leaves &= ~(1u << c);
         if (slot_value(t_entry, c) > rec.cull) continue;
-        const uint32_t meta = slot_meta(n, c);
-        const uint32_t first = leaf.begin + (meta & kWideLeafOffsetMask);
-        const uint32_t end = first + (meta >> kWideLeafCountShift);
+        const uint32_t first = leaf.begin + wide_leaf_offset(n, uint32_t(c));
+        const uint32_t end = first + slot_meta(n, c);
         for (uint32_t q = first; q < end; ++q)
           if (Layout::intersect_primitive(s, leaf, q, r, rec)) {  // any-hit: the answer
             done = true;

@@ -59,6 +59,15 @@ QBVH16_HD uint32_t wide_inner_child(const WideNodeQ8& n, uint32_t c) {
 #endif
 }
 
+// Where leaf slot c's quads start in the node's group: the quads of the slots before it
+// (inner and empty slots count 0). Over the constant slots, so a GPU keeps the node in registers.
+QBVH16_HD uint32_t wide_leaf_offset(const WideNodeQ8& n, uint32_t c) {
+  uint32_t offset = 0;
+  QBVH16_UNROLL
+  for (uint32_t k = 0; k < kWideNodeWidth; ++k) offset += k < c ? uint32_t(n.leaf_meta[k]) : 0u;
+  return offset;
+}
+
 // Slot c's decoded box. (The traversal decodes a node's slots by the same formula, several at
 // once over a lane type.)
 QBVH16_HD void decode_wide_box(const WideNodeQ8& n, uint32_t c, float lo[3], float hi[3]) {

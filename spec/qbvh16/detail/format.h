@@ -233,19 +233,21 @@ struct SceneFrame {
 // kWideNodeWidth children, each in a slot c:
 //   inner:  bit c of inner_mask; the child is node child_base + (number of inner slots before
 //           c), so a node's inner children are consecutive, and after the node itself;
-//   leaf:   leaf_meta[c] != 0: (count << 5) | offset, the child's quads are quads
-//           [offset, offset + count) of leaf `group` (LeafPrimitiveBegin), decoded with that
-//           leaf's LeafDecodeLattice. A node's leaf children share its one leaf (the "group"),
-//           and together hold each of its quads exactly once; group is kInvalidId for a node
-//           without leaf children;
+//   leaf:   leaf_meta[c] != 0: the child's quad count, 1..kMaxWideLeafPrimitives; its quads
+//           are quads [offset, offset + count) of leaf `group` (LeafPrimitiveBegin), decoded
+//           with that leaf's LeafDecodeLattice, where offset is the sum of leaf_meta over the
+//           slots before c (wide_leaf_offset, decode.h). A node's leaf children share its one
+//           leaf (the "group"), in slot order, and together hold each of its quads exactly
+//           once; group is kInvalidId for a node without leaf children;
 //   empty:  neither (leaf_meta[c] == 0, bit c clear).
 // Child box coordinates are 8-bit in the node's frame, decoded as a box grid coordinate
 // (decode.h): origin[a] + float(q) * 2^exponent[a]; the writer rounds them outward, so the
 // decoded box holds what the child decodes to.
 constexpr uint32_t kWideNodeWidth = 8;
-constexpr uint32_t kWideLeafOffsetMask = 0x1Fu;  // leaf_meta bits 0..4
-constexpr uint32_t kWideLeafCountShift = 5;      // leaf_meta bits 5..7: 1..7 quads
-constexpr uint32_t kMaxWideLeafPrimitives = 7;
+constexpr uint32_t kMaxWideLeafPrimitives = 16;  // quads of one leaf slot
+// A wide file's leaves (groups) hold up to a node's worth of slots: its header's
+// max_leaf_primitives is in 1..kMaxWideGroupPrimitives (a pair tree's, 1..kMaxLeafPrimitives).
+constexpr uint32_t kMaxWideGroupPrimitives = kWideNodeWidth * kMaxWideLeafPrimitives;
 constexpr int32_t kMinWideExponent = -126;       // 2^exponent is a normal float
 constexpr int32_t kMaxWideExponent = 127;
 

@@ -203,7 +203,7 @@ def sweep_mesh(build_dir, work_dir, mesh, quick):
         name = f"{mode}-L{leaf}"
         log(f"{mesh} {name}")
         path = os.path.join(work, name + ".qbvh16")
-        c = json.loads(run([qbvh16, "compile", off, "-o", path, "--mode", mode, "--leaf-size", leaf,
+        c = json.loads(run([qbvh16, "compile", off, "-o", path, "--mode", mode, "--nodes", "pairs", "--leaf-size", leaf,
                             "--keep-ids", "--json", "-q"]).stdout)
         # bytes/triangle as the file would be without the optional --keep-ids section
         ids_bytes = c["bytes_by_section"].get("SourceTriangleIds", 0)

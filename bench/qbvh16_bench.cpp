@@ -114,11 +114,12 @@ struct ModeConfig {
   uint32_t leaf_size;
   std::vector<std::string> extra;  // further compile options
 };
-// "wide": watertight mode on wide nodes (format 1.3, --nodes wide), the layout of issue 14.
+// "watertight": on node pairs (format 1.2); "wide": on wide nodes (format 1.3, the default of
+// `qbvh16 compile`), with the compiler's default leaf size.
 const ModeConfig kModes[] = {{"float", "float", 4, {}},
                              {"paper", "paper", 16, {}},
-                             {"watertight", "watertight", 16, {}},
-                             {"wide", "watertight", 4, {"--nodes", "wide"}}};
+                             {"watertight", "watertight", 16, {"--nodes", "pairs"}},
+                             {"wide", "watertight", 6, {"--nodes", "wide"}}};
 
 uint64_t count_hits(const std::vector<Hit>& hits) {
   uint64_t n = 0;

@@ -41,7 +41,7 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
     std::vector<std::string> inputs;
-    std::string output, mode = "watertight", frame = "auto", nodes = "pairs";
+    std::string output, mode = "watertight", frame = "auto", nodes = "auto";
     uint32_t node_width = 8;
     uint32_t leaf_size = 0;
     unsigned threads = 0;
@@ -63,10 +63,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "or float (uncompressed)")
       ->check(CLI::IsMember({"paper", "watertight", "float"}));
   app.add_option("--nodes", args->nodes,
-                 "pairs (the default: binary nodes, sibling boxes 16-bit on one global grid) or wide (format 1.3, "
-                 "watertight mode: nodes of up to 8 children with 8-bit boxes in each node's frame, small leaves; "
-                 "experimental)")
-      ->check(CLI::IsMember({"pairs", "wide"}));
+                 "auto (the default: wide in watertight mode, pairs in the others), wide (format 1.3, watertight "
+                 "mode: nodes of up to 8 children with 8-bit boxes in each node's frame, small leaves) or pairs "
+                 "(format 1.2: binary nodes, sibling boxes 16-bit on one global grid, leaves of up to 32 quads)")
+      ->check(CLI::IsMember({"auto", "pairs", "wide"}));
   app.add_option("--node-width", args->node_width, "With --nodes wide: children per node, 2..8 (default 8)")
       ->check(CLI::Range(2, 8));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
@@ -106,7 +106,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
              : args->mode == "watertight" ? compiler::Mode::Watertight
                                           : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
-    o.wide_nodes = args->nodes == "wide";
+    // Wide nodes where they can be: measured faster on the CPU than pairs at the same size
+    // (bench/cpu/2026-12-16-wide-default.md).
+    o.wide_nodes = args->nodes == "wide" || (args->nodes == "auto" && o.mode == compiler::Mode::Watertight);
     o.node_width = args->node_width;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;

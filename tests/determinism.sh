@@ -12,9 +12,10 @@ actual=$work/determinism.sha256
 : > "$actual"
 status=0
 for mesh in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do
-  for mode in paper watertight float wide; do  # wide: watertight on wide nodes (format 1.3)
+  for mode in paper watertight float wide; do  # watertight on pairs (1.2) and on wide nodes (1.3)
     first=
     options=(--mode "$mode")
+    [ "$mode" = watertight ] && options=(--mode watertight --nodes pairs)
     [ "$mode" = wide ] && options=(--mode watertight --nodes wide)
     for threads in 1 2 5; do
       out=$work/$mesh.$mode.t$threads.qbvh16

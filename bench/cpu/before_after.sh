@@ -18,7 +18,9 @@ median() { sort -g | awk '{v[NR]=$1} END {print v[int((NR+1)/2)]}'; }
 printf "%-11s %-8s %10s %10s %7s\n" mode rays before after ratio
 for mode in ${MODES:-watertight paper float}; do
   file="$work/scene-$mode.qbvh16"
-  [ -f "$file" ] || "$after" compile "$mesh" -o "$file" --mode "$mode" --subdivide "$levels" -q
+  # Node pairs, which both programs read (an "after" from format 1.3 on writes wide nodes by default).
+  nodes=(); "$after" compile --help | grep -q -- --nodes && nodes=(--nodes pairs)
+  [ -f "$file" ] || "$after" compile "$mesh" -o "$file" --mode "$mode" "${nodes[@]}" --subdivide "$levels" -q
   for kind in ${KINDS:-camera diffuse shadow}; do
     rays="$work/rays-$kind.npy"
     [ -f "$rays" ] || "$after" rays "$file" --kind "$kind" --count 1000000 -o "$rays" -q

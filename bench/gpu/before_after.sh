@@ -4,8 +4,8 @@
 # against the working tree (and variants in scratch-gpu/alt, scratch-gpu/alt2 if present), built
 # and timed in one call on the same card; NCU_MODES="paper float"
 # adds an Nsight Compute summary of each kernel on the 5.7M-triangle elephant. Needs gpu-tools/
-# (tests/gpu/package_tools.sh). MODES (default "watertight paper float wide"; wide = watertight
-# with --nodes wide, traced by builds that have it) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
+# (tests/gpu/package_tools.sh). MODES (default "watertight paper float wide"; watertight on pairs,
+# wide = watertight on wide nodes, the compiler's default, traced by builds that have it) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
 set -uo pipefail
 OUT=${OUT:-out}; mkdir -p $OUT
 export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -19,7 +19,8 @@ pids=()
 for spec in "armadillo 0" "refined_elephant 3"; do
   read -r m l <<<"$spec"
   for mode in $MODES; do
-    opts=(--mode $mode); [ $mode = wide ] && opts=(--mode watertight --nodes wide)
+    opts=(--mode $mode); [ $mode = watertight ] && opts=(--mode watertight --nodes pairs)
+    [ $mode = wide ] && opts=(--mode watertight --nodes wide)
     $q compile gpu-tools/data/$m.off --subdivide $l "${opts[@]}" -o w/$m$l-$mode.qbvh16 -q & pids+=($!)
   done
 done

@@ -11,15 +11,15 @@ compile() {  # NAME SOURCE OPTIONS...
 for m in tetra:tetra.obj grid2x2:grid2x2.obj strip:strip.off lone:lone.obj; do
   n=${m%%:*}; s=${m#*:}
   compile "$n.paper" "$s" --mode paper --leaf-size 1
-  compile "$n.watertight" "$s" --mode watertight --leaf-size 2
+  compile "$n.watertight" "$s" --mode watertight --nodes pairs --leaf-size 2
   compile "$n.float" "$s" --mode float --leaf-size 2
-  compile "$n.precise" "$s" --mode watertight --leaf-size 1 --max-error-relative 1e-6
+  compile "$n.precise" "$s" --mode watertight --nodes pairs --leaf-size 1 --max-error-relative 1e-6
   compile "$n.wide-nodes" "$s" --mode watertight --nodes wide --leaf-size 1
 done
 compile strip.paper-ids strip.off --mode paper --leaf-size 2 --keep-ids
-compile strip.watertight-ids strip.off --mode watertight --keep-ids
+compile strip.watertight-ids strip.off --mode watertight --nodes pairs --keep-ids
 compile strip.float-ids strip.off --mode float --leaf-size 1 --keep-ids
-compile tetra.framed tetra.obj --mode watertight --leaf-size 1 --frame always
+compile tetra.framed tetra.obj --mode watertight --nodes pairs --leaf-size 1 --frame always
 compile grid2x2.paper-framed grid2x2.obj --mode paper --leaf-size 1 --frame always
 compile strip.float-framed strip.off --mode float --leaf-size 1 --frame always
 compile tetra.wide-nodes-framed tetra.obj --mode watertight --nodes wide --leaf-size 1 --frame always

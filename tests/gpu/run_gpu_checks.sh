@@ -6,7 +6,7 @@
 #   tests/gpu/run_gpu_checks.sh [OUT_DIR]     (OUT_DIR defaults to gpu-results)
 #
 # Cases: CGAL armadillo and bunny00, refined_elephant subdivided to 5.7M triangles; paper,
-# watertight and float modes; 1M camera, 1M diffuse bounce, 1M shadow (any-hit) and 1M edge/vertex rays each.
+# watertight (wide nodes, the default; and "--nodes pairs") and float modes; 1M camera, 1M diffuse bounce, 1M shadow (any-hit) and 1M edge/vertex rays each.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-gpu-results}
@@ -24,7 +24,7 @@ q=gpu-tools/bin/qbvh16
 # QBVH16_GPU_SCENES="mesh levels [compile options];..." narrows the run (a short lease); default:
 # all. Compile options, e.g. "--frame always", tag the scene's name; "a+b+c levels" is the
 # side-by-side scene of those models. QBVH16_GPU_MODES="paper float" narrows the modes.
-IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;bunny00 0;refined_elephant 3}"
+IFS=';' read -r -a scenes <<<"${QBVH16_GPU_SCENES:-armadillo 0;armadillo 0 --nodes pairs;bunny00 0;refined_elephant 3}"
 failed=0
 : >"$out/results.txt"
 # The committed vectors of spec/vectors/ first: the GPU's hits against the committed ones.

@@ -70,8 +70,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--node-width", args->node_width, "With --nodes wide: children per node, 2..8 (default 8)")
       ->check(CLI::Range(2, 8));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
-                 "Primitives per leaf, 1..32: quads in paper and watertight modes (default 16; with --nodes wide 1..16, default 6), "
-                 "triangles in float mode (default 4)")
+                 "Primitives per leaf, 1..32: quads on node pairs (default 16), quads per leaf child on wide "
+                 "nodes (1..16, default 6), triangles in float mode (default 4)")
       ->check(CLI::Range(1, 32));
   app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
   app.add_option("--sah-bins", args->sah_bins, "SAH bins per axis (default 32); 0 sweeps every object split exactly")

@@ -111,8 +111,9 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
       throw WriteError("node width " + std::to_string(options.node_width) + " is outside 2.." +
                        std::to_string(kWideNodeWidth));
     if (leaf_size > kMaxWideLeafPrimitives)
-      throw WriteError("with wide nodes a leaf holds 1.." + std::to_string(kMaxWideLeafPrimitives) + " quads (leaf size " +
-                       std::to_string(leaf_size) + "); larger leaves need node pairs (--nodes pairs)");
+      throw WriteError("with wide nodes a leaf holds 1.." + std::to_string(kMaxWideLeafPrimitives) +
+                       " quads (leaf size " + std::to_string(leaf_size) +
+                       "); larger leaves need node pairs (--nodes pairs)");
   }
   StageTimer timer(stats, options.progress);
 

@@ -24,7 +24,8 @@ QBVH16_HD int highest_zeros(uint32_t x) {
 #endif
 }
 
-// leaf_meta[c] (a leaf slot's quad count) for a run-time slot c: the GPU selects among the node's (registers) words.
+// leaf_meta[c] (a leaf slot's quad count) for a run-time slot c: the GPU selects among the
+// node's words, which stay in registers.
 QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
 #if defined(__CUDA_ARCH__)
   uint32_t v = n.leaf_meta[0];

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # On the GPU machine, the shortest useful call (a few minutes of device time): armadillo (52k)
-# and its subdivision (832k), wide / watertight pairs / float, camera, diffuse and shadow rays; each run also compares every hit with the CPU's.
+# and its subdivision (832k), wide / watertight pairs / float, camera, diffuse and shadow rays;
+# each run also compares every hit with the CPU's.
 # Needs gpu-tools/ (tests/gpu/package_tools.sh, made from this tree). Prints one line a run:
 # label, hits, differing hits, Mrays/s, bytes/triangle.
 cd "$(dirname "$0")/../.."

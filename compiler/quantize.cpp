@@ -497,9 +497,9 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
   q.store_source_triangle_ids();
   q.count_triangles();
   EncodedScene& out = q.out;
-  if (out.max_leaf_primitives > kMaxWideGroupPrimitives)
+  if (out.max_leaf_primitives > max_leaf_primitives_limit(true))
     throw std::invalid_argument("a wide node's leaves hold " + std::to_string(out.max_leaf_primitives) +
-                                " quads, more than the format's " + std::to_string(kMaxWideGroupPrimitives));
+                                " quads, more than the format's " + std::to_string(max_leaf_primitives_limit(true)));
   SceneView written = q.written_view();
   written.lattice = &out.lattice;
   written.leaf_lattice = out.leaf_lattice.data();

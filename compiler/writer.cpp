@@ -34,7 +34,7 @@ void check_limits(const EncodedScene& s) {
   if (s.node_pair_count() > kMaxNodePairs)
     throw WriteError(limit + std::to_string(s.node_pair_count()) + " node pairs, at most " +
                      std::to_string(kMaxNodePairs));
-  const uint32_t max_leaf = s.wide_nodes.empty() ? kMaxLeafPrimitives : kMaxWideGroupPrimitives;
+  const uint32_t max_leaf = max_leaf_primitives_limit(s.wide());
   if (s.max_leaf_primitives < 1 || s.max_leaf_primitives > max_leaf)
     throw WriteError(limit + "a leaf of " + std::to_string(s.max_leaf_primitives) + " primitives, at most " +
                      std::to_string(max_leaf));

@@ -291,7 +291,7 @@ struct Checker {
       fail("leaf_count " + str(h.leaf_count) + " is out of range");
     if (h.primitive_count == 0 || h.primitive_count > kMaxPrimitives)
       fail("primitive_count " + str(h.primitive_count) + " is out of range");
-    const uint32_t max_leaf = (h.feature_flags & kFeatureWideNodes) ? kMaxWideGroupPrimitives : kMaxLeafPrimitives;
+    const uint32_t max_leaf = max_leaf_primitives_limit((h.feature_flags & kFeatureWideNodes) != 0);
     if (h.max_leaf_primitives == 0 || h.max_leaf_primitives > max_leaf)
       fail("max_leaf_primitives " + str(h.max_leaf_primitives) + " is out of range 1.." + str(max_leaf));
     if (h.tree_depth == 0 || h.tree_depth > kMaxTreeDepth)

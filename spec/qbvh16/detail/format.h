@@ -109,7 +109,7 @@ struct FileHeader {
   uint32_t leaf_count;
   float box_grid_origin[3];       // global box grid: coordinate(q) = origin + float(q) * step
   float box_grid_step;            //   (quantized mode; all four are 0 in float mode)
-  uint32_t max_leaf_primitives;   // the largest leaf in the file, 1..kMaxLeafPrimitives
+  uint32_t max_leaf_primitives;   // the largest leaf, 1..max_leaf_primitives_limit(wide)
   uint32_t tree_depth;            // pair levels (1 = only pair 0), 1..kMaxTreeDepth
   uint32_t reserved;              // 0
   uint32_t header_crc;            // CRC-32 of this header (with header_crc = 0) + section table
@@ -248,6 +248,10 @@ constexpr uint32_t kMaxWideLeafPrimitives = 16;  // quads of one leaf slot
 // A wide file's leaves (groups) hold up to a node's worth of slots: its header's
 // max_leaf_primitives is in 1..kMaxWideGroupPrimitives (a pair tree's, 1..kMaxLeafPrimitives).
 constexpr uint32_t kMaxWideGroupPrimitives = kWideNodeWidth * kMaxWideLeafPrimitives;
+// The bound on max_leaf_primitives (R17) for a file with or without wide nodes.
+constexpr uint32_t max_leaf_primitives_limit(bool wide_nodes) {
+  return wide_nodes ? kMaxWideGroupPrimitives : kMaxLeafPrimitives;
+}
 constexpr int32_t kMinWideExponent = -126;       // 2^exponent is a normal float
 constexpr int32_t kMaxWideExponent = 127;
 

@@ -188,7 +188,7 @@ nlohmann::json run(const Options& o) {
       speed[s.kind] = {{"mrays", per_threads}, {"hits", count_hits(hits)}};
     }
     modes[i]["speed"] = speed;
-    // What the CPU runtime holds while it traces: the file and its four-wide view (wide_bvh.h).
+    // What the CPU runtime holds while it traces (Scene::memory_bytes).
     modes[i]["runtime_bytes"] = scenes[i].memory_bytes();
     modes[i]["runtime_bytes_per_triangle"] =
         double(scenes[i].memory_bytes()) / double(scenes[i].header().triangle_count);

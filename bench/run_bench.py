@@ -144,14 +144,14 @@ def targets_section(results):
     if e:
         ours = modes["paper"]["speed"]["diffuse"]["mrays"]["2"]
         theirs = e["speed"]["diffuse"]["mrays"]["intersect1"]["2"]
-        # The CPU runtime's memory: the file plus the four-wide view it builds when loading.
+        # The CPU runtime's memory: the file it walks (Scene::memory_bytes).
         mem = modes["paper"].get("runtime_bytes_per_triangle", modes["paper"]["bytes_per_triangle"])
         mem_ratio = mem / e["bytes_per_triangle_with_buffers"]
         out.append(f"- **CPU, 2 threads, diffuse rays, {big['scene']} ({big['triangles']} triangles): at least half of "
                    f"Embree's rtcIntersect1 with a fifth of its memory:** paper mode {ours:.2f} Mrays/s against "
                    f"{theirs:.2f} ({ours / theirs:.2f}x; target 0.5x: {'met' if ours >= 0.5 * theirs else 'missed'}), "
                    f"{mem:.2f} against {e['bytes_per_triangle_with_buffers']:.2f} bytes/triangle in memory (the file's "
-                   f"{modes['paper']['bytes_per_triangle']:.2f} and the CPU runtime's four-wide view; "
+                   f"{modes['paper']['bytes_per_triangle']:.2f} and what the CPU runtime adds; "
                    f"{mem_ratio:.2f}x; target 0.2x: {'met' if mem_ratio <= 0.2 else 'missed'}).")
     out.append("- **GPU, paper mode at least as fast as float mode on diffuse rays:** see the GPU section.")
     return out + [""]

@@ -11,7 +11,7 @@ set(QBVH16_FUZZ_FLAGS -g -O1 -UNDEBUG -fno-sanitize-recover=all)  # asserts on, 
 add_executable(fuzz_loader fuzz_loader.cpp
   ${CMAKE_SOURCE_DIR}/spec/src/crc32.cpp ${CMAKE_SOURCE_DIR}/spec/src/file_check.cpp
   ${CMAKE_SOURCE_DIR}/runtime-cpu/src/file_buffer.cpp ${CMAKE_SOURCE_DIR}/runtime-cpu/src/scene.cpp
-  ${CMAKE_SOURCE_DIR}/runtime-cpu/src/wide_bvh.cpp ${CMAKE_SOURCE_DIR}/runtime-cpu/src/aligned_block.cpp)
+  ${CMAKE_SOURCE_DIR}/runtime-cpu/src/aligned_block.cpp)
 target_include_directories(fuzz_loader PRIVATE ${CMAKE_SOURCE_DIR}/spec ${CMAKE_SOURCE_DIR}/kernel
   ${CMAKE_SOURCE_DIR}/runtime-cpu/include)
 

@@ -10,7 +10,7 @@ seconds=${1:-60}
 mkdir -p build-fuzz fuzz/corpus/loader
 clang++ -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -ffp-contract=off \
   -Ispec -Ikernel -Iruntime-cpu/include -Iruntime-cpu/src fuzz/fuzz_loader.cpp spec/src/crc32.cpp runtime-cpu/src/file_buffer.cpp \
-  spec/src/file_check.cpp runtime-cpu/src/scene.cpp runtime-cpu/src/wide_bvh.cpp runtime-cpu/src/aligned_block.cpp -o build-fuzz/fuzz_loader
+  spec/src/file_check.cpp runtime-cpu/src/scene.cpp runtime-cpu/src/aligned_block.cpp -o build-fuzz/fuzz_loader
 seeds=(spec/vectors)
 if [ "$seconds" = 0 ]; then
   build-fuzz/fuzz_loader -runs=0 fuzz/corpus/loader "${seeds[@]}"

@@ -5,7 +5,6 @@ add_library(qbvh16_runtime_cpu STATIC
   src/c_api.cpp
   src/file_buffer.cpp
   src/scene.cpp
-  src/wide_bvh.cpp
   src/aligned_block.cpp
 )
 target_include_directories(qbvh16_runtime_cpu PUBLIC

@@ -63,16 +63,11 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   for (const Ray& ray : rays) {
     const Hit expected = brute_force(scene, ray);
     hits += expected.prim != kInvalidId;
-    // Both traversals: the CPU's four-wide one (Scene::intersect) and the binary one that the
-    // GPU runs and any-hit queries use (qbvh16::trace).
-    const Hit wide = scene.intersect(ray);
-    const Hit binary = qbvh16::trace(scene.view(), ray, false);
-    for (const Hit& got : {wide, binary})
-      if (!same_bits(expected, got) && ++mismatches <= 5)
-        ADD_FAILURE() << "ray (" << ray.org[0] << " " << ray.org[1] << " " << ray.org[2] << ") dir (" << ray.dir[0]
-                      << " " << ray.dir[1] << " " << ray.dir[2] << "): " << (&got == &wide ? "wide" : "binary")
-                      << " bvh t=" << got.t << " id=" << got.prim << ", brute force t=" << expected.t
-                      << " id=" << expected.prim;
+    const Hit got = scene.intersect(ray);
+    if (!same_bits(expected, got) && ++mismatches <= 5)
+      ADD_FAILURE() << "ray (" << ray.org[0] << " " << ray.org[1] << " " << ray.org[2] << ") dir (" << ray.dir[0]
+                    << " " << ray.dir[1] << " " << ray.dir[2] << "): bvh t=" << got.t << " id=" << got.prim
+                    << ", brute force t=" << expected.t << " id=" << expected.prim;
     // Any-hit finds a hit exactly when there is one, and what it reports is a real hit.
     const Hit any = scene.occluded(ray);
     ASSERT_EQ(any.prim == kInvalidId, expected.prim == kInvalidId);

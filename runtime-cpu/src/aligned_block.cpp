@@ -1,5 +1,5 @@
 // aligned_block.cpp - aligned allocation, with the huge-page advice on Linux.
-#include "qbvh16/detail/aligned_block.h"
+#include "aligned_block.h"
 
 #include <new>
 

@@ -2,7 +2,7 @@
 // portable, and the checks read every byte anyway).
 #include "qbvh16/detail/file_buffer.h"
 
-#include "qbvh16/detail/aligned_block.h"
+#include "aligned_block.h"
 
 #include <cstring>
 #include <fstream>

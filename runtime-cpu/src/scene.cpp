@@ -8,7 +8,6 @@
 
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/traverse.h"
-#include "wide_traverse.h"
 
 namespace qbvh16 {
 Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options) {
@@ -16,8 +15,6 @@ Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions
   scene.bytes_ = std::move(bytes);
   scene.check_ = check_file(scene.bytes_.data(), scene.bytes_.size(), options);
   if (!scene.check_.ok()) throw LoadError(check_failure_message(name, scene.check_));
-  // A file with wide nodes is walked as it is; a pair tree gets the four-wide view.
-  if (!scene.check_.view.wide_nodes) scene.wide_ = build_wide_bvh(scene.check_.view);
   return scene;
 }
 
@@ -30,12 +27,10 @@ Scene Scene::load(const std::string& path, const CheckOptions& options) {
   return adopt(FileBuffer::read(path), path, options);
 }
 
-// Closest hits walk the file's wide nodes, or the four-wide view of its pairs; any-hit queries
-// the file's tree, in the reference order that makes their answer the GPU's too (spec/qbvh16.md
-// 8.5).
-Hit Scene::intersect(const Ray& ray) const {
-  return view().wide_nodes ? qbvh16::trace(view(), ray, false) : trace_wide(view(), wide_, ray);
-}
+// Both queries walk the file's tree as it is, wide nodes or pairs, by the kernel's traversal,
+// the code the CUDA runtime runs: the same hits, and for any-hit queries the reference order
+// (spec/qbvh16.md 8.5, 8.6b).
+Hit Scene::intersect(const Ray& ray) const { return qbvh16::trace(view(), ray, false); }
 Hit Scene::occluded(const Ray& ray) const { return qbvh16::trace(view(), ray, true); }
 
 void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,

@@ -1,4 +1,4 @@
-// lanes4.h - four binary32 lanes for the CPU runtime's four-wide box test.
+// lanes4.h - four binary32 lanes for the CPU runtime: a wide node's boxes and a quad's corners.
 //
 // Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
 // so code written once over a float type F gives, in each lane, the bits that F = float gives
@@ -27,12 +27,6 @@ struct Lanes4 {
   Lanes4() = default;
   explicit Lanes4(float x) : v(_mm_set1_ps(x)) {}
   explicit Lanes4(__m128 x) : v(x) {}
-  static Lanes4 load(const float* p) { return Lanes4(_mm_loadu_ps(p)); }
-  // Four 16-bit unsigned values, converted exactly.
-  static Lanes4 from_u16(const uint16_t* p) {
-    const __m128i q = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
-    return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(q, _mm_setzero_si128())));
-  }
   // Four 8-bit unsigned values (a wide node's child coordinates), converted exactly.
   static Lanes4 from_u8(const uint8_t* p) {
     const __m128i zero = _mm_setzero_si128();
@@ -69,18 +63,7 @@ inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_max_ps(a.v, b.v
 // which no comparison tells apart, and far distances are only compared.
 inline Lanes4 abs_float(Lanes4 a) { return Lanes4(_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)); }
 
-// Bit i set where word i of four equals 0xFFFFFFFF (kEmptyNode).
-inline int empty_lanes(const uint32_t w[4]) {
-  const __m128i words = _mm_loadu_si128(reinterpret_cast<const __m128i*>(w));
-  return _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(words, _mm_set1_epi32(-1))));
-}
-
 #else  // portable fallback: the same operations, lane by lane
-
-inline int empty_lanes(const uint32_t w[4]) {
-  return int(w[0] == 0xFFFFFFFFu) | int(w[1] == 0xFFFFFFFFu) << 1 | int(w[2] == 0xFFFFFFFFu) << 2 |
-         int(w[3] == 0xFFFFFFFFu) << 3;
-}
 
 struct Mask4 {
   bool m[4];
@@ -91,8 +74,6 @@ struct Lanes4 {
   float v[4];
   Lanes4() = default;
   explicit Lanes4(float x) : v{x, x, x, x} {}
-  static Lanes4 load(const float* p) { return Lanes4{{p[0], p[1], p[2], p[3]}}; }
-  static Lanes4 from_u16(const uint16_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
   static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {

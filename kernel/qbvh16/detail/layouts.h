@@ -216,16 +216,6 @@ QBVH16_HD auto with_layout(const SceneView& s, F&& f) {
   return f(QuantizedLayout{});
 }
 
-// Every primitive of a leaf, in order; true as soon as the recorder says stop (any-hit). The
-// binary traversal below takes the same steps one primitive at a time (step_primitive).
-template <class Layout>
-QBVH16_HD bool intersect_leaf(const SceneView& s, uint32_t leaf, const RayPrecomp& r, HitRecorder& rec) {
-  const typename Layout::LeafState l = Layout::open_leaf(s, leaf);
-  for (uint32_t p = l.begin; p < l.end; ++p)
-    if (Layout::intersect_primitive(s, l, p, r, rec)) return true;
-  return false;
-}
-
 // A pending subtree of a traversal: a pair (Traversal) or a wide node (WideTraversal) and where
 // the ray enters its box. The stack is kept outside the traversal state, so that a GPU holds
 // the state's scalars in registers; only the stack, indexed at run time, lives in the thread's

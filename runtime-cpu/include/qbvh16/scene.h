@@ -18,7 +18,6 @@
 #include "qbvh16/detail/file_check.h"
 #include "qbvh16/detail/format.h"
 #include "qbvh16/detail/scene_view.h"
-#include "qbvh16/detail/wide_bvh.h"
 #include "qbvh16/ray.h"
 
 namespace qbvh16 {
@@ -64,9 +63,8 @@ class Scene {
   // Hit id -> source triangle index, when the file was compiled with --keep-ids; else null.
   const uint32_t* source_triangle_ids() const { return check_.source_triangle_ids; }
   uint64_t file_size() const { return bytes_.size(); }
-  // What the loaded scene holds in memory: the file and the four-wide view of its BVH
-  // (wide_bvh.h) that closest-hit queries walk.
-  uint64_t memory_bytes() const { return bytes_.size() + wide_.bytes(); }
+  // What the loaded scene holds in memory: the file, which both queries walk as it is.
+  uint64_t memory_bytes() const { return bytes_.size(); }
   const uint8_t* file_bytes() const { return bytes_.data(); }
   // The leaf holding primitive `prim` (a quad in the quantized modes, hit id / 2).
   uint32_t leaf_of(uint32_t prim) const;
@@ -76,7 +74,6 @@ class Scene {
 
   FileBuffer bytes_;
   FileCheck check_;
-  WideBvh wide_;
 };
 
 }  // namespace qbvh16

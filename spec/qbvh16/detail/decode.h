@@ -14,7 +14,7 @@ namespace qbvh16 {
 
 // Box grid coordinate: origin + float(q) * step. Monotone in q, which is what lets the writer
 // round boxes outward by picking the right q.
-// Written over a float type F so that the CPU's four-wide box test (lanes4.h) decodes four
+// Written over a float type F so that the CPU's wide-node box test (lanes4.h) decodes four
 // boxes with each lane's arithmetic the same as here; q_value is float(q), which is exact.
 template <class F>
 QBVH16_HD F decode_box_coordinate(F origin, F step, F q_value) {

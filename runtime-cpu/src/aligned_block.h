@@ -1,6 +1,6 @@
 // aligned_block.h - allocation of the CPU runtime's large read-mostly blocks.
 //
-// The file image and the four-wide view are read at random by every ray. Blocks of a few MiB and
+// The file image is read at random by every ray. Blocks of a few MiB and
 // more are aligned to 2 MiB and, on Linux, advised to use transparent huge pages
 // (madvise(MADV_HUGEPAGE), honoured where the system's policy is "madvise" or "always"), so
 // that a node fetch does not also miss the TLB. Elsewhere the advice is skipped; the bytes are
@@ -21,20 +21,5 @@ uint64_t block_alignment(uint64_t size, uint64_t minimum);
 // Uninitialised bytes, aligned as block_alignment says, released with free_block().
 uint8_t* allocate_block(uint64_t size, uint64_t alignment);
 void free_block(uint8_t* p, uint64_t alignment);
-
-// A std::vector allocator on these blocks (64-byte aligned at least).
-template <class T>
-struct BlockAllocator {
-  using value_type = T;
-  BlockAllocator() = default;
-  template <class U>
-  BlockAllocator(const BlockAllocator<U>&) {}
-  T* allocate(size_t n) { return reinterpret_cast<T*>(allocate_block(n * sizeof(T), block_alignment(n * sizeof(T), 64))); }
-  void deallocate(T* p, size_t n) { free_block(reinterpret_cast<uint8_t*>(p), block_alignment(n * sizeof(T), 64)); }
-  template <class U>
-  bool operator==(const BlockAllocator<U>&) const { return true; }
-  template <class U>
-  bool operator!=(const BlockAllocator<U>&) const { return false; }
-};
 
 }  // namespace qbvh16

@@ -106,9 +106,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
              : args->mode == "watertight" ? compiler::Mode::Watertight
                                           : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
-    // Wide nodes where they can be: measured faster on the CPU than pairs at the same size
-    // (bench/cpu/2026-12-16-wide-default.md).
-    o.wide_nodes = args->nodes == "wide" || (args->nodes == "auto" && o.mode == compiler::Mode::Watertight);
+    o.nodes = args->nodes == "wide"    ? compiler::NodeLayout::Wide
+              : args->nodes == "pairs" ? compiler::NodeLayout::Pairs
+                                       : compiler::NodeLayout::Auto;
     o.node_width = args->node_width;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;

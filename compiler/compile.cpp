@@ -105,7 +105,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     throw WriteError("leaf size " + std::to_string(leaf_size) + " is outside the format's 1.." +
                      std::to_string(kMaxLeafPrimitives));
   if (world_mesh.triangles.empty()) throw WriteError("the scene has no triangles");
-  if (options.wide_nodes) {
+  if (options.wide_nodes()) {
     if (options.mode != Mode::Watertight) throw WriteError("wide nodes (--nodes wide) need --mode watertight");
     if (options.node_width < 2 || options.node_width > kWideNodeWidth)
       throw WriteError("node width " + std::to_string(options.node_width) + " is outside 2.." +
@@ -137,7 +137,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   timer.begin("build");
   BuildOptions build;
   // Wide nodes: a binary tree down to single primitives, which the collapse regroups.
-  build.max_leaf = options.wide_nodes ? 1 : leaf_size;
+  build.max_leaf = options.wide_nodes() ? 1 : leaf_size;
   build.threads = options.threads;
   build.bins = options.sah_bins;
   Bvh bvh;
@@ -169,7 +169,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     }
   }
   EncodedScene scene;
-  if (options.wide_nodes) {
+  if (options.wide_nodes()) {
     CollapseOptions collapse;
     collapse.width = options.node_width;
     collapse.max_leaf = leaf_size;
@@ -188,7 +188,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   meta["generator"] = std::string("qbvh16 ") + QBVH16_VERSION;
   meta["mode"] = mode_name(options.mode);
   meta["leaf_size"] = leaf_size;
-  if (options.wide_nodes) meta["node_width"] = options.node_width;
+  if (options.wide_nodes()) meta["node_width"] = options.node_width;
   if (!options.source_name.empty()) meta["source"] = options.source_name;
   scene.metadata = meta.dump();
   timer.end();

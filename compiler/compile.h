@@ -14,11 +14,16 @@
 
 namespace qbvh16::compiler {
 
+// The tree's nodes: wide nodes (format 1.3, watertight mode only) or the paper's sibling pairs.
+// Auto, the default, takes wide nodes where they can be, measured faster than pairs on the CPU at
+// the same size (bench/cpu/2026-12-16-wide-default.md).
+enum class NodeLayout { Auto, Pairs, Wide };
+
 struct CompileOptions {
   Mode mode = Mode::Watertight;  // the default: as small as paper mode, and crack-free
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
-  bool wide_nodes = false;  // watertight: WideNodeQ8 instead of pairs (format 1.3)
-  uint32_t node_width = 8;  // with wide_nodes: children per node, 2..kWideNodeWidth
+  NodeLayout nodes = NodeLayout::Auto;
+  uint32_t node_width = 8;  // with wide nodes: children per node, 2..kWideNodeWidth
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
   unsigned subdivide = 0;  // compile_files: midpoint subdivision levels applied after import
@@ -31,8 +36,12 @@ struct CompileOptions {
   std::vector<std::string> resource_roots;  // compile_files: where else an asset may read its
                                             // buffers (ImportOptions, external_resource.h)
 
+  // Whether the file gets wide nodes: Wide, or Auto in watertight mode.
+  bool wide_nodes() const {
+    return nodes == NodeLayout::Wide || (nodes == NodeLayout::Auto && mode == Mode::Watertight);
+  }
   uint32_t effective_leaf_size() const {
-    return leaf_size ? leaf_size : wide_nodes ? 6 : is_quantized(mode) ? 16 : 4;
+    return leaf_size ? leaf_size : wide_nodes() ? 6 : is_quantized(mode) ? 16 : 4;
   }
 };
 

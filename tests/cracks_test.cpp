@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -169,6 +170,17 @@ compiler::SourceMesh grid_top_box(int n, double size) {
   return m;
 }
 
+// The index of grid_top_box's top vertex (i, j) at [j (n + 1) + i]: the weld ordered the
+// vertices by first use, so they are looked up by position.
+std::vector<uint32_t> top_vertices(const compiler::SourceMesh& m, int n, double size) {
+  std::map<std::array<double, 3>, uint32_t> index;
+  for (uint32_t v = 0; v < m.positions.size(); ++v) index[m.positions[v]] = v;
+  std::vector<uint32_t> top((n + 1) * (n + 1));
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) top[j * (n + 1) + i] = index.at({double(i) / n * size, double(j) / n * size, size});
+  return top;
+}
+
 TEST(Cracks, CoarseSliversNextToAFineGrid) {
   const compiler::SourceMesh box = grid_top_box(64, 100.0);
   ASSERT_EQ(box.triangles.size(), 2u * 64 * 64 + 2 + 4 * 65);
@@ -254,9 +266,11 @@ TEST(Cracks, AWatertightFileWithAPlantedGapIsInvalid) {
 // --- sources the nearest-vertex matching got wrong, and messy sources ---------------------------
 
 compiler::CompileStats stats_of(const compiler::SourceMesh& source, compiler::Mode mode, bool keep_ids,
-                                std::vector<uint8_t>* bytes) {
+                                std::vector<uint8_t>* bytes,
+                                compiler::NodeLayout nodes = compiler::NodeLayout::Auto) {
   compiler::CompileOptions o;
   o.mode = mode;
+  o.nodes = nodes;
   o.threads = 2;
   o.keep_ids = keep_ids;
   compiler::CompileStats stats;
@@ -273,14 +287,13 @@ compiler::CompileStats stats_of(const compiler::SourceMesh& source, compiler::Mo
 // that differ in the last bits).
 compiler::SourceMesh seamed_box(int n, double size, const std::vector<int>& columns, double offset) {
   compiler::SourceMesh m = grid_top_box(n, size);
-  // grid_top_box puts the top's (n + 1)^2 vertices first, row by row (weld_positions keeps
-  // the first occurrence's order).
+  const std::vector<uint32_t> top = top_vertices(m, n, size);
   SplitMix64 rng{7};
   for (int column : columns) {
     const double seam_x = size * column / n;
     std::vector<uint32_t> left(n + 1), right(n + 1);
     for (int j = 0; j <= n; ++j) {
-      left[j] = uint32_t(j * (n + 1) + column);
+      left[j] = top[j * (n + 1) + column];
       const double z = 2 * rng.uniform() - 1, phi = 6.283185307179586 * rng.uniform(), r = std::sqrt(1 - z * z);
       const double d = (j % 2 == 0) ? offset : 1e-3 * offset;  // some far below the step, some near it
       auto p = m.positions[left[j]];
@@ -406,7 +419,8 @@ enum class Mess { RepeatedCycle, SameTriangleTwice, QuadAndItsTriangles, Slivers
 
 compiler::SourceMesh messy_box(Mess mess, int n, double size, double sliver_width) {
   compiler::SourceMesh m = grid_top_box(n, size);
-  auto top = [&](int i, int j) { return uint32_t(j * (n + 1) + i); };
+  const std::vector<uint32_t> top_vertex = top_vertices(m, n, size);
+  auto top = [&](int i, int j) { return top_vertex[j * (n + 1) + i]; };
   auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
     m.triangles.push_back({a, b, c});
     m.triangle_material.push_back(0);
@@ -507,29 +521,31 @@ TEST(Cracks, MessySourcesAreNoLeaks) {
   const double size = 100.0;
   std::vector<uint8_t> plain;
   const double error = stats_of(grid_top_box(n, size), compiler::Mode::Watertight, false, &plain).max_vertex_error;
-  for (Mess mess : {Mess::RepeatedCycle, Mess::SameTriangleTwice, Mess::QuadAndItsTriangles, Mess::Slivers})
-    for (double width : mess == Mess::Slivers ? std::vector<double>{1e-9 * size, 0.3 * error, 3 * error, 30 * error}
-                                               : std::vector<double>{0}) {
-      const compiler::SourceMesh source = messy_box(mess, n, size, width);
-      const std::string what = std::string(mess_name(mess)) + (width > 0 ? " width " + std::to_string(width) : "");
-      std::vector<uint8_t> bytes;
-      stats_of(source, compiler::Mode::Watertight, false, &bytes);
-      const validate::Report r = validate_with_source(bytes, source);
-      ASSERT_TRUE(r.cracks.has_value()) << what;
-      std::cout << what << ": gaps " << r.cracks->gaps << ", leaks " << r.cracks->leaks << " of "
-                << r.cracks->rays_tested << "\n";
-      EXPECT_TRUE(r.valid()) << what << ": " << r.to_json()["failures"].dump();
-      EXPECT_EQ(r.cracks->gaps, 0u) << what;
-      EXPECT_EQ(r.cracks->leaks, 0u) << what << ": " << r.cracks->to_json()["leak_examples"].dump();
-      EXPECT_GT(r.cracks->rays_tested, validate::CrackOptions{}.leak_rays / 2) << what;
+  for (compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs})
+    for (Mess mess : {Mess::RepeatedCycle, Mess::SameTriangleTwice, Mess::QuadAndItsTriangles, Mess::Slivers})
+      for (double width : mess == Mess::Slivers ? std::vector<double>{1e-9 * size, 0.3 * error, 3 * error, 30 * error}
+                                                 : std::vector<double>{0}) {
+        const compiler::SourceMesh source = messy_box(mess, n, size, width);
+        const std::string what = std::string(nodes == compiler::NodeLayout::Wide ? "wide, " : "pairs, ") +
+                                 mess_name(mess) + (width > 0 ? " width " + std::to_string(width) : "");
+        std::vector<uint8_t> bytes;
+        stats_of(source, compiler::Mode::Watertight, false, &bytes, nodes);
+        const validate::Report r = validate_with_source(bytes, source);
+        ASSERT_TRUE(r.cracks.has_value()) << what;
+        std::cout << what << ": gaps " << r.cracks->gaps << ", leaks " << r.cracks->leaks << " of "
+                  << r.cracks->rays_tested << "\n";
+        EXPECT_TRUE(r.valid()) << what << ": " << r.to_json()["failures"].dump();
+        EXPECT_EQ(r.cracks->gaps, 0u) << what;
+        EXPECT_EQ(r.cracks->leaks, 0u) << what << ": " << r.cracks->to_json()["leak_examples"].dump();
+        EXPECT_GT(r.cracks->rays_tested, validate::CrackOptions{}.leak_rays / 2) << what;
 
-      // The same rays still see real cracks: holes where every 7th quad lost a triangle.
-      const validate::Report holed = validate_with_source(with_holes(bytes, 7), source);
-      ASSERT_TRUE(holed.cracks.has_value()) << what << ": " << holed.to_json()["failures"].dump();
-      std::cout << "  with holes: gaps " << holed.cracks->gaps << ", leaks " << holed.cracks->leaks << "\n";
-      EXPECT_GT(holed.cracks->leaks, 0u) << what;
-      EXPECT_EQ(holed.exit_code(), 1) << what;
-    }
+        // The same rays still see real cracks: holes where every 7th quad lost a triangle.
+        const validate::Report holed = validate_with_source(with_holes(bytes, 7), source);
+        ASSERT_TRUE(holed.cracks.has_value()) << what << ": " << holed.to_json()["failures"].dump();
+        std::cout << "  with holes: gaps " << holed.cracks->gaps << ", leaks " << holed.cracks->leaks << "\n";
+        EXPECT_GT(holed.cracks->leaks, 0u) << what;
+        EXPECT_EQ(holed.exit_code(), 1) << what;
+      }
 }
 
 // --- the program ---------------------------------------------------------------------------------

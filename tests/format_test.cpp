@@ -220,7 +220,7 @@ TEST(Reader, RejectsDamagedWideNodes) {
   static const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
   compiler::CompileOptions o;
   o.mode = compiler::Mode::Watertight;
-  o.wide_nodes = true;
+  o.nodes = compiler::NodeLayout::Wide;
   const std::vector<uint8_t> full = compiler::compile_mesh(mesh, o, nullptr);
   ASSERT_EQ(load_error(full), "");
   const FileHeader h = header_of(full);

@@ -44,7 +44,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   o.leaf_size = GetParam().leaf_size;
   o.max_error_relative = GetParam().max_error_relative;
   o.frame = GetParam().frame;
-  o.wide_nodes = GetParam().node_width != 0;
+  o.nodes = GetParam().node_width != 0 ? compiler::NodeLayout::Wide : compiler::NodeLayout::Pairs;
   o.node_width = GetParam().node_width ? GetParam().node_width : 8;
   compiler::CompileStats stats;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);

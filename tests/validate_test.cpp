@@ -59,7 +59,7 @@ TEST(Validate, CatchesAPlantedNonConservativeQuantizedBox) {
 std::vector<uint8_t> wide_file(const compiler::SourceMesh& mesh) {
   compiler::CompileOptions o;
   o.mode = compiler::Mode::Watertight;
-  o.wide_nodes = true;
+  o.nodes = compiler::NodeLayout::Wide;
   o.threads = 2;
   return compiler::compile_mesh(mesh, o, nullptr);
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -30,8 +31,9 @@ struct Lanes4 {
   // Four 8-bit unsigned values (a wide node's child coordinates), converted exactly.
   static Lanes4 from_u8(const uint8_t* p) {
     const __m128i zero = _mm_setzero_si128();
-    const __m128i bytes = _mm_cvtsi32_si128(int(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
-                                                 uint32_t(p[3]) << 24));
+    int32_t word;  // one load; x86 is little-endian, so p[0] lands in lane 0
+    std::memcpy(&word, p, sizeof word);
+    const __m128i bytes = _mm_cvtsi32_si128(word);
     return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero)));
   }
   // p[0], p[3], p[6], p[9]: one coordinate of a quad's four corners (QuadQ16), exactly.

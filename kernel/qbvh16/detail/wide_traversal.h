@@ -155,7 +155,11 @@ struct WideTraversal {
   }
 
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
-    const WideNodeQ8 n = load_record(s.wide_nodes + node);
+#if defined(__CUDA_ARCH__)
+    const WideNodeQ8 n = load_record(s.wide_nodes + node);  // whole words, into registers
+#else
+    const WideNodeQ8& n = s.wide_nodes[node];  // read in place: a copy costs stores and reloads
+#endif
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
     const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query

@@ -160,7 +160,11 @@ struct QuantizedLayoutT {
 
   QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
                                             const RayPrecomp& r, HitRecorder& rec) {
-    const QuadQ16 quad = load_record(s.quads + q);
+#if defined(__CUDA_ARCH__)
+    const QuadQ16 quad = load_record(s.quads + q);  // whole words, into registers
+#else
+    const QuadQ16& quad = s.quads[q];  // read in place
+#endif
     QuadQ16 high;  // precise leaves only
     if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
     ShearedVertex p[4];

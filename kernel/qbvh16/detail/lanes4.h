@@ -28,6 +28,7 @@ struct Lanes4 {
   Lanes4() = default;
   explicit Lanes4(float x) : v(_mm_set1_ps(x)) {}
   explicit Lanes4(__m128 x) : v(x) {}
+  static Lanes4 pair(float a, float b) { return Lanes4(_mm_setr_ps(a, b, a, b)); }  // a pair's two boxes
   // Four 8-bit unsigned values (a wide node's child coordinates), converted exactly.
   static Lanes4 from_u8(const uint8_t* p) {
     const __m128i zero = _mm_setzero_si128();
@@ -76,6 +77,7 @@ struct Lanes4 {
   float v[4];
   Lanes4() = default;
   explicit Lanes4(float x) : v{x, x, x, x} {}
+  static Lanes4 pair(float a, float b) { return Lanes4{{a, b, a, b}}; }
   static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
   static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {

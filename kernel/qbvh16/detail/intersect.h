@@ -110,9 +110,17 @@ QBVH16_HD auto intersect_slabs(const F org[3], const F inv_dir[3], F tmin, const
   return t0 <= t1;
 }
 
+// The ray's slab test on boxes of lane type F: one box (F = float) or a lane of boxes each.
+template <class F>
+QBVH16_HD auto intersect_boxes(const RayPrecomp& r, const F lo[3], const F hi[3], float tmax, F* t_entry) {
+  const F org[3] = {F(r.org[0]), F(r.org[1]), F(r.org[2])};
+  const F inv_dir[3] = {F(r.inv_dir[0]), F(r.inv_dir[1]), F(r.inv_dir[2])};
+  return intersect_slabs<F>(org, inv_dir, F(r.tmin), lo, hi, F(tmax), t_entry);
+}
+
 QBVH16_HD bool intersect_box(const RayPrecomp& r, const float lo[3], const float hi[3],
                              float tmax, float* t_entry) {
-  return intersect_slabs<float>(r.org, r.inv_dir, r.tmin, lo, hi, tmax, t_entry);
+  return intersect_boxes<float>(r, lo, hi, tmax, t_entry);
 }
 
 struct TriangleHit {

@@ -1,4 +1,4 @@
-// lanes4.h - four binary32 lanes for the CPU runtime: a wide node's boxes and a quad's corners.
+// lanes4.h - four binary32 lanes for the CPU runtime: a node's child boxes, a quad's corners.
 //
 // Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
 // so code written once over a float type F gives, in each lane, the bits that F = float gives

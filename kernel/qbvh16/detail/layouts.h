@@ -160,17 +160,14 @@ struct QuantizedLayoutT {
 
   QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
                                             const RayPrecomp& r, HitRecorder& rec) {
-#if defined(__CUDA_ARCH__)
-    const QuadQ16 quad = load_record(s.quads + q);  // whole words, into registers
-#else
-    const QuadQ16& quad = s.quads[q];  // read in place
-#endif
-    QuadQ16 high;  // precise leaves only
-    if (kLattice && l.high != kInvalidId) high = load_record(s.quads_high + l.high + (q - l.begin));
+    const auto& quad = load_record(s.quads + q);
+    // A precise leaf's high halves; other leaves never read them (the quad stands in).
+    const bool precise = kLattice && l.high != kInvalidId;
+    const auto& high = precise ? load_record(s.quads_high + l.high + (q - l.begin)) : quad;
     ShearedVertex p[4];
     shear_corners(s, l, quad, high, r, p);
     if (separated(p)) return false;  // neither triangle can be hit
-    const bool lone = is_lone_triangle(quad) && (!kLattice || l.high == kInvalidId || is_lone_triangle(high));
+    const bool lone = is_lone_triangle(quad) && (!precise || is_lone_triangle(high));
     return rec.record_quad(r, p, lone, q);
   }
 };

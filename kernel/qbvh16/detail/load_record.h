@@ -4,8 +4,9 @@
 // twelve 16-bit loads. Sections start on 64-byte boundaries (kSectionAlignment, checked by
 // check_file) and device memory is at least that aligned, so a record whose size is a multiple
 // of 16 (or 8) bytes starts on a 16-byte (or 8-byte) boundary and can be read as whole words.
-// The bytes, hence every value decoded from them, are the same as a plain copy; the CPU takes
-// the plain copy.
+// The bytes, hence every value decoded from them, are the same as a plain copy. The CPU reads
+// the record in place (a reference: a copy would cost stores and reloads on the hot path), so
+// callers bind the result as `const auto&`, which holds the GPU's loaded copy as well.
 #pragma once
 
 #include <cstdint>
@@ -15,8 +16,16 @@
 
 namespace qbvh16 {
 
+#if defined(__CUDA_ARCH__)
 template <class T>
-QBVH16_HD T load_record(const T* record) {
+using LoadedRecord = T;
+#else
+template <class T>
+using LoadedRecord = const T&;
+#endif
+
+template <class T>
+QBVH16_HD LoadedRecord<T> load_record(const T* record) {
 #if defined(__CUDA_ARCH__)
   T out;
   if constexpr (sizeof(T) % 16 == 0) {

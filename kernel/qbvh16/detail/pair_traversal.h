@@ -55,15 +55,13 @@ struct Traversal {
     float t_entry[2] = {0.0f, 0.0f};
 #if !defined(__CUDACC__)
     // The CPU: both boxes in one SSE2 slab test, each lane computing what intersect_box does.
-    const Lanes4 org[3] = {Lanes4(r.org[0]), Lanes4(r.org[1]), Lanes4(r.org[2])};
-    const Lanes4 inv_dir[3] = {Lanes4(r.inv_dir[0]), Lanes4(r.inv_dir[1]), Lanes4(r.inv_dir[2])};
     Lanes4 lo4[3], hi4[3];
     for (int a = 0; a < 3; ++a) {
       lo4[a] = Lanes4::pair(lo[0][a], lo[1][a]);
       hi4[a] = Lanes4::pair(hi[0][a], hi[1][a]);
     }
     Lanes4 entry4;
-    const int bits = intersect_slabs<Lanes4>(org, inv_dir, Lanes4(r.tmin), lo4, hi4, Lanes4(rec.cull), &entry4).bits();
+    const int bits = intersect_boxes<Lanes4>(r, lo4, hi4, rec.cull, &entry4).bits();
     float t4[4];
     entry4.store(t4);
     QBVH16_UNROLL

@@ -54,8 +54,6 @@ inline void lane_store(Lanes4 v, float* out) { v.store(out); }
 // them (t_entry[c]; unset for the others).
 template <class F, int kLanes>
 QBVH16_HD uint32_t enter_children(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
-  const F org[3] = {F(r.org[0]), F(r.org[1]), F(r.org[2])};
-  const F inv_dir[3] = {F(r.inv_dir[0]), F(r.inv_dir[1]), F(r.inv_dir[2])};
   const F origin[3] = {F(n.origin[0]), F(n.origin[1]), F(n.origin[2])};
   const F scale[3] = {F(wide_scale(n.exponent[0])), F(wide_scale(n.exponent[1])), F(wide_scale(n.exponent[2]))};
   uint32_t entered = 0;
@@ -67,7 +65,7 @@ QBVH16_HD uint32_t enter_children(const WideNodeQ8& n, const RayPrecomp& r, floa
       hi[a] = decode_box_coordinate<F>(origin[a], scale[a], lane_load_u8(&n.hi[a][c], F()));
     }
     F t;
-    entered |= lane_bits(intersect_slabs<F>(org, inv_dir, F(r.tmin), lo, hi, F(cull), &t)) << c;
+    entered |= lane_bits(intersect_boxes<F>(r, lo, hi, cull, &t)) << c;
     lane_store(t, t_entry + c);
   }
   uint32_t occupied = n.inner_mask;
@@ -155,11 +153,7 @@ struct WideTraversal {
   }
 
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
-#if defined(__CUDA_ARCH__)
-    const WideNodeQ8 n = load_record(s.wide_nodes + node);  // whole words, into registers
-#else
-    const WideNodeQ8& n = s.wide_nodes[node];  // read in place: a copy costs stores and reloads
-#endif
+    const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
     const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query

@@ -12,6 +12,7 @@
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/intersect.h"
 #include "qbvh16/detail/traverse.h"
+#include "qbvh16/splitmix64.h"
 #include "rays.h"
 #include "test_util.h"
 
@@ -165,6 +166,73 @@ TEST(Traversal, ThreadCountDoesNotChangeHits) {
   scene.trace(rays.data(), one.data(), rays.size(), false, 1);
   scene.trace(rays.data(), two.data(), rays.size(), false, 2);
   EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(Hit)), 0);
+}
+
+// The CPU tests a leaf's quads four at a time (quads4.h); each lane must give what the scalar
+// test of one quad gives. On fandisk (sharp edges) in paper and watertight mode, whole leaves
+// are tested both ways for rays aimed at decoded vertices and edge midpoints, axis-parallel
+// ones among them (their vertices shear to exact zeros, so edge functions are exactly 0 and the
+// double-precision decision runs), with the ray's own tmax and with tmax at the hit itself (a
+// tie), for closest and any hit: the same hit to the bit, and the same stop.
+TEST(QuadLanes, FourAtATimeEqualsOneByOne) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  for (const compiler::Mode mode : {compiler::Mode::Paper, compiler::Mode::Watertight}) {
+    const std::vector<uint8_t> bytes = compile_bytes(mesh, mode);
+    const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "fandisk");
+    const SceneView& s = scene.view();
+    ASSERT_FALSE(s.framed) << "the axis-parallel rays below are made in the file's local space";
+    std::vector<Ray> rays = tools::feature_rays(scene, 4000, 5);
+    SplitMix64 rng{9};
+    for (int i = 0; i < 4000; ++i) {  // axis-parallel, through a vertex or an edge midpoint
+      const Triangle t = scene.triangle(uint32_t(rng.next() % scene.id_count()) & ~1u);
+      const uint64_t pick = rng.next() % 6;
+      Ray ray{};
+      for (int a = 0; a < 3; ++a)
+        ray.org[a] = pick < 3 ? t.p[pick][a] : 0.5f * t.p[pick - 3][a] + 0.5f * t.p[(pick - 2) % 3][a];
+      const int axis = int(rng.next() % 3);
+      const float side = rng.next() % 2 ? 1.0f : -1.0f;
+      ray.org[axis] += side * 2.0f;
+      ray.dir[axis] = -side;
+      ray.tmax = kInfinity;
+      rays.push_back(ray);
+    }
+    uint64_t compared = 0, hits = 0, on_edge = 0;
+    with_layout(s, [&](auto layout) {
+      using Layout = decltype(layout);
+      for (const Ray& world : rays) {
+        const Ray ray = ray_to_local(s, world);
+        RayPrecomp r;
+        if (!prepare_ray(ray, &r)) continue;
+        const Hit reference = brute_force(scene, world);
+        // The leaf of the hit, and one at random.
+        const uint32_t leaves[2] = {reference.prim != kInvalidId ? scene.leaf_of(reference.prim / 2) : 0u,
+                                    uint32_t(rng.next() % s.leaf_count)};
+        for (const uint32_t leaf : leaves)
+          for (const bool any_hit : {false, true})
+            for (const bool at_hit : {false, true}) {
+              const typename Layout::LeafState l = Layout::open_leaf(s, leaf);
+              HitRecorder lanes = HitRecorder::start(ray, any_hit);
+              if (at_hit && reference.prim != kInvalidId) lanes.tmax = reference.t;
+              HitRecorder one = lanes;
+              const bool lanes_stop = Layout::intersect_primitives(s, l, l.begin, l.end, r, lanes);
+              bool one_stop = false;
+              for (uint32_t q = l.begin; q < l.end && !one_stop; ++q)
+                one_stop = Layout::intersect_primitive(s, l, q, r, one);
+              ++compared;
+              ASSERT_EQ(lanes_stop, one_stop) << "leaf " << leaf;
+              ASSERT_TRUE(same_bits(lanes.best, one.best))
+                  << "leaf " << leaf << ": lanes t=" << lanes.best.t << " id=" << lanes.best.prim
+                  << ", one by one t=" << one.best.t << " id=" << one.best.prim;
+              hits += one.best.prim != kInvalidId;
+              // A barycentric exactly 0 is an edge function exactly 0: the scalar decision.
+              on_edge += one.best.prim != kInvalidId && (one.best.u == 0.0f || one.best.v == 0.0f);
+            }
+      }
+    });
+    EXPECT_GT(compared, 30000u);
+    EXPECT_GT(hits, compared / 8);
+    EXPECT_GT(on_edge, 1000u) << "the axis-parallel rays should reach the double-precision decision";
+  }
 }
 
 // The "separated" rule of spec 8.3 drops a triangle only when the ray's line misses it: on

@@ -1,4 +1,5 @@
-// lanes4.h - four binary32 lanes for the CPU runtime: a node's child boxes, a quad's corners.
+// lanes4.h - four binary32 lanes for the CPU runtime: a node's child boxes, a quad's corners,
+// four quads' corners.
 //
 // Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
 // so code written once over a float type F gives, in each lane, the bits that F = float gives
@@ -37,19 +38,23 @@ struct Lanes4 {
     const __m128i bytes = _mm_cvtsi32_si128(word);
     return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero)));
   }
-  // p[0], p[3], p[6], p[9]: one coordinate of a quad's four corners (QuadQ16), exactly.
-  static Lanes4 from_i16_stride3(const int16_t* p) {
-    return Lanes4(_mm_cvtepi32_ps(_mm_setr_epi32(p[0], p[3], p[6], p[9])));
+  // *p[0], ..., *p[3]: 16-bit vertex offsets (one coordinate of a quad's four corners, or of
+  // one corner of four quads), exactly.
+  static Lanes4 from_i16(const int16_t* const p[4]) {
+    return Lanes4(_mm_cvtepi32_ps(_mm_setr_epi32(*p[0], *p[1], *p[2], *p[3])));
   }
-  // float(base + q * 2^shift) of the same four values: a watertight quad's lattice coordinates
-  // (decode.h, decode_lattice_coordinate; the file check keeps them in int32 and exact in float).
-  // The shift gives the product's bits, as two's complement multiplication does.
-  static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {
-    const __m128i q = _mm_sll_epi32(_mm_setr_epi32(p[0], p[3], p[6], p[9]), _mm_cvtsi32_si128(int(shift)));
+  // float(base + q * 2^shift) of the same four values: watertight lattice coordinates (decode.h,
+  // decode_lattice_coordinate; the file check keeps them in int32 and exact in float). The
+  // shift gives the product's bits, as two's complement multiplication does.
+  static Lanes4 from_lattice_i16(const int16_t* const p[4], int32_t base, uint32_t shift) {
+    const __m128i q = _mm_sll_epi32(_mm_setr_epi32(*p[0], *p[1], *p[2], *p[3]), _mm_cvtsi32_si128(int(shift)));
     return Lanes4(_mm_cvtepi32_ps(_mm_add_epi32(q, _mm_set1_epi32(base))));
   }
   void store(float* p) const { _mm_storeu_ps(p, v); }
 };
+
+inline Mask4 operator&(Mask4 a, Mask4 b) { return {_mm_and_ps(a.m, b.m)}; }
+inline Mask4 operator|(Mask4 a, Mask4 b) { return {_mm_or_ps(a.m, b.m)}; }
 
 inline Lanes4 operator+(Lanes4 a, Lanes4 b) { return Lanes4(_mm_add_ps(a.v, b.v)); }
 inline Lanes4 operator-(Lanes4 a, Lanes4 b) { return Lanes4(_mm_sub_ps(a.v, b.v)); }
@@ -57,6 +62,9 @@ inline Lanes4 operator*(Lanes4 a, Lanes4 b) { return Lanes4(_mm_mul_ps(a.v, b.v)
 inline Mask4 operator<(Lanes4 a, Lanes4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
 inline Mask4 operator>(Lanes4 a, Lanes4 b) { return {_mm_cmpgt_ps(a.v, b.v)}; }
 inline Mask4 operator<=(Lanes4 a, Lanes4 b) { return {_mm_cmple_ps(a.v, b.v)}; }
+inline Mask4 operator>=(Lanes4 a, Lanes4 b) { return {_mm_cmpge_ps(a.v, b.v)}; }
+inline Mask4 operator==(Lanes4 a, Lanes4 b) { return {_mm_cmpeq_ps(a.v, b.v)}; }
+inline Lanes4 operator/(Lanes4 a, Lanes4 b) { return Lanes4(_mm_div_ps(a.v, b.v)); }  // IEEE, as float's
 // minps and maxps return their second operand unless the first compares less (greater), as
 // less_of and greater_of in intersect.h do.
 inline Lanes4 less_of(Lanes4 a, Lanes4 b) { return Lanes4(_mm_min_ps(a.v, b.v)); }
@@ -79,10 +87,10 @@ struct Lanes4 {
   explicit Lanes4(float x) : v{x, x, x, x} {}
   static Lanes4 pair(float a, float b) { return Lanes4{{a, b, a, b}}; }
   static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
-  static Lanes4 from_i16_stride3(const int16_t* p) { return Lanes4{{float(p[0]), float(p[3]), float(p[6]), float(p[9])}}; }
-  static Lanes4 from_lattice_i16_stride3(const int16_t* p, int32_t base, uint32_t shift) {
+  static Lanes4 from_i16(const int16_t* const p[4]) { return Lanes4{{float(*p[0]), float(*p[1]), float(*p[2]), float(*p[3])}}; }
+  static Lanes4 from_lattice_i16(const int16_t* const p[4], int32_t base, uint32_t shift) {
     Lanes4 r;
-    for (int i = 0; i < 4; ++i) r.v[i] = float(base + int32_t(p[3 * i]) * (int32_t(1) << shift));
+    for (int i = 0; i < 4; ++i) r.v[i] = float(base + int32_t(*p[i]) * (int32_t(1) << shift));
     return r;
   }
   void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
@@ -97,6 +105,7 @@ struct Lanes4 {
 QBVH16_LANES4_OP(+)
 QBVH16_LANES4_OP(-)
 QBVH16_LANES4_OP(*)
+QBVH16_LANES4_OP(/)
 #undef QBVH16_LANES4_OP
 #define QBVH16_LANES4_CMP(op)                                         \
   inline Mask4 operator op(Lanes4 a, Lanes4 b) {                      \
@@ -107,7 +116,17 @@ QBVH16_LANES4_OP(*)
 QBVH16_LANES4_CMP(<)
 QBVH16_LANES4_CMP(>)
 QBVH16_LANES4_CMP(<=)
+QBVH16_LANES4_CMP(>=)
+QBVH16_LANES4_CMP(==)
 #undef QBVH16_LANES4_CMP
+inline Mask4 operator&(Mask4 a, Mask4 b) {
+  for (int i = 0; i < 4; ++i) a.m[i] = a.m[i] && b.m[i];
+  return a;
+}
+inline Mask4 operator|(Mask4 a, Mask4 b) {
+  for (int i = 0; i < 4; ++i) a.m[i] = a.m[i] || b.m[i];
+  return a;
+}
 inline Lanes4 operator-(Lanes4 a) {
   for (float& x : a.v) x = -x;
   return a;

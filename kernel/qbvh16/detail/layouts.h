@@ -9,6 +9,7 @@
 
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/format.h"
+#include "qbvh16/detail/hit_recorder.h"
 #include "qbvh16/detail/host_device.h"
 #include "qbvh16/detail/intersect.h"
 #include "qbvh16/detail/load_record.h"
@@ -16,61 +17,19 @@
 #include "qbvh16/ray.h"
 
 #if !defined(__CUDACC__)
-#include "qbvh16/detail/lanes4.h"  // the CPU decodes a paper-mode quad's corners in four lanes
+#include "qbvh16/detail/lanes4.h"  // the CPU decodes a quad's corners in four lanes
+#include "qbvh16/detail/quads4.h"  // and tests a leaf's quads four at a time
 #endif
 
 namespace qbvh16 {
-
-// Boxes are culled against the best hit's distance plus this fraction of it. The slab
-// distances and the triangle's distance are rounded differently, so a box whose face holds the
-// hit point can appear to start an ulp or a few beyond the hit; without slack, a triangle in it
-// at an equal distance but with a smaller id would be skipped, and the result would depend on
-// the visiting order. The slack is far above those roundings and costs nothing measurable.
-constexpr float kCullSlack = 0x1.0p-12f;
-
-QBVH16_HD float cull_distance(float t) { return t + abs_float(t) * kCullSlack; }
-
-// What the traversal does with each candidate triangle; returns true to stop (any-hit).
-struct HitRecorder {
-  bool any_hit;
-  Hit best;
-  float tmax;  // the ray's tmax, then the best hit's distance
-  float cull;  // cull_distance(tmax): boxes entered beyond it cannot hold a better hit
-
-  // Nothing found yet on `ray`.
-  QBVH16_HD static HitRecorder start(const Ray& ray, bool any_hit) {
-    return HitRecorder{any_hit, Hit{kInfinity, 0.0f, 0.0f, kInvalidId}, ray.tmax, cull_distance(ray.tmax)};
-  }
-
-  QBVH16_HD bool record(const RayPrecomp& r, const ShearedVertex& a, const ShearedVertex& b,
-                        const ShearedVertex& c, uint32_t id) {
-    TriangleHit h;
-    if (!intersect_sheared(r, a, b, c, tmax, &h)) return false;
-    if (h.t < best.t || (h.t == best.t && id < best.prim)) {
-      best.t = h.t;
-      best.u = h.u;
-      best.v = h.v;
-      best.prim = id;
-      tmax = h.t;
-      cull = cull_distance(h.t);
-    }
-    return any_hit;
-  }
-
-  // Quad q's two triangles (p0, p1, p2) and (p0, p2, p3), ids 2q and 2q + 1, from its sheared
-  // corners; a lone triangle has no second. A quad whose corners are separated from the ray is
-  // neither triangle's hit: the callers drop it before they come here.
-  QBVH16_HD bool record_quad(const RayPrecomp& r, const ShearedVertex p[4], bool lone, uint32_t q) {
-    if (record(r, p[0], p[1], p[2], 2 * q)) return true;
-    return !lone && record(r, p[0], p[2], p[3], 2 * q + 1);
-  }
-};
 
 // A layout supplies the sibling pairs' boxes and the leaves' primitives:
 //   load_pair(scene, pair, lo, hi, info)      both children's boxes and NodeInfo words
 //   LeafState open_leaf(scene, leaf)          what decoding the leaf's primitives needs
 //   intersect_primitive(scene, leaf_state, i, ray, recorder)
 //                                             primitive i of the open leaf; true to stop
+//   intersect_primitives(scene, leaf_state, first, end, ray, recorder)
+//                                             primitives [first, end) of it, in that order
 // Records are read with load_record, so a GPU fetches them as whole words.
 
 // Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
@@ -124,11 +83,15 @@ struct QuantizedLayoutT {
 #if !defined(__CUDACC__)
     // The CPU: the four corners in four lanes, each lane computing exactly what the scalar code
     // below computes for its corner (lanes4.h), so the values are the same.
-    const int16_t* v = &quad.v[0][0];
+    auto corners = [&](int a, const int16_t* p[4]) {  // coordinate a of the four corners
+      for (int k = 0; k < 4; ++k) p[k] = &quad.v[k][a];
+      return p;
+    };
+    const int16_t* at[4];
     if constexpr (!kLattice) {
       const Lanes4 scale(l.cube.scale);
       auto coordinate = [&](int a) {
-        return decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[a]), scale, Lanes4::from_i16_stride3(v + a));
+        return decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[a]), scale, Lanes4::from_i16(corners(a, at)));
       };
       store_sheared(shear_permuted<Lanes4>(r, coordinate(r.kx), coordinate(r.ky), coordinate(r.kz)), p);
       return;
@@ -137,7 +100,7 @@ struct QuantizedLayoutT {
       auto coordinate = [&](int a) {
         return decode_lattice_value<Lanes4>(
             Lanes4(s.lattice->origin[a]), step,
-            Lanes4::from_lattice_i16_stride3(v + a, l.on_lattice.base[a], l.on_lattice.shift));
+            Lanes4::from_lattice_i16(corners(a, at), l.on_lattice.base[a], l.on_lattice.shift));
       };
       store_sheared(shear_permuted<Lanes4>(r, coordinate(r.kx), coordinate(r.ky), coordinate(r.kz)), p);
       return;
@@ -170,6 +133,38 @@ struct QuantizedLayoutT {
     const bool lone = is_lone_triangle(quad) && (!precise || is_lone_triangle(high));
     return rec.record_quad(r, p, lone, q);
   }
+
+  QBVH16_HD static bool intersect_primitives(const SceneView& s, const LeafState& l, uint32_t first, uint32_t end,
+                                             const RayPrecomp& r, HitRecorder& rec) {
+#if !defined(__CUDACC__)
+    // The CPU: four quads at a time (quads4.h), each lane computing what intersect_primitive
+    // computes for its quad (a precise leaf takes the scalar path).
+    using QuadPointers = const QuadQ16* const[4];
+    const int16_t* at[4];
+    auto coordinates = [&](QuadPointers quad, int k, int a) {  // corner k's coordinate a of four quads
+      for (int j = 0; j < 4; ++j) at[j] = &quad[j]->v[k][a];
+      return at;
+    };
+    if constexpr (!kLattice) {
+      const Lanes4 scale(l.cube.scale);
+      auto coordinate = [&](QuadPointers quad, int k, int a) {
+        return decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[a]), scale, Lanes4::from_i16(coordinates(quad, k, a)));
+      };
+      return intersect_quads4(s.quads, first, end, coordinate, r, rec);
+    } else if (l.high == kInvalidId) {
+      const Lanes4 step(s.lattice->step);
+      auto coordinate = [&](QuadPointers quad, int k, int a) {
+        return decode_lattice_value<Lanes4>(
+            Lanes4(s.lattice->origin[a]), step,
+            Lanes4::from_lattice_i16(coordinates(quad, k, a), l.on_lattice.base[a], l.on_lattice.shift));
+      };
+      return intersect_quads4(s.quads, first, end, coordinate, r, rec);
+    }
+#endif
+    for (uint32_t q = first; q < end; ++q)
+      if (intersect_primitive(s, l, q, r, rec)) return true;
+    return false;
+  }
 };
 
 using QuantizedLayout = QuantizedLayoutT<false>;
@@ -200,6 +195,13 @@ struct FloatLayout {
                                             const RayPrecomp& r, HitRecorder& rec) {
     const TriangleF32& tri = s.triangles[i];
     return rec.record(r, shear_vertex(r, tri.v[0]), shear_vertex(r, tri.v[1]), shear_vertex(r, tri.v[2]), i);
+  }
+
+  QBVH16_HD static bool intersect_primitives(const SceneView& s, const LeafState& l, uint32_t first, uint32_t end,
+                                             const RayPrecomp& r, HitRecorder& rec) {
+    for (uint32_t i = first; i < end; ++i)
+      if (intersect_primitive(s, l, i, r, rec)) return true;
+    return false;
   }
 };
 

@@ -166,12 +166,10 @@ struct WideTraversal {
         leaves &= ~(1u << c);
         if (slot_value(t_entry, c) > rec.cull) continue;
         const uint32_t first = leaf.begin + wide_leaf_offset(n, uint32_t(c));
-        const uint32_t end = first + slot_meta(n, c);
-        for (uint32_t q = first; q < end; ++q)
-          if (Layout::intersect_primitive(s, leaf, q, r, rec)) {  // any-hit: the answer
-            done = true;
-            return;
-          }
+        if (Layout::intersect_primitives(s, leaf, first, first + slot_meta(n, c), r, rec)) {  // any-hit: the answer
+          done = true;
+          return;
+        }
       } while (leaves != 0);
     }
     // Inner nodes, the farthest pushed first; the nearest is visited next.

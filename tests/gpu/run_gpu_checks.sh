@@ -61,13 +61,14 @@ for entry in "${scenes[@]}"; do
     done
   done
 done
-# The loader's host-memory bound: a watertight armadillo at 3.3M triangles (about 50 MB), loaded
-# by DeviceScene::load with 8 MiB of staging under an allowance of 24 MiB of host memory, which
-# the CPU runtime's copying load must exceed (tests/gpu/gpu_load_bound.cu). QBVH16_GPU_BOUND=0
-# skips it.
+# The loader's host-memory bound: armadillo at 3.3M triangles in float mode (191 MB; the
+# default watertight file, 48 MB, is now under twice the allowance and would prove nothing),
+# loaded by DeviceScene::load with 8 MiB of staging under an allowance of 24 MiB of host memory,
+# which the CPU runtime's copying load must exceed (tests/gpu/gpu_load_bound.cu).
+# QBVH16_GPU_BOUND=0 skips it.
 if [ "${QBVH16_GPU_BOUND:-1}" != 0 ]; then
-  big=work-gpu/bound-armadillo-s2.qbvh16
-  $q compile gpu-tools/data/armadillo.off -o "$big" --subdivide 2 -q
+  big=work-gpu/bound-armadillo-s3-float.qbvh16
+  $q compile gpu-tools/data/armadillo.off -o "$big" --subdivide 3 --mode float -q
   $q rays "$big" --kind diffuse --count 1000000 -o work-gpu/bound-rays.npy -q
   if ! build-gpu/tests/gpu/qbvh16_gpu_load_bound "$big" work-gpu/bound-rays.npy --staging $((8 << 20)) \
       >"$out/logs/bound.log" 2>&1; then failed=1; fi

@@ -97,6 +97,46 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                                            Case{compiler::Mode::Watertight, 3, 4e-7, compiler::FramePolicy::Auto, 8},
                                            Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8}));
 
+// The GPU's form of the wide traversal (kLeafSteps: a node's leaves tested one quad a step
+// after the node, in slot order) against the CPU's (leaves nearest first, in the node's step,
+// four quads at a time): the same closest hit and the same any-hit, to the bit, on wide files
+// with 16-bit, precise and framed leaves, for camera, diffuse, shadow and edge rays.
+TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
+  struct File {
+    const char* mesh;
+    double max_error_relative;
+    compiler::FramePolicy frame;
+  };
+  for (const File f : {File{"armadillo.off", 0, compiler::FramePolicy::Auto},
+                       File{"fandisk.off", 4e-7, compiler::FramePolicy::Auto},
+                       File{"fandisk.off", 0, compiler::FramePolicy::Always}}) {
+    compiler::CompileOptions o;
+    o.max_error_relative = f.max_error_relative;
+    o.frame = f.frame;
+    const std::vector<uint8_t> bytes = compiler::compile_mesh(compiler::import_mesh(cgal_mesh(f.mesh)), o, nullptr);
+    const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), f.mesh);
+    const SceneView& s = scene.view();
+    ASSERT_NE(s.wide_nodes, nullptr) << "the default layout is wide nodes";
+    const FileHeader& h = scene.header();
+    std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
+    for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 64, 48, 6000, 3), tools::shadow_rays(scene, 64, 48, 6000, 4),
+                                         tools::feature_rays(scene, 6000, 5)})
+      rays.insert(rays.end(), more.begin(), more.end());
+    uint64_t hits = 0;
+    for (const bool any_hit : {false, true})
+      for (const Ray& ray : rays) {
+        const Hit cpu = trace_world<WideTraversal<WatertightLayout, false>>(s, ray, any_hit);
+        const Hit steps = trace_world<WideTraversal<WatertightLayout, true>>(s, ray, any_hit);
+        hits += cpu.prim != kInvalidId;
+        ASSERT_TRUE(same_bits(cpu, steps)) << f.mesh << (any_hit ? " any" : " closest") << " hit: ray (" << ray.org[0] << " "
+                                           << ray.org[1] << " " << ray.org[2] << ") dir (" << ray.dir[0] << " " << ray.dir[1]
+                                           << " " << ray.dir[2] << "): cpu form t=" << cpu.t << " id=" << cpu.prim
+                                           << ", leaf steps t=" << steps.t << " id=" << steps.prim;
+      }
+    EXPECT_GT(hits, rays.size() / 2) << f.mesh << ": the ray sets should mostly hit";
+  }
+}
+
 compiler::SourceMesh two_triangles() {
   compiler::SourceMesh m;
   m.positions = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};

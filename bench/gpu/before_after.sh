@@ -25,10 +25,11 @@ for spec in "armadillo 0" "refined_elephant 3"; do
   done
 done
 wait "${pids[@]}"
+first=${MODES%% *}  # the rays come from the first mode's file, the same rays for every mode
 for spec in armadillo0 refined_elephant3; do
-  $q rays w/$spec-paper.qbvh16 --kind camera --width 1000 --height 1000 -o w/$spec-camera.npy -q
-  $q rays w/$spec-paper.qbvh16 --kind diffuse --count 1000000 --width 1000 --height 1000 -o w/$spec-diffuse.npy -q
-  $q rays w/$spec-paper.qbvh16 --kind shadow --count 1000000 --width 1000 --height 1000 -o w/$spec-shadow.npy -q
+  $q rays w/$spec-$first.qbvh16 --kind camera --width 1000 --height 1000 -o w/$spec-camera.npy -q
+  $q rays w/$spec-$first.qbvh16 --kind diffuse --count 1000000 --width 1000 --height 1000 -o w/$spec-diffuse.npy -q
+  $q rays w/$spec-$first.qbvh16 --kind shadow --count 1000000 --width 1000 --height 1000 -o w/$spec-shadow.npy -q
 done
 wait
 ls -la build-gpu/tests/gpu/qbvh16_gpu_compare scratch-gpu/base/build-gpu/tests/gpu/qbvh16_gpu_compare || { tail -30 $OUT/build-*.log; exit 1; }

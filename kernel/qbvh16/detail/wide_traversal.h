@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "qbvh16/detail/layouts.h"
 
@@ -130,49 +131,104 @@ QBVH16_HD int last_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_s
   return best;
 }
 
-// The traversal of one ray through a wide tree, one node a step (advance), with the interface
-// of Traversal so that the CUDA kernel schedules either. Per node: the children entered, in
-// order of entry distance (a tie: the lower slot; an any-hit query: slot order); their leaves
-// intersected in that order while the cull distance has not passed them (an any-hit query stops
-// at the first hit); their inner nodes pushed in the reverse order, the first visited next
-// (without going through the stack). Closest hits do not depend on the order (a box is skipped
-// only when it starts beyond the best hit's cull distance).
-template <class Layout>
+// Whether a traversal tests a node's leaves in the step that visits the node (the CPU), or one
+// quad a step after it (kLeafSteps: the GPU). Either form gives the same hits.
+#if defined(__CUDACC__)
+constexpr bool kWideLeafSteps = true;
+#else
+constexpr bool kWideLeafSteps = false;
+#endif
+
+// The traversal of one ray through a wide tree, with the interface of Traversal so that the
+// CUDA kernel schedules either. Per node: the children entered; their leaves intersected (an
+// any-hit query stops at the first hit); their inner nodes pushed, the nearest visited next
+// (without going through the stack). The orders:
+// - an any-hit query (spec/qbvh16.md 8.6b): leaves in slot order, each leaf's quads in order,
+//   all of a node's leaves before its inner children, which are visited in slot order. Both
+//   forms keep it, so the first hit found is the same.
+// - a closest-hit query: inner children nearest first (a tie: the lower slot). Leaves nearest
+//   first on the CPU, in slot order in the step form, which keeps no entry distances across
+//   steps. The closest hit does not depend on the order (a box is skipped only when it starts
+//   beyond the best hit's cull distance), so both forms return the same hit.
+//
+// The CPU form (kLeafSteps = false) visits a node and tests its leaves in one step (advance),
+// four quads at a time. The step form suits a GPU: like the pair traversal, a round visits
+// nodes until the thread has leaf work and then tests one quad a step, so the threads of a warp
+// test their quads together rather than each waiting out the others' leaves.
+template <class Layout, bool kLeafSteps = kWideLeafSteps>
 struct WideTraversal {
   HitRecorder rec;
   RayPrecomp r;
   bool done;
-  uint32_t node;  // the node to visit next
+  uint32_t node;  // the node to visit next (the step form: or kInvalidId, then the stack's top)
+  float node_t;   // the step form: where the ray enters `node`
   int stack_size;
+  // The step form's leaf work: quads [prim, prim_end) of the open leaf slot, then the slots
+  // `leaf_slots` of the same node, whose quad counts are `leaf_meta` (WideNodeQ8::leaf_meta).
+  typename Layout::LeafState leaf;
+  uint32_t prim, prim_end;
+  uint32_t leaf_slots;
+  uint32_t leaf_meta[2];
 
   QBVH16_HD void start(const Ray& ray, bool any_hit) {
     rec = HitRecorder::start(ray, any_hit);
     done = !prepare_ray(ray, &r);
     node = 0;
+    node_t = -kInfinity;
     stack_size = 0;
+    prim = prim_end = 0;
+    leaf_slots = 0;
   }
 
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
+    if constexpr (kLeafSteps) {
+      while (!done && !has_leaf_work()) {
+        if (!(node != kInvalidId && node_t <= rec.cull) && !pop_reachable(stack, stack_size, rec.cull, &node)) {
+          done = true;
+          return;
+        }
+        visit_node(s, stack);
+      }
+      while (has_leaf_work()) step_quad(s);
+    } else {
+      visit_node_and_leaves(s, stack);
+    }
+  }
+
+  QBVH16_HD void run(const SceneView& s, StackEntry* stack) {
+    while (!done) advance(s, stack);
+  }
+  static constexpr int kStackSize = kWideStackSize;
+
+ private:
+  // The CPU form: node `node`, its leaves nearest first, then its inner children.
+  QBVH16_HD void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
     const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query
-    // Leaves, nearest first.
     uint32_t leaves = entered & ~uint32_t(n.inner_mask);
     if (leaves != 0) {
-      const typename Layout::LeafState leaf = Layout::open_leaf(s, n.group);
+      const typename Layout::LeafState l = Layout::open_leaf(s, n.group);
       do {
         const int c = first_slot(leaves, t_entry, in_slot_order);
         leaves &= ~(1u << c);
         if (slot_value(t_entry, c) > rec.cull) continue;
-        const uint32_t first = leaf.begin + wide_leaf_offset(n, uint32_t(c));
-        if (Layout::intersect_primitives(s, leaf, first, first + slot_meta(n, c), r, rec)) {  // any-hit: the answer
+        const uint32_t first = l.begin + wide_leaf_offset(n, uint32_t(c));
+        if (Layout::intersect_primitives(s, l, first, first + slot_meta(n, c), r, rec)) {  // any-hit: the answer
           done = true;
           return;
         }
       } while (leaves != 0);
     }
-    // Inner nodes, the farthest pushed first; the nearest is visited next.
+    if (!push_inner(s, n, entered, t_entry, stack)) done = !pop_reachable(stack, stack_size, rec.cull, &node);
+  }
+
+  // Pushes the inner children of n entered before the cull distance, the farthest first, and
+  // makes the nearest the next node (with its entry distance); false if there is none.
+  QBVH16_HD bool push_inner(const SceneView& s, const WideNodeQ8& n, uint32_t entered,
+                            const float t_entry[kWideNodeWidth], StackEntry* stack) {
+    const bool in_slot_order = rec.any_hit;
     uint32_t inner = entered & uint32_t(n.inner_mask);
     while (inner != 0) {
       const bool nearest = (inner & (inner - 1)) == 0;
@@ -183,19 +239,57 @@ struct WideTraversal {
       const uint32_t child = wide_inner_child(n, uint32_t(c));
       if (nearest) {
         node = child;
-        return;
+        node_t = t;
+        return true;
       }
       prefetch(s.wide_nodes + child);  // the CPU: fetch it now (one node is 80 bytes)
       prefetch(reinterpret_cast<const char*>(s.wide_nodes + child) + 64);
       stack[stack_size++] = StackEntry{child, t};
     }
-    done = !pop_reachable(stack, stack_size, rec.cull, &node);
+    return false;
   }
 
-  QBVH16_HD void run(const SceneView& s, StackEntry* stack) {
-    while (!done) advance(s, stack);
+  // The step form: node `node`'s inner children pushed (the nearest next), its leaves opened.
+  QBVH16_HD void visit_node(const SceneView& s, StackEntry* stack) {
+    const auto& n = load_record(s.wide_nodes + node);
+    float t_entry[kWideNodeWidth];
+    const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
+    if (!push_inner(s, n, entered, t_entry, stack)) node = kInvalidId;
+    leaf_slots = entered & ~uint32_t(n.inner_mask);
+    if (leaf_slots == 0) return;
+    leaf = Layout::open_leaf(s, n.group);
+    memcpy(leaf_meta, n.leaf_meta, sizeof leaf_meta);
+    open_slot();
   }
-  static constexpr int kStackSize = kWideStackSize;
+
+  QBVH16_HD bool has_leaf_work() const { return prim < prim_end; }
+
+  // Quad count of leaf slot c of the open node.
+  QBVH16_HD uint32_t open_slot_count(uint32_t c) const {
+    const uint32_t word = c < 4 ? leaf_meta[0] : leaf_meta[1];
+    return (word >> (8 * (c & 3u))) & 0xFFu;  // little-endian bytes
+  }
+
+  // The lowest slot of leaf_slots becomes the open one.
+  QBVH16_HD void open_slot() {
+    const uint32_t c = uint32_t(lowest_bit(leaf_slots));
+    leaf_slots &= leaf_slots - 1;
+    uint32_t offset = 0;
+    QBVH16_UNROLL
+    for (uint32_t k = 0; k < kWideNodeWidth; ++k) offset += k < c ? open_slot_count(k) : 0u;
+    prim = leaf.begin + offset;
+    prim_end = prim + open_slot_count(c);
+  }
+
+  // One quad of the open slot; after its last, the node's next leaf slot.
+  QBVH16_HD void step_quad(const SceneView& s) {
+    if (Layout::intersect_primitive(s, leaf, prim, r, rec)) {  // any-hit: the answer
+      prim = prim_end;
+      done = true;
+      return;
+    }
+    if (++prim == prim_end && leaf_slots != 0) open_slot();
+  }
 };
 
 }  // namespace qbvh16

@@ -237,11 +237,15 @@ def gpu_tables(folder):
             out.append(f"| {scene} ({r['tris']} tri) | {mode} | {r['bpt']} | " +
                        " | ".join(f"{r.get(k, float('nan')):.0f}" for k in ("camera", "diffuse", "shadow", "edges")) +
                        f" | {r['differ']} of {r['rays']} |")
-        ratios = [(s, rows[(s, 'paper')]['diffuse'] / rows[(s, 'float')]['diffuse'])
-                  for (s, m) in rows if m == "paper" and (s, "float") in rows]
-        out += ["", "Paper over float mode on diffuse rays: " +
-                ", ".join(f"{s} {x:.2f}x" for s, x in ratios) +
-                " (target: at least 1.00x)." if ratios else "", ""]
+        out += [""]
+        # Over float mode on diffuse rays: wide nodes (watertight, the default; issue 14's target
+        # 1.3x) and the paper's layout (the seed's target, 1.0x).
+        for mode, target in (("wide", "1.30"), ("paper", "1.00")):
+            ratios = [(s, rows[(s, mode)]['diffuse'] / rows[(s, 'float')]['diffuse'])
+                      for (s, m) in rows if m == mode and (s, "float") in rows and 'diffuse' in rows[(s, mode)]]
+            if ratios:
+                out += [f"{mode.capitalize()} over float mode on diffuse rays: " +
+                        ", ".join(f"{s} {x:.2f}x" for s, x in ratios) + f" (target: at least {target}x).", ""]
     for path in notes:  # GPU runs recorded as prose and tables (bench/gpu/*.md), verbatim
         out += [open(path).read().strip(), ""]
     return out

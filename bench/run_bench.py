@@ -107,8 +107,9 @@ def speed_section(results):
            "camera (1024x768, closest hit), shadow (1M any-hit rays from the camera hits to random",
            "points near the scene centre: rtcOccluded for Embree), diffuse (1M cosine bounces from",
            "the camera hits, closest hit). Embree i1 = rtcIntersect1/rtcOccluded1 per ray, i8 =",
-           "packets of 8 consecutive rays. The last column is paper mode over Embree high i1, 2 threads.", "",
-           "| scene | rays | float | paper | watertight | wide | Embree high i1 | high i8 | compact i1 | compact i8 | paper / high i1 |",
+           "packets of 8 consecutive rays. The last column is wide (watertight mode on wide nodes, the",
+           "default) over Embree high i1, 2 threads.", "",
+           "| scene | rays | float | paper | watertight | wide | Embree high i1 | high i8 | compact i1 | compact i8 | wide / high i1 |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         modes = {m["mode"]: m for m in r["modes"]}
@@ -126,8 +127,8 @@ def speed_section(results):
                     t = embree[config]["speed"][kind]["mrays"][packet] if config in embree else None
                     cells.append(f"{t['1']:.2f} / {t['2']:.2f}" if t else "-")
             ratio = "-"
-            if "high" in embree:
-                ratio = f"{modes['paper']['speed'][kind]['mrays']['2'] / embree['high']['speed'][kind]['mrays']['intersect1']['2']:.2f}"
+            if "high" in embree and "wide" in modes:
+                ratio = f"{modes['wide']['speed'][kind]['mrays']['2'] / embree['high']['speed'][kind]['mrays']['intersect1']['2']:.2f}"
             out.append(f"| {r['scene']} | {kind} | " + " | ".join(cells) + f" | {ratio} |")
     return out + [""]
 
@@ -153,7 +154,27 @@ def targets_section(results):
                    f"{mem:.2f} against {e['bytes_per_triangle_with_buffers']:.2f} bytes/triangle in memory (the file's "
                    f"{modes['paper']['bytes_per_triangle']:.2f} and what the CPU runtime adds; "
                    f"{mem_ratio:.2f}x; target 0.2x: {'met' if mem_ratio <= 0.2 else 'missed'}).")
-    out.append("- **GPU, paper mode at least as fast as float mode on diffuse rays:** see the GPU section.")
+    # Issue 14: the default (wide) against Embree high rtcIntersect1 at 2 threads on each large
+    # scene, and its memory; bytes per triangle no higher than watertight mode on pairs.
+    for r in sorted(results, key=lambda r: r["triangles"]):
+        modes = {m["mode"]: m for m in r["modes"]}
+        e = next((e for e in r.get("embree", []) if e["config"] == "high"), None)
+        if r["triangles"] < 1_000_000 or not e or "wide" not in modes:
+            continue
+        parts = []
+        for kind, target in (("diffuse", 1.0), ("camera", 1.0), ("shadow", 0.8)):
+            x = modes["wide"]["speed"][kind]["mrays"]["2"] / e["speed"][kind]["mrays"]["intersect1"]["2"]
+            parts.append(f"{kind} {x:.2f}x (target {target}x: {'met' if x >= target else 'missed'})")
+        mem = modes["wide"].get("runtime_bytes_per_triangle", modes["wide"]["bytes_per_triangle"])
+        mem_ratio = mem / e["bytes_per_triangle_with_buffers"]
+        parts.append(f"memory {mem_ratio:.2f}x (target 0.2x: {'met' if mem_ratio <= 0.2 else 'missed'})")
+        wt = modes["watertight"]["bytes_per_triangle"]
+        wb = modes["wide"]["bytes_per_triangle"]
+        parts.append(f"{wb:.2f} bytes/triangle against watertight mode on pairs' {wt:.2f} "
+                     f"({'no higher' if wb <= wt else 'higher'}; the issue's bound, about 15: {'met' if wb <= 15.0 else 'missed'})")
+        out.append(f"- **CPU, 2 threads, {r['scene']} ({r['triangles']} triangles), wide nodes (the default) against "
+                   f"Embree high rtcIntersect1:** " + "; ".join(parts) + ".")
+    out.append("- **GPU, wide nodes at least 1.3x float mode on diffuse rays (paper mode: at least 1.0x):** see the GPU section.")
     return out + [""]
 
 

@@ -2,7 +2,7 @@
 """Regenerates docs/results.md: every figure of the benchmarks, measured on this machine.
 
 Usage:
-  python3 bench/run_bench.py [--build build] [--out docs/results.md] [--no-large] [--quick]
+  python3 bench/run_bench.py [--build build] [--out docs/results.md] [--no-large] [--quick] [--reuse]
 
 Runs build/bench/qbvh16_bench on CGAL's meshes and on armadillo subdivided to 3.3M and 13.3M
 triangles (storage, build, CPU speed at 1 and 2 threads, Embree 3 beside it), the path tracer
@@ -43,8 +43,11 @@ def bench_scene(a, mesh, levels, work):
            "--name", name, "--subdivide", str(levels), "--qbvh16", a.qbvh16, "--work", work, "--out", out]
     if a.quick:
         cmd += ["--width", "160", "--height", "120", "--rays", "20000", "--repeats", "1"]
-    print(f"run_bench: {name} ...", file=sys.stderr, flush=True)
-    run(cmd)
+    if a.reuse and os.path.exists(out):
+        print(f"run_bench: {name}: reusing {out}", file=sys.stderr, flush=True)
+    else:
+        print(f"run_bench: {name} ...", file=sys.stderr, flush=True)
+        run(cmd)
     with open(out) as f:
         r = json.load(f)
     # The harness must have measured something real: a broken build fails here, in CI too.
@@ -298,6 +301,8 @@ def main():
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--out", default=None, help="default: docs/results.md (--quick: BUILD/bench-quick/results.md)")
     ap.add_argument("--no-large", action="store_true", help="skip the 3.3M and 13.3M triangle scenes")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep a scene's measurements from an earlier run (its JSON in the work folder)")
     ap.add_argument("--quick", action="store_true", help="one small scene, briefly: a smoke test of the harness")
     a = ap.parse_args()
     a.build = os.path.abspath(a.build)

@@ -2,7 +2,8 @@
 # triangle tests, leaf intersection, the traversal). Header-only QBVH16_HD code over the format
 # library's decode (spec/): the CPU runtime compiles it as C++, the CUDA runtime as device code,
 # and an app's own CUDA kernels inline it through qbvh16/cuda/device_trace.cuh. Standard library
-# only (SSE2 intrinsics on the CPU where the compiler has them, lanes4.h).
+# only (SSE2 and AVX2 intrinsics on the CPU where the compiler targets them, lanes4.h and
+# lanes8.h).
 
 add_library(qbvh16_kernel INTERFACE)
 target_include_directories(qbvh16_kernel INTERFACE

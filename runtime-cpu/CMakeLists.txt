@@ -6,7 +6,25 @@ add_library(qbvh16_runtime_cpu STATIC
   src/file_buffer.cpp
   src/scene.cpp
   src/aligned_block.cpp
+  src/instruction_sets.cpp
 )
+
+# Scene::trace's ray loop, once per instruction set (src/trace_batch.h): baseline, and AVX2 where
+# the compiler targets x86-64 (GCC or Clang). -mavx2 alone: no FMA, as the numerical rules ask.
+function(qbvh16_trace_batch isa)
+  add_library(qbvh16_trace_${isa} OBJECT src/trace_batch.cpp)
+  target_compile_definitions(qbvh16_trace_${isa} PRIVATE QBVH16_CPU_ISA=${isa})
+  target_compile_options(qbvh16_trace_${isa} PRIVATE ${ARGN})
+  target_link_libraries(qbvh16_trace_${isa} PRIVATE qbvh16_format qbvh16_kernel)
+  set_target_properties(qbvh16_trace_${isa} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_sources(qbvh16_runtime_cpu PRIVATE $<TARGET_OBJECTS:qbvh16_trace_${isa}>)
+endfunction()
+qbvh16_trace_batch(sse2)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  qbvh16_trace_batch(avx2 -mavx2)
+  target_compile_definitions(qbvh16_runtime_cpu PRIVATE QBVH16_HAVE_AVX2_BATCH)
+  set(QBVH16_HAVE_AVX2_BATCH ON PARENT_SCOPE)
+endif()
 target_include_directories(qbvh16_runtime_cpu PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

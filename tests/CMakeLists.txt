@@ -31,6 +31,16 @@ endfunction()
 # --- format, compiler, runtime, validator, program ---------------------------------------------
 set(QBVH16_CORE_LIBS qbvh16_compiler qbvh16_validate qbvh16_tools)
 qbvh16_add_test(runtime_test runtime_test.cpp LIBS ${QBVH16_CORE_LIBS})
+# The per-instruction-set ray loops (runtime-cpu/src/trace_batch.h), called one by one.
+target_include_directories(runtime_test PRIVATE ${CMAKE_SOURCE_DIR}/runtime-cpu/src)
+if(QBVH16_HAVE_AVX2_BATCH)
+  target_compile_definitions(runtime_test PRIVATE QBVH16_HAVE_AVX2_BATCH)
+endif()
+# Their objects define no inline function out of line (the one definition rule, see there).
+add_test(NAME cpu_isa_objects_define_only_their_entry
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_isa_object.sh $<TARGET_OBJECTS:qbvh16_trace_sse2>
+                 $<$<BOOL:${QBVH16_HAVE_AVX2_BATCH}>:$<TARGET_OBJECTS:qbvh16_trace_avx2>>)
+set_tests_properties(cpu_isa_objects_define_only_their_entry PROPERTIES LABELS fast)
 qbvh16_add_test(compile_test compile_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(format_test format_test.cpp LIBS ${QBVH16_CORE_LIBS})
 # The committed vectors of spec/vectors/ (also read by python_reader), through the C++ runtime.

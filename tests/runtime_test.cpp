@@ -15,6 +15,7 @@
 #include "qbvh16/splitmix64.h"
 #include "rays.h"
 #include "test_util.h"
+#include "trace_batch.h"
 
 namespace qbvh16::test {
 namespace {
@@ -135,6 +136,44 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
       }
     EXPECT_GT(hits, rays.size() / 2) << f.mesh << ": the ray sets should mostly hit";
   }
+}
+
+// The ray loops built for each instruction set (runtime-cpu/src/trace_batch.h: SSE2, and AVX2
+// where this processor has it, whose wide-node box test takes eight children a step) return the
+// same hits, byte for byte, for every layout and ray kind, closest and any hit.
+TEST(CpuInstructionSets, SameHitsOnEveryLayout) {
+  cpu::InstructionSet sets[2];
+  const int n = cpu::available_instruction_sets(sets);
+  ASSERT_GE(n, 1);
+  ASSERT_STREQ(sets[0].name, "sse2");
+  if (n < 2) GTEST_SKIP() << "this processor runs only the baseline loop: nothing to compare";
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
+  for (const compiler::Mode mode : {compiler::Mode::Watertight, compiler::Mode::Paper, compiler::Mode::Float})
+    for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs}) {
+      if (nodes == compiler::NodeLayout::Wide && mode != compiler::Mode::Watertight) continue;
+      compiler::CompileOptions o;
+      o.mode = mode;
+      o.nodes = nodes;
+      const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, nullptr);
+      const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "armadillo");
+      const FileHeader& h = scene.header();
+      std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 96, 64);
+      for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 96, 64, 20000, 3), tools::shadow_rays(scene, 96, 64, 20000, 4),
+                                           tools::feature_rays(scene, 20000, 5)})
+        rays.insert(rays.end(), more.begin(), more.end());
+      for (const bool any_hit : {false, true}) {
+        std::vector<Hit> base(rays.size()), other(rays.size());
+        sets[0].trace(scene.view(), rays.data(), base.data(), 0, rays.size(), any_hit);
+        sets[1].trace(scene.view(), rays.data(), other.data(), 0, rays.size(), any_hit);
+        uint64_t hits = 0;
+        for (size_t i = 0; i < rays.size(); ++i) {
+          hits += base[i].prim != kInvalidId;
+          ASSERT_TRUE(same_bits(base[i], other[i])) << sets[1].name << " against sse2, ray " << i << ": t=" << other[i].t
+                                                    << " id=" << other[i].prim << ", sse2 t=" << base[i].t << " id=" << base[i].prim;
+        }
+        EXPECT_GT(hits, rays.size() / 2);
+      }
+    }
 }
 
 compiler::SourceMesh two_triangles() {

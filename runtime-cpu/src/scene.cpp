@@ -8,6 +8,7 @@
 
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/traverse.h"
+#include "trace_batch.h"
 
 namespace qbvh16 {
 Scene Scene::adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options) {
@@ -39,13 +40,15 @@ void Scene::trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit,
   // Rays are independent, so how they are split changes nothing in the result; small chunks
   // handed out by an atomic counter keep the threads busy when ray costs differ.
   constexpr uint64_t kChunk = 4096;
+  // The ray loop built for this processor's instruction set (trace_batch.h): the same hits.
+  static const cpu::TraceBatch batch = cpu::chosen_instruction_set().trace;
   std::atomic<uint64_t> next{0};
   auto worker = [&] {
     for (;;) {
       const uint64_t begin = next.fetch_add(kChunk);
       if (begin >= count) return;
       const uint64_t end = std::min(count, begin + kChunk);
-      for (uint64_t i = begin; i < end; ++i) hits[i] = any_hit ? occluded(rays[i]) : intersect(rays[i]);
+      batch(view(), rays, hits, begin, end, any_hit);
     }
   };
   const unsigned n = unsigned(std::min<uint64_t>(threads, (count + kChunk - 1) / kChunk));

@@ -1,11 +1,14 @@
 // wide_traversal.h - the traversal of wide nodes (format 1.3, spec/qbvh16.md 8.6b), closest
-// and any hit, for the CPU (a node's children in SSE2 lanes) and CUDA (one by one).
+// and any hit, for the CPU (a node's children in SSE2 or AVX2 lanes) and CUDA (one by one).
 #pragma once
 
 #include <cstdint>
 #include <cstring>
 
 #include "qbvh16/detail/layouts.h"
+#if !defined(__CUDACC__)
+#include "qbvh16/detail/lanes8.h"  // where the compiler targets AVX2: eight children at once
+#endif
 
 namespace qbvh16 {
 
@@ -50,6 +53,11 @@ inline Lanes4 lane_load_u8(const uint8_t* p, Lanes4) { return Lanes4::from_u8(p)
 inline uint32_t lane_bits(Mask4 m) { return uint32_t(m.bits()); }
 inline void lane_store(Lanes4 v, float* out) { v.store(out); }
 #endif
+#if defined(__AVX2__) && !defined(__CUDACC__)
+inline Lanes8 lane_load_u8(const uint8_t* p, Lanes8) { return Lanes8::from_u8(p); }
+inline uint32_t lane_bits(Mask8 m) { return uint32_t(m.bits()); }
+inline void lane_store(Lanes8 v, float* out) { v.store(out); }
+#endif
 
 // The slots of node n whose boxes the ray enters before `cull` (bit c), with where it enters
 // them (t_entry[c]; unset for the others).
@@ -76,7 +84,9 @@ QBVH16_HD uint32_t enter_children(const WideNodeQ8& n, const RayPrecomp& r, floa
 }
 
 QBVH16_HD uint32_t children_entered(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
-#if !defined(__CUDACC__)
+#if defined(__AVX2__) && !defined(__CUDACC__)
+  return enter_children<Lanes8, 8>(n, r, cull, t_entry);
+#elif !defined(__CUDACC__)
   return enter_children<Lanes4, 4>(n, r, cull, t_entry);
 #else
   return enter_children<float, 1>(n, r, cull, t_entry);

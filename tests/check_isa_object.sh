@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# check_isa_object.sh OBJECT...: each object of the CPU runtime's per-instruction-set ray loop
+# (runtime-cpu/src/trace_batch.cpp) defines exactly one function that others can link to, its
+# entry point, and no weak (inline or template) function: a weak copy built for AVX2 could be
+# the one the linker keeps for every object's call, and fault on a processor without AVX2.
+set -euo pipefail
+status=0
+for object in "$@"; do
+  symbols=$(nm -C --defined-only "$object")
+  weak=$(awk '$2 ~ /^[WwVv]$/' <<<"$symbols")
+  global=$(awk '$2 == "T"' <<<"$symbols")
+  if [ -n "$weak" ]; then
+    echo "$object: weak definitions (inline functions compiled for its instruction set):"
+    echo "$weak" | head -20
+    status=1
+  fi
+  if [ "$(wc -l <<<"$global")" != 1 ] || ! grep -q "qbvh16::cpu::trace_batch_" <<<"$global"; then
+    echo "$object: expected one global function, trace_batch_<isa>; found:"
+    echo "$global"
+    status=1
+  fi
+done
+[ "$status" = 0 ] && echo "check_isa_object: $# objects define only their entry point"
+exit "$status"

@@ -94,8 +94,9 @@ struct Traversal {
     later_t = second_first ? t_entry[0] : t_entry[1];
   }
 
-  // Tests one primitive of the open leaf (the CPU: all that are left); after its last, the pair's other leaf, if the cull
-  // distance has not moved in front of it meanwhile, or the descent.
+  // Tests one primitive of the open leaf (the CPU: all that are left); after its last, the
+  // pair's other leaf, if the cull distance has not moved in front of it meanwhile, or the
+  // descent.
   QBVH16_HD void step_primitive(const SceneView& s, StackEntry* stack) {
 #if !defined(__CUDACC__)
     // The CPU has no warp to keep in step: the rest of the leaf at once (four quads at a time).

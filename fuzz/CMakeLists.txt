@@ -11,9 +11,11 @@ set(QBVH16_FUZZ_FLAGS -g -O1 -UNDEBUG -fno-sanitize-recover=all)  # asserts on, 
 add_executable(fuzz_loader fuzz_loader.cpp
   ${CMAKE_SOURCE_DIR}/spec/src/crc32.cpp ${CMAKE_SOURCE_DIR}/spec/src/file_check.cpp
   ${CMAKE_SOURCE_DIR}/runtime-cpu/src/file_buffer.cpp ${CMAKE_SOURCE_DIR}/runtime-cpu/src/scene.cpp
-  ${CMAKE_SOURCE_DIR}/runtime-cpu/src/aligned_block.cpp)
+  ${CMAKE_SOURCE_DIR}/runtime-cpu/src/aligned_block.cpp ${CMAKE_SOURCE_DIR}/runtime-cpu/src/instruction_sets.cpp
+  ${CMAKE_SOURCE_DIR}/runtime-cpu/src/trace_batch.cpp)
 target_include_directories(fuzz_loader PRIVATE ${CMAKE_SOURCE_DIR}/spec ${CMAKE_SOURCE_DIR}/kernel
   ${CMAKE_SOURCE_DIR}/runtime-cpu/include)
+target_compile_definitions(fuzz_loader PRIVATE QBVH16_CPU_ISA=sse2)  # the baseline ray loop only
 
 file(GLOB QBVH16_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/compiler/import/*.cpp)
 add_executable(fuzz_import fuzz_import.cpp ${QBVH16_IMPORT_SOURCES})

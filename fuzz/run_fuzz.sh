@@ -8,9 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
 mkdir -p build-fuzz fuzz/corpus/loader
+# The runtime with its baseline ray loop only (QBVH16_CPU_ISA=sse2 builds trace_batch.cpp once).
 clang++ -std=c++17 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -ffp-contract=off \
-  -Ispec -Ikernel -Iruntime-cpu/include -Iruntime-cpu/src fuzz/fuzz_loader.cpp spec/src/crc32.cpp runtime-cpu/src/file_buffer.cpp \
-  spec/src/file_check.cpp runtime-cpu/src/scene.cpp runtime-cpu/src/aligned_block.cpp -o build-fuzz/fuzz_loader
+  -DQBVH16_CPU_ISA=sse2 -Ispec -Ikernel -Iruntime-cpu/include -Iruntime-cpu/src fuzz/fuzz_loader.cpp spec/src/crc32.cpp \
+  runtime-cpu/src/file_buffer.cpp spec/src/file_check.cpp runtime-cpu/src/scene.cpp runtime-cpu/src/aligned_block.cpp \
+  runtime-cpu/src/instruction_sets.cpp runtime-cpu/src/trace_batch.cpp -o build-fuzz/fuzz_loader
 seeds=(spec/vectors)
 if [ "$seconds" = 0 ]; then
   build-fuzz/fuzz_loader -runs=0 fuzz/corpus/loader "${seeds[@]}"

@@ -3,11 +3,15 @@
 # (runtime-cpu/src/trace_batch.cpp) defines exactly one function that others can link to, its
 # entry point, and no weak (inline or template) function: a weak copy built for AVX2 could be
 # the one the linker keeps for every object's call, and fault on a processor without AVX2.
+# Weak data is harmless and allowed: it holds no instructions. Builds with position-independent
+# unwind tables (the sanitizer build among them) emit DW.ref.__gxx_personality_v0, a weak
+# pointer to the C++ personality routine, in every object that can throw.
 set -euo pipefail
 status=0
 for object in "$@"; do
   symbols=$(nm -C --defined-only "$object")
-  weak=$(awk '$2 ~ /^[WwVv]$/' <<<"$symbols")
+  # W, w: weak functions (code). V, v are weak objects (data), i an indirect function.
+  weak=$(awk '$2 ~ /^[Wwi]$/' <<<"$symbols")
   global=$(awk '$2 == "T"' <<<"$symbols")
   if [ -n "$weak" ]; then
     echo "$object: weak definitions (inline functions compiled for its instruction set):"

@@ -139,41 +139,45 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
 }
 
 // The ray loops built for each instruction set (runtime-cpu/src/trace_batch.h: SSE2, and AVX2
-// where this processor has it, whose wide-node box test takes eight children a step) return the
-// same hits, byte for byte, for every layout and ray kind, closest and any hit.
+// where this processor has it, whose wide-node box test takes eight children a step and whose
+// quad test eight quads) return the same hits, byte for byte, for every layout and ray kind,
+// closest and any hit. Fandisk's sharp edges and the feature rays aimed at vertices and edges
+// send rays onto edges, where a lane's edge function is exactly zero and the scalar test takes
+// over.
 TEST(CpuInstructionSets, SameHitsOnEveryLayout) {
   cpu::InstructionSet sets[2];
   const int n = cpu::available_instruction_sets(sets);
   ASSERT_GE(n, 1);
   ASSERT_STREQ(sets[0].name, "sse2");
   if (n < 2) GTEST_SKIP() << "this processor runs only the baseline loop: nothing to compare";
-  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
-  for (const compiler::Mode mode : {compiler::Mode::Watertight, compiler::Mode::Paper, compiler::Mode::Float})
-    for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs}) {
-      if (nodes == compiler::NodeLayout::Wide && mode != compiler::Mode::Watertight) continue;
-      compiler::CompileOptions o;
-      o.mode = mode;
-      o.nodes = nodes;
-      const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, nullptr);
-      const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "armadillo");
-      const FileHeader& h = scene.header();
-      std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 96, 64);
-      for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 96, 64, 20000, 3), tools::shadow_rays(scene, 96, 64, 20000, 4),
-                                           tools::feature_rays(scene, 20000, 5)})
-        rays.insert(rays.end(), more.begin(), more.end());
-      for (const bool any_hit : {false, true}) {
-        std::vector<Hit> base(rays.size()), other(rays.size());
-        sets[0].trace(scene.view(), rays.data(), base.data(), 0, rays.size(), any_hit);
-        sets[1].trace(scene.view(), rays.data(), other.data(), 0, rays.size(), any_hit);
-        uint64_t hits = 0;
-        for (size_t i = 0; i < rays.size(); ++i) {
-          hits += base[i].prim != kInvalidId;
-          ASSERT_TRUE(same_bits(base[i], other[i])) << sets[1].name << " against sse2, ray " << i << ": t=" << other[i].t
-                                                    << " id=" << other[i].prim << ", sse2 t=" << base[i].t << " id=" << base[i].prim;
+  for (const char* name : {"armadillo.off", "fandisk.off"}) {
+    for (const compiler::Mode mode : {compiler::Mode::Watertight, compiler::Mode::Paper, compiler::Mode::Float})
+      for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs}) {
+        if (nodes == compiler::NodeLayout::Wide && mode != compiler::Mode::Watertight) continue;
+        compiler::CompileOptions o;
+        o.mode = mode;
+        o.nodes = nodes;
+        const std::vector<uint8_t> bytes = compiler::compile_mesh(compiler::import_mesh(cgal_mesh(name)), o, nullptr);
+        const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), name);
+        const FileHeader& h = scene.header();
+        std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 96, 64);
+        for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 96, 64, 20000, 3), tools::shadow_rays(scene, 96, 64, 20000, 4),
+                                             tools::feature_rays(scene, 20000, 5)})
+          rays.insert(rays.end(), more.begin(), more.end());
+        for (const bool any_hit : {false, true}) {
+          std::vector<Hit> base(rays.size()), other(rays.size());
+          sets[0].trace(scene.view(), rays.data(), base.data(), 0, rays.size(), any_hit);
+          sets[1].trace(scene.view(), rays.data(), other.data(), 0, rays.size(), any_hit);
+          uint64_t hits = 0;
+          for (size_t i = 0; i < rays.size(); ++i) {
+            hits += base[i].prim != kInvalidId;
+            ASSERT_TRUE(same_bits(base[i], other[i])) << name << ": " << sets[1].name << " against sse2, ray " << i << ": t=" << other[i].t
+                                                      << " id=" << other[i].prim << ", sse2 t=" << base[i].t << " id=" << base[i].prim;
+          }
+          EXPECT_GT(hits, rays.size() / 2);
         }
-        EXPECT_GT(hits, rays.size() / 2);
       }
-    }
+  }
 }
 
 compiler::SourceMesh two_triangles() {
@@ -247,8 +251,9 @@ TEST(Traversal, ThreadCountDoesNotChangeHits) {
   EXPECT_EQ(std::memcmp(one.data(), two.data(), one.size() * sizeof(Hit)), 0);
 }
 
-// The CPU tests a leaf's quads four at a time (quads4.h); each lane must give what the scalar
-// test of one quad gives. On fandisk (sharp edges) in paper and watertight mode, whole leaves
+// The CPU tests a leaf's quads several at a time (quad_lanes.h: four in this baseline build;
+// the AVX2 loop's eight meet the same rays in CpuInstructionSets.SameHitsOnEveryLayout); each
+// lane must give what the scalar test of one quad gives. On fandisk (sharp edges) in paper and watertight mode, whole leaves
 // are tested both ways for rays aimed at decoded vertices and edge midpoints, axis-parallel
 // ones among them (their vertices shear to exact zeros, so edge functions are exactly 0 and the
 // double-precision decision runs), with the ray's own tmax and with tmax at the hit itself (a

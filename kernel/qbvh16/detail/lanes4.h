@@ -1,5 +1,5 @@
 // lanes4.h - four binary32 lanes for the CPU runtime: a node's child boxes, a quad's corners,
-// four quads' corners.
+// four quads' corners (with SSE2; lanes8.h gives eight with AVX2).
 //
 // Every operation is the IEEE operation of each lane (SSE2 on x86-64, a plain loop elsewhere),
 // so code written once over a float type F gives, in each lane, the bits that F = float gives
@@ -25,6 +25,7 @@ struct Mask4 {
 };
 
 struct Lanes4 {
+  static constexpr int kLanes = 4;
   __m128 v;
   Lanes4() = default;
   explicit Lanes4(float x) : v(_mm_set1_ps(x)) {}
@@ -82,6 +83,7 @@ struct Mask4 {
 };
 
 struct Lanes4 {
+  static constexpr int kLanes = 4;
   float v[4];
   Lanes4() = default;
   explicit Lanes4(float x) : v{x, x, x, x} {}
@@ -140,5 +142,21 @@ inline Lanes4 greater_of(Lanes4 a, Lanes4 b) { return pick(a > b, a, b); }
 inline Lanes4 abs_float(Lanes4 a) { return pick(a < Lanes4(0.0f), -a, a); }
 
 #endif
+
+// Column c (0..11) of four rows of twelve 16-bit values, as Lanes4: the rows are quads
+// (QuadQ16: corner k's coordinate a is column 3k + a), so a column is one coordinate of one
+// corner of four quads. Lanes8's I16Columns8 reads eight rows the same way.
+struct I16Columns4 {
+  const int16_t* row[4];
+  Lanes4 as_float(int c) const {
+    const int16_t* const at[4] = {row[0] + c, row[1] + c, row[2] + c, row[3] + c};
+    return Lanes4::from_i16(at);
+  }
+  Lanes4 on_lattice(int c, int32_t base, uint32_t shift) const {
+    const int16_t* const at[4] = {row[0] + c, row[1] + c, row[2] + c, row[3] + c};
+    return Lanes4::from_lattice_i16(at, base, shift);
+  }
+};
+inline I16Columns4 load_columns(const int16_t* const row[4], Lanes4) { return {{row[0], row[1], row[2], row[3]}}; }
 
 }  // namespace qbvh16

@@ -17,8 +17,8 @@
 #include "qbvh16/ray.h"
 
 #if !defined(__CUDACC__)
-#include "qbvh16/detail/lanes4.h"  // the CPU decodes a quad's corners in four lanes
-#include "qbvh16/detail/quads4.h"  // and tests a leaf's quads four at a time
+#include "qbvh16/detail/lanes4.h"      // the CPU decodes a quad's corners in four lanes
+#include "qbvh16/detail/quad_lanes.h"  // and tests a leaf's quads four or eight at a time
 #endif
 
 namespace qbvh16 {
@@ -30,6 +30,9 @@ namespace qbvh16 {
 //                                             primitive i of the open leaf; true to stop
 //   intersect_primitives(scene, leaf_state, first, end, ray, recorder)
 //                                             primitives [first, end) of it, in that order
+//   intersect_primitive_list(scene, leaf_state, index, count, ray, recorder)
+//                                             the CPU: primitives index[0..count) of it, in that
+//                                             order, count <= kQuadLanes (one step of lanes)
 // Records are read with load_record, so a GPU fetches them as whole words.
 
 // Quantized boxes on the global grid; quads decoded per leaf cube (kLattice = false, paper
@@ -134,32 +137,39 @@ struct QuantizedLayoutT {
     return rec.record_quad(r, p, lone, q);
   }
 
+#if !defined(__CUDACC__)
+  // The CPU: corner k's coordinate a of a batch of quads (quad_lanes.h), in lanes of type L,
+  // each lane decoded as decode.h decodes one coordinate (16-bit offsets only: a precise leaf
+  // takes the scalar path).
+  template <class L>
+  struct LaneCorners {
+    const SceneView& s;
+    const LeafState& l;
+    template <class Columns>
+    L operator()(const Columns& columns, int k, int a) const {
+      if constexpr (!kLattice)
+        return decode_vertex_coordinate<L>(L(l.cube.centre[a]), L(l.cube.scale), columns.as_float(3 * k + a));
+      else
+        return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step),
+                                       columns.on_lattice(3 * k + a, l.on_lattice.base[a], l.on_lattice.shift));
+    }
+  };
+
+  static bool intersect_primitive_list(const SceneView& s, const LeafState& l, const uint32_t* index, int count,
+                                       const RayPrecomp& r, HitRecorder& rec) {
+    if (l.high == kInvalidId) return intersect_quad_lanes<QuadLanes>(s.quads, index, count, LaneCorners<QuadLanes>{s, l}, r, rec);
+    for (int j = 0; j < count; ++j)
+      if (intersect_primitive(s, l, index[j], r, rec)) return true;
+    return false;
+  }
+#endif
+
   QBVH16_HD static bool intersect_primitives(const SceneView& s, const LeafState& l, uint32_t first, uint32_t end,
                                              const RayPrecomp& r, HitRecorder& rec) {
 #if !defined(__CUDACC__)
-    // The CPU: four quads at a time (quads4.h), each lane computing what intersect_primitive
-    // computes for its quad (a precise leaf takes the scalar path).
-    using QuadPointers = const QuadQ16* const[4];
-    const int16_t* at[4];
-    auto coordinates = [&](QuadPointers quad, int k, int a) {  // corner k's coordinate a of four quads
-      for (int j = 0; j < 4; ++j) at[j] = &quad[j]->v[k][a];
-      return at;
-    };
-    if constexpr (!kLattice) {
-      const Lanes4 scale(l.cube.scale);
-      auto coordinate = [&](QuadPointers quad, int k, int a) {
-        return decode_vertex_coordinate<Lanes4>(Lanes4(l.cube.centre[a]), scale, Lanes4::from_i16(coordinates(quad, k, a)));
-      };
-      return intersect_quads4(s.quads, first, end, coordinate, r, rec);
-    } else if (l.high == kInvalidId) {
-      const Lanes4 step(s.lattice->step);
-      auto coordinate = [&](QuadPointers quad, int k, int a) {
-        return decode_lattice_value<Lanes4>(
-            Lanes4(s.lattice->origin[a]), step,
-            Lanes4::from_lattice_i16(coordinates(quad, k, a), l.on_lattice.base[a], l.on_lattice.shift));
-      };
-      return intersect_quads4(s.quads, first, end, coordinate, r, rec);
-    }
+    // The CPU: kQuadLanes quads at a time (quad_lanes.h), each lane computing what
+    // intersect_primitive computes for its quad. l.high is kInvalidId in paper mode too.
+    if (l.high == kInvalidId) return intersect_quad_run<QuadLanes>(s.quads, first, end, LaneCorners<QuadLanes>{s, l}, r, rec);
 #endif
     for (uint32_t q = first; q < end; ++q)
       if (intersect_primitive(s, l, q, r, rec)) return true;
@@ -203,6 +213,15 @@ struct FloatLayout {
       if (intersect_primitive(s, l, i, r, rec)) return true;
     return false;
   }
+
+#if !defined(__CUDACC__)
+  static bool intersect_primitive_list(const SceneView& s, const LeafState& l, const uint32_t* index, int count,
+                                       const RayPrecomp& r, HitRecorder& rec) {
+    for (int j = 0; j < count; ++j)
+      if (intersect_primitive(s, l, index[j], r, rec)) return true;
+    return false;
+  }
+#endif
 };
 
 // Calls f(Layout{}) with the layout of the scene's mode, and returns what it returns: the one

@@ -201,7 +201,9 @@ struct WideTraversal {
       }
       while (has_leaf_work()) step_quad(s);
     } else {
-      visit_node_and_leaves(s, stack);
+#if !defined(__CUDACC__)
+      visit_node_and_leaves(s, stack);  // the CPU only
+#endif
     }
   }
 
@@ -211,8 +213,12 @@ struct WideTraversal {
   static constexpr int kStackSize = kWideStackSize;
 
  private:
-  // The CPU form: node `node`, its leaves nearest first, then its inner children.
-  QBVH16_HD void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
+#if !defined(__CUDACC__)
+  // The CPU form: node `node`, its leaves nearest first, then its inner children. The quads of
+  // the leaves entered go to the lanes of the quad test (quad_lanes.h) together, kQuadLanes at
+  // a time, across slots: in that order, so that an any-hit query meets them in slot order. A
+  // slot is skipped when it starts beyond the cull distance at the time it is gathered.
+  void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
@@ -220,19 +226,31 @@ struct WideTraversal {
     uint32_t leaves = entered & ~uint32_t(n.inner_mask);
     if (leaves != 0) {
       const typename Layout::LeafState l = Layout::open_leaf(s, n.group);
+      uint32_t batch[kQuadLanes];
+      int count = 0;
       do {
         const int c = first_slot(leaves, t_entry, in_slot_order);
         leaves &= ~(1u << c);
-        if (slot_value(t_entry, c) > rec.cull) continue;
+        if (t_entry[c] > rec.cull) continue;
         const uint32_t first = l.begin + wide_leaf_offset(n, uint32_t(c));
-        if (Layout::intersect_primitives(s, l, first, first + slot_meta(n, c), r, rec)) {  // any-hit: the answer
-          done = true;
-          return;
+        for (uint32_t q = first; q < first + n.leaf_meta[c]; ++q) {
+          batch[count++] = q;
+          if (count < kQuadLanes) continue;
+          count = 0;
+          if (Layout::intersect_primitive_list(s, l, batch, kQuadLanes, r, rec)) {  // any-hit: the answer
+            done = true;
+            return;
+          }
         }
       } while (leaves != 0);
+      if (count != 0 && Layout::intersect_primitive_list(s, l, batch, count, r, rec)) {
+        done = true;
+        return;
+      }
     }
     if (!push_inner(s, n, entered, t_entry, stack)) done = !pop_reachable(stack, stack_size, rec.cull, &node);
   }
+#endif
 
   // Pushes the inner children of n entered before the cull distance, the farthest first, and
   // makes the nearest the next node (with its entry distance); false if there is none.

@@ -138,6 +138,104 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
   }
 }
 
+// The wide nodes' slab tests (wide_traversal.h) are conservative: the decoded boxes' (the CPU
+// form's) and the folded constants' (the step form's: the decode folded into per-node constants,
+// the distances widened by a slack). On random nodes of every scale
+// (1e-6 to 1e6, origins up to 1e3 node sizes away) and rays aimed at random points of the child
+// boxes (corners, edge and face points among them, so many graze), it enters every child box
+// that a double-precision slab test on the decoded box (exact to about 2^-50 here) finds the
+// ray passing through within [tmin, cull], and enters it no later (the decoded test: up to a
+// few ulps). The four-lane forms give the one-child forms' bits.
+TEST(WideSlabs, EnterEveryBoxTheRayPassesThroughAndNoLater) {
+  SplitMix64 rng{21};
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * rng.uniform(); };
+  uint64_t checked = 0, narrow = 0;
+  for (int trial = 0; trial < 40000; ++trial) {
+    WideNodeQ8 n{};
+    const double size = std::pow(10.0, uniform(-6.0, 6.0));
+    for (int a = 0; a < 3; ++a) {
+      n.origin[a] = float(uniform(-1.0, 1.0) * size * std::pow(10.0, uniform(0.0, 3.0)));
+      int e = 0;
+      std::frexp(size / 255.0, &e);
+      n.exponent[a] = int8_t(e + int(rng.next() % 3) - 1);
+    }
+    for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+      n.leaf_meta[c] = 1;  // occupied
+      for (int a = 0; a < 3; ++a) {
+        const uint32_t q0 = uint32_t(rng.next() % 256), q1 = uint32_t(rng.next() % 256);
+        n.lo[a][c] = uint8_t(std::min(q0, q1));
+        n.hi[a][c] = uint8_t(std::max(q0, q1));
+      }
+    }
+    auto decoded = [&](int a, uint8_t q) {
+      return decode_box_coordinate<float>(n.origin[a], wide_scale(n.exponent[a]), static_cast<float>(q));
+    };
+    // A point of child k's box: a corner, a point of an edge or face, or inside.
+    const uint32_t k = uint32_t(rng.next() % kWideNodeWidth);
+    float target[3], org[3];
+    for (int a = 0; a < 3; ++a) {
+      const float lo = decoded(a, n.lo[a][k]), hi = decoded(a, n.hi[a][k]);
+      const uint64_t pick = rng.next() % 3;
+      target[a] = pick == 0 ? lo : pick == 1 ? hi : float(uniform(lo, hi));
+      org[a] = float(target[a] + uniform(-1.0, 1.0) * size * std::pow(2.0, uniform(-4.0, 4.0)));
+    }
+    Ray ray{};
+    for (int a = 0; a < 3; ++a) {
+      ray.org[a] = org[a];
+      ray.dir[a] = target[a] - org[a];
+    }
+    if (rng.next() % 16 == 0) ray.dir[rng.next() % 3] = 0.0f;  // parallel to an axis's planes
+    if (rng.next() % 16 == 0) ray.dir[rng.next() % 3] *= 1e-30f;
+    ray.tmin = rng.next() % 4 == 0 ? float(uniform(0.0, 1.0)) : 0.0f;
+    ray.tmax = rng.next() % 4 == 0 ? float(uniform(0.5, 2.0)) : kInfinity;
+    RayPrecomp r;
+    if (!prepare_ray(ray, &r)) continue;
+    const float cull = cull_distance(ray.tmax);
+    for (const bool folded : {true, false}) {
+      float t_entry[kWideNodeWidth], t_lanes[kWideNodeWidth];
+      const uint32_t entered = folded ? enter_children_folded<float, 1>(n, r, cull, t_entry)
+                                      : enter_children_decoded<float, 1>(n, r, cull, t_entry);
+      const uint32_t lanes = folded ? enter_children_folded<Lanes4, 4>(n, r, cull, t_lanes)
+                                    : enter_children_decoded<Lanes4, 4>(n, r, cull, t_lanes);
+      ASSERT_EQ(entered, lanes) << "trial " << trial;
+      for (uint32_t c = 0; c < kWideNodeWidth; ++c)
+        if ((entered >> c) & 1u)
+          ASSERT_EQ(std::memcmp(&t_entry[c], &t_lanes[c], sizeof(float)), 0) << "trial " << trial;
+      for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+        double t0 = ray.tmin, t1 = cull, scale = std::fabs(ray.tmin) + (cull < kInfinity ? std::fabs(cull) : 0.0);
+        bool outside = false;
+        for (int a = 0; a < 3; ++a) {
+          const double lo = decoded(a, n.lo[a][c]), hi = decoded(a, n.hi[a][c]), o = ray.org[a], d = ray.dir[a];
+          if (d == 0.0) {
+            outside = outside || o < lo || o > hi;
+            continue;
+          }
+          double tn = (lo - o) / d, tf = (hi - o) / d;
+          if (tn > tf) std::swap(tn, tf);
+          t0 = std::max(t0, tn);
+          t1 = std::min(t1, tf);
+          scale = std::max({scale, std::fabs(tn), std::fabs(tf)});
+        }
+        // Clearly through the box (by more than double's rounding): the test must enter it.
+        if (outside || !(t1 - t0 > 0x1.0p-40 * scale)) continue;
+        ++checked;
+        narrow += t1 - t0 < 0x1.0p-16 * scale;
+        ASSERT_TRUE((entered >> c) & 1u) << "trial " << trial << " child " << c << ": passes through [" << t0 << ", "
+                                         << t1 << "]";
+        // No later: exactly so for the folded constants; within rounding (a few float ulps, which
+        // the cull slack covers) for the decoded boxes' test, which a ray parallel to some planes
+        // takes in both.
+        const bool decoded = !folded || ray.dir[0] == 0.0f || ray.dir[1] == 0.0f || ray.dir[2] == 0.0f;
+        ASSERT_LE(double(t_entry[c]), t0 + (decoded ? 0x1.0p-21 : 0x1.0p-40) * scale)
+            << std::hexfloat << (folded ? "folded" : "decoded") << " trial " << trial << " child " << c
+            << ": enters at " << t_entry[c] << ", exactly " << t0;
+      }
+    }
+  }
+  EXPECT_GT(checked, 20000u);
+  EXPECT_GT(narrow, 200u) << "the rays should graze many boxes";
+}
+
 // The ray loops built for each instruction set (runtime-cpu/src/trace_batch.h: SSE2, and AVX2
 // where this processor has it, whose wide-node box test takes eight children a step and whose
 // quad test eight quads) return the same hits, byte for byte, for every layout and ray kind,
@@ -161,8 +259,9 @@ TEST(CpuInstructionSets, SameHitsOnEveryLayout) {
         const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), name);
         const FileHeader& h = scene.header();
         std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 96, 64);
-        for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 96, 64, 20000, 3), tools::shadow_rays(scene, 96, 64, 20000, 4),
-                                             tools::feature_rays(scene, 20000, 5)})
+        for (const std::vector<Ray>& more :
+             {tools::diffuse_rays(scene, 96, 64, 20000, 3), tools::shadow_rays(scene, 96, 64, 20000, 4),
+              tools::feature_rays(scene, 20000, 5)})
           rays.insert(rays.end(), more.begin(), more.end());
         for (const bool any_hit : {false, true}) {
           std::vector<Hit> base(rays.size()), other(rays.size());

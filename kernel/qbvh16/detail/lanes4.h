@@ -31,12 +31,11 @@ struct Lanes4 {
   explicit Lanes4(float x) : v(_mm_set1_ps(x)) {}
   explicit Lanes4(__m128 x) : v(x) {}
   static Lanes4 pair(float a, float b) { return Lanes4(_mm_setr_ps(a, b, a, b)); }  // a pair's two boxes
-  // Four 8-bit unsigned values (a wide node's child coordinates), converted exactly.
-  static Lanes4 from_u8(const uint8_t* p) {
+  // The four 8-bit unsigned values of `word` (a wide node's child coordinates; byte j, the
+  // lowest first, in lane j), converted exactly.
+  static Lanes4 from_u8(uint32_t word) {
     const __m128i zero = _mm_setzero_si128();
-    int32_t word;  // one load; x86 is little-endian, so p[0] lands in lane 0
-    std::memcpy(&word, p, sizeof word);
-    const __m128i bytes = _mm_cvtsi32_si128(word);
+    const __m128i bytes = _mm_cvtsi32_si128(int(word));
     return Lanes4(_mm_cvtepi32_ps(_mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero)));
   }
   // *p[0], ..., *p[3]: 16-bit vertex offsets (one coordinate of a quad's four corners, or of
@@ -88,7 +87,11 @@ struct Lanes4 {
   Lanes4() = default;
   explicit Lanes4(float x) : v{x, x, x, x} {}
   static Lanes4 pair(float a, float b) { return Lanes4{{a, b, a, b}}; }
-  static Lanes4 from_u8(const uint8_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
+  static Lanes4 from_u8(uint32_t word) {
+    Lanes4 r;
+    for (int i = 0; i < 4; ++i) r.v[i] = float((word >> (8 * i)) & 0xFFu);
+    return r;
+  }
   static Lanes4 from_i16(const int16_t* const p[4]) { return Lanes4{{float(*p[0]), float(*p[1]), float(*p[2]), float(*p[3])}}; }
   static Lanes4 from_lattice_i16(const int16_t* const p[4], int32_t base, uint32_t shift) {
     Lanes4 r;

@@ -27,11 +27,10 @@ struct Lanes8 {
   Lanes8() = default;
   explicit Lanes8(float x) : v(_mm256_set1_ps(x)) {}
   explicit Lanes8(__m256 x) : v(x) {}
-  // Eight 8-bit unsigned values (a wide node's child coordinates), converted exactly.
-  static Lanes8 from_u8(const uint8_t* p) {
-    int64_t word;  // one load; x86 is little-endian, so p[0] lands in lane 0
-    std::memcpy(&word, p, sizeof word);
-    return Lanes8(_mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_cvtsi64_si128(word))));
+  // The eight 8-bit unsigned values of `word` (a wide node's child coordinates; byte j, the
+  // lowest first, in lane j), converted exactly.
+  static Lanes8 from_u8(uint64_t word) {
+    return Lanes8(_mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_cvtsi64_si128(int64_t(word)))));
   }
   // Eight signed 16-bit values (vertex offsets), converted exactly.
   static Lanes8 from_i16(__m128i q) { return Lanes8(_mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(q))); }

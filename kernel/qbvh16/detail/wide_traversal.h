@@ -2,6 +2,7 @@
 // and any hit, for the CPU (a node's children in SSE2 or AVX2 lanes) and CUDA (one by one).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 
@@ -41,56 +42,146 @@ QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
 #endif
 }
 
-// Child c's box test of a wide node, over a lane type F holding kLanes children at once: F =
-// float one child at a time (the GPU, and any CPU), F = Lanes4 four at a time (the CPU with
-// SSE2). Each lane computes what the float code computes for its child (decode.h, intersect.h),
-// so the children entered, and where, are the same either way.
-QBVH16_HD float lane_load_u8(const uint8_t* p, float) { return static_cast<float>(*p); }
+// A wide node's slab test, for the children of lane type F at once: F = float one child at a
+// time (the GPU), Lanes4 four (the CPU with SSE2), Lanes8 eight (with AVX2). Each lane does the
+// float operations of one child, so a child is entered, and where, whichever F tests it.
+//
+// Along the ray, child coordinate q on axis a lies at (origin + q * scale - org) * inv_dir, which
+// is q * step + offset with step = scale * inv_dir and offset = (origin - org) * inv_dir, per ray
+// and node (Ylitie, Karras and Laine 2017). So a child costs one multiply and one add per plane,
+// and the decode (decode.h) is folded into the two constants. Their roundings differ from the
+// decoded box's, so the near distances are taken `slack` lower and the far ones `slack` higher.
+// To first order in u = 2^-24, the distance computed this way lies within
+//   u * (5 * 255 * |step| + 6 * |offset| + |org * inv_dir|) + 2u * slack
+// of the exact distance to the decoded plane (spec/qbvh16.md 8.6b derives it), and slack is
+// 2^-20 = 16u times (255 |step| + |offset| + |org * inv_dir|), plus 2^-120 for what underflow
+// can lose: more than the bound, its own rounding included. So the test is conservative: it
+// enters every child whose decoded box the ray passes through within [tmin, cull], and no later
+// than the ray enters it. A bound that overflows makes the axis's distances infinite or NaN,
+// which the comparisons below ignore (greater_of and less_of keep the interval for a NaN): that
+// axis then culls nothing, which stays conservative. A ray with a zero direction component (an
+// infinite inv_dir) takes the decoded boxes' test instead (enter_children_decoded), which
+// handles it exactly. The child boxes entered may differ from the decoded test's by boxes that
+// the ray only grazes within the slacks, and the entry distances by rounding; neither changes a
+// hit (WideTraversal says why).
+constexpr float kWideSlabSlack = 0x1.0p-20f;
+constexpr float kWideSlabSlackFloor = 0x1.0p-120f;
+
+// Bytes c, c + 1, ... of an axis's eight child coordinates `bytes` (slot j in byte j).
+QBVH16_HD float lane_from_bytes(uint64_t bytes, int c, float) { return static_cast<float>(uint32_t(bytes >> (8 * c)) & 0xFFu); }
 QBVH16_HD uint32_t lane_bits(bool m) { return m ? 1u : 0u; }
 QBVH16_HD void lane_store(float v, float* out) { *out = v; }
 #if !defined(__CUDACC__)
-inline Lanes4 lane_load_u8(const uint8_t* p, Lanes4) { return Lanes4::from_u8(p); }
+inline Lanes4 lane_from_bytes(uint64_t bytes, int c, Lanes4) { return Lanes4::from_u8(uint32_t(bytes >> (8 * c))); }
 inline uint32_t lane_bits(Mask4 m) { return uint32_t(m.bits()); }
 inline void lane_store(Lanes4 v, float* out) { v.store(out); }
 #endif
 #if defined(__AVX2__) && !defined(__CUDACC__)
-inline Lanes8 lane_load_u8(const uint8_t* p, Lanes8) { return Lanes8::from_u8(p); }
+inline Lanes8 lane_from_bytes(uint64_t bytes, int, Lanes8) { return Lanes8::from_u8(bytes); }
 inline uint32_t lane_bits(Mask8 m) { return uint32_t(m.bits()); }
 inline void lane_store(Lanes8 v, float* out) { v.store(out); }
 #endif
 
-// The slots of node n whose boxes the ray enters before `cull` (bit c), with where it enters
-// them (t_entry[c]; unset for the others).
+// Where a ray meets one axis's child planes of a node: at q * step + near_offset (the near
+// plane of each child) and q * step + far_offset (the far one), q being the child's coordinate
+// in near_bytes and far_bytes.
+struct WideAxisSlabs {
+  float step, near_offset, far_offset;
+  uint64_t near_bytes, far_bytes;
+};
+
+QBVH16_HD WideAxisSlabs wide_axis_slabs(const WideNodeQ8& n, const RayPrecomp& r, int a) {
+  const float inv = r.inv_dir[a];
+  const float step = wide_scale(n.exponent[a]) * inv;
+  const float offset = (n.origin[a] - r.org[a]) * inv;
+  const float bound = 255.0f * abs_float(step) + abs_float(offset) + abs_float(r.org[a] * inv);
+  const float slack = bound * kWideSlabSlack + kWideSlabSlackFloor;
+  uint64_t lo, hi;
+  memcpy(&lo, n.lo[a], sizeof lo);
+  memcpy(&hi, n.hi[a], sizeof hi);
+  const bool forward = !(inv < 0.0f);  // the ray meets a child's lo plane first
+  return WideAxisSlabs{step, offset - slack, offset + slack, forward ? lo : hi, forward ? hi : lo};
+}
+
+// The occupied slots of node n (bit c): its inner children and its leaf slots with quads.
+QBVH16_HD uint32_t occupied_slots(const WideNodeQ8& n) {
+  uint32_t occupied = n.inner_mask;
+  QBVH16_UNROLL
+  for (uint32_t c = 0; c < kWideNodeWidth; ++c) occupied |= n.leaf_meta[c] != 0 ? 1u << c : 0u;
+  return occupied;
+}
+
+// The slots of node n whose boxes the ray enters before `cull`, as enter_children_folded, by the
+// slab test of intersect.h on each child's decoded box (decode.h): the CPU form's test, and the
+// folded test's for a ray with a zero direction component, where inv_dir's infinities meet the
+// planes' differences from the origin (exactly handled there) rather than the folded constants.
 template <class F, int kLanes>
-QBVH16_HD uint32_t enter_children(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
-  const F origin[3] = {F(n.origin[0]), F(n.origin[1]), F(n.origin[2])};
-  const F scale[3] = {F(wide_scale(n.exponent[0])), F(wide_scale(n.exponent[1])), F(wide_scale(n.exponent[2]))};
+QBVH16_HD uint32_t enter_children_decoded(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
+  uint64_t lo_bytes[3], hi_bytes[3];
+  for (int a = 0; a < 3; ++a) {
+    memcpy(&lo_bytes[a], n.lo[a], sizeof lo_bytes[a]);
+    memcpy(&hi_bytes[a], n.hi[a], sizeof hi_bytes[a]);
+  }
   uint32_t entered = 0;
   QBVH16_UNROLL
   for (int c = 0; c < int(kWideNodeWidth); c += kLanes) {
     F lo[3], hi[3];
     for (int a = 0; a < 3; ++a) {
-      lo[a] = decode_box_coordinate<F>(origin[a], scale[a], lane_load_u8(&n.lo[a][c], F()));
-      hi[a] = decode_box_coordinate<F>(origin[a], scale[a], lane_load_u8(&n.hi[a][c], F()));
+      const F origin(n.origin[a]), scale(wide_scale(n.exponent[a]));
+      lo[a] = decode_box_coordinate<F>(origin, scale, lane_from_bytes(lo_bytes[a], c, F()));
+      hi[a] = decode_box_coordinate<F>(origin, scale, lane_from_bytes(hi_bytes[a], c, F()));
     }
     F t;
     entered |= lane_bits(intersect_boxes<F>(r, lo, hi, cull, &t)) << c;
     lane_store(t, t_entry + c);
   }
-  uint32_t occupied = n.inner_mask;
-  QBVH16_UNROLL
-  for (uint32_t c = 0; c < kWideNodeWidth; ++c) occupied |= n.leaf_meta[c] != 0 ? 1u << c : 0u;
-  return entered & occupied;
+  return entered & occupied_slots(n);
 }
 
+// The slots of node n whose boxes the ray enters before `cull` (bit c), with where it enters
+// them (t_entry[c]; unset for the others), by the folded constants.
+template <class F, int kLanes>
+QBVH16_HD uint32_t enter_children_folded(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
+  if (!(abs_float(r.inv_dir[0]) < kInfinity && abs_float(r.inv_dir[1]) < kInfinity && abs_float(r.inv_dir[2]) < kInfinity))
+    return enter_children_decoded<F, kLanes>(n, r, cull, t_entry);
+  const WideAxisSlabs axis[3] = {wide_axis_slabs(n, r, 0), wide_axis_slabs(n, r, 1), wide_axis_slabs(n, r, 2)};
+  uint32_t entered = 0;
+  QBVH16_UNROLL
+  for (int c = 0; c < int(kWideNodeWidth); c += kLanes) {
+    F t0 = F(r.tmin);
+    F t1 = F(cull);
+    for (int a = 0; a < 3; ++a) {
+      const F step = F(axis[a].step);
+      const F t_near = lane_from_bytes(axis[a].near_bytes, c, F()) * step + F(axis[a].near_offset);
+      const F t_far = lane_from_bytes(axis[a].far_bytes, c, F()) * step + F(axis[a].far_offset);
+      t0 = greater_of(t_near, t0);  // a NaN leaves t0 and t1 as they were (intersect.h)
+      t1 = less_of(t_far, t1);
+    }
+    entered |= lane_bits(t0 <= t1) << c;
+    lane_store(t0, t_entry + c);
+  }
+  return entered & occupied_slots(n);
+}
+
+// Which of the two tests a traversal form uses (both conservative, so both give the same hits:
+// WideTraversal). The folded constants (kFolded) save the GPU, which tests one child at a time,
+// a decode per plane and child: 11-14% more rays a second (bench/gpu). The CPU's lanes test
+// eight children a step, where the per-node set-up of the constants measured 6-8% slower than
+// the decode, so the CPU keeps the decoded boxes.
+template <bool kFolded>
 QBVH16_HD uint32_t children_entered(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
 #if defined(__AVX2__) && !defined(__CUDACC__)
-  return enter_children<Lanes8, 8>(n, r, cull, t_entry);
+  using F = Lanes8;
 #elif !defined(__CUDACC__)
-  return enter_children<Lanes4, 4>(n, r, cull, t_entry);
+  using F = Lanes4;
 #else
-  return enter_children<float, 1>(n, r, cull, t_entry);
+  using F = float;
 #endif
+  constexpr int kLanes = sizeof(F) / sizeof(float);
+  if constexpr (kFolded)
+    return enter_children_folded<F, kLanes>(n, r, cull, t_entry);
+  else
+    return enter_children_decoded<F, kLanes>(n, r, cull, t_entry);
 }
 
 // Pending wide nodes: a node pushes at most kWideNodeWidth - 1 and the tree is at most
@@ -160,9 +251,15 @@ constexpr bool kWideLeafSteps = false;
 //   first on the CPU, in slot order in the step form, which keeps no entry distances across
 //   steps. The closest hit does not depend on the order (a box is skipped only when it starts
 //   beyond the best hit's cull distance), so both forms return the same hit.
+// - the box tests: the CPU form tests the decoded boxes, the step form the folded constants
+//   (children_entered). Both are conservative: each enters every box that the ray passes
+//   through within [tmin, cull], at or before its entry distance up to rounding the cull
+//   slack covers, so every box holding a hit that can still be taken is entered by both. A box
+//   that one test enters and the other does not holds no such hit, and skipping or visiting
+//   it changes neither the closest hit nor the any-hit order's first hit.
 //
 // The CPU form (kLeafSteps = false) visits a node and tests its leaves in one step (advance),
-// four quads at a time. The step form suits a GPU: like the pair traversal, a round visits
+// kQuadLanes quads at a time. The step form suits a GPU: like the pair traversal, a round visits
 // nodes until the thread has leaf work and then tests one quad a step, so the threads of a warp
 // test their quads together rather than each waiting out the others' leaves.
 template <class Layout, bool kLeafSteps = kWideLeafSteps>
@@ -221,7 +318,7 @@ struct WideTraversal {
   void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
-    const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
+    const uint32_t entered = children_entered<false>(n, r, rec.cull, t_entry);
     const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query
     uint32_t leaves = entered & ~uint32_t(n.inner_mask);
     if (leaves != 0) {
@@ -281,7 +378,7 @@ struct WideTraversal {
   QBVH16_HD void visit_node(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
-    const uint32_t entered = children_entered(n, r, rec.cull, t_entry);
+    const uint32_t entered = children_entered<true>(n, r, rec.cull, t_entry);
     if (!push_inner(s, n, entered, t_entry, stack)) node = kInvalidId;
     leaf_slots = entered & ~uint32_t(n.inner_mask);
     if (leaf_slots == 0) return;

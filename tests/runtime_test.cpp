@@ -198,9 +198,11 @@ TEST(WideSlabs, EnterEveryBoxTheRayPassesThroughAndNoLater) {
       const uint32_t lanes = folded ? enter_children_folded<Lanes4, 4>(n, r, cull, t_lanes)
                                     : enter_children_decoded<Lanes4, 4>(n, r, cull, t_lanes);
       ASSERT_EQ(entered, lanes) << "trial " << trial;
-      for (uint32_t c = 0; c < kWideNodeWidth; ++c)
-        if ((entered >> c) & 1u)
+      for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+        if ((entered >> c) & 1u) {
           ASSERT_EQ(std::memcmp(&t_entry[c], &t_lanes[c], sizeof(float)), 0) << "trial " << trial;
+        }
+      }
       for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
         double t0 = ray.tmin, t1 = cull, scale = std::fabs(ray.tmin) + (cull < kInfinity ? std::fabs(cull) : 0.0);
         bool outside = false;

@@ -138,6 +138,24 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
   }
 }
 
+// occupied_slots (wide_traversal.h, by word arithmetic) is the inner mask and the leaf slots
+// with quads, for every pattern of empty slots and quad counts from 1 to 255.
+TEST(WideSlabs, OccupiedSlotsAreTheInnerChildrenAndTheLeafSlotsWithQuads) {
+  SplitMix64 rng{5};
+  for (uint32_t empty = 0; empty < 256; ++empty)
+    for (int round = 0; round < 64; ++round) {
+      WideNodeQ8 n{};
+      n.inner_mask = uint8_t(rng.next());
+      uint32_t expected = n.inner_mask;
+      for (uint32_t c = 0; c < kWideNodeWidth; ++c) {
+        n.leaf_meta[c] = (empty >> c) & 1u ? 0 : uint8_t(1 + rng.next() % 255);
+        if (round == 0 && !((empty >> c) & 1u)) n.leaf_meta[c] = uint8_t(c % 2 ? 0x80 : 0x01);  // the bytes' extremes
+        expected |= n.leaf_meta[c] != 0 ? 1u << c : 0u;
+      }
+      ASSERT_EQ(occupied_slots(n), expected) << "empty slots " << empty;
+    }
+}
+
 // The wide nodes' slab tests (wide_traversal.h) are conservative: the decoded boxes' (the CPU
 // form's) and the folded constants' (the step form's: the decode folded into per-node constants,
 // the distances widened by a slack). On random nodes of every scale

@@ -51,6 +51,7 @@ struct Lanes4 {
     return Lanes4(_mm_cvtepi32_ps(_mm_add_epi32(q, _mm_set1_epi32(base))));
   }
   void store(float* p) const { _mm_storeu_ps(p, v); }
+  static Lanes4 load(const float* p) { return Lanes4(_mm_loadu_ps(p)); }
 };
 
 inline Mask4 operator&(Mask4 a, Mask4 b) { return {_mm_and_ps(a.m, b.m)}; }
@@ -99,6 +100,7 @@ struct Lanes4 {
     return r;
   }
   void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
+  static Lanes4 load(const float* p) { return Lanes4{{p[0], p[1], p[2], p[3]}}; }
 };
 
 #define QBVH16_LANES4_OP(op)                                          \

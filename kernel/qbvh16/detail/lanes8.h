@@ -40,6 +40,7 @@ struct Lanes8 {
     return Lanes8(_mm256_cvtepi32_ps(_mm256_add_epi32(n, _mm256_set1_epi32(base))));
   }
   void store(float* p) const { _mm256_storeu_ps(p, v); }
+  static Lanes8 load(const float* p) { return Lanes8(_mm256_loadu_ps(p)); }
 };
 
 inline Mask8 operator&(Mask8 a, Mask8 b) { return {_mm256_and_ps(a.m, b.m)}; }

@@ -2,6 +2,7 @@
 // and any hit, for the CPU (a node's children in SSE2 or AVX2 lanes) and CUDA (one by one).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -48,11 +49,11 @@ QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
 //
 // Along the ray, child coordinate q on axis a lies at (origin + q * scale - org) * inv_dir, which
 // is q * step + offset with step = scale * inv_dir and offset = (origin - org) * inv_dir, per ray
-// and node (Ylitie, Karras and Laine 2017). So a child costs one multiply and one add per plane,
+// and node (Ylitie, Karras and Laine 2017). So a child costs one fused multiply-add per plane,
 // and the decode (decode.h) is folded into the two constants. Their roundings differ from the
 // decoded box's, so the near distances are taken `slack` lower and the far ones `slack` higher.
 // To first order in u = 2^-24, the distance computed this way lies within
-//   u * (5 * 255 * |step| + 6 * |offset| + |org * inv_dir|) + 2u * slack
+//   u * (3 * 255 * |step| + 6 * |offset| + |org * inv_dir|) + 2u * slack
 // of the exact distance to the decoded plane (spec/qbvh16.md 8.6b derives it), and slack is
 // 2^-20 = 16u times (255 |step| + |offset| + |org * inv_dir|), plus 2^-120 for what underflow
 // can lose: more than the bound, its own rounding included. So the test is conservative: it
@@ -71,6 +72,27 @@ constexpr float kWideSlabSlackFloor = 0x1.0p-120f;
 QBVH16_HD float lane_from_bytes(uint64_t bytes, int c, float) { return static_cast<float>(uint32_t(bytes >> (8 * c)) & 0xFFu); }
 QBVH16_HD uint32_t lane_bits(bool m) { return m ? 1u : 0u; }
 QBVH16_HD void lane_store(float v, float* out) { *out = v; }
+// a * b + c rounded once, as the numerical rules allow where asked for by name: fmaf on both
+// sides (one FFMA on the GPU); the lane types call it lane by lane (the CPU runs the folded
+// test only in its tests, see children_entered).
+QBVH16_HD float lane_fma(float a, float b, float c) {
+#if defined(__CUDA_ARCH__)
+  return __fmaf_rn(a, b, c);
+#else
+  return std::fma(a, b, c);
+#endif
+}
+#if !defined(__CUDACC__)
+template <class L>
+L lane_fma(L a, L b, L c) {
+  float x[L::kLanes], y[L::kLanes], z[L::kLanes];
+  a.store(x);
+  b.store(y);
+  c.store(z);
+  for (int j = 0; j < L::kLanes; ++j) x[j] = std::fma(x[j], y[j], z[j]);
+  return L::load(x);
+}
+#endif
 #if !defined(__CUDACC__)
 inline Lanes4 lane_from_bytes(uint64_t bytes, int c, Lanes4) { return Lanes4::from_u8(uint32_t(bytes >> (8 * c))); }
 inline uint32_t lane_bits(Mask4 m) { return uint32_t(m.bits()); }
@@ -104,11 +126,17 @@ QBVH16_HD WideAxisSlabs wide_axis_slabs(const WideNodeQ8& n, const RayPrecomp& r
 }
 
 // The occupied slots of node n (bit c): its inner children and its leaf slots with quads.
+// By word: a byte's high bit is set in ((w & 0x7F..) + 0x7F..) | w exactly when the byte is not
+// zero, and the multiply gathers the four high bits of a word, lowest byte first, into its top
+// nibble (no two partial products meet, so nothing carries into it).
+QBVH16_HD uint32_t nonzero_bytes(uint32_t w) {
+  const uint32_t high = ((((w & 0x7F7F7F7Fu) + 0x7F7F7F7Fu) | w) >> 7) & 0x01010101u;
+  return (high * 0x10204080u) >> 28;
+}
 QBVH16_HD uint32_t occupied_slots(const WideNodeQ8& n) {
-  uint32_t occupied = n.inner_mask;
-  QBVH16_UNROLL
-  for (uint32_t c = 0; c < kWideNodeWidth; ++c) occupied |= n.leaf_meta[c] != 0 ? 1u << c : 0u;
-  return occupied;
+  uint32_t meta[2];
+  memcpy(meta, n.leaf_meta, sizeof meta);  // little-endian: slot c in byte c
+  return uint32_t(n.inner_mask) | nonzero_bytes(meta[0]) | nonzero_bytes(meta[1]) << 4;
 }
 
 // The slots of node n whose boxes the ray enters before `cull`, as enter_children_folded, by the
@@ -152,8 +180,8 @@ QBVH16_HD uint32_t enter_children_folded(const WideNodeQ8& n, const RayPrecomp& 
     F t1 = F(cull);
     for (int a = 0; a < 3; ++a) {
       const F step = F(axis[a].step);
-      const F t_near = lane_from_bytes(axis[a].near_bytes, c, F()) * step + F(axis[a].near_offset);
-      const F t_far = lane_from_bytes(axis[a].far_bytes, c, F()) * step + F(axis[a].far_offset);
+      const F t_near = lane_fma(lane_from_bytes(axis[a].near_bytes, c, F()), step, F(axis[a].near_offset));
+      const F t_far = lane_fma(lane_from_bytes(axis[a].far_bytes, c, F()), step, F(axis[a].far_offset));
       t0 = greater_of(t_near, t0);  // a NaN leaves t0 and t1 as they were (intersect.h)
       t1 = less_of(t_far, t1);
     }

@@ -229,28 +229,20 @@ QBVH16_HD float slot_value(const float t[kWideNodeWidth], int c) {
 #endif
 }
 
-// The slot of `slots` (!= 0) to take first: the nearest entry (a tie: the lower slot), or, for
-// an any-hit query (in_slot_order), the lowest slot. first_slot and last_slot together order a
-// node's children as a stable sort by entry distance would, without the sort's memory.
-QBVH16_HD int first_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_slot_order) {
-  int best = lowest_bit(slots);
-  if (in_slot_order) return best;
-  float best_t = slot_value(t, best);
-  QBVH16_UNROLL
-  for (int k = 0; k < int(kWideNodeWidth); ++k) {
-    const bool nearer = ((slots >> k) & 1u) && t[k] < best_t;
-    best = nearer ? k : best;
-    best_t = nearer ? t[k] : best_t;
-  }
-  return best;
-}
-
 // The slot of `slots` (!= 0) to take last: the farthest (a tie: the higher slot), or the
-// highest slot in slot order.
+// highest slot in slot order (an any-hit query). Taking it out until one slot is left orders a
+// node's children as a stable sort by entry distance would, without the sort's memory.
 QBVH16_HD int last_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_slot_order) {
   int best = 31 - highest_zeros(slots);
   if (in_slot_order) return best;
   float best_t = slot_value(t, best);
+#if !defined(__CUDA_ARCH__)
+  // The CPU: two slots (the usual case) by one comparison. (The GPU's timings are of the loop.)
+  if ((slots & (slots - 1u)) == 1u << best) {
+    const int low = lowest_bit(slots);
+    return t[low] > best_t ? low : best;
+  }
+#endif
   QBVH16_UNROLL
   for (int k = 0; k < int(kWideNodeWidth); ++k) {
     const bool farther = ((slots >> k) & 1u) && t[k] > best_t;
@@ -275,9 +267,8 @@ constexpr bool kWideLeafSteps = false;
 // - an any-hit query (spec/qbvh16.md 8.6b): leaves in slot order, each leaf's quads in order,
 //   all of a node's leaves before its inner children, which are visited in slot order. Both
 //   forms keep it, so the first hit found is the same.
-// - a closest-hit query: inner children nearest first (a tie: the lower slot). Leaves nearest
-//   first on the CPU, in slot order in the step form, which keeps no entry distances across
-//   steps. The closest hit does not depend on the order (a box is skipped only when it starts
+// - a closest-hit query: inner children nearest first (a tie: the lower slot), leaves in slot
+//   order. The closest hit does not depend on the order (a box is skipped only when it starts
 //   beyond the best hit's cull distance), so both forms return the same hit.
 // - the box tests: the CPU form tests the decoded boxes, the step form the folded constants
 //   (children_entered). Both are conservative: each enters every box that the ray passes
@@ -339,23 +330,24 @@ struct WideTraversal {
 
  private:
 #if !defined(__CUDACC__)
-  // The CPU form: node `node`, its leaves nearest first, then its inner children. The quads of
+  // The CPU form: node `node`, its leaves in slot order, then its inner children. The quads of
   // the leaves entered go to the lanes of the quad test (quad_lanes.h) together, kQuadLanes at
-  // a time, across slots: in that order, so that an any-hit query meets them in slot order. A
-  // slot is skipped when it starts beyond the cull distance at the time it is gathered.
+  // a time, across slots, in slot order (the order an any-hit query must meet them in). A slot
+  // is skipped when it starts beyond the cull distance at the time it is gathered.
   void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered<false>(n, r, rec.cull, t_entry);
-    const bool in_slot_order = rec.any_hit;  // spec/qbvh16.md 8.6b: any hit ends the query
     uint32_t leaves = entered & ~uint32_t(n.inner_mask);
     if (leaves != 0) {
       const typename Layout::LeafState l = Layout::open_leaf(s, n.group);
       uint32_t batch[kQuadLanes];
       int count = 0;
       do {
-        const int c = first_slot(leaves, t_entry, in_slot_order);
-        leaves &= ~(1u << c);
+        // Slot order: the slots go to the lanes together, gathered before any is tested, so
+        // nearest first would cull nothing more (and the closest hit does not depend on it).
+        const int c = lowest_bit(leaves);
+        leaves &= leaves - 1u;
         if (t_entry[c] > rec.cull) continue;
         const uint32_t first = l.begin + wide_leaf_offset(n, uint32_t(c));
         for (uint32_t q = first; q < first + n.leaf_meta[c]; ++q) {

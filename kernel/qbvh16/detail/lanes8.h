@@ -10,7 +10,6 @@
 #if defined(__AVX2__)
 
 #include <cstdint>
-#include <cstring>
 
 #include <immintrin.h>
 

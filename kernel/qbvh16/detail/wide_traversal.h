@@ -30,19 +30,6 @@ QBVH16_HD int highest_zeros(uint32_t x) {
 #endif
 }
 
-// leaf_meta[c] (a leaf slot's quad count) for a run-time slot c: the GPU selects among the
-// node's words, which stay in registers.
-QBVH16_HD uint32_t slot_meta(const WideNodeQ8& n, int c) {
-#if defined(__CUDA_ARCH__)
-  uint32_t v = n.leaf_meta[0];
-  QBVH16_UNROLL
-  for (int k = 1; k < int(kWideNodeWidth); ++k) v = c == k ? n.leaf_meta[k] : v;
-  return v;
-#else
-  return n.leaf_meta[c];
-#endif
-}
-
 // A wide node's slab test, for the children of lane type F at once: F = float one child at a
 // time (the GPU), Lanes4 four (the CPU with SSE2), Lanes8 eight (with AVX2). Each lane does the
 // float operations of one child, so a child is entered, and where, whichever F tests it.

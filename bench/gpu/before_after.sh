@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # On the GPU machine: the GPU kernels of an earlier commit (scratch-gpu/base, made here by
 #   rm -rf scratch-gpu/base && mkdir -p scratch-gpu/base && git archive BASE | tar -x -C scratch-gpu/base)
-# against the working tree (and variants in scratch-gpu/alt, scratch-gpu/alt2 if present), built
+# against the working tree (and variants in scratch-gpu/alt, alt2, alt3 if present), built
 # and timed in one call on the same card; NCU_MODES="paper float"
 # adds an Nsight Compute summary of each kernel on the 5.7M-triangle elephant. Needs gpu-tools/
 # (tests/gpu/package_tools.sh). MODES (default "watertight paper float wide"; watertight on pairs,
-# wide = watertight on wide nodes, the compiler's default, traced by builds that have it) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
+# wide = watertight on wide nodes, the compiler's default, traced by builds that have it; wideN:
+# the same with leaves of N quads) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
 set -uo pipefail
 OUT=${OUT:-out}; mkdir -p $OUT
 export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -13,7 +14,7 @@ q=gpu-tools/bin/qbvh16
 MODES=${MODES:-watertight paper float wide}
 nvidia-smi --query-gpu=name,driver_version --format=csv,noheader | tee $OUT/gpu.txt
 ( cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-new.log 2>&1 ) &
-for v in base alt alt2; do [ -d scratch-gpu/$v ] && ( cd scratch-gpu/$v && cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-$v.log 2>&1 ) & done
+for v in base alt alt2 alt3; do [ -d scratch-gpu/$v ] && ( cd scratch-gpu/$v && cmake -S . -B build-gpu -G Ninja -DCMAKE_BUILD_TYPE=Release -DQBVH16_BUILD_COMPILER=OFF -DQBVH16_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES=90 >/dev/null && cmake --build build-gpu -j 8 --target qbvh16_gpu_compare >$OUT/build-$v.log 2>&1 ) & done
 mkdir -p w
 pids=()
 for spec in "armadillo 0" "refined_elephant 3"; do
@@ -21,6 +22,7 @@ for spec in "armadillo 0" "refined_elephant 3"; do
   for mode in $MODES; do
     opts=(--mode $mode); [ $mode = watertight ] && opts=(--mode watertight --nodes pairs)
     [ $mode = wide ] && opts=(--mode watertight --nodes wide)
+    case $mode in wide[0-9]*) opts=(--mode watertight --nodes wide --leaf-size ${mode#wide}) ;; esac  # wide4: leaves of 4 quads
     $q compile gpu-tools/data/$m.off --subdivide $l "${opts[@]}" -o w/$m$l-$mode.qbvh16 -q & pids+=($!)
   done
 done
@@ -35,10 +37,10 @@ wait
 ls -la build-gpu/tests/gpu/qbvh16_gpu_compare scratch-gpu/base/build-gpu/tests/gpu/qbvh16_gpu_compare || { tail -30 $OUT/build-*.log; exit 1; }
 for spec in armadillo0 refined_elephant3; do for mode in $MODES; do for kind in diffuse camera shadow; do
   any=(); [ $kind = shadow ] && any=(--any-hit)
-  for v in base new alt alt2; do
+  for v in base new alt alt2 alt3; do
     b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v != new ] && b=scratch-gpu/$v/$b
     [ -x $b ] || continue
-    [ $mode = wide ] && [ $v = base ] && ! [ -f scratch-gpu/base/kernel/qbvh16/detail/wide_traversal.h ] && continue
+    [[ $mode == wide* ]] && [ $v = base ] && ! [ -f scratch-gpu/base/kernel/qbvh16/detail/wide_traversal.h ] && continue
     $b w/$spec-$mode.qbvh16 w/$spec-$kind.npy "${any[@]}" --label $v-$spec-$mode-$kind 2>&1 | grep RESULT | tee -a $OUT/results.txt
   done
 done; done; done

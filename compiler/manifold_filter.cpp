@@ -4,12 +4,71 @@
 
 #include <algorithm>
 #include <numeric>
-#include <unordered_map>
+#include <utility>
 
 namespace qbvh16::compiler {
 namespace {
 
-uint64_t edge_key(uint32_t a, uint32_t b) { return uint64_t(a) << 32 | b; }
+// The undirected edges met so far, each with the directions in which accepted faces use it:
+// one flat table, open addressing with linear probing (a hash map node per edge, and a map per
+// vertex below, made this filter the slowest part of quad pairing). Deterministic: what a
+// lookup returns does not depend on where the entry sits.
+class EdgeTable {
+ public:
+  struct Entry {
+    uint8_t directions = 0;  // bit 0: used as (low, high), bit 1: as (high, low)
+  };
+
+  explicit EdgeTable(size_t edges) { resize(edges); }
+
+  // Room for `more` new edges without moving the entries (so references stay valid).
+  void reserve_more(size_t more) {
+    if (2 * (used_ + more) > keys_.size()) resize(2 * (used_ + more));
+  }
+
+  // The entry of edge {a, b} (a != b), created empty the first time (within reserve_more's room).
+  Entry& at(uint32_t a, uint32_t b) {
+    const uint64_t key = uint64_t(std::min(a, b)) << 32 | std::max(a, b);  // never kEmpty: a != b
+    const size_t slot = find_slot(key);
+    if (keys_[slot] == kEmpty) {
+      keys_[slot] = key;
+      ++used_;
+    }
+    return entries_[slot];
+  }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t(0);
+
+  size_t find_slot(uint64_t key) const {
+    size_t slot = size_t((key * 0x9E3779B97F4A7C15ull) >> 32) & mask_;
+    while (keys_[slot] != key && keys_[slot] != kEmpty) slot = (slot + 1) & mask_;
+    return slot;
+  }
+
+  // At least twice `edges` slots (at most half full), the entries moved over.
+  void resize(size_t edges) {
+    size_t slots = 16;
+    while (slots < 2 * edges) slots *= 2;
+    std::vector<uint64_t> keys(slots, kEmpty);
+    std::vector<Entry> entries(slots);
+    keys.swap(keys_);
+    entries.swap(entries_);
+    mask_ = slots - 1;
+    for (size_t i = 0; i < keys.size(); ++i) {
+      if (keys[i] == kEmpty) continue;
+      const size_t slot = find_slot(keys[i]);
+      keys_[slot] = keys[i];
+      entries_[slot] = entries[i];
+    }
+  }
+
+  std::vector<uint64_t> keys_;
+  std::vector<Entry> entries_;
+  size_t mask_ = 0, used_ = 0;
+};
+
+uint8_t direction_bit(uint32_t a, uint32_t b) { return a < b ? 1 : 2; }
 
 // Union-find over the faces around one vertex.
 uint32_t find(std::vector<uint32_t>& parent, uint32_t x) {
@@ -23,32 +82,27 @@ std::vector<uint8_t> manifold_triangles(const SourceMesh& mesh) {
   const uint32_t n = uint32_t(mesh.triangles.size());
   std::vector<uint8_t> ok(n, 1);
 
-  // Edges: distinct corners, each directed edge once, each undirected edge at most twice.
-  std::unordered_map<uint64_t, uint32_t> directed, undirected;
-  directed.reserve(size_t(3) * n);
-  undirected.reserve(size_t(3) * n / 2 + 1);
+  // Edges: distinct corners, each directed edge once (so each undirected edge at most twice).
+  EdgeTable edges(size_t(3) * n / 2 + 1);
   for (uint32_t t = 0; t < n; ++t) {
     const auto& v = mesh.triangles[t];
     if (v[0] == v[1] || v[1] == v[2] || v[2] == v[0]) {
       ok[t] = 0;
       continue;
     }
+    edges.reserve_more(3);
+    EdgeTable::Entry* e[3];
     bool fits = true;
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = v[k], b = v[(k + 1) % 3];
-      fits = fits && !directed.count(edge_key(a, b));
-      const auto u = undirected.find(edge_key(std::min(a, b), std::max(a, b)));
-      fits = fits && (u == undirected.end() || u->second < 2);
+      e[k] = &edges.at(a, b);  // the three edges are distinct, and the table does not move here
+      fits = fits && (e[k]->directions & direction_bit(a, b)) == 0;
     }
     if (!fits) {
       ok[t] = 0;
       continue;
     }
-    for (int k = 0; k < 3; ++k) {
-      const uint32_t a = v[k], b = v[(k + 1) % 3];
-      directed.emplace(edge_key(a, b), t);
-      ++undirected[edge_key(std::min(a, b), std::max(a, b))];
-    }
+    for (int k = 0; k < 3; ++k) e[k]->directions |= direction_bit(v[k], v[(k + 1) % 3]);
   }
 
   // Vertex fans: the faces around a vertex, joined when they share an edge at that vertex.
@@ -63,6 +117,7 @@ std::vector<uint8_t> manifold_triangles(const SourceMesh& mesh) {
       for (uint32_t c : mesh.triangles[t]) around[fill[c]++] = t;
   }
   std::vector<uint32_t> parent;
+  std::vector<std::pair<uint32_t, uint32_t>> corners;  // (other corner, face's place around the vertex)
   for (bool changed = true; changed;) {
     changed = false;
     for (uint32_t vertex = 0; vertex < mesh.positions.size(); ++vertex) {
@@ -70,17 +125,18 @@ std::vector<uint8_t> manifold_triangles(const SourceMesh& mesh) {
       parent.resize(end - begin);
       std::iota(parent.begin(), parent.end(), 0u);
       // Two faces around this vertex are joined when they hold a common other corner: they
-      // then share the edge (vertex, corner).
-      std::unordered_map<uint32_t, uint32_t> face_with_corner;
+      // then share the edge (vertex, corner). Sorted by corner, such faces are neighbours.
+      corners.clear();
       for (uint32_t i = begin; i < end; ++i) {
         const uint32_t t = around[i];
         if (!ok[t]) continue;
-        for (uint32_t c : mesh.triangles[t]) {
-          if (c == vertex) continue;
-          const auto [it, inserted] = face_with_corner.emplace(c, i - begin);
-          if (!inserted) parent[find(parent, i - begin)] = find(parent, it->second);
-        }
+        for (uint32_t c : mesh.triangles[t])
+          if (c != vertex) corners.emplace_back(c, i - begin);
       }
+      std::sort(corners.begin(), corners.end());
+      for (size_t k = 1; k < corners.size(); ++k)
+        if (corners[k].first == corners[k - 1].first)
+          parent[find(parent, corners[k].second)] = find(parent, corners[k - 1].second);
       // Keep the fan of the earliest face; faces of any other fan become lone triangles.
       uint32_t kept = UINT32_MAX;
       for (uint32_t i = begin; i < end; ++i) {

@@ -7,9 +7,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <numeric>
+#include <unordered_map>
 
 #include "qbvh16/atomic_file.h"
 #include "qbvh16/detail/decode.h"
+#include "qbvh16/splitmix64.h"
+#include "manifold_filter.h"
 #include "quads.h"
 #include "quantize.h"
 #include "rays.h"
@@ -286,6 +290,97 @@ TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
 
 namespace qbvh16::test {
 namespace {
+
+// The manifold filter's rules (manifold_filter.h) as first written, with hash maps: the
+// reference for the flat-table filter, which must flag exactly the same triangles.
+std::vector<uint8_t> manifold_triangles_by_maps(const compiler::SourceMesh& mesh) {
+  const uint32_t n = uint32_t(mesh.triangles.size());
+  std::vector<uint8_t> ok(n, 1);
+  auto key = [](uint32_t a, uint32_t b) { return uint64_t(a) << 32 | b; };
+  std::unordered_map<uint64_t, uint32_t> directed, undirected;
+  for (uint32_t t = 0; t < n; ++t) {
+    const auto& v = mesh.triangles[t];
+    bool fits = v[0] != v[1] && v[1] != v[2] && v[2] != v[0];
+    for (int k = 0; k < 3 && fits; ++k) {
+      const uint32_t a = v[k], b = v[(k + 1) % 3];
+      const auto u = undirected.find(key(std::min(a, b), std::max(a, b)));
+      fits = !directed.count(key(a, b)) && (u == undirected.end() || u->second < 2);
+    }
+    if (!fits) {
+      ok[t] = 0;
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = v[k], b = v[(k + 1) % 3];
+      directed.emplace(key(a, b), t);
+      ++undirected[key(std::min(a, b), std::max(a, b))];
+    }
+  }
+  std::vector<std::vector<uint32_t>> around(mesh.positions.size());
+  for (uint32_t t = 0; t < n; ++t)
+    for (uint32_t c : mesh.triangles[t]) around[c].push_back(t);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (uint32_t vertex = 0; vertex < around.size(); ++vertex) {
+      const std::vector<uint32_t>& faces = around[vertex];
+      std::vector<uint32_t> parent(faces.size());
+      std::iota(parent.begin(), parent.end(), 0u);
+      auto find = [&](uint32_t x) {
+        while (parent[x] != x) x = parent[x];
+        return x;
+      };
+      std::unordered_map<uint32_t, uint32_t> face_with_corner;
+      for (uint32_t i = 0; i < faces.size(); ++i) {
+        if (!ok[faces[i]]) continue;
+        for (uint32_t c : mesh.triangles[faces[i]]) {
+          if (c == vertex) continue;
+          const auto [it, inserted] = face_with_corner.emplace(c, i);
+          if (!inserted) parent[find(i)] = find(it->second);
+        }
+      }
+      uint32_t kept = UINT32_MAX;
+      for (uint32_t i = 0; i < faces.size(); ++i) {
+        if (!ok[faces[i]]) continue;
+        const uint32_t root = find(i);
+        if (kept == UINT32_MAX) kept = root;
+        if (root != kept) {
+          ok[faces[i]] = 0;
+          changed = true;
+        }
+      }
+    }
+  }
+  return ok;
+}
+
+// The filter on messy meshes: the collapsed armadillo of the test above (non-manifold
+// vertices), a soup of random triangles over few vertices (repeated directed edges, edges of
+// three or more faces, degenerate corners, fans meeting at vertices), and disjoint triangles
+// some of which come twice.
+TEST(Compile, ManifoldFilterFlagsWhatTheRulesSay) {
+  compiler::SourceMesh collapsed = compiler::import_mesh(cgal_mesh("armadillo.off"));
+  for (auto& p : collapsed.positions)
+    for (double& c : p) c = double(float(c + 1e7));
+  compiler::weld_positions(collapsed);
+  compiler::SourceMesh soup;
+  soup.positions.resize(60);
+  SplitMix64 rng{31};
+  for (int t = 0; t < 4000; ++t)
+    soup.triangles.push_back({uint32_t(rng.next() % 60), uint32_t(rng.next() % 60), uint32_t(rng.next() % 60)});
+  // Disjoint triangles and then a few repeated ones: twice the edges the table is sized for
+  // at first, so it grows while it is filled.
+  compiler::SourceMesh apart;
+  apart.positions.resize(3 * 3000);
+  for (uint32_t t = 0; t < 3000; ++t) apart.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
+  for (uint32_t t = 0; t < 3000; t += 7) apart.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
+  for (const compiler::SourceMesh* mesh : {&collapsed, &soup, &apart}) {
+    const std::vector<uint8_t> ok = compiler::manifold_triangles(*mesh);
+    const uint64_t kept = uint64_t(std::count(ok.begin(), ok.end(), uint8_t(1)));
+    EXPECT_GT(kept, 0u);
+    EXPECT_LT(kept, ok.size()) << "the mesh must exercise the rules";
+    EXPECT_TRUE(ok == manifold_triangles_by_maps(*mesh));
+  }
+}
 
 // The "all together" generator: models side by side, each scaled to unit size, none overlapping,
 // all triangles kept, and the same bytes on every run.

@@ -117,14 +117,19 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
   // Perimeter order keeps its say for the triangles no path passes through.
   std::vector<TriMesh::FaceHandle> face_of_triangle(n);
   for (const auto f : tm.faces()) face_of_triangle[triangle_of_face[f.idx()]] = f;
-  auto neighbours = [&](uint32_t t, uint32_t out[3]) {
+  // Each triangle's neighbours of its material, in the face's half-edge order, gathered once:
+  // the searches below visit a triangle many times, and three indices in one array are what
+  // they need of OpenMesh's structure (reading it there was most of the pass's time).
+  std::vector<std::array<uint32_t, 3>> neighbours(n, {kNoTriangle, kNoTriangle, kNoTriangle});
+  for (const auto f : tm.faces()) {
+    const uint32_t t = triangle_of_face[f.idx()];
     int k = 0;
-    for (const auto h : tm.fh_range(face_of_triangle[t])) {
+    for (const auto h : tm.fh_range(f)) {
       const auto g = tm.opposite_halfedge_handle(h);
       const uint32_t u = tm.is_boundary(g) ? kNoTriangle : triangle_of_face[tm.face_handle(g).idx()];
-      out[k++] = u != kNoTriangle && mesh.triangle_material[u] == mesh.triangle_material[t] ? u : kNoTriangle;
+      neighbours[t][k++] = u != kNoTriangle && mesh.triangle_material[u] == mesh.triangle_material[t] ? u : kNoTriangle;
     }
-  };
+  }
   constexpr size_t kSearchLimit = 512;
   std::vector<uint32_t> seen_in(n, kNoTriangle);  // the search (its root) that reached a triangle
   std::vector<uint32_t> reached_from(n);          // a's outer triangle on the path (t, b, d, ...)
@@ -136,9 +141,7 @@ QuadPairing pair_triangles(const SourceMesh& mesh) {
     uint32_t end = kNoTriangle;  // the lone triangle that the path found ends at
     for (size_t next = 0; next < frontier.size() && end == kNoTriangle && frontier.size() < kSearchLimit; ++next) {
       const uint32_t outer = frontier[next];
-      uint32_t around[3];
-      neighbours(outer, around);
-      for (const uint32_t a : around) {
+      for (const uint32_t a : neighbours[outer]) {
         if (a == kNoTriangle || seen_in[a] == t) continue;
         seen_in[a] = t;
         reached_from[a] = outer;

@@ -15,10 +15,6 @@ namespace {
 // lookup returns does not depend on where the entry sits.
 class EdgeTable {
  public:
-  struct Entry {
-    uint8_t directions = 0;  // bit 0: used as (low, high), bit 1: as (high, low)
-  };
-
   explicit EdgeTable(size_t edges) { resize(edges); }
 
   // Room for `more` new edges without moving the entries (so references stay valid).
@@ -26,15 +22,16 @@ class EdgeTable {
     if (2 * (used_ + more) > keys_.size()) resize(2 * (used_ + more));
   }
 
-  // The entry of edge {a, b} (a != b), created empty the first time (within reserve_more's room).
-  Entry& at(uint32_t a, uint32_t b) {
+  // The directions in which edge {a, b} (a != b) is used, bit 0 as (low, high) and bit 1 as
+  // (high, low); created 0 the first time (within reserve_more's room).
+  uint8_t& directions(uint32_t a, uint32_t b) {
     const uint64_t key = uint64_t(std::min(a, b)) << 32 | std::max(a, b);  // never kEmpty: a != b
     const size_t slot = find_slot(key);
     if (keys_[slot] == kEmpty) {
       keys_[slot] = key;
       ++used_;
     }
-    return entries_[slot];
+    return directions_[slot];
   }
 
  private:
@@ -51,20 +48,20 @@ class EdgeTable {
     size_t slots = 16;
     while (slots < 2 * edges) slots *= 2;
     std::vector<uint64_t> keys(slots, kEmpty);
-    std::vector<Entry> entries(slots);
+    std::vector<uint8_t> directions(slots, 0);
     keys.swap(keys_);
-    entries.swap(entries_);
+    directions.swap(directions_);
     mask_ = slots - 1;
     for (size_t i = 0; i < keys.size(); ++i) {
       if (keys[i] == kEmpty) continue;
       const size_t slot = find_slot(keys[i]);
       keys_[slot] = keys[i];
-      entries_[slot] = entries[i];
+      directions_[slot] = directions[i];
     }
   }
 
   std::vector<uint64_t> keys_;
-  std::vector<Entry> entries_;
+  std::vector<uint8_t> directions_;
   size_t mask_ = 0, used_ = 0;
 };
 
@@ -91,18 +88,18 @@ std::vector<uint8_t> manifold_triangles(const SourceMesh& mesh) {
       continue;
     }
     edges.reserve_more(3);
-    EdgeTable::Entry* e[3];
+    uint8_t* used[3];
     bool fits = true;
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = v[k], b = v[(k + 1) % 3];
-      e[k] = &edges.at(a, b);  // the three edges are distinct, and the table does not move here
-      fits = fits && (e[k]->directions & direction_bit(a, b)) == 0;
+      used[k] = &edges.directions(a, b);  // the three edges are distinct, and the table does not move here
+      fits = fits && (*used[k] & direction_bit(a, b)) == 0;
     }
     if (!fits) {
       ok[t] = 0;
       continue;
     }
-    for (int k = 0; k < 3; ++k) e[k]->directions |= direction_bit(v[k], v[(k + 1) % 3]);
+    for (int k = 0; k < 3; ++k) *used[k] |= direction_bit(v[k], v[(k + 1) % 3]);
   }
 
   // Vertex fans: the faces around a vertex, joined when they share an edge at that vertex.

@@ -367,8 +367,8 @@ TEST(Compile, ManifoldFilterFlagsWhatTheRulesSay) {
   SplitMix64 rng{31};
   for (int t = 0; t < 4000; ++t)
     soup.triangles.push_back({uint32_t(rng.next() % 60), uint32_t(rng.next() % 60), uint32_t(rng.next() % 60)});
-  // Disjoint triangles and then a few repeated ones: twice the edges the table is sized for
-  // at first, so it grows while it is filled.
+  // Disjoint triangles and then a few repeated ones: 9000 edges, where the table is first
+  // sized for 5144 (1.5 a triangle), so it grows while it is filled.
   compiler::SourceMesh apart;
   apart.positions.resize(3 * 3000);
   for (uint32_t t = 0; t < 3000; ++t) apart.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});

@@ -5,7 +5,8 @@ add_subdirectory(import)
 
 add_library(qbvh16_compiler STATIC
   quads.cpp
-  manifold_filter.cpp
+  triangle_adjacency.cpp
+  matching.cpp
   sah_builder.cpp
   quantize.cpp
   writer.cpp
@@ -19,5 +20,5 @@ add_library(qbvh16_compiler STATIC
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_compiler
   PUBLIC qbvh16_import qbvh16_format nlohmann_json::nlohmann_json
-  PRIVATE OpenMeshCore Threads::Threads)
+  PRIVATE Threads::Threads)
 target_compile_definitions(qbvh16_compiler PRIVATE QBVH16_VERSION="${PROJECT_VERSION}")

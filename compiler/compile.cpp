@@ -131,7 +131,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   const double to_world = frame.framed ? std::ldexp(1.0, frame.frame.exponent) : 1.0;
 
   timer.begin("quads");
-  const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh) : lone_triangles(mesh);
+  const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads) : lone_triangles(mesh);
   timer.end();
 
   timer.begin("build");

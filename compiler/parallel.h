@@ -9,20 +9,25 @@
 
 namespace qbvh16::compiler {
 
+// body(begin, end) over consecutive ranges of [0, count), one per thread (at most `threads`,
+// none shorter than 1024 items unless there is only one).
 template <class Body>
-void parallel_for(uint64_t count, unsigned threads, const Body& body) {
+void parallel_ranges(uint64_t count, unsigned threads, const Body& body) {
   const uint64_t n = std::max<uint64_t>(1, std::min<uint64_t>(threads, count / 1024));
   if (n <= 1) {
-    for (uint64_t i = 0; i < count; ++i) body(i);
+    body(uint64_t(0), count);
     return;
   }
   std::vector<std::thread> pool;
-  for (uint64_t t = 0; t < n; ++t)
-    pool.emplace_back([&, t] {
-      const uint64_t begin = count * t / n, end = count * (t + 1) / n;
-      for (uint64_t i = begin; i < end; ++i) body(i);
-    });
+  for (uint64_t t = 0; t < n; ++t) pool.emplace_back([&, t] { body(count * t / n, count * (t + 1) / n); });
   for (std::thread& th : pool) th.join();
+}
+
+template <class Body>
+void parallel_for(uint64_t count, unsigned threads, const Body& body) {
+  parallel_ranges(count, threads, [&](uint64_t begin, uint64_t end) {
+    for (uint64_t i = begin; i < end; ++i) body(i);
+  });
 }
 
 }  // namespace qbvh16::compiler

@@ -2,8 +2,8 @@
 //
 // Two triangles that share an edge and a material become one quad; candidates are taken
 // greedily, smallest quad perimeter first, so that quads stay compact and their leaves small;
-// augmenting paths then pair most triangles the greedy order left alone (quads.cpp). Triangles
-// still without a partner are stored alone.
+// augmenting paths then pair most triangles the greedy order left alone (matching.h, on the
+// graph of triangle_adjacency.h). Triangles still without a partner are stored alone.
 #pragma once
 
 #include <array>
@@ -11,10 +11,9 @@
 #include <vector>
 
 #include "import/source_mesh.h"
+#include "triangle_adjacency.h"
 
 namespace qbvh16::compiler {
-
-constexpr uint32_t kNoTriangle = 0xFFFFFFFFu;
 
 // A quad (v0, v1, v2, v3), traced as triangles (v0, v1, v2) and (v0, v2, v3) with the shared
 // edge as diagonal v0-v2, or a lone triangle (v0, v1, v2) with v3 == v2.
@@ -30,11 +29,14 @@ struct QuadPairing {
   std::vector<SourcePrimitive> primitives;  // quads and lone triangles, in a fixed order
   uint64_t quads = 0;
   uint64_t lone_triangles = 0;
-  uint64_t unpairable_triangles = 0;  // degenerate or non-manifold: kept alone by necessity
+  // Lone by necessity: no neighbour that the rules of triangle_adjacency.h let it pair with
+  // (a repeated corner, or every edge open, shared by three or more triangles, by one of the
+  // other winding, or by another material).
+  uint64_t unpairable_triangles = 0;
 };
 
-// Pairs the mesh's triangles with OpenMesh's connectivity.
-QuadPairing pair_triangles(const SourceMesh& mesh);
+// Pairs the mesh's triangles on `threads` threads; the result is the same for every count.
+QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads = 1);
 
 // One primitive per triangle, no pairing: the layout of float mode.
 QuadPairing lone_triangles(const SourceMesh& mesh);

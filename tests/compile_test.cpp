@@ -8,12 +8,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <numeric>
+#include <tuple>
 #include <unordered_map>
 
 #include "qbvh16/atomic_file.h"
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/splitmix64.h"
-#include "manifold_filter.h"
+#include "matching.h"
 #include "quads.h"
 #include "quantize.h"
 #include "rays.h"
@@ -268,15 +269,16 @@ namespace qbvh16::test {
 namespace {
 
 // Regression: armadillo moved 1e7 from the origin and read as float (as OpenMesh's readers do)
-// collapses neighbouring vertices; welding then makes non-manifold vertices, on which OpenMesh's
-// add_face used to abort the process. Now those triangles stay lone and the file is valid.
+// collapses neighbouring vertices; welding then makes non-manifold vertices and degenerate
+// triangles, on which OpenMesh's add_face once aborted the process. The pairing needs no
+// manifold vertices; the degenerate triangles stay lone, and the file is valid.
 TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
   compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
   for (auto& p : mesh.positions)
     for (double& c : p) c = double(float(c + 1e7));
   compiler::weld_positions(mesh);
   const compiler::QuadPairing pairing = compiler::pair_triangles(mesh);
-  EXPECT_GT(pairing.unpairable_triangles, 0u) << "the case must exercise the filter";
+  EXPECT_GT(pairing.unpairable_triangles, 0u) << "the case must exercise the rules";
   for (auto mode : {compiler::Mode::Paper, compiler::Mode::Watertight}) {
     const std::vector<uint8_t> bytes = compile_bytes(mesh, mode);
     const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(),
@@ -291,94 +293,193 @@ TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
 namespace qbvh16::test {
 namespace {
 
-// The manifold filter's rules (manifold_filter.h) as first written, with hash maps: the
-// reference for the flat-table filter, which must flag exactly the same triangles.
-std::vector<uint8_t> manifold_triangles_by_maps(const compiler::SourceMesh& mesh) {
+// The rules of triangle_adjacency.h, written out with a hash map of each edge's uses: the
+// reference the parallel builder must match exactly.
+std::vector<std::array<uint32_t, 3>> neighbours_by_map(const compiler::SourceMesh& mesh) {
   const uint32_t n = uint32_t(mesh.triangles.size());
-  std::vector<uint8_t> ok(n, 1);
-  auto key = [](uint32_t a, uint32_t b) { return uint64_t(a) << 32 | b; };
-  std::unordered_map<uint64_t, uint32_t> directed, undirected;
+  std::unordered_map<uint64_t, std::vector<std::pair<uint32_t, int>>> uses;  // edge -> (triangle, slot)
   for (uint32_t t = 0; t < n; ++t) {
     const auto& v = mesh.triangles[t];
-    bool fits = v[0] != v[1] && v[1] != v[2] && v[2] != v[0];
-    for (int k = 0; k < 3 && fits; ++k) {
-      const uint32_t a = v[k], b = v[(k + 1) % 3];
-      const auto u = undirected.find(key(std::min(a, b), std::max(a, b)));
-      fits = !directed.count(key(a, b)) && (u == undirected.end() || u->second < 2);
-    }
-    if (!fits) {
-      ok[t] = 0;
-      continue;
-    }
+    if (v[0] == v[1] || v[1] == v[2] || v[2] == v[0]) continue;
     for (int k = 0; k < 3; ++k) {
       const uint32_t a = v[k], b = v[(k + 1) % 3];
-      directed.emplace(key(a, b), t);
-      ++undirected[key(std::min(a, b), std::max(a, b))];
+      uses[uint64_t(std::min(a, b)) << 32 | std::max(a, b)].emplace_back(t, k);
     }
   }
-  std::vector<std::vector<uint32_t>> around(mesh.positions.size());
-  for (uint32_t t = 0; t < n; ++t)
-    for (uint32_t c : mesh.triangles[t]) around[c].push_back(t);
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (uint32_t vertex = 0; vertex < around.size(); ++vertex) {
-      const std::vector<uint32_t>& faces = around[vertex];
-      std::vector<uint32_t> parent(faces.size());
-      std::iota(parent.begin(), parent.end(), 0u);
-      auto find = [&](uint32_t x) {
-        while (parent[x] != x) x = parent[x];
-        return x;
-      };
-      std::unordered_map<uint32_t, uint32_t> face_with_corner;
-      for (uint32_t i = 0; i < faces.size(); ++i) {
-        if (!ok[faces[i]]) continue;
-        for (uint32_t c : mesh.triangles[faces[i]]) {
-          if (c == vertex) continue;
-          const auto [it, inserted] = face_with_corner.emplace(c, i);
-          if (!inserted) parent[find(i)] = find(it->second);
-        }
-      }
-      uint32_t kept = UINT32_MAX;
-      for (uint32_t i = 0; i < faces.size(); ++i) {
-        if (!ok[faces[i]]) continue;
-        const uint32_t root = find(i);
-        if (kept == UINT32_MAX) kept = root;
-        if (root != kept) {
-          ok[faces[i]] = 0;
-          changed = true;
-        }
-      }
-    }
+  std::vector<std::array<uint32_t, 3>> out(n, {compiler::kNoTriangle, compiler::kNoTriangle, compiler::kNoTriangle});
+  for (const auto& [edge, list] : uses) {
+    if (list.size() != 2) continue;
+    const auto [t, kt] = list[0];
+    const auto [u, ku] = list[1];
+    const auto& a = mesh.triangles[t];
+    const auto& b = mesh.triangles[u];
+    const bool opposite = a[kt] == b[(ku + 1) % 3] && a[(kt + 1) % 3] == b[ku];
+    if (t == u || !opposite || a[(kt + 2) % 3] == b[(ku + 2) % 3] ||
+        mesh.triangle_material[t] != mesh.triangle_material[u])
+      continue;
+    out[t][kt] = u;
+    out[u][ku] = t;
   }
-  return ok;
+  return out;
 }
 
-// The filter on messy meshes: the collapsed armadillo of the test above (non-manifold
-// vertices), a soup of random triangles over few vertices (repeated directed edges, edges of
-// three or more faces, degenerate corners, fans meeting at vertices), and disjoint triangles
-// some of which come twice.
-TEST(Compile, ManifoldFilterFlagsWhatTheRulesSay) {
-  compiler::SourceMesh collapsed = compiler::import_mesh(cgal_mesh("armadillo.off"));
-  for (auto& p : collapsed.positions)
+// Messy meshes for the pairing's rules: armadillo moved 1e7 from the origin and read as float
+// (collapsed, non-manifold vertices), a soup of random triangles over few vertices (edges of
+// one direction twice, of three or more faces, repeated corners), disjoint triangles some of
+// which come twice (and every fifth with a partner across its first edge), and bunny with materials by triangle index.
+std::vector<compiler::SourceMesh> messy_meshes() {
+  std::vector<compiler::SourceMesh> out;
+  out.push_back(compiler::import_mesh(cgal_mesh("armadillo.off")));
+  for (auto& p : out.back().positions)
     for (double& c : p) c = double(float(c + 1e7));
-  compiler::weld_positions(collapsed);
+  compiler::weld_positions(out.back());
   compiler::SourceMesh soup;
   soup.positions.resize(60);
   SplitMix64 rng{31};
+  for (auto& p : soup.positions) p = {rng.uniform(), rng.uniform(), rng.uniform()};
   for (int t = 0; t < 4000; ++t)
     soup.triangles.push_back({uint32_t(rng.next() % 60), uint32_t(rng.next() % 60), uint32_t(rng.next() % 60)});
-  // Disjoint triangles and then a few repeated ones: 9000 edges, where the table is first
-  // sized for 5144 (1.5 a triangle), so it grows while it is filled.
+  soup.triangle_material.assign(soup.triangles.size(), 0);
+  out.push_back(soup);
   compiler::SourceMesh apart;
-  apart.positions.resize(3 * 3000);
+  for (uint32_t t = 0; t < 3 * 3000; ++t) apart.positions.push_back({double(t % 3), double(t / 3), double(t % 5)});
   for (uint32_t t = 0; t < 3000; ++t) apart.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
   for (uint32_t t = 0; t < 3000; t += 7) apart.triangles.push_back({3 * t, 3 * t + 1, 3 * t + 2});
-  for (const compiler::SourceMesh* mesh : {&collapsed, &soup, &apart}) {
-    const std::vector<uint8_t> ok = compiler::manifold_triangles(*mesh);
-    const uint64_t kept = uint64_t(std::count(ok.begin(), ok.end(), uint8_t(1)));
-    EXPECT_GT(kept, 0u);
-    EXPECT_LT(kept, ok.size()) << "the mesh must exercise the rules";
-    EXPECT_TRUE(ok == manifold_triangles_by_maps(*mesh));
+  for (uint32_t t = 0; t < 3000; t += 5) {
+    apart.positions.push_back({-1.0, double(t), 0.5});
+    apart.triangles.push_back({3 * t + 1, 3 * t, uint32_t(apart.positions.size() - 1)});
+  }
+  apart.triangle_material.assign(apart.triangles.size(), 0);
+  out.push_back(apart);
+  out.push_back(compiler::import_mesh(cgal_mesh("bunny00.off")));
+  out.back().material_count = 3;
+  for (uint32_t t = 0; t < out.back().triangles.size(); ++t) out.back().triangle_material[t] = t % 7 == 0 ? 1 + t % 2 : 0;
+  return out;
+}
+
+TEST(Compile, TriangleAdjacencyFollowsItsRules) {
+  for (const compiler::SourceMesh& mesh : messy_meshes()) {
+    const auto expected = neighbours_by_map(mesh);
+    uint64_t paired_edges = 0, open_edges = 0;
+    for (const auto& k : expected)
+      for (uint32_t u : k) (u == compiler::kNoTriangle ? open_edges : paired_edges)++;
+    EXPECT_GT(paired_edges, 0u);
+    EXPECT_GT(open_edges, 0u) << "the mesh must exercise the rules";
+    for (unsigned threads : {1u, 2u, 5u}) {
+      const compiler::TriangleAdjacency g = compiler::triangle_adjacency(mesh, threads);
+      ASSERT_TRUE(g.neighbour == expected) << threads << " threads";
+      for (uint32_t t = 0; t < g.neighbour.size(); ++t)
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t u = g.neighbour[t][k];
+          if (u == compiler::kNoTriangle) continue;
+          const auto& back = g.neighbour[u];
+          const int ku = int(std::find(back.begin(), back.end(), t) - back.begin());
+          ASSERT_LT(ku, 3);
+          ASSERT_EQ(g.perimeter[t][k], g.perimeter[u][ku]) << "one perimeter for both sides";
+          ASSERT_GT(g.perimeter[t][k], 0.0);
+        }
+    }
+  }
+}
+
+// The greedy rule run one pair at a time: every candidate pair in (perimeter, lower, higher)
+// order, kept where both triangles are still free.
+std::vector<uint32_t> greedy_one_by_one(const compiler::TriangleAdjacency& g) {
+  struct Pair {
+    double perimeter;
+    uint32_t t, u;
+  };
+  std::vector<Pair> pairs;
+  for (uint32_t t = 0; t < g.neighbour.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      if (g.neighbour[t][k] != compiler::kNoTriangle && t < g.neighbour[t][k])
+        pairs.push_back({g.perimeter[t][k], t, g.neighbour[t][k]});
+    }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+    return std::tie(a.perimeter, a.t, a.u) < std::tie(b.perimeter, b.t, b.u);
+  });
+  std::vector<uint32_t> partner(g.neighbour.size(), compiler::kNoTriangle);
+  for (const Pair& p : pairs)
+    if (partner[p.t] == compiler::kNoTriangle && partner[p.u] == compiler::kNoTriangle) {
+      partner[p.t] = p.u;
+      partner[p.u] = p.t;
+    }
+  return partner;
+}
+
+// A strip of triangles whose quads grow along it: a chain of rising perimeters, where the
+// greedy matching's rounds keep one pair each and the rest must go one by one.
+compiler::SourceMesh rising_strip(uint32_t quads) {
+  compiler::SourceMesh m;
+  double x = 0;
+  for (uint32_t i = 0; i <= quads; ++i) {
+    m.positions.push_back({x, 0, 0});
+    m.positions.push_back({x, 1, 0});
+    x += 1.0 + 0.001 * i;
+  }
+  for (uint32_t i = 0; i < quads; ++i) {
+    const uint32_t a = 2 * i, b = 2 * i + 1, c = 2 * i + 2, d = 2 * i + 3;
+    m.triangles.push_back({a, c, b});
+    m.triangles.push_back({b, c, d});
+  }
+  m.triangle_material.assign(m.triangles.size(), 0);
+  return m;
+}
+
+TEST(Compile, GreedyMatchingIsTheRuleOnePairAtATime) {
+  std::vector<compiler::SourceMesh> meshes = messy_meshes();
+  meshes.push_back(compiler::import_mesh(cgal_mesh("armadillo.off")));
+  meshes.push_back(rising_strip(5000));
+  for (const compiler::SourceMesh& mesh : meshes) {
+    const compiler::TriangleAdjacency g = compiler::triangle_adjacency(mesh, 2);
+    const std::vector<uint32_t> expected = greedy_one_by_one(g);
+    for (unsigned threads : {1u, 2u, 5u}) EXPECT_TRUE(compiler::greedy_matching(g, threads) == expected) << threads;
+  }
+}
+
+// Augmenting paths keep a matching on the graph, keep every paired triangle paired, pair more,
+// and do the same for any thread count.
+TEST(Compile, AugmentingPathsKeepAMatchingOnTheGraph) {
+  std::vector<compiler::SourceMesh> meshes = messy_meshes();
+  meshes.push_back(compiler::import_mesh(cgal_mesh("fandisk_large.off")));
+  for (const compiler::SourceMesh& mesh : meshes) {
+    const compiler::TriangleAdjacency g = compiler::triangle_adjacency(mesh, 2);
+    const std::vector<uint32_t> greedy = compiler::greedy_matching(g, 2);
+    std::vector<uint32_t> one = greedy;
+    compiler::augment_matching(g, one, 1);
+    uint64_t before = 0, after = 0;
+    for (uint32_t t = 0; t < one.size(); ++t) {
+      before += greedy[t] != compiler::kNoTriangle;
+      if (greedy[t] != compiler::kNoTriangle) {
+        ASSERT_NE(one[t], compiler::kNoTriangle);
+      }
+      if (one[t] == compiler::kNoTriangle) continue;
+      ++after;
+      ASSERT_EQ(one[one[t]], t);
+      const auto& k = g.neighbour[t];
+      ASSERT_NE(std::find(k.begin(), k.end(), one[t]), k.end()) << "a pair of the graph";
+    }
+    EXPECT_GE(after, before);
+    for (unsigned threads : {2u, 5u}) {
+      std::vector<uint32_t> many = greedy;
+      compiler::augment_matching(g, many, threads);
+      EXPECT_TRUE(many == one) << threads << " threads";
+    }
+  }
+}
+
+// The pairing's primitives do not depend on the thread count.
+TEST(Compile, PairingIsTheSameForEveryThreadCount) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
+  const compiler::QuadPairing one = compiler::pair_triangles(mesh, 1);
+  for (unsigned threads : {2u, 5u}) {
+    const compiler::QuadPairing many = compiler::pair_triangles(mesh, threads);
+    ASSERT_EQ(many.primitives.size(), one.primitives.size());
+    EXPECT_EQ(many.quads, one.quads);
+    for (size_t i = 0; i < one.primitives.size(); ++i) {
+      ASSERT_EQ(many.primitives[i].vertex, one.primitives[i].vertex) << i;
+      ASSERT_EQ(many.primitives[i].source_triangle, one.primitives[i].source_triangle) << i;
+    }
   }
 }
 

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <functional>
 #include <stdexcept>
 #include <thread>
 
@@ -20,130 +19,196 @@ constexpr uint32_t kParallelGrain = 1u << 16;
 // levels, so leaves end at node depth 64 or above, pair level 63 or above: within the format's
 // kMaxTreeDepth whatever the distribution of the input.
 constexpr uint32_t kMedianSplitDepth = kMaxTreeDepth - 32;
+// Up to this many primitives a node's split search sorts them by bin rather than binning.
+constexpr uint32_t kFewPrimitives = 64;
+
+// A primitive as the builder moves it: its box and its index, partitioned in place node by
+// node, so that every pass over a node's primitives reads memory in order (gathering the boxes
+// by index made each pass a cache miss per primitive).
+struct BuildPrimitive {
+  Aabb box;
+  uint32_t index;
+  float centroid(int a) const { return box.centroid(a); }
+};
+
+// What a node's pass over its primitives gathers: their boxes' union and their centroids'.
+struct RangeBounds {
+  Aabb box, centroids;
+  void grow(const BuildPrimitive& p) {
+    box.grow(p.box);
+    const float c[3] = {p.centroid(0), p.centroid(1), p.centroid(2)};
+    centroids.grow(c);
+  }
+};
+
+// The bins of one split search, kept per thread and reused (a node allocating its own was a
+// large share of the build's time).
+struct BinScratch {
+  struct Bin {
+    Aabb box;
+    uint32_t count = 0;
+    uint32_t at = 0;  // which bin (in `occupied`)
+  };
+  std::vector<Bin> bin, occupied;
+  std::vector<double> right_cost;
+  std::vector<uint32_t> sorted[3];  // the sweep's
+};
 
 struct Builder {
-  const std::vector<Aabb>& boxes;
   const BuildOptions& options;
-  std::vector<uint32_t>& order;
-  std::vector<float> centroid[3];
+  std::vector<BuildPrimitive> prims;
   std::atomic<int> spare_threads;
 
-  Builder(const std::vector<Aabb>& b, const BuildOptions& o, std::vector<uint32_t>& ord)
-      : boxes(b), options(o), order(ord), spare_threads(int(std::max(1u, o.threads)) - 1) {
-    for (int a = 0; a < 3; ++a) {
-      centroid[a].resize(boxes.size());
-      for (size_t i = 0; i < boxes.size(); ++i) centroid[a][i] = boxes[i].centroid(a);
-    }
+  Builder(const std::vector<Aabb>& boxes, const BuildOptions& o)
+      : options(o), prims(boxes.size()), spare_threads(int(std::max(1u, o.threads)) - 1) {
+    for (uint32_t i = 0; i < boxes.size(); ++i) prims[i] = BuildPrimitive{boxes[i], i};
   }
 
-  Aabb range_box(uint32_t begin, uint32_t end) const {
-    Aabb box;
-    for (uint32_t i = begin; i < end; ++i) box.grow(boxes[order[i]]);
-    return box;
+  RangeBounds bounds(uint32_t begin, uint32_t end) const {
+    RangeBounds r;
+    for (uint32_t i = begin; i < end; ++i) r.grow(prims[i]);
+    return r;
   }
 
-  // Returns the split position in [begin, end), both sides non-empty.
-  uint32_t split(uint32_t begin, uint32_t end, uint32_t depth) {
-    float clo[3], chi[3];
-    for (int a = 0; a < 3; ++a) {
-      clo[a] = std::numeric_limits<float>::infinity();
-      chi[a] = -std::numeric_limits<float>::infinity();
-    }
-    for (uint32_t i = begin; i < end; ++i)
-      for (int a = 0; a < 3; ++a) {
-        clo[a] = std::min(clo[a], centroid[a][order[i]]);
-        chi[a] = std::max(chi[a], centroid[a][order[i]]);
-      }
+  // Moves the primitives for which `left` holds to the front of [begin, end); returns where
+  // the others begin. In place and deterministic (the order within each side is not kept:
+  // no split below depends on it, and leaves are put in index order).
+  template <class Left>
+  uint32_t partition(uint32_t begin, uint32_t end, const Left& left) {
+    auto mid = std::partition(prims.begin() + begin, prims.begin() + end, left);
+    return uint32_t(mid - prims.begin());
+  }
+
+  // A split where no plane separates the primitives: the lower half of their indices, then the
+  // upper (by index, since the order partitions leave is not meaningful).
+  uint32_t halves_by_index(uint32_t begin, uint32_t end) {
+    sort_by_index(begin, end);
+    return begin + (end - begin) / 2;
+  }
+  void sort_by_index(uint32_t begin, uint32_t end) {
+    std::sort(prims.begin() + begin, prims.begin() + end,
+              [](const BuildPrimitive& x, const BuildPrimitive& y) { return x.index < y.index; });
+  }
+
+  // Returns the split position in (begin, end), both sides non-empty.
+  uint32_t split(uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range, BinScratch& scratch) {
+    const float* clo = range.centroids.lo;
+    const float* chi = range.centroids.hi;
     int widest = 0;
     for (int a = 1; a < 3; ++a)
       if (chi[a] - clo[a] > chi[widest] - clo[widest]) widest = a;
-    if (!(chi[widest] > clo[widest])) return begin + (end - begin) / 2;  // all centroids equal
+    if (!(chi[widest] > clo[widest])) return halves_by_index(begin, end);  // all centroids equal
 
     if (depth >= kMedianSplitDepth) {
       const uint32_t mid = begin + (end - begin) / 2;
-      const std::vector<float>& c = centroid[widest];
-      std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
-                       [&](uint32_t x, uint32_t y) { return c[x] < c[y] || (c[x] == c[y] && x < y); });
+      std::nth_element(prims.begin() + begin, prims.begin() + mid, prims.begin() + end,
+                       [&](const BuildPrimitive& x, const BuildPrimitive& y) {
+                         const float cx = x.centroid(widest), cy = y.centroid(widest);
+                         return cx < cy || (cx == cy && x.index < y.index);
+                       });
       return mid;
     }
 
-    if (options.bins == 0) return sweep_split(begin, end);
+    if (options.bins == 0) return sweep_split(begin, end, scratch);
 
     const uint32_t bins = options.bins;
-    struct Bin {
-      Aabb box;
-      uint32_t count = 0;
+    double k[3];
+    for (int a = 0; a < 3; ++a) {
+      const float extent = chi[a] - clo[a];
+      k[a] = extent > 0.0f ? double(bins) / double(extent) : 0.0;
+    }
+    auto bin_of = [&](const BuildPrimitive& p, int a) {
+      return std::min(bins - 1, uint32_t((double(p.centroid(a)) - clo[a]) * k[a]));
     };
+    // The planes between bins, per axis: the cost of a plane after bin b is that of the
+    // occupied bins up to b on the left and after b on the right. Between two occupied bins
+    // the planes all cost the same, and the first of them is the one kept (the comparison is
+    // strict), so only planes right after an occupied bin need trying: the occupied bins, in
+    // order, are all the sweeps read.
     double best_cost = std::numeric_limits<double>::infinity();
     int best_axis = -1;
     uint32_t best_bin = 0;
-    std::vector<Bin> bin(bins);
-    std::vector<double> right_cost(bins);
     for (int a = 0; a < 3; ++a) {
-      const float extent = chi[a] - clo[a];
-      if (!(extent > 0.0f)) continue;
-      std::fill(bin.begin(), bin.end(), Bin{});
-      const double k = double(bins) / double(extent);
-      for (uint32_t i = begin; i < end; ++i) {
-        const uint32_t p = order[i];
-        const uint32_t b = std::min(bins - 1, uint32_t((double(centroid[a][p]) - clo[a]) * k));
-        bin[b].box.grow(boxes[p]);
-        ++bin[b].count;
+      if (!(chi[a] - clo[a] > 0.0f)) continue;
+      std::vector<BinScratch::Bin>& occupied = scratch.occupied;
+      occupied.clear();
+      if (end - begin <= kFewPrimitives) {
+        // Few primitives (most nodes, where leaves hold one): sorted by bin, not binned into
+        // `bins` slots that are mostly empty.
+        uint64_t keyed[kFewPrimitives];
+        const uint32_t n = end - begin;
+        for (uint32_t i = 0; i < n; ++i) keyed[i] = uint64_t(bin_of(prims[begin + i], a)) << 32 | (begin + i);
+        std::sort(keyed, keyed + n);
+        for (uint32_t i = 0; i < n; ++i) {
+          const uint32_t b = uint32_t(keyed[i] >> 32);
+          if (occupied.empty() || occupied.back().at != b) occupied.push_back(BinScratch::Bin{Aabb{}, 0, b});
+          occupied.back().box.grow(prims[uint32_t(keyed[i])].box);
+          ++occupied.back().count;
+        }
+      } else {
+        std::vector<BinScratch::Bin>& bin = scratch.bin;
+        bin.assign(bins, BinScratch::Bin{});
+        for (uint32_t i = begin; i < end; ++i) {
+          const uint32_t b = bin_of(prims[i], a);
+          bin[b].box.grow(prims[i].box);
+          ++bin[b].count;
+        }
+        for (uint32_t b = 0; b < bins; ++b)
+          if (bin[b].count != 0) occupied.push_back(BinScratch::Bin{bin[b].box, bin[b].count, b});
       }
-      // Sweep from the right, then from the left: cost of a plane after bin b.
+      const size_t m = occupied.size();
+      if (m < 2) continue;
+      // Sweep from the right, then from the left.
+      scratch.right_cost.resize(m);
       Aabb right;
       uint32_t right_count = 0;
-      for (uint32_t b = bins - 1; b > 0; --b) {
-        right.grow(bin[b].box);
-        right_count += bin[b].count;
-        right_cost[b - 1] = right.half_area() * right_count;
+      for (size_t i = m - 1; i > 0; --i) {
+        right.grow(occupied[i].box);
+        right_count += occupied[i].count;
+        scratch.right_cost[i - 1] = right.half_area() * right_count;
       }
       Aabb left;
       uint32_t left_count = 0;
-      for (uint32_t b = 0; b + 1 < bins; ++b) {
-        left.grow(bin[b].box);
-        left_count += bin[b].count;
-        if (left_count == 0 || left_count == end - begin) continue;
-        const double cost = left.half_area() * left_count + right_cost[b];
+      for (size_t i = 0; i + 1 < m; ++i) {
+        left.grow(occupied[i].box);
+        left_count += occupied[i].count;
+        const double cost = left.half_area() * left_count + scratch.right_cost[i];
         if (cost < best_cost) {
           best_cost = cost;
           best_axis = a;
-          best_bin = b;
+          best_bin = occupied[i].at;
         }
       }
     }
-    if (best_axis < 0) return begin + (end - begin) / 2;
-    const double k = double(bins) / double(chi[best_axis] - clo[best_axis]);
-    const std::vector<float>& c = centroid[best_axis];
-    const float lo = clo[best_axis];
-    auto mid = std::stable_partition(order.begin() + begin, order.begin() + end, [&](uint32_t p) {
-      return std::min(bins - 1, uint32_t((double(c[p]) - lo) * k)) <= best_bin;
-    });
-    return uint32_t(mid - order.begin());
+    if (best_axis < 0) return halves_by_index(begin, end);
+    return partition(begin, end, [&](const BuildPrimitive& p) { return bin_of(p, best_axis) <= best_bin; });
   }
 
   // Full sweep SAH: every object partition along every axis, in centroid order. Exact where
   // binning approximates; O(n log n) per node. Kept to measure what binning costs (README).
-  uint32_t sweep_split(uint32_t begin, uint32_t end) {
+  uint32_t sweep_split(uint32_t begin, uint32_t end, BinScratch& scratch) {
     const uint32_t n = end - begin;
-    std::vector<uint32_t> sorted[3];
-    std::vector<double> right_cost(n);
+    std::vector<double>& right_cost = scratch.right_cost;
+    right_cost.resize(n);
     double best_cost = std::numeric_limits<double>::infinity();
     int best_axis = 0;
     uint32_t best_left = n / 2;
     for (int a = 0; a < 3; ++a) {
-      const std::vector<float>& c = centroid[a];
-      sorted[a].assign(order.begin() + begin, order.begin() + end);
-      std::sort(sorted[a].begin(), sorted[a].end(),
-                [&](uint32_t x, uint32_t y) { return c[x] < c[y] || (c[x] == c[y] && x < y); });
+      std::vector<uint32_t>& sorted = scratch.sorted[a];  // places in [begin, end)
+      sorted.resize(n);
+      for (uint32_t i = 0; i < n; ++i) sorted[i] = begin + i;
+      std::sort(sorted.begin(), sorted.end(), [&](uint32_t x, uint32_t y) {
+        const float cx = prims[x].centroid(a), cy = prims[y].centroid(a);
+        return cx < cy || (cx == cy && prims[x].index < prims[y].index);
+      });
       Aabb right;
       for (uint32_t i = n; i-- > 1;) {
-        right.grow(boxes[sorted[a][i]]);
+        right.grow(prims[sorted[i]].box);
         right_cost[i] = right.half_area() * (n - i);
       }
       Aabb left;
       for (uint32_t i = 1; i < n; ++i) {
-        left.grow(boxes[sorted[a][i - 1]]);
+        left.grow(prims[sorted[i - 1]].box);
         const double cost = left.half_area() * i + right_cost[i];
         if (cost < best_cost) {
           best_cost = cost;
@@ -152,39 +217,48 @@ struct Builder {
         }
       }
     }
-    std::copy(sorted[best_axis].begin(), sorted[best_axis].end(), order.begin() + begin);
+    std::vector<BuildPrimitive> in_order(n);
+    for (uint32_t i = 0; i < n; ++i) in_order[i] = prims[scratch.sorted[best_axis][i]];
+    std::copy(in_order.begin(), in_order.end(), prims.begin() + begin);
     return begin + best_left;
   }
 
-  // Appends the subtree over order[begin, end) to `nodes` depth-first; returns its depth.
-  uint32_t build(std::vector<BuildNode>& nodes, uint32_t begin, uint32_t end, uint32_t depth) {
+  // Appends the subtree over prims[begin, end), whose bounds are `range`, to `nodes`
+  // depth-first; returns its depth.
+  uint32_t build(std::vector<BuildNode>& nodes, uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range,
+                 BinScratch& scratch) {
     const uint32_t self = uint32_t(nodes.size());
     nodes.emplace_back();
-    nodes[self].box = range_box(begin, end);
+    nodes[self].box = range.box;
     if (end - begin <= options.max_leaf) {
+      sort_by_index(begin, end);  // a leaf's primitives in index order, as the file lists them
       nodes[self].first = begin;
       nodes[self].count = end - begin;
       if (options.progress) options.progress->advance(end - begin);
       return 1;
     }
-    const uint32_t mid = split(begin, end, depth);
+    const uint32_t mid = split(begin, end, depth, range, scratch);
+    const RangeBounds left = bounds(begin, mid), right = bounds(mid, end);
 
     const bool parallel = end - begin >= kParallelGrain && spare_threads.fetch_sub(1) > 0;
     if (!parallel) {
       if (end - begin >= kParallelGrain) spare_threads.fetch_add(1);
       nodes[self].child[0] = uint32_t(nodes.size());
-      const uint32_t d0 = build(nodes, begin, mid, depth + 1);
+      const uint32_t d0 = build(nodes, begin, mid, depth + 1, left, scratch);
       nodes[self].child[1] = uint32_t(nodes.size());
-      const uint32_t d1 = build(nodes, mid, end, depth + 1);
+      const uint32_t d1 = build(nodes, mid, end, depth + 1, right, scratch);
       return 1 + std::max(d0, d1);
     }
     // The right subtree goes to another thread, into its own vector, and is appended after
     // the left one: the same layout the sequential path produces.
     std::vector<BuildNode> right_nodes;
     uint32_t d1 = 0;
-    std::thread worker([&] { d1 = build(right_nodes, mid, end, depth + 1); });
+    std::thread worker([&] {
+      BinScratch own;
+      d1 = build(right_nodes, mid, end, depth + 1, right, own);
+    });
     nodes[self].child[0] = uint32_t(nodes.size());
-    const uint32_t d0 = build(nodes, begin, mid, depth + 1);
+    const uint32_t d0 = build(nodes, begin, mid, depth + 1, left, scratch);
     worker.join();
     spare_threads.fetch_add(1);
     const uint32_t offset = uint32_t(nodes.size());
@@ -207,11 +281,13 @@ Bvh build_sah(const std::vector<Aabb>& primitive_boxes, const BuildOptions& opti
   if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
     throw std::invalid_argument("build_sah: leaf size out of range");
   Bvh bvh;
-  bvh.order.resize(primitive_boxes.size());
-  for (uint32_t i = 0; i < bvh.order.size(); ++i) bvh.order[i] = i;
-  Builder builder(primitive_boxes, options, bvh.order);
+  Builder builder(primitive_boxes, options);
+  const uint32_t n = uint32_t(primitive_boxes.size());
   bvh.nodes.reserve(2 * primitive_boxes.size() / std::max(1u, options.max_leaf / 2) + 1);
-  bvh.depth = builder.build(bvh.nodes, 0, uint32_t(primitive_boxes.size()), 1);
+  BinScratch scratch;
+  bvh.depth = builder.build(bvh.nodes, 0, n, 1, builder.bounds(0, n), scratch);
+  bvh.order.resize(n);
+  for (uint32_t i = 0; i < n; ++i) bvh.order[i] = builder.prims[i].index;
   return bvh;
 }
 

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "box4.h"
 #include "qbvh16/detail/format.h"
 
 namespace qbvh16::compiler {
@@ -25,19 +26,27 @@ constexpr uint32_t kFewPrimitives = 64;
 // A primitive as the builder moves it: its box and its index, partitioned in place node by
 // node, so that every pass over a node's primitives reads memory in order (gathering the boxes
 // by index made each pass a cache miss per primitive).
+// Laid out so that each corner loads as four lanes (box4.h; the fourth is ignored).
 struct BuildPrimitive {
-  Aabb box;
+  float lo[3];
   uint32_t index;
-  float centroid(int a) const { return box.centroid(a); }
+  float hi[3];
+  float unused;
+
+  BuildPrimitive() = default;
+  BuildPrimitive(const Aabb& b, uint32_t i) : lo{b.lo[0], b.lo[1], b.lo[2]}, index(i), hi{b.hi[0], b.hi[1], b.hi[2]}, unused(0) {}
+  Box4 box() const { return Box4{Lanes3::load(lo), Lanes3::load(hi)}; }
+  Lanes3 centroids() const { return midpoint(Lanes3::load(lo), Lanes3::load(hi)); }
+  float centroid(int a) const { return 0.5f * lo[a] + 0.5f * hi[a]; }  // Aabb::centroid
 };
+static_assert(sizeof(BuildPrimitive) == 32, "two loads of four lanes");
 
 // What a node's pass over its primitives gathers: their boxes' union and their centroids'.
 struct RangeBounds {
-  Aabb box, centroids;
+  Box4 box, centroids;
   void grow(const BuildPrimitive& p) {
-    box.grow(p.box);
-    const float c[3] = {p.centroid(0), p.centroid(1), p.centroid(2)};
-    centroids.grow(c);
+    box.grow(p.box());
+    centroids.grow(p.centroids());
   }
 };
 
@@ -45,7 +54,7 @@ struct RangeBounds {
 // large share of the build's time).
 struct BinScratch {
   struct Bin {
-    Aabb box;
+    Box4 box;
     uint32_t count = 0;
     uint32_t at = 0;  // which bin (in `occupied`)
   };
@@ -61,7 +70,7 @@ struct Builder {
 
   Builder(const std::vector<Aabb>& boxes, const BuildOptions& o)
       : options(o), prims(boxes.size()), spare_threads(int(std::max(1u, o.threads)) - 1) {
-    for (uint32_t i = 0; i < boxes.size(); ++i) prims[i] = BuildPrimitive{boxes[i], i};
+    for (uint32_t i = 0; i < boxes.size(); ++i) prims[i] = BuildPrimitive(boxes[i], i);
   }
 
   RangeBounds bounds(uint32_t begin, uint32_t end) const {
@@ -92,8 +101,9 @@ struct Builder {
 
   // Returns the split position in (begin, end), both sides non-empty.
   uint32_t split(uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range, BinScratch& scratch) {
-    const float* clo = range.centroids.lo;
-    const float* chi = range.centroids.hi;
+    const Aabb centroid_bounds = range.centroids.aabb();
+    const float* clo = centroid_bounds.lo;
+    const float* chi = centroid_bounds.hi;
     int widest = 0;
     for (int a = 1; a < 3; ++a)
       if (chi[a] - clo[a] > chi[widest] - clo[widest]) widest = a;
@@ -141,8 +151,8 @@ struct Builder {
         std::sort(keyed, keyed + n);
         for (uint32_t i = 0; i < n; ++i) {
           const uint32_t b = uint32_t(keyed[i] >> 32);
-          if (occupied.empty() || occupied.back().at != b) occupied.push_back(BinScratch::Bin{Aabb{}, 0, b});
-          occupied.back().box.grow(prims[uint32_t(keyed[i])].box);
+          if (occupied.empty() || occupied.back().at != b) occupied.push_back(BinScratch::Bin{Box4{}, 0, b});
+          occupied.back().box.grow(prims[uint32_t(keyed[i])].box());
           ++occupied.back().count;
         }
       } else {
@@ -150,7 +160,7 @@ struct Builder {
         bin.assign(bins, BinScratch::Bin{});
         for (uint32_t i = begin; i < end; ++i) {
           const uint32_t b = bin_of(prims[i], a);
-          bin[b].box.grow(prims[i].box);
+          bin[b].box.grow(prims[i].box());
           ++bin[b].count;
         }
         for (uint32_t b = 0; b < bins; ++b)
@@ -160,14 +170,14 @@ struct Builder {
       if (m < 2) continue;
       // Sweep from the right, then from the left.
       scratch.right_cost.resize(m);
-      Aabb right;
+      Box4 right;
       uint32_t right_count = 0;
       for (size_t i = m - 1; i > 0; --i) {
         right.grow(occupied[i].box);
         right_count += occupied[i].count;
         scratch.right_cost[i - 1] = right.half_area() * right_count;
       }
-      Aabb left;
+      Box4 left;
       uint32_t left_count = 0;
       for (size_t i = 0; i + 1 < m; ++i) {
         left.grow(occupied[i].box);
@@ -201,14 +211,14 @@ struct Builder {
         const float cx = prims[x].centroid(a), cy = prims[y].centroid(a);
         return cx < cy || (cx == cy && prims[x].index < prims[y].index);
       });
-      Aabb right;
+      Box4 right;
       for (uint32_t i = n; i-- > 1;) {
-        right.grow(prims[sorted[i]].box);
+        right.grow(prims[sorted[i]].box());
         right_cost[i] = right.half_area() * (n - i);
       }
-      Aabb left;
+      Box4 left;
       for (uint32_t i = 1; i < n; ++i) {
-        left.grow(prims[sorted[i - 1]].box);
+        left.grow(prims[sorted[i - 1]].box());
         const double cost = left.half_area() * i + right_cost[i];
         if (cost < best_cost) {
           best_cost = cost;
@@ -229,7 +239,7 @@ struct Builder {
                  BinScratch& scratch) {
     const uint32_t self = uint32_t(nodes.size());
     nodes.emplace_back();
-    nodes[self].box = range.box;
+    nodes[self].box = range.box.aabb();
     if (end - begin <= options.max_leaf) {
       sort_by_index(begin, end);  // a leaf's primitives in index order, as the file lists them
       nodes[self].first = begin;

@@ -242,7 +242,7 @@ std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const
     timer.begin("subdivide");
     for (size_t i = 0; i < models.size(); ++i) {
       try {
-        subdivide(models[i], options.subdivide);
+        subdivide(models[i], options.subdivide, options.threads);
       } catch (const std::invalid_argument& e) {
         throw WriteError(inputs[i] + ": " + e.what());
       }

@@ -9,6 +9,7 @@
 namespace qbvh16::compiler {
 
 // Throws std::invalid_argument when the result would exceed 2^32 - 1 vertices or triangles.
-void subdivide(SourceMesh& mesh, unsigned levels);
+// The result is the same for every thread count.
+void subdivide(SourceMesh& mesh, unsigned levels, unsigned threads = 1);
 
 }  // namespace qbvh16::compiler

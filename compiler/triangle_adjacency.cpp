@@ -1,17 +1,11 @@
-// triangle_adjacency.cpp - each edge's uses gathered at its lower vertex, then matched there.
-//
-// Every use of an edge {a, b} (the triangle using it) is filed under min(a, b) with max(a, b)
-// as its key: a counting pass, a prefix sum and a filling pass, all over the triangles in
-// parallel. A vertex files few uses (about six on a closed mesh), so each triangle then finds
-// its edges' other uses by scanning them; what it finds does not depend on the filing order,
-// which the threads decide.
+// triangle_adjacency.cpp - each triangle's edges looked up among the uses filed at their lower
+// vertex (edge_uses.h); what a triangle finds does not depend on the filing order.
 #include "triangle_adjacency.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <memory>
 
+#include "edge_uses.h"
 #include "parallel.h"
 
 namespace qbvh16::compiler {
@@ -37,47 +31,12 @@ double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) 
 
 TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
   const uint64_t n = mesh.triangles.size();
-  const size_t vertices = mesh.positions.size();
   TriangleAdjacency out;
   out.neighbour.assign(n, {kNoTriangle, kNoTriangle, kNoTriangle});
   out.perimeter.assign(n, {0.0, 0.0, 0.0});
 
-  // Uses per lower vertex, then where each vertex's uses begin.
-  std::unique_ptr<std::atomic<uint32_t>[]> cursor(new std::atomic<uint32_t>[vertices + 1]);
-  for (size_t v = 0; v <= vertices; ++v) cursor[v].store(0, std::memory_order_relaxed);
-  std::atomic<uint64_t> degenerate_count{0};
-  parallel_ranges(n, threads, [&](uint64_t begin, uint64_t end) {
-    uint64_t bad = 0;
-    for (uint64_t t = begin; t < end; ++t) {
-      const auto& v = mesh.triangles[t];
-      if (degenerate(v)) {
-        ++bad;
-        continue;
-      }
-      for (int k = 0; k < 3; ++k) cursor[std::min(v[k], v[(k + 1) % 3])].fetch_add(1, std::memory_order_relaxed);
-    }
-    degenerate_count += bad;
-  });
-  out.degenerate = degenerate_count;
-  std::vector<uint64_t> first(vertices + 1, 0);
-  for (size_t v = 0; v < vertices; ++v) {
-    first[v + 1] = first[v] + cursor[v].load(std::memory_order_relaxed);
-    cursor[v].store(0, std::memory_order_relaxed);
-  }
-
-  // A use: the edge's upper vertex (the key) above the triangle.
-  std::vector<uint64_t> uses(first[vertices]);
-  parallel_ranges(n, threads, [&](uint64_t begin, uint64_t end) {
-    for (uint64_t t = begin; t < end; ++t) {
-      const auto& v = mesh.triangles[t];
-      if (degenerate(v)) continue;
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t a = v[k], b = v[(k + 1) % 3], low = std::min(a, b);
-        uses[first[low] + cursor[low].fetch_add(1, std::memory_order_relaxed)] = uint64_t(std::max(a, b)) << 32 | t;
-      }
-    }
-  });
-  cursor.reset();
+  const EdgeUses uses = file_edge_uses(
+      mesh, threads, [&](uint64_t t) { return degenerate(mesh.triangles[t]); }, [](uint64_t t, int) { return uint32_t(t); });
 
   // Each triangle's edges, looked up at their lower vertex: paired where that vertex files
   // exactly two uses of the edge. Each triangle writes its own slots; the perimeter is the
@@ -88,13 +47,12 @@ TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
       const auto& vt = mesh.triangles[t];
       if (degenerate(vt)) continue;
       for (int kt = 0; kt < 3; ++kt) {
-        const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3], low = std::min(s0, s1), high = std::max(s0, s1);
+        const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3];
         uint32_t u = kNoTriangle, uses_of_edge = 0;
-        for (uint64_t e = first[low]; e < first[low + 1]; ++e) {
-          if (uses[e] >> 32 != high) continue;
+        uses.for_each_use(s0, s1, [&](uint32_t other) {
           ++uses_of_edge;
-          if (uint32_t(uses[e]) != t) u = uint32_t(uses[e]);
-        }
+          if (other != t) u = other;
+        });
         // Two uses by two triangles, of one material; then opposite directions (t runs the
         // edge from s0 to s1, u from s1 to s0) and distinct corners off the edge.
         if (uses_of_edge != 2 || u == kNoTriangle || mesh.triangle_material[t] != mesh.triangle_material[u]) continue;

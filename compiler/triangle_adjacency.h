@@ -29,7 +29,6 @@ struct TriangleAdjacency {
   // perimeter[t][k]: the outline of that quad (its four edges other than the shared one),
   // computed once per pair so that both triangles hold the same value.
   std::vector<std::array<double, 3>> perimeter;
-  uint64_t degenerate = 0;  // triangles with a repeated corner
 };
 
 TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads);

@@ -20,6 +20,7 @@
 #include "rays.h"
 #include "reference_surface.h"
 #include "side_by_side.h"
+#include "subdivide.h"
 #include "test_util.h"
 #include "validate.h"
 
@@ -586,6 +587,54 @@ TEST(Compile, ObjMaterialGroupsReachTheHits) {
     }
     EXPECT_GT(seen[0], 0u);
     EXPECT_GT(seen[1], 0u);
+  }
+}
+
+}  // namespace
+}  // namespace qbvh16::test
+
+namespace qbvh16::test {
+namespace {
+
+// Subdivision as first written: one pass, midpoints numbered through a hash map in order of
+// first use. The parallel pass must give the same mesh for every thread count.
+compiler::SourceMesh subdivided_by_map(compiler::SourceMesh mesh) {
+  std::unordered_map<uint64_t, uint32_t> midpoint;
+  auto middle = [&](uint32_t a, uint32_t b) {
+    const uint64_t key = a < b ? (uint64_t(a) << 32 | b) : (uint64_t(b) << 32 | a);
+    const auto [it, inserted] = midpoint.emplace(key, uint32_t(mesh.positions.size()));
+    if (inserted) {
+      const auto p = mesh.positions[a];
+      const auto q = mesh.positions[b];
+      mesh.positions.push_back({0.5 * p[0] + 0.5 * q[0], 0.5 * p[1] + 0.5 * q[1], 0.5 * p[2] + 0.5 * q[2]});
+    }
+    return it->second;
+  };
+  std::vector<std::array<uint32_t, 3>> out;
+  std::vector<uint32_t> material;
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto [a, b, c] = mesh.triangles[t];
+    const uint32_t ab = middle(a, b), bc = middle(b, c), ca = middle(c, a);
+    out.insert(out.end(), {{a, ab, ca}, {ab, b, bc}, {ca, bc, c}, {ab, bc, ca}});
+    material.insert(material.end(), 4, mesh.triangle_material[t]);
+  }
+  mesh.triangles = out;
+  mesh.triangle_material = material;
+  return mesh;
+}
+
+TEST(Compile, SubdivisionNumbersMidpointsInOrderOfFirstUse) {
+  std::vector<compiler::SourceMesh> meshes = messy_meshes();  // repeated corners and edges included
+  meshes.push_back(compiler::import_mesh(cgal_mesh("fandisk.off")));
+  for (const compiler::SourceMesh& mesh : meshes) {
+    const compiler::SourceMesh expected = subdivided_by_map(subdivided_by_map(mesh));
+    for (unsigned threads : {1u, 2u, 5u}) {
+      compiler::SourceMesh m = mesh;
+      compiler::subdivide(m, 2, threads);
+      ASSERT_TRUE(m.triangles == expected.triangles) << threads << " threads";
+      ASSERT_TRUE(m.positions == expected.positions) << threads << " threads";
+      ASSERT_TRUE(m.triangle_material == expected.triangle_material);
+    }
   }
 }
 

@@ -2,11 +2,15 @@
 #include "lattice.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 #include <string>
+
+#include "parallel.h"
 
 namespace qbvh16::compiler {
 namespace {
@@ -69,7 +73,7 @@ uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_wor
 }
 
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& prims, const Bvh& bvh,
-                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift) {
+                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift, unsigned threads) {
   LatticePlan plan;
   plan.lattice = make_lattice(mesh);
   const VertexLattice& l = plan.lattice;
@@ -78,8 +82,9 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
 
   // Exact lattice coordinates (in cells, not yet integers) of every vertex.
   std::vector<std::array<double, 3>> cell(vertex_count);
-  for (size_t v = 0; v < vertex_count; ++v)
+  parallel_for(vertex_count, threads, [&](uint64_t v) {
     for (int a = 0; a < 3; ++a) cell[v][a] = (mesh.positions[v][a] - double(l.origin[a])) / double(l.step);
+  });
 
   auto for_each_vertex = [&](size_t leaf, auto&& f) {
     const BuildNode& node = bvh.nodes[leaf_nodes[leaf]];
@@ -90,7 +95,7 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
   // Start each leaf at the step its own extent needs (with room for the base's rounding); the
   // loop below then only raises the steps that snapping to neighbours' steps pushes over.
   std::vector<uint32_t> shift(leaf_count, 0);
-  for (size_t leaf = 0; leaf < leaf_count; ++leaf) {
+  parallel_for(leaf_count, threads, [&](uint64_t leaf) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for_each_vertex(leaf, [&](uint32_t v) {
       for (int a = 0; a < 3; ++a) {
@@ -103,27 +108,36 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
     while (shift[leaf] < kMaxLatticeShift && extent + 4.0 * double(int64_t(1) << shift[leaf]) >
                                                    2.0 * double(kReach) * double(int64_t(1) << shift[leaf]))
       ++shift[leaf];
-  }
+  });
   plan.precise.assign(leaf_count, 0);
   for (size_t leaf = 0; leaf < leaf_count; ++leaf)
     if (shift[leaf] > max_shift) {
       shift[leaf] = max_shift;
       plan.precise[leaf] = 1;
     }
-  std::vector<uint32_t> vertex_shift(vertex_count, 0);
+  // Each pass below is parallel over vertices or leaves; a vertex's step is the largest its
+  // leaves ask for (an atomic maximum, whatever the order), so the plan does not depend on
+  // the threads.
+  std::unique_ptr<std::atomic<uint32_t>[]> vertex_shift(new std::atomic<uint32_t>[vertex_count]);
   plan.point.assign(vertex_count, {0, 0, 0});
   plan.leaves.resize(leaf_count);
   for (bool changed = true; changed;) {
-    changed = false;
     // A vertex takes the coarsest step of the leaves that hold it...
-    std::fill(vertex_shift.begin(), vertex_shift.end(), 0);
-    for (size_t leaf = 0; leaf < leaf_count; ++leaf)
-      for_each_vertex(leaf, [&](uint32_t v) { vertex_shift[v] = std::max(vertex_shift[v], shift[leaf]); });
-    for (size_t v = 0; v < vertex_count; ++v)
-      for (int a = 0; a < 3; ++a)
-        plan.point[v][a] = int32_t(round_to_multiple(cell[v][a], int64_t(1) << vertex_shift[v]));
+    parallel_for(vertex_count, threads, [&](uint64_t v) { vertex_shift[v].store(0, std::memory_order_relaxed); });
+    parallel_for(leaf_count, threads, [&](uint64_t leaf) {
+      for_each_vertex(leaf, [&](uint32_t v) {
+        uint32_t seen = vertex_shift[v].load(std::memory_order_relaxed);
+        while (seen < shift[leaf] && !vertex_shift[v].compare_exchange_weak(seen, shift[leaf], std::memory_order_relaxed)) {
+        }
+      });
+    });
+    parallel_for(vertex_count, threads, [&](uint64_t v) {
+      const int64_t unit = int64_t(1) << vertex_shift[v].load(std::memory_order_relaxed);
+      for (int a = 0; a < 3; ++a) plan.point[v][a] = int32_t(round_to_multiple(cell[v][a], unit));
+    });
     // ...and a leaf whose snapped vertices no longer fit its offsets takes the next step up.
-    for (size_t leaf = 0; leaf < leaf_count; ++leaf) {
+    std::atomic<bool> any_changed{false};
+    parallel_for(leaf_count, threads, [&](uint64_t leaf) {
       int64_t lo[3] = {INT64_MAX, INT64_MAX, INT64_MAX}, hi[3] = {INT64_MIN, INT64_MIN, INT64_MIN};
       for_each_vertex(leaf, [&](uint32_t v) {
         for (int a = 0; a < 3; ++a) {
@@ -145,9 +159,10 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
         } else {
           ++shift[leaf];
         }
-        changed = true;
+        any_changed.store(true, std::memory_order_relaxed);
       }
-    }
+    });
+    changed = any_changed.load();
   }
   return plan;
 }

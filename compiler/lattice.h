@@ -37,6 +37,7 @@ uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_wor
 // max_shift keeps the step 2^max_shift and stores 32-bit offsets (a "precise" leaf), so that no vertex
 // is snapped coarser than max_shift: that is how an error budget is met.
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& primitives, const Bvh& bvh,
-                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift = kMaxLatticeShift);
+                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift = kMaxLatticeShift,
+                         unsigned threads = 1);
 
 }  // namespace qbvh16::compiler

@@ -210,11 +210,12 @@ void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner
     batch.swap(deferred);
     deferred.clear();
     while (batch.size() < kBatch && next_root < roots.size()) batch.push_back(roots[next_root++]);
-    parallel_ranges(batch.size(), threads, [&](uint64_t begin, uint64_t end) {
-      SearchTree tree;
-      std::vector<uint32_t> frontier;
-      for (uint64_t i = begin; i < end; ++i)
-        if (partner[batch[i]] == kNoTriangle) find_augmenting_path(g, partner, batch[i], tree, frontier, paths[i]);
+    // Searches differ in cost by a factor of hundreds (one that finds nothing goes to the
+    // limit), so threads take them a few at a time.
+    parallel_dynamic(batch.size(), threads, 16, [&](uint64_t i) {
+      thread_local SearchTree tree;
+      thread_local std::vector<uint32_t> frontier;
+      if (partner[batch[i]] == kNoTriangle) find_augmenting_path(g, partner, batch[i], tree, frontier, paths[i]);
     });
     for (size_t i = 0; i < batch.size(); ++i) {
       const uint32_t root = batch[i];

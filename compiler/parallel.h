@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <thread>
 #include <vector>
@@ -20,6 +21,23 @@ void parallel_ranges(uint64_t count, unsigned threads, const Body& body) {
   }
   std::vector<std::thread> pool;
   for (uint64_t t = 0; t < n; ++t) pool.emplace_back([&, t] { body(count * t / n, count * (t + 1) / n); });
+  for (std::thread& th : pool) th.join();
+}
+
+// body(i) for each i in [0, count), threads taking `grain` items at a time as they finish: for
+// items of very unequal cost. Items must be independent (each writes only its own results), so
+// the result does not depend on who ran which.
+template <class Body>
+void parallel_dynamic(uint64_t count, unsigned threads, uint64_t grain, const Body& body) {
+  std::atomic<uint64_t> next{0};
+  auto work = [&] {
+    for (uint64_t begin; (begin = next.fetch_add(grain)) < count;)
+      for (uint64_t i = begin; i < std::min(count, begin + grain); ++i) body(i);
+  };
+  const uint64_t n = std::max<uint64_t>(1, std::min<uint64_t>(threads, (count + grain - 1) / grain));
+  std::vector<std::thread> pool;
+  for (uint64_t t = 1; t < n; ++t) pool.emplace_back(work);
+  work();
   for (std::thread& th : pool) th.join();
 }
 

@@ -2,6 +2,7 @@
 // 8-bit child boxes of each wide node.
 #include "wide_collapse.h"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -36,7 +37,9 @@ struct Collapser {
   std::vector<uint32_t> primitives, first;
   double as_node_cost = 0;  // of the last inner node solved: node 0's once solve(0) returns
 
-  using Costs = std::vector<double>;  // index i = 1..width; [0] unused
+  // Index i = 1..width; [0] unused. A fixed array: a table per node, returned up the
+  // recursion, allocated from the heap was a large share of the collapse's time.
+  using Costs = std::array<double, kMaxWideWidth + 1>;
 
   // distribute(n, j): the least cost of n's two children sharing j >= 2 slots; k to the left.
   double distribute(const Costs& left, const Costs& right, uint32_t j, uint8_t* best_k) const {
@@ -57,7 +60,8 @@ struct Collapser {
     const uint32_t width = options.width;
     const double area = node.box.half_area();
     Decision& d = decisions[n];
-    Costs cost(width + 1, kNever);
+    Costs cost;
+    cost.fill(kNever);
     if (node.leaf()) {
       if (node.count > options.max_leaf)
         throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(node.count) +

@@ -173,6 +173,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     CollapseOptions collapse;
     collapse.width = options.node_width;
     collapse.max_leaf = leaf_size;
+    collapse.threads = options.threads;
     scene = quantize_wide(mesh, pairing, collapse_wide(bvh, collapse), quantize_options, &report);
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);

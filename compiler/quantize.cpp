@@ -2,6 +2,7 @@
 #include "quantize.h"
 
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -342,10 +343,14 @@ struct Quantizer {
       return;
     }
     const SceneView written = written_view();
-    out.triangle_count = 0;
-    for (uint64_t l = 0; l < leaf_count(); ++l)
-      for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q)
-        out.triangle_count += stored_triangles(written, l, q);
+    std::atomic<uint64_t> count{0};
+    parallel_ranges(leaf_count(), options.threads, [&](uint64_t begin, uint64_t end) {
+      uint64_t triangles = 0;
+      for (uint64_t l = begin; l < end; ++l)
+        for (uint64_t q = out.leaf_begin[l]; q < out.leaf_begin[l + 1]; ++q) triangles += stored_triangles(written, l, q);
+      count += triangles;
+    });
+    out.triangle_count = count;
   }
 
   // The global 16-bit box grid: from the decoded root box's corner, a step just large enough
@@ -504,27 +509,31 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
   written.lattice = &out.lattice;
   written.leaf_lattice = out.leaf_lattice.data();
 
-  // Boxes of the decoded geometry, children before parents (they are stored after them).
+  // Boxes of the decoded geometry: each leaf child's from its decoded quads (in parallel),
+  // then each node's, children before parents (they are stored after them).
   std::vector<Aabb> node_box(wide.nodes.size());
   std::vector<std::array<Aabb, kWideNodeWidth>> child_box(wide.nodes.size());
+  parallel_for(wide.nodes.size(), options.threads, [&](uint64_t i) {
+    const WideBuildNode& n = wide.nodes[i];
+    for (uint32_t c = 0; c < n.child_count; ++c) {
+      if (!n.child[c].leaf) continue;
+      Aabb b;
+      const uint32_t group = g.group_of[i];
+      const uint32_t first = out.leaf_begin[group] + g.offset[i][c];
+      for (uint32_t p = first; p < first + n.child[c].count; ++p)
+        for (int k = 0; k < 4; ++k) {
+          float v[3];
+          decode_quad_vertex(written, group, p, k, v);
+          b.grow(v);
+        }
+      child_box[i][c] = b;
+    }
+  });
   for (size_t i = wide.nodes.size(); i-- > 0;) {
     const WideBuildNode& n = wide.nodes[i];
     for (uint32_t c = 0; c < n.child_count; ++c) {
-      Aabb b;
-      if (n.child[c].leaf) {
-        const uint32_t group = g.group_of[i];
-        const uint32_t first = out.leaf_begin[group] + g.offset[i][c];
-        for (uint32_t p = first; p < first + n.child[c].count; ++p)
-          for (int k = 0; k < 4; ++k) {
-            float v[3];
-            decode_quad_vertex(written, group, p, k, v);
-            b.grow(v);
-          }
-      } else {
-        b = node_box[n.child[c].index];
-      }
-      child_box[i][c] = b;
-      node_box[i].grow(b);
+      if (!n.child[c].leaf) child_box[i][c] = node_box[n.child[c].index];
+      node_box[i].grow(child_box[i][c]);
     }
   }
   // The header's global box grid bounds the root as in a pair tree (readers that place rays
@@ -532,7 +541,7 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
   for (int a = 0; a < 3; ++a) out.grid_origin[a] = node_box[0].lo[a];
   out.grid_step = box_grid_step(node_box[0], out.grid_origin);
   out.wide_nodes.resize(wide.nodes.size());
-  for (size_t i = 0; i < wide.nodes.size(); ++i) {
+  parallel_for(wide.nodes.size(), options.threads, [&](uint64_t i) {
     const WideBuildNode& n = wide.nodes[i];
     const WideFrame frame = wide_frame(node_box[i]);
     WideNodeQ8& w = out.wide_nodes[i];
@@ -557,29 +566,35 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
       }
     }
     if (w.child_base == kInvalidId) w.child_base = 0;
-  }
+  });
   out.tree_depth = wide.depth;
   if (report) {
     // SAH over the boxes the runtimes test, as for a pair tree: 1 for the root, then each
     // child's decoded area relative to the root's, times its triangles for a leaf.
+    // Each child's term in parallel, then the sum in node and slot order (the same sum for
+    // every thread count).
     const double root_area = std::max(node_box[0].half_area(), std::numeric_limits<double>::min());
-    double cost = 1.0;
-    for (size_t i = 0; i < wide.nodes.size(); ++i)
+    std::vector<std::array<double, kWideNodeWidth>> term(wide.nodes.size());
+    parallel_for(wide.nodes.size(), options.threads, [&](uint64_t i) {
       for (uint32_t c = 0; c < wide.nodes[i].child_count; ++c) {
         const WideNodeQ8& w = out.wide_nodes[i];
         Aabb decoded;
         decode_wide_box(w, c, decoded.lo, decoded.hi);
         const double area = decoded.half_area() / root_area;
         if (!wide.nodes[i].child[c].leaf) {
-          cost += area;
+          term[i][c] = area;
           continue;
         }
         const uint32_t first = out.leaf_begin[w.group] + wide_leaf_offset(w, c);
         uint32_t triangles = 0;
         for (uint32_t p = first; p < first + wide.nodes[i].child[c].count; ++p)
           triangles += q.stored_triangles(written, w.group, p);
-        cost += area * triangles;
+        term[i][c] = area * triangles;
       }
+    });
+    double cost = 1.0;
+    for (size_t i = 0; i < wide.nodes.size(); ++i)
+      for (uint32_t c = 0; c < wide.nodes[i].child_count; ++c) cost += term[i][c];
     report->sah_cost = cost;
   }
   return std::move(q.out);

@@ -2,11 +2,14 @@
 // 8-bit child boxes of each wide node.
 #include "wide_collapse.h"
 
+#include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 
 #include "qbvh16/detail/decode.h"
@@ -18,6 +21,8 @@ constexpr double kNever = std::numeric_limits<double>::infinity();
 constexpr int kFrameMinExponent = kMinWideExponent;  // 2^e stays a normal float: q * 2^e exact
 constexpr int kFrameMaxExponent = kMaxWideExponent;
 constexpr uint32_t kChildQMax = 255;
+// Subtrees of at least this many binary nodes may be solved on another thread.
+constexpr uint32_t kParallelNodes = 1u << 16;
 
 // What the dynamic programme decided for one binary node. cost(n, i) is the least SAH cost of
 // n's subtree when it may occupy up to i child slots of the wide node above it (i = 1: n itself
@@ -35,7 +40,8 @@ struct Collapser {
   const CollapseOptions& options;
   std::vector<Decision> decisions;
   std::vector<uint32_t> primitives, first;
-  double as_node_cost = 0;  // of the last inner node solved: node 0's once solve(0) returns
+  double as_node_cost = 0;  // the root's, as a wide node (set by solve(0) for an inner root)
+  std::atomic<int> spare_threads{0};
 
   // Index i = 1..width; [0] unused. A fixed array: a table per node, returned up the
   // recursion, allocated from the heap was a large share of the collapse's time.
@@ -54,8 +60,11 @@ struct Collapser {
     return best;
   }
 
-  // The cost table of node n's subtree (post-order), filling decisions[n].
-  Costs solve(uint32_t n) {
+  // The cost table of node n's subtree of `size` nodes (post-order), filling decisions[n] and
+  // below. Large subtrees' right halves go to spare threads: each node writes only its own
+  // entries, so the tables do not depend on the threads. (The binary tree is stored depth
+  // first, so a node's left subtree is the nodes from n + 1 up to its right child.)
+  Costs solve(uint32_t n, uint32_t size) {
     const BuildNode& node = binary.nodes[n];
     const uint32_t width = options.width;
     const double area = node.box.half_area();
@@ -74,15 +83,25 @@ struct Collapser {
       d.fewer = uint16_t(~1u);  // a leaf fills one slot whatever it is offered
       return cost;
     }
-    const Costs left = solve(node.child[0]);
-    const Costs right = solve(node.child[1]);
+    const uint32_t left_size = node.child[1] - node.child[0], right_size = size - 1 - left_size;
+    Costs left, right;
+    if (size >= kParallelNodes && spare_threads.fetch_sub(1) > 0) {
+      std::thread worker([&] { right = solve(node.child[1], right_size); });
+      left = solve(node.child[0], left_size);
+      worker.join();
+      spare_threads.fetch_add(1);
+    } else {
+      if (size >= kParallelNodes) spare_threads.fetch_add(1);
+      left = solve(node.child[0], left_size);
+      right = solve(node.child[1], right_size);
+    }
     primitives[n] = primitives[node.child[0]] + primitives[node.child[1]];
     first[n] = std::min(first[node.child[0]], first[node.child[1]]);
     // i = 1: a wide node whose children share all `width` slots, or (small enough) a leaf.
     uint8_t k = 1;
     const double as_node = area * options.node_cost + distribute(left, right, width, &k);
     d.split[1] = k;  // the split of the wide node's own slots, used when it becomes one
-    as_node_cost = as_node;
+    if (n == 0) as_node_cost = as_node;
     const double as_leaf =
         primitives[n] <= options.max_leaf ? area * primitives[n] * options.primitive_cost : kNever;
     d.as_leaf = as_leaf <= as_node;  // a tie goes to the leaf: one fetch less
@@ -231,7 +250,8 @@ WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
   if (binary.nodes.empty()) return tree;
   Collapser c{binary, options, std::vector<Decision>(binary.nodes.size()),
               std::vector<uint32_t>(binary.nodes.size()), std::vector<uint32_t>(binary.nodes.size())};
-  const Collapser::Costs root = c.solve(0);
+  c.spare_threads = int(std::max(1u, options.threads)) - 1;
+  const Collapser::Costs root = c.solve(0, uint32_t(binary.nodes.size()));
   const BuildNode& r = binary.nodes[0];
   const double root_area = r.box.half_area();
   // The root is always a wide node (a lone leaf gets one as its parent).

@@ -25,6 +25,7 @@ constexpr uint32_t kMaxWideWidth = 8;
 
 struct CollapseOptions {
   uint32_t width = 8;      // children per wide node, 2..kMaxWideWidth
+  unsigned threads = 1;    // the result is the same for every count
   // Primitives per leaf. The compiler's default is 6 (compile.h): on armadillo at 3.3M
   // triangles, width 8, leaves of up to 4, 6 and 8 quads gave 15.28, 14.38 and 13.92
   // bytes/triangle at speeds within this CPU's noise of each other (2 threads, interleaved

@@ -174,7 +174,9 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     collapse.width = options.node_width;
     collapse.max_leaf = leaf_size;
     collapse.threads = options.threads;
-    scene = quantize_wide(mesh, pairing, collapse_wide(bvh, collapse), quantize_options, &report);
+    const WideTree wide = collapse_wide(bvh, collapse);
+    bvh = Bvh{};  // the binary tree is not needed past its collapse: free it before the peak
+    scene = quantize_wide(mesh, pairing, wide, quantize_options, &report);
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   }

@@ -63,6 +63,22 @@ struct BinScratch {
   std::vector<uint32_t> sorted[3];  // the sweep's
 };
 
+// Where a subtree's nodes go: appended to a vector, or (in_place) written into a vector sized
+// for the whole tree beforehand, from index `next` on, which lets two threads fill one array.
+struct NodeWriter {
+  std::vector<BuildNode>* nodes;
+  bool in_place;
+  uint32_t next;  // in_place: where the next node goes
+
+  uint32_t add() {
+    if (in_place) return next++;
+    nodes->emplace_back();
+    return uint32_t(nodes->size() - 1);
+  }
+  uint32_t size() const { return in_place ? next : uint32_t(nodes->size()); }
+  BuildNode& operator[](uint32_t i) { return (*nodes)[i]; }
+};
+
 struct Builder {
   const BuildOptions& options;
   std::vector<BuildPrimitive> prims;
@@ -233,17 +249,16 @@ struct Builder {
     return begin + best_left;
   }
 
-  // Appends the subtree over prims[begin, end), whose bounds are `range`, to `nodes`
+  // Appends the subtree over prims[begin, end), whose bounds are `range`, to `out`
   // depth-first; returns its depth.
-  uint32_t build(std::vector<BuildNode>& nodes, uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range,
+  uint32_t build(NodeWriter& out, uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range,
                  BinScratch& scratch) {
-    const uint32_t self = uint32_t(nodes.size());
-    nodes.emplace_back();
-    nodes[self].box = range.box.aabb();
+    const uint32_t self = out.add();
+    out[self].box = range.box.aabb();
     if (end - begin <= options.max_leaf) {
       sort_by_index(begin, end);  // a leaf's primitives in index order, as the file lists them
-      nodes[self].first = begin;
-      nodes[self].count = end - begin;
+      out[self].first = begin;
+      out[self].count = end - begin;
       if (options.progress) options.progress->advance(end - begin);
       return 1;
     }
@@ -253,49 +268,74 @@ struct Builder {
     const bool parallel = end - begin >= kParallelGrain && spare_threads.fetch_sub(1) > 0;
     if (!parallel) {
       if (end - begin >= kParallelGrain) spare_threads.fetch_add(1);
-      nodes[self].child[0] = uint32_t(nodes.size());
-      const uint32_t d0 = build(nodes, begin, mid, depth + 1, left, scratch);
-      nodes[self].child[1] = uint32_t(nodes.size());
-      const uint32_t d1 = build(nodes, mid, end, depth + 1, right, scratch);
+      out[self].child[0] = out.size();
+      const uint32_t d0 = build(out, begin, mid, depth + 1, left, scratch);
+      out[self].child[1] = out.size();
+      const uint32_t d1 = build(out, mid, end, depth + 1, right, scratch);
       return 1 + std::max(d0, d1);
     }
-    // The right subtree goes to another thread, into its own vector, and is appended after
-    // the left one: the same layout the sequential path produces.
-    std::vector<BuildNode> right_nodes;
-    uint32_t d1 = 0;
-    std::thread worker([&] {
-      BinScratch own;
-      d1 = build(right_nodes, mid, end, depth + 1, right, own);
-    });
-    nodes[self].child[0] = uint32_t(nodes.size());
-    const uint32_t d0 = build(nodes, begin, mid, depth + 1, left, scratch);
-    worker.join();
-    spare_threads.fetch_add(1);
-    const uint32_t offset = uint32_t(nodes.size());
-    nodes[self].child[1] = offset;
-    for (BuildNode n : right_nodes) {
-      if (!n.leaf()) {
-        n.child[0] += offset;
-        n.child[1] += offset;
+    out[self].child[0] = out.size();
+    uint32_t d0 = 0, d1 = 0;
+    if (out.in_place) {
+      // Leaves of one primitive: the left subtree has exactly 2 (mid - begin) - 1 nodes, so
+      // the right one's place is known now, and another thread writes it there.
+      const uint32_t right_root = out.size() + 2 * (mid - begin) - 1;
+      NodeWriter right_out{out.nodes, true, right_root};
+      std::thread worker([&] {
+        BinScratch own;
+        d1 = build(right_out, mid, end, depth + 1, right, own);
+      });
+      d0 = build(out, begin, mid, depth + 1, left, scratch);
+      worker.join();
+      out[self].child[1] = right_root;
+      out.next = right_out.next;
+    } else {
+      // Otherwise the right subtree goes to another thread, into its own vector, and is
+      // appended after the left one: the same layout the sequential path produces.
+      std::vector<BuildNode> right_nodes;
+      NodeWriter right_out{&right_nodes, false, 0};
+      std::thread worker([&] {
+        BinScratch own;
+        d1 = build(right_out, mid, end, depth + 1, right, own);
+      });
+      d0 = build(out, begin, mid, depth + 1, left, scratch);
+      worker.join();
+      const uint32_t offset = out.size();
+      out[self].child[1] = offset;
+      for (BuildNode n : right_nodes) {
+        if (!n.leaf()) {
+          n.child[0] += offset;
+          n.child[1] += offset;
+        }
+        out[out.add()] = n;
       }
-      nodes.push_back(n);
     }
+    spare_threads.fetch_add(1);
     return 1 + std::max(d0, d1);
   }
 };
 
 }  // namespace
 
-Bvh build_sah(const std::vector<Aabb>& primitive_boxes, const BuildOptions& options) {
+Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options) {
   if (primitive_boxes.empty()) throw std::invalid_argument("build_sah: no primitives");
   if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
     throw std::invalid_argument("build_sah: leaf size out of range");
-  Bvh bvh;
-  Builder builder(primitive_boxes, options);
   const uint32_t n = uint32_t(primitive_boxes.size());
-  bvh.nodes.reserve(2 * primitive_boxes.size() / std::max(1u, options.max_leaf / 2) + 1);
+  Builder builder(primitive_boxes, options);
+  primitive_boxes = {};  // the builder has its own copy: free this one before the nodes come
+  Bvh bvh;
+  // Leaves of one primitive (what the wide collapse starts from) make exactly 2n - 1 nodes,
+  // every subtree's count known from its primitives: the nodes are written in place.
+  const bool in_place = options.max_leaf == 1;
+  if (in_place)
+    bvh.nodes.resize(2 * size_t(n) - 1);
+  else
+    bvh.nodes.reserve(2 * size_t(n) / std::max(1u, options.max_leaf / 2) + 1);
+  NodeWriter out{&bvh.nodes, in_place, 0};
   BinScratch scratch;
-  bvh.depth = builder.build(bvh.nodes, 0, n, 1, builder.bounds(0, n), scratch);
+  bvh.depth = builder.build(out, 0, n, 1, builder.bounds(0, n), scratch);
+  if (in_place && out.next != bvh.nodes.size()) throw std::logic_error("build_sah: node count");
   bvh.order.resize(n);
   for (uint32_t i = 0; i < n; ++i) bvh.order[i] = builder.prims[i].index;
   return bvh;

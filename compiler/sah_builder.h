@@ -36,6 +36,7 @@ struct Bvh {
 };
 
 // Deterministic: the same boxes give the same tree for every thread count.
-Bvh build_sah(const std::vector<Aabb>& primitive_boxes, const BuildOptions& options);
+// Takes the boxes by value: a caller that moves them in lets the build free them early.
+Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options);
 
 }  // namespace qbvh16::compiler

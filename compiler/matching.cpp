@@ -110,7 +110,12 @@ class SearchTree {
 
   SearchTree() : slot_(kSlots) {}
 
-  void clear() { ++generation_; }  // (2^32 searches per thread would wrap it: far beyond a mesh)
+  void clear() {
+    if (++generation_ == 0) {  // wrapped (a long-lived thread's 2^32nd search): start afresh
+      for (Slot& slot : slot_) slot.generation = 0;
+      generation_ = 1;
+    }
+  }
   bool contains(uint32_t t) const { return slot_[find(t)].generation == generation_; }
   void insert(uint32_t t, uint32_t from) { slot_[find(t)] = Slot{generation_, t, from}; }
   uint32_t reached_from(uint32_t t) const { return slot_[find(t)].from; }
@@ -118,7 +123,8 @@ class SearchTree {
  private:
   // Each outer triangle adds at most 3 * 2 to the tree (and the last round of a search may
   // go a few outer triangles past the limit): a quarter of the slots at most are used.
-  static constexpr uint32_t kSlots = 1u << 14;
+  static constexpr int kSlotBits = 14;
+  static constexpr uint32_t kSlots = 1u << kSlotBits;
   static_assert(kSlots >= 4 * (1 + 6 * (kOuterLimit + 3)), "room for a search");
 
   struct Slot {
@@ -127,7 +133,7 @@ class SearchTree {
   };
 
   uint32_t find(uint32_t t) const {
-    uint32_t s = (t * 0x9E3779B1u) >> (32 - 14);
+    uint32_t s = (t * 0x9E3779B1u) >> (32 - kSlotBits);
     while (slot_[s].generation == generation_ && slot_[s].key != t) s = (s + 1) & (kSlots - 1);
     return s;
   }

@@ -39,7 +39,9 @@ struct Collapser {
   const Bvh& binary;
   const CollapseOptions& options;
   std::vector<Decision> decisions;
-  std::vector<uint32_t> primitives, first;
+  // Primitives under each node, saturated at 255: only counts up to the leaf limit (at most
+  // 32) are ever compared or stored, and a byte a node keeps the collapse's memory down.
+  std::vector<uint8_t> primitives;
   double as_node_cost = 0;  // the root's, as a wide node (set by solve(0) for an inner root)
   std::atomic<int> spare_threads{0};
 
@@ -76,8 +78,7 @@ struct Collapser {
         throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(node.count) +
                                     " primitives, more than the wide leaves' " +
                                     std::to_string(options.max_leaf));
-      primitives[n] = node.count;
-      first[n] = node.first;
+      primitives[n] = uint8_t(node.count);
       d.as_leaf = true;
       for (uint32_t i = 1; i <= width; ++i) cost[i] = area * node.count * options.primitive_cost;
       d.fewer = uint16_t(~1u);  // a leaf fills one slot whatever it is offered
@@ -95,8 +96,7 @@ struct Collapser {
       left = solve(node.child[0], left_size);
       right = solve(node.child[1], right_size);
     }
-    primitives[n] = primitives[node.child[0]] + primitives[node.child[1]];
-    first[n] = std::min(first[node.child[0]], first[node.child[1]]);
+    primitives[n] = uint8_t(std::min(255u, uint32_t(primitives[node.child[0]]) + primitives[node.child[1]]));
     // i = 1: a wide node whose children share all `width` slots, or (small enough) a leaf.
     uint8_t k = 1;
     const double as_node = area * options.node_cost + distribute(left, right, width, &k);
@@ -122,8 +122,14 @@ struct Collapser {
 struct Emitter {
   const Bvh& binary;
   const std::vector<Decision>& decisions;
-  const std::vector<uint32_t>& primitives;
-  const std::vector<uint32_t>& first;
+  const std::vector<uint8_t>& primitives;
+
+  // Where node m's primitives begin in the order: at its leftmost leaf's (the build lists a
+  // subtree's primitives together, leaf by leaf from the left).
+  uint32_t first_primitive(uint32_t m) const {
+    while (!binary.nodes[m].leaf()) m = binary.nodes[m].child[0];
+    return binary.nodes[m].first;
+  }
   WideTree& tree;
 
   // The children that binary node n contributes when it may take `slots` slots.
@@ -160,7 +166,7 @@ struct Emitter {
       w.box.grow(child.box);
       child.leaf = decisions[m].as_leaf;
       if (child.leaf) {
-        child.index = first[m];
+        child.index = first_primitive(m);
         child.count = primitives[m];
         ++tree.leaf_count;
       }
@@ -248,8 +254,7 @@ WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
   WideTree tree;
   tree.order = binary.order;
   if (binary.nodes.empty()) return tree;
-  Collapser c{binary, options, std::vector<Decision>(binary.nodes.size()),
-              std::vector<uint32_t>(binary.nodes.size()), std::vector<uint32_t>(binary.nodes.size())};
+  Collapser c{binary, options, std::vector<Decision>(binary.nodes.size()), std::vector<uint8_t>(binary.nodes.size())};
   c.spare_threads = int(std::max(1u, options.threads)) - 1;
   const Collapser::Costs root = c.solve(0, uint32_t(binary.nodes.size()));
   const BuildNode& r = binary.nodes[0];
@@ -258,7 +263,7 @@ WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
   const double cost = r.leaf() ? root_area * options.node_cost + root[1] : c.as_node_cost;
   tree.sah_cost = root_area > 0 ? cost / root_area : cost;
   tree.nodes.emplace_back();
-  Emitter e{binary, c.decisions, c.primitives, c.first, tree};
+  Emitter e{binary, c.decisions, c.primitives, tree};
   tree.depth = e.emit(0, 0, options.width);
   return tree;
 }

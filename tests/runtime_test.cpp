@@ -98,10 +98,35 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                                            Case{compiler::Mode::Watertight, 3, 4e-7, compiler::FramePolicy::Auto, 8},
                                            Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8}));
 
+// A warp's vote as one thread of it meets it: the other threads still need leaf work three
+// times in four (so the thread visits nodes speculatively while it has leaf work), whatever
+// this thread needs.
+struct BusyWarp {
+  SplitMix64* rng;
+  bool operator()(bool need) const { return need || rng->next() % 4 != 0; }
+};
+
+// The GPU's step form run as in a warp whose other threads keep it visiting nodes (BusyWarp);
+// *kept_later counts the rays for which it kept a node's leaves for later (speculation).
+Hit trace_in_busy_warp(const SceneView& s, const Ray& ray, bool any_hit, SplitMix64& rng, uint64_t* kept_later) {
+  using T = WideTraversal<WatertightLayout, true>;
+  StackEntry stack[T::kStackSize];
+  T t;
+  start_world(t, s, ray, any_hit);
+  bool later = false;
+  while (!t.done) {
+    t.advance(s, stack, BusyWarp{&rng});
+    later |= t.later_slots != 0;
+  }
+  *kept_later += later;
+  return world_hit(t, s, ray);
+}
+
 // The GPU's form of the wide traversal (kLeafSteps: a node's leaves tested one quad a step
-// after the node, in slot order) against the CPU's (leaves nearest first, in the node's step,
-// four quads at a time): the same closest hit and the same any-hit, to the bit, on wide files
-// with 16-bit, precise and framed leaves, for camera, diffuse, shadow and edge rays.
+// after the node, in slot order; in a warp, nodes visited speculatively meanwhile) against the
+// CPU's (in the node's step, four or eight quads at a time): the same closest hit and the same
+// any-hit, to the bit, on wide files with 16-bit, precise and framed leaves, for camera,
+// diffuse, shadow and edge rays.
 TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
   struct File {
     const char* mesh;
@@ -123,18 +148,22 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
     for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 64, 48, 6000, 3), tools::shadow_rays(scene, 64, 48, 6000, 4),
                                          tools::feature_rays(scene, 6000, 5)})
       rays.insert(rays.end(), more.begin(), more.end());
-    uint64_t hits = 0;
+    uint64_t hits = 0, kept_later = 0;
+    SplitMix64 rng{7};
     for (const bool any_hit : {false, true})
       for (const Ray& ray : rays) {
         const Hit cpu = trace_world<WideTraversal<WatertightLayout, false>>(s, ray, any_hit);
         const Hit steps = trace_world<WideTraversal<WatertightLayout, true>>(s, ray, any_hit);
+        const Hit warp = trace_in_busy_warp(s, ray, any_hit, rng, &kept_later);
         hits += cpu.prim != kInvalidId;
-        ASSERT_TRUE(same_bits(cpu, steps)) << f.mesh << (any_hit ? " any" : " closest") << " hit: ray (" << ray.org[0] << " "
-                                           << ray.org[1] << " " << ray.org[2] << ") dir (" << ray.dir[0] << " " << ray.dir[1]
-                                           << " " << ray.dir[2] << "): cpu form t=" << cpu.t << " id=" << cpu.prim
-                                           << ", leaf steps t=" << steps.t << " id=" << steps.prim;
+        ASSERT_TRUE(same_bits(cpu, steps) && same_bits(cpu, warp))
+            << f.mesh << (any_hit ? " any" : " closest") << " hit: ray (" << ray.org[0] << " " << ray.org[1] << " "
+            << ray.org[2] << ") dir (" << ray.dir[0] << " " << ray.dir[1] << " " << ray.dir[2] << "): cpu form t=" << cpu.t
+            << " id=" << cpu.prim << ", leaf steps t=" << steps.t << " id=" << steps.prim << ", in a busy warp t=" << warp.t
+            << " id=" << warp.prim;
       }
     EXPECT_GT(hits, rays.size() / 2) << f.mesh << ": the ray sets should mostly hit";
+    EXPECT_GT(kept_later, rays.size() / 10) << f.mesh << ": speculation should often keep a second node's leaves";
   }
 }
 

@@ -15,50 +15,62 @@ constexpr unsigned kFullWarp = 0xffffffffu;
 // A warp takes new rays once this many of its threads have finished theirs (or all have).
 constexpr int kRefillThreads = 8;
 
-// Persistent threads: a grid that fills the GPU once, each warp working through its own share
-// of the rays, batch k of warp w being rays [(k * warps + w) * 32, +32). A thread whose ray has
-// ended does not idle until its warp's slowest ray is done: once kRefillThreads threads of the
-// warp are free, they take the next rays of the warp's share. Incoherent rays differ widely in
-// cost, and without refilling most of a warp's threads sit idle most of the time (Nsight
-// Compute measured 4 to 6 active threads of 32). No counter is shared between warps, so
-// concurrent launches on several streams need nothing extra. The kernel only schedules: each
-// ray is the kernel's traversal T (traverse.h: Traversal or WideTraversal), started, advanced
-// round by round and finished by the calls trace_world makes on the CPU, hence the same hits.
+// Persistent threads: a grid that fills the GPU once, each warp taking rays from one counter of
+// the launch (next_ray) as its threads free up. A thread whose ray has ended does not idle until
+// its warp's slowest ray is done: once kRefillThreads threads of the warp are free, the warp
+// takes that many more rays, consecutive ones (neighbouring pixels stay together). Incoherent
+// rays differ widely in cost, and without refilling most of a warp's threads sit idle most of
+// the time (Nsight Compute measured 4 to 6 active threads of 32); with fixed shares per warp
+// instead of the counter, the warps that drew cheap rays ended early (achieved occupancy 34% of
+// 50%). On an H200 the counter alone gave incoherent rays 2-13% more rays a second, and cost
+// coherent camera rays 4-12% (bench/gpu/h200-2026-12-22-counter-speculation.md; perhaps the
+// counter's allocation per launch, on launches of a third of a millisecond). The counter is the
+// launch's own (DeviceScene::trace allocates it on the stream), so concurrent launches on
+// several streams need nothing extra. The kernel only schedules: each ray is the kernel's
+// traversal T (traverse.h: Traversal or WideTraversal), started, advanced round by round and
+// finished by the calls trace_world makes on the CPU, hence the same hits, whoever takes it.
 //
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
+// The vote of a warp's threads (WideTraversal::advance): whether any of them still needs leaf
+// work. Every thread of the warp calls advance, those without a ray too (T::idle()).
+struct WarpVote {
+  __device__ bool operator()(bool need) const { return __any_sync(kFullWarp, need); }
+};
+
 template <class T>
 __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
-                             uint64_t count, bool any_hit) {
+                             uint64_t count, bool any_hit, unsigned long long* next_ray) {
   const unsigned lane = threadIdx.x & 31u;
-  const uint64_t warp = (uint64_t(blockIdx.x) * blockDim.x + threadIdx.x) / 32u;
-  const uint64_t warps = uint64_t(gridDim.x) * blockDim.x / 32u;
-  uint64_t taken = 0;  // rays of this warp's share handed out so far (the same in every thread)
-  const uint64_t share = count > warp * 32u ? (count - warp * 32u + warps * 32u - 1) / (warps * 32u) * 32u : 0;
   StackEntry stack[T::kStackSize];
   T t;
+  if constexpr (T::kVotes) t.idle();
   uint64_t index = 0;
   bool busy = false;
+  bool rays_left = true;  // the same in every thread of the warp
   for (;;) {
     const unsigned idle = __ballot_sync(kFullWarp, !busy);
-    if (taken < share && (idle == kFullWarp || __popc(idle) >= kRefillThreads)) {
+    if (rays_left && (idle == kFullWarp || __popc(idle) >= kRefillThreads)) {
+      unsigned long long first = 0;
+      if (lane == 0) first = atomicAdd(next_ray, static_cast<unsigned long long>(__popc(idle)));
+      first = __shfl_sync(kFullWarp, first, 0);
+      rays_left = first + __popc(idle) < count;
       if (!busy) {
-        const uint64_t k = taken + __popc(idle & ((1u << lane) - 1u));  // position in the share
-        index = (k / 32u * warps + warp) * 32u + k % 32u;
-        if (k < share && index < count) {
+        index = first + __popc(idle & ((1u << lane) - 1u));  // the idle threads in lane order
+        if (index < count) {
           start_world(t, scene, rays[index], any_hit);
           busy = true;
         }
       }
-      taken += __popc(idle);
     }
-    if (__all_sync(kFullWarp, !busy)) return;
-    if (busy) {
+    if (__all_sync(kFullWarp, !busy)) return;  // all idle: the refill above found no ray left
+    if constexpr (T::kVotes)
+      t.advance(scene, stack, WarpVote{});
+    else if (busy)
       t.advance(scene, stack);
-      if (t.done) {
-        hits[index] = world_hit(t, scene, rays[index]);
-        busy = false;
-      }
+    if (busy && t.done) {
+      hits[index] = world_hit(t, scene, rays[index]);
+      busy = false;
     }
   }
 }
@@ -77,8 +89,9 @@ unsigned persistent_blocks(uint64_t count) {
 }
 
 template <class T>
-void launch(const SceneView& view, const Ray* rays, Hit* hits, uint64_t count, bool any_hit, cudaStream_t stream) {
-  trace_kernel<T><<<persistent_blocks<T>(count), kBlockSize, 0, stream>>>(view, rays, hits, count, any_hit);
+void launch(const SceneView& view, const Ray* rays, Hit* hits, uint64_t count, bool any_hit,
+            unsigned long long* next_ray, cudaStream_t stream) {
+  trace_kernel<T><<<persistent_blocks<T>(count), kBlockSize, 0, stream>>>(view, rays, hits, count, any_hit, next_ray);
 }
 
 // The same pointer, moved from the host image to the device copy.
@@ -205,10 +218,18 @@ DeviceScene::~DeviceScene() {
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
-  with_traversal(view_, [&](auto kind) {
-    launch<typename decltype(kind)::type>(view_, device_rays, device_hits, count, any_hit, stream);
-  });
-  check(cudaGetLastError(), "trace kernel launch");
+  // The launch's ray counter, in stream order: allocated, zeroed, used and freed on `stream`.
+  unsigned long long* next_ray = nullptr;
+  check(cudaMallocAsync(reinterpret_cast<void**>(&next_ray), sizeof *next_ray, stream), "cudaMallocAsync (ray counter)");
+  cudaError_t status = cudaMemsetAsync(next_ray, 0, sizeof *next_ray, stream);
+  if (status == cudaSuccess) {
+    with_traversal(view_, [&](auto kind) {
+      launch<typename decltype(kind)::type>(view_, device_rays, device_hits, count, any_hit, next_ray, stream);
+    });
+    status = cudaGetLastError();
+  }
+  cudaFreeAsync(next_ray, stream);
+  check(status, "trace kernel launch");
 }
 
 std::vector<Hit> DeviceScene::trace(const std::vector<Ray>& rays, bool any_hit) const {

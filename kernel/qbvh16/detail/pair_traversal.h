@@ -151,6 +151,7 @@ struct Traversal {
     while (!done) advance(s, stack);
   }
   static constexpr int kStackSize = int(kMaxTreeDepth);  // a pair pushes at most one entry
+  static constexpr bool kVotes = false;  // advance takes no vote: the CUDA kernel calls it alone
 };
 
 }  // namespace qbvh16

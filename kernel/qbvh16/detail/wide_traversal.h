@@ -182,7 +182,8 @@ QBVH16_HD uint32_t enter_children_folded(const WideNodeQ8& n, const RayPrecomp& 
 // WideTraversal). The folded constants (kFolded) save the GPU, which tests one child at a time,
 // a decode per plane and child: 11-14% more rays a second (bench/gpu). The CPU's lanes test
 // eight children a step, where the per-node set-up of the constants measured 6-8% slower than
-// the decode, so the CPU keeps the decoded boxes.
+// the decode (with AVX2 and FMA instructions, a plane one vfmadd: 7-23% slower), so the CPU
+// keeps the decoded boxes.
 template <bool kFolded>
 QBVH16_HD uint32_t children_entered(const WideNodeQ8& n, const RayPrecomp& r, float cull, float t_entry[kWideNodeWidth]) {
 #if defined(__AVX2__) && !defined(__CUDACC__)
@@ -239,6 +240,12 @@ QBVH16_HD int last_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_s
   return best;
 }
 
+// The vote of a traversal that runs alone (the CPU): whether any thread of its group still
+// needs leaf work is whether it does (WideTraversal::advance).
+struct SoleThread {
+  QBVH16_HD bool operator()(bool need) const { return need; }
+};
+
 // Whether a traversal tests a node's leaves in the step that visits the node (the CPU), or one
 // quad a step after it (kLeafSteps: the GPU). Either form gives the same hits.
 #if defined(__CUDACC__)
@@ -267,7 +274,15 @@ constexpr bool kWideLeafSteps = false;
 // The CPU form (kLeafSteps = false) visits a node and tests its leaves in one step (advance),
 // kQuadLanes quads at a time. The step form suits a GPU: like the pair traversal, a round visits
 // nodes until the thread has leaf work and then tests one quad a step, so the threads of a warp
-// test their quads together rather than each waiting out the others' leaves.
+// test their quads together rather than each waiting out the others' leaves. And a thread that
+// has found its leaf work while others of its warp still look for theirs goes on visiting
+// nodes meanwhile (speculative traversal, Aila and Laine 2009), until it finds a second node
+// with leaves, which waits (`later`) until the first node's leaves are tested: the warp runs
+// those node steps anyway, and the thread meets fewer rounds. The quads are still tested in
+// the order the nodes were visited, and the nodes are visited in the same order (for a closest
+// hit, perhaps more of them, with a cull distance not yet shortened by the waiting leaves), so
+// neither query's answer changes. Which threads are still looking is the caller's vote
+// (advance's any_needs: SoleThread, or the CUDA kernel's warp vote).
 template <class Layout, bool kLeafSteps = kWideLeafSteps>
 struct WideTraversal {
   HitRecorder rec;
@@ -282,6 +297,9 @@ struct WideTraversal {
   uint32_t prim, prim_end;
   uint32_t leaf_slots;
   uint32_t leaf_meta[2];
+  // The step form: a node whose leaf slots `later_slots` the ray entered during the open leaf
+  // work (speculation), to test after it; later_slots = 0 when there is none.
+  uint32_t later_node, later_slots;
 
   QBVH16_HD void start(const Ray& ray, bool any_hit) {
     rec = HitRecorder::start(ray, any_hit);
@@ -290,17 +308,27 @@ struct WideTraversal {
     node_t = -kInfinity;
     stack_size = 0;
     prim = prim_end = 0;
-    leaf_slots = 0;
+    leaf_slots = later_slots = 0;
   }
 
-  QBVH16_HD void advance(const SceneView& s, StackEntry* stack) {
+  // A traversal that has no ray: done, with no work (a GPU thread waiting for a ray takes part
+  // in its warp's votes through it).
+  QBVH16_HD void idle() {
+    done = true;
+    prim = prim_end = 0;
+  }
+
+  // One round. The step form: nodes while any thread of the group still needs leaf work
+  // (any_needs(need) is whether any thread's `need` is true; every thread of the group calls
+  // it the same number of times), a thread that has its leaf work visiting more if it has room
+  // for them (speculation); then its leaf work.
+  template <class AnyNeeds = SoleThread>
+  QBVH16_HD void advance(const SceneView& s, StackEntry* stack, AnyNeeds any_needs = {}) {
     if constexpr (kLeafSteps) {
-      while (!done && !has_leaf_work()) {
-        if (!(node != kInvalidId && node_t <= rec.cull) && !pop_reachable(stack, stack_size, rec.cull, &node)) {
-          done = true;
-          return;
-        }
-        visit_node(s, stack);
+      for (;;) {
+        const bool need = !done && !has_leaf_work();
+        if (!any_needs(need)) break;
+        if (need || (has_leaf_work() && later_slots == 0)) visit_next(s, stack);
       }
       while (has_leaf_work()) step_quad(s);
     } else {
@@ -314,6 +342,8 @@ struct WideTraversal {
     while (!done) advance(s, stack);
   }
   static constexpr int kStackSize = kWideStackSize;
+  // Whether the CUDA kernel calls advance in every thread of a warp with the warp's vote.
+  static constexpr bool kVotes = kLeafSteps;
 
  private:
 #if !defined(__CUDACC__)
@@ -381,14 +411,38 @@ struct WideTraversal {
     return false;
   }
 
-  // The step form: node `node`'s inner children pushed (the nearest next), its leaves opened.
+  // The step form: the next node (`node`, or the stack's nearest still reachable) visited; with
+  // none left, the ray is done unless it has leaf work.
+  QBVH16_HD void visit_next(const SceneView& s, StackEntry* stack) {
+    if (!(node != kInvalidId && node_t <= rec.cull) && !pop_reachable(stack, stack_size, rec.cull, &node)) {
+      node = kInvalidId;
+      done = !has_leaf_work();
+      return;
+    }
+    visit_node(s, stack);
+  }
+
+  // The step form: node `node`'s inner children pushed (the nearest next), its leaves opened,
+  // or kept for later while other leaf work is open.
   QBVH16_HD void visit_node(const SceneView& s, StackEntry* stack) {
-    const auto& n = load_record(s.wide_nodes + node);
+    const uint32_t visited = node;
+    const auto& n = load_record(s.wide_nodes + visited);
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered<true>(n, r, rec.cull, t_entry);
     if (!push_inner(s, n, entered, t_entry, stack)) node = kInvalidId;
-    leaf_slots = entered & ~uint32_t(n.inner_mask);
-    if (leaf_slots == 0) return;
+    const uint32_t slots = entered & ~uint32_t(n.inner_mask);
+    if (slots == 0) return;
+    if (has_leaf_work()) {
+      later_node = visited;
+      later_slots = slots;
+      return;
+    }
+    open_leaves(s, n, slots);
+  }
+
+  // Leaf slots `slots` of node n become the leaf work, the lowest open.
+  QBVH16_HD void open_leaves(const SceneView& s, const WideNodeQ8& n, uint32_t slots) {
+    leaf_slots = slots;
     leaf = Layout::open_leaf(s, n.group);
     memcpy(leaf_meta, n.leaf_meta, sizeof leaf_meta);
     open_slot();
@@ -413,14 +467,21 @@ struct WideTraversal {
     prim_end = prim + open_slot_count(c);
   }
 
-  // One quad of the open slot; after its last, the node's next leaf slot.
+  // One quad of the open slot; after its last, the node's next leaf slot, or the leaves kept
+  // for later.
   QBVH16_HD void step_quad(const SceneView& s) {
     if (Layout::intersect_primitive(s, leaf, prim, r, rec)) {  // any-hit: the answer
       prim = prim_end;
       done = true;
       return;
     }
-    if (++prim == prim_end && leaf_slots != 0) open_slot();
+    if (++prim < prim_end) return;
+    if (leaf_slots != 0) {
+      open_slot();
+    } else if (later_slots != 0) {
+      open_leaves(s, load_record(s.wide_nodes + later_node), later_slots);
+      later_slots = 0;
+    }
   }
 };
 

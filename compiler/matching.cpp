@@ -57,10 +57,8 @@ std::vector<uint32_t> greedy_matching(const TriangleAdjacency& g, unsigned threa
   const uint32_t n = uint32_t(g.neighbour.size());
   std::vector<uint32_t> partner(n, kNoTriangle), best(n, kNoTriangle);
   std::vector<uint32_t> active;  // free triangles that had a free neighbour
-  for (uint32_t t = 0; t < n; ++t) {
-    const auto& k = g.neighbour[t];
-    if (k[0] != kNoTriangle || k[1] != kNoTriangle || k[2] != kNoTriangle) active.push_back(t);
-  }
+  for (uint32_t t = 0; t < n; ++t)
+    if (g.has_candidate(t)) active.push_back(t);
   while (!active.empty()) {
     parallel_for(active.size(), threads, [&](uint64_t i) { best[active[i]] = best_free_neighbour(g, partner, active[i]); });
     std::atomic<uint64_t> kept{0};
@@ -203,11 +201,8 @@ void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner
   constexpr size_t kBatch = 4096;
   const uint32_t n = uint32_t(partner.size());
   std::vector<uint32_t> roots;
-  for (uint32_t t = 0; t < n; ++t) {
-    const auto& k = g.neighbour[t];
-    if (partner[t] == kNoTriangle && (k[0] != kNoTriangle || k[1] != kNoTriangle || k[2] != kNoTriangle))
-      roots.push_back(t);
-  }
+  for (uint32_t t = 0; t < n; ++t)
+    if (partner[t] == kNoTriangle && g.has_candidate(t)) roots.push_back(t);
   std::vector<AugmentingPath> paths(kBatch);
   std::vector<uint32_t> touched_in(n, 0);  // the batch (counted from 1) that last re-paired a triangle
   std::vector<uint32_t> batch, deferred;

@@ -60,8 +60,7 @@ QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads) {
       if (!leads(t)) continue;
       if (u == kNoTriangle) {
         *p++ = lone(mesh, t);
-        const auto& k = adjacency.neighbour[t];
-        unpairable[r] += k[0] == kNoTriangle && k[1] == kNoTriangle && k[2] == kNoTriangle;
+        unpairable[r] += !adjacency.has_candidate(t);
         continue;
       }
       int k = 0;

@@ -29,6 +29,12 @@ struct TriangleAdjacency {
   // perimeter[t][k]: the outline of that quad (its four edges other than the shared one),
   // computed once per pair so that both triangles hold the same value.
   std::vector<std::array<double, 3>> perimeter;
+
+  // Whether triangle t has any neighbour it may pair with.
+  bool has_candidate(uint32_t t) const {
+    const auto& k = neighbour[t];
+    return k[0] != kNoTriangle || k[1] != kNoTriangle || k[2] != kNoTriangle;
+  }
 };
 
 TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads);

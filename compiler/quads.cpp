@@ -37,9 +37,12 @@ QuadPairing lone_triangles(const SourceMesh& mesh) {
 
 QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads) {
   const uint32_t n = uint32_t(mesh.triangles.size());
-  const TriangleAdjacency adjacency = triangle_adjacency(mesh, threads);
+  TriangleAdjacency adjacency = triangle_adjacency(mesh, threads);
   std::vector<uint32_t> partner = greedy_matching(adjacency, threads);
   augment_matching(adjacency, partner, threads);
+  // Matched: the perimeters, the largest array, are freed before the primitives come (a swap:
+  // assigning {} would keep the capacity).
+  std::vector<std::array<double, 3>>().swap(adjacency.perimeter);
 
   // One primitive per lone triangle and per pair (at its lower triangle), in triangle order:
   // each range counts its own, then writes them where the counts before it end.

@@ -33,42 +33,60 @@ TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
   const uint64_t n = mesh.triangles.size();
   TriangleAdjacency out;
   out.neighbour.assign(n, {kNoTriangle, kNoTriangle, kNoTriangle});
+
+  // The edge table is freed before the perimeters are allocated: the two together were the
+  // pairing's peak of memory.
+  {
+    const EdgeUses uses = file_edge_uses(
+        mesh, threads, [&](uint64_t t) { return degenerate(mesh.triangles[t]); },
+        [](uint64_t t, int) { return uint32_t(t); });
+
+    // Each triangle's edges, looked up at their lower vertex: paired where that vertex files
+    // exactly two uses of the edge. Each triangle writes its own slots.
+    parallel_ranges(n, threads, [&](uint64_t begin, uint64_t end) {
+      for (uint64_t i = begin; i < end; ++i) {
+        const uint32_t t = uint32_t(i);
+        const auto& vt = mesh.triangles[t];
+        if (degenerate(vt)) continue;
+        for (int kt = 0; kt < 3; ++kt) {
+          const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3];
+          uint32_t u = kNoTriangle, uses_of_edge = 0;
+          uses.for_each_use(s0, s1, [&](uint32_t other) {
+            ++uses_of_edge;
+            if (other != t) u = other;
+          });
+          // Two uses by two triangles, of one material; then opposite directions (t runs the
+          // edge from s0 to s1, u from s1 to s0) and distinct corners off the edge.
+          if (uses_of_edge != 2 || u == kNoTriangle || mesh.triangle_material[t] != mesh.triangle_material[u]) continue;
+          const auto& vu = mesh.triangles[u];
+          const int ku = slot_of_edge(vu, s0, s1);
+          const uint32_t o0 = vt[(kt + 2) % 3], o1 = vu[(ku + 2) % 3];
+          if (vu[ku] != s1 || o0 == o1) continue;
+          out.neighbour[t][kt] = u;
+        }
+      }
+    });
+  }
+
+  // Each pair's perimeter, the lower triangle's to compute for both.
   out.perimeter.assign(n, {0.0, 0.0, 0.0});
-
-  const EdgeUses uses = file_edge_uses(
-      mesh, threads, [&](uint64_t t) { return degenerate(mesh.triangles[t]); }, [](uint64_t t, int) { return uint32_t(t); });
-
-  // Each triangle's edges, looked up at their lower vertex: paired where that vertex files
-  // exactly two uses of the edge. Each triangle writes its own slots; the perimeter is the
-  // lower triangle's to compute, for both.
   parallel_ranges(n, threads, [&](uint64_t begin, uint64_t end) {
     for (uint64_t i = begin; i < end; ++i) {
       const uint32_t t = uint32_t(i);
       const auto& vt = mesh.triangles[t];
-      if (degenerate(vt)) continue;
       for (int kt = 0; kt < 3; ++kt) {
-        const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3];
-        uint32_t u = kNoTriangle, uses_of_edge = 0;
-        uses.for_each_use(s0, s1, [&](uint32_t other) {
-          ++uses_of_edge;
-          if (other != t) u = other;
-        });
-        // Two uses by two triangles, of one material; then opposite directions (t runs the
-        // edge from s0 to s1, u from s1 to s0) and distinct corners off the edge.
-        if (uses_of_edge != 2 || u == kNoTriangle || mesh.triangle_material[t] != mesh.triangle_material[u]) continue;
+        const uint32_t u = out.neighbour[t][kt];
+        if (u == kNoTriangle || u < t) continue;
         const auto& vu = mesh.triangles[u];
+        const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3];
         const int ku = slot_of_edge(vu, s0, s1);
         const uint32_t o0 = vt[(kt + 2) % 3], o1 = vu[(ku + 2) % 3];
-        if (vu[ku] != s1 || o0 == o1) continue;
-        out.neighbour[t][kt] = u;
-        if (t < u) {
-          const auto& p = mesh.positions;
-          // The quad's outline, in one order for the pair (from the lower triangle's side).
-          const double perimeter = distance(p[s0], p[o0]) + distance(p[o0], p[s1]) + distance(p[s1], p[o1]) +
-                                   distance(p[o1], p[s0]);
-          out.perimeter[t][kt] = perimeter;
-          out.perimeter[u][ku] = perimeter;
-        }
+        const auto& p = mesh.positions;
+        // The quad's outline, in one order for the pair (from the lower triangle's side).
+        const double perimeter =
+            distance(p[s0], p[o0]) + distance(p[o0], p[s1]) + distance(p[s1], p[o1]) + distance(p[o1], p[s0]);
+        out.perimeter[t][kt] = perimeter;
+        out.perimeter[u][ku] = perimeter;
       }
     }
   });

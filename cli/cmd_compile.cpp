@@ -1,9 +1,13 @@
 // cmd_compile.cpp - `qbvh16 compile INPUT -o OUT.qbvh16`.
+#include <unistd.h>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <stdexcept>
+#include <string>
 #include <thread>
-#include <unistd.h>
 
 #include "commands.h"
 #include "compile.h"
@@ -12,6 +16,31 @@
 namespace qbvh16::cli {
 
 namespace {
+
+// "12G", "1.5G", "800M", "4096": bytes, the suffixes K, M, G and T powers of 1024.
+uint64_t parse_size(const std::string& text, const char* option) {
+  size_t used = 0;
+  double value = -1;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  std::string suffix = text.substr(used);
+  if (!suffix.empty() && (suffix.back() == 'B' || suffix.back() == 'b')) suffix.pop_back();
+  if (suffix.size() > 1 && (suffix.back() == 'i')) suffix.pop_back();
+  const std::string units = "KMGT";
+  double scale = 1;
+  if (suffix.size() == 1 && units.find(char(std::toupper(suffix[0]))) != std::string::npos)
+    scale = std::ldexp(1.0, 10 * int(1 + units.find(char(std::toupper(suffix[0])))));
+  else if (!suffix.empty())
+    used = 0;
+  const double bytes = value * scale;
+  if (used == 0 || !(bytes >= 1) || bytes > 1e18)
+    throw std::runtime_error(std::string(option) + " '" + text +
+                             "' is not a size: a positive number of bytes, or one with K, M, G or T (e.g. 12G)");
+  return uint64_t(bytes);
+}
 
 void print_stats(const compiler::CompileStats& s, const std::string& output, compiler::Mode mode) {
   std::printf("%s: %s mode\n", output.c_str(), compiler::mode_name(mode));
@@ -27,6 +56,9 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
   std::printf("  max vertex error %.3g (%.3g of the scene diagonal)\n", s.max_vertex_error,
               s.max_vertex_error_relative);
   if (s.framed) std::printf("  scene frame      local space at 2^%d world units\n", s.frame_exponent);
+  if (s.estimated_peak_bytes)
+    std::printf("  memory           estimated peak %.2f GiB, SAH build in %u chunk%s\n",
+                double(s.estimated_peak_bytes) / double(1u << 30), s.build_chunks, s.build_chunks == 1 ? "" : "s");
   if (s.precise_leaves)
     std::printf("  error budget     %llu leaves keep 32-bit offsets, %llu bytes (%.2f B/tri)\n",
                 (unsigned long long)s.precise_leaves, (unsigned long long)s.precise_bytes,
@@ -51,6 +83,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     double max_error = 0, max_error_relative = 0;
     bool json = false;
     std::vector<std::string> resource_roots;
+    std::string memory_limit;
+    uint32_t build_chunk = 0;
   };
   auto args = std::make_shared<Args>();
   app.add_option("input", args->inputs,
@@ -73,7 +107,8 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "Primitives per leaf, 1..32: quads on node pairs (default 16), quads per leaf child on wide "
                  "nodes (1..16, default 6), triangles in float mode (default 4)")
       ->check(CLI::Range(1, 32));
-  app.add_option("--threads", args->threads, "Worker threads (default: all cores); the output is the same for any count");
+  app.add_option("--threads", args->threads,
+                 "Worker threads (default: all cores); the output is the same for any count");
   app.add_option("--sah-bins", args->sah_bins, "SAH bins per axis (default 32); 0 sweeps every object split exactly")
       ->check(CLI::Range(0, 4096));
   app.add_option("--subdivide", args->subdivide,
@@ -86,9 +121,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--max-error-relative", args->max_error_relative,
                  "The same budget as a fraction of the scene diagonal (with --max-error too: the smaller)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--frame", args->frame,
-                 "Store the scene in a local frame (format 1.2): auto (the default: where world-space float would lose "
-                 "precision or range: an extent outside 2^-16..2^16 or a centre over 256 extents away), always, or never")
+  app.add_option(
+         "--frame", args->frame,
+         "Store the scene in a local frame (format 1.2): auto (the default: where world-space float would lose "
+         "precision or range: an extent outside 2^-16..2^16 or a centre over 256 extents away), always, or never")
       ->check(CLI::IsMember({"auto", "always", "never"}));
   app.add_flag("--keep-ids", args->keep_ids,
                "Store which source triangle each hit id came from (4 bytes per triangle; section SourceTriangleIds)");
@@ -96,13 +132,21 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "A folder (besides the asset's own) from which the asset may read the files it names (glTF "
                  "buffers); may be given several times. Never '/'")
       ->type_name("DIR");
+  app.add_option("--memory-limit", args->memory_limit,
+                 "Most memory the compile may hold, in bytes or with a suffix K, M, G or T (powers of 1024), e.g. "
+                 "12G. A scene whose SAH build would not fit is built in chunks, more slowly, to the same file; below "
+                 "what the scene needs at least, the compile stops and says how much")
+      ->type_name("SIZE");
+  app.add_option("--build-chunk", args->build_chunk,
+                 "With wide nodes: build the SAH tree in chunks of at most this many primitives, whatever "
+                 "--memory-limit says (for measurements)")
+      ->group("");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     const bool to_stdout = args->output == "-";
-    if (to_stdout && args->json)
-      throw std::runtime_error("--json and -o - would both write to stdout; choose one");
+    if (to_stdout && args->json) throw std::runtime_error("--json and -o - would both write to stdout; choose one");
     compiler::CompileOptions o;
-    o.mode = args->mode == "float" ? compiler::Mode::Float
+    o.mode = args->mode == "float"        ? compiler::Mode::Float
              : args->mode == "watertight" ? compiler::Mode::Watertight
                                           : compiler::Mode::Paper;
     o.leaf_size = args->leaf_size;
@@ -113,12 +157,14 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;
-    o.frame = args->frame == "always" ? compiler::FramePolicy::Always
+    o.frame = args->frame == "always"  ? compiler::FramePolicy::Always
               : args->frame == "never" ? compiler::FramePolicy::Never
                                        : compiler::FramePolicy::Auto;
     o.max_error = args->max_error;
     o.max_error_relative = args->max_error_relative;
     o.resource_roots = args->resource_roots;
+    o.build_chunk = args->build_chunk;
+    if (!args->memory_limit.empty()) o.memory_limit = parse_size(args->memory_limit, "--memory-limit");
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     compiler::CompileStats stats;

@@ -1,14 +1,15 @@
 // compile.cpp - runs the stages in order, timing each and collecting the statistics.
 #include "compile.h"
 
-#include <chrono>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 
 #include "import/import.h"
 #include "lattice.h"
+#include "memory_plan.h"
 #include "progress.h"
 #include "qbvh16/detail/file_check.h"
 #include "quads.h"
@@ -55,9 +56,12 @@ std::vector<Aabb> primitive_boxes(const SourceMesh& mesh, const QuadPairing& pai
 
 const char* mode_name(Mode mode) {
   switch (mode) {
-    case Mode::Paper: return "paper";
-    case Mode::Float: return "float";
-    case Mode::Watertight: return "watertight";
+    case Mode::Paper:
+      return "paper";
+    case Mode::Float:
+      return "float";
+    case Mode::Watertight:
+      return "watertight";
   }
   return "unknown";
 }
@@ -86,6 +90,8 @@ nlohmann::json CompileStats::to_json() const {
   // The keys before precise leaves had their name, kept for the scripts that read them.
   j["wide_leaves"] = precise_leaves;
   j["wide_bytes"] = precise_bytes;
+  j["build_chunks"] = build_chunks;
+  if (estimated_peak_bytes) j["estimated_peak_bytes"] = estimated_peak_bytes;
   j["framed"] = framed;
   if (framed) j["frame_exponent"] = frame_exponent;
   nlohmann::json s = nlohmann::json::object();
@@ -130,9 +136,15 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   const SourceMesh& mesh = frame.framed ? local_mesh : world_mesh;
   const double to_world = frame.framed ? std::ldexp(1.0, frame.frame.exponent) : 1.0;
 
+  if (options.memory_limit) check_pairing_memory(mesh, frame.framed, options);
   timer.begin("quads");
   const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads) : lone_triangles(mesh);
   timer.end();
+
+  return_freed_memory();
+  MemoryPlan memory;
+  if (options.memory_limit) memory = plan_memory(mesh, frame.framed, pairing.primitives.size(), options);
+  if (options.build_chunk && options.wide_nodes()) memory.chunk_primitives = options.build_chunk;
 
   timer.begin("build");
   BuildOptions build;
@@ -140,13 +152,27 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   build.max_leaf = options.wide_nodes() ? 1 : leaf_size;
   build.threads = options.threads;
   build.bins = options.sah_bins;
+  CollapseOptions collapse;
+  collapse.width = options.node_width;
+  collapse.max_leaf = leaf_size;
+  collapse.threads = options.threads;
   Bvh bvh;
+  WideTree wide;  // a chunked build is collapsed in the build stage, chunk by chunk
+  uint32_t build_chunks = 1;
   {
-    Progress bar("build", pairing.primitives.size(), options.progress);
+    // In chunks each is built twice (collapse_wide_chunked), and the bar counts both.
+    Progress bar("build", (memory.chunk_primitives ? 2 : 1) * pairing.primitives.size(), options.progress);
     build.progress = &bar;
-    bvh = build_sah(primitive_boxes(mesh, pairing), build);
+    if (memory.chunk_primitives) {
+      const ChunkedBuild chunked(primitive_boxes(mesh, pairing), build, memory.chunk_primitives);
+      build_chunks = chunked.chunk_count();
+      wide = collapse_wide_chunked(chunked, collapse);
+    } else {
+      bvh = build_sah(primitive_boxes(mesh, pairing), build);
+    }
   }
   timer.end();
+  return_freed_memory();
 
   timer.begin("quantize");
   QuantizeReport report;
@@ -160,8 +186,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     budget = budget > 0 ? std::min(budget, relative) : relative;
   }
   if (budget > 0) {
-    if (options.mode != Mode::Watertight)
-      throw WriteError("an error budget (--max-error) needs --mode watertight");
+    if (options.mode != Mode::Watertight) throw WriteError("an error budget (--max-error) needs --mode watertight");
     try {
       quantize_options.max_lattice_shift = shift_for_error(mesh, budget / to_world, to_world);
     } catch (const std::invalid_argument& e) {
@@ -170,13 +195,12 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   }
   EncodedScene scene;
   if (options.wide_nodes()) {
-    CollapseOptions collapse;
-    collapse.width = options.node_width;
-    collapse.max_leaf = leaf_size;
-    collapse.threads = options.threads;
-    const WideTree wide = collapse_wide(bvh, collapse);
-    bvh = Bvh{};  // the binary tree is not needed past its collapse: free it before the peak
+    if (!memory.chunk_primitives) {
+      wide = collapse_wide(bvh, collapse);
+      bvh = Bvh{};  // the binary tree is not needed past its collapse: free it before the peak
+    }
     scene = quantize_wide(mesh, pairing, wide, quantize_options, &report);
+    wide = WideTree{};
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   }
@@ -196,12 +220,15 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   scene.metadata = meta.dump();
   timer.end();
 
+  return_freed_memory();
   timer.begin("serialize");
   std::vector<uint8_t> bytes = serialize(scene);
   timer.end();
 
   if (stats) {
     stats->triangles = mesh.triangles.size();
+    stats->build_chunks = build_chunks;
+    stats->estimated_peak_bytes = memory.peak;
     stats->framed = frame.framed;
     stats->frame_exponent = frame.frame.exponent;
     stats->stored_triangles = scene.triangle_count;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <thread>
 
@@ -34,7 +35,8 @@ struct BuildPrimitive {
   float unused;
 
   BuildPrimitive() = default;
-  BuildPrimitive(const Aabb& b, uint32_t i) : lo{b.lo[0], b.lo[1], b.lo[2]}, index(i), hi{b.hi[0], b.hi[1], b.hi[2]}, unused(0) {}
+  BuildPrimitive(const Aabb& b, uint32_t i)
+      : lo{b.lo[0], b.lo[1], b.lo[2]}, index(i), hi{b.hi[0], b.hi[1], b.hi[2]}, unused(0) {}
   Box4 box() const { return Box4{Lanes3::load(lo), Lanes3::load(hi)}; }
   Lanes3 centroids() const { return midpoint(Lanes3::load(lo), Lanes3::load(hi)); }
   float centroid(int a) const { return 0.5f * lo[a] + 0.5f * hi[a]; }  // Aabb::centroid
@@ -79,6 +81,13 @@ struct NodeWriter {
   BuildNode& operator[](uint32_t i) { return (*nodes)[i]; }
 };
 
+// A chunk of the chunked build: a node of the top whose subtree is built on its own.
+struct TopChunk {
+  uint32_t begin, end;  // its primitives' range in the builder's array
+  uint32_t depth;       // its node's depth (root = 1): the median-split rule counts from it
+  RangeBounds range;
+};
+
 struct Builder {
   const BuildOptions& options;
   std::vector<BuildPrimitive> prims;
@@ -88,6 +97,9 @@ struct Builder {
       : options(o), prims(boxes.size()), spare_threads(int(std::max(1u, o.threads)) - 1) {
     for (uint32_t i = 0; i < boxes.size(); ++i) prims[i] = BuildPrimitive(boxes[i], i);
   }
+  // Over a copy of some records, in their order (a chunk's, ChunkedBuild::chunk).
+  Builder(std::vector<BuildPrimitive> records, const BuildOptions& o)
+      : options(o), prims(std::move(records)), spare_threads(int(std::max(1u, o.threads)) - 1) {}
 
   RangeBounds bounds(uint32_t begin, uint32_t end) const {
     RangeBounds r;
@@ -313,6 +325,29 @@ struct Builder {
     spare_threads.fetch_add(1);
     return 1 + std::max(d0, d1);
   }
+
+  // The chunked build's top: the same splits as build(), down to nodes of at most
+  // `chunk_primitives`, which stay leaves here (chunks) and are built one by one afterwards.
+  // Sequential: the top is a few levels of whole-range passes, as in build(), whose threads
+  // only start below the first split.
+  void build_top(std::vector<BuildNode>& nodes, std::vector<TopChunk>& chunks, uint32_t begin, uint32_t end,
+                 uint32_t depth, const RangeBounds& range, uint32_t chunk_primitives, BinScratch& scratch) {
+    const uint32_t self = uint32_t(nodes.size());
+    nodes.emplace_back();
+    nodes[self].box = range.box.aabb();
+    if (end - begin <= chunk_primitives) {
+      nodes[self].first = begin;
+      nodes[self].count = end - begin;
+      chunks.push_back(TopChunk{begin, end, depth, range});
+      return;
+    }
+    const uint32_t mid = split(begin, end, depth, range, scratch);
+    const RangeBounds left = bounds(begin, mid), right = bounds(mid, end);
+    nodes[self].child[0] = uint32_t(nodes.size());
+    build_top(nodes, chunks, begin, mid, depth + 1, left, chunk_primitives, scratch);
+    nodes[self].child[1] = uint32_t(nodes.size());
+    build_top(nodes, chunks, mid, end, depth + 1, right, chunk_primitives, scratch);
+  }
 };
 
 }  // namespace
@@ -323,7 +358,9 @@ Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options) {
     throw std::invalid_argument("build_sah: leaf size out of range");
   const uint32_t n = uint32_t(primitive_boxes.size());
   Builder builder(primitive_boxes, options);
-  primitive_boxes = {};  // the builder has its own copy: free this one before the nodes come
+  // The builder has its own copy: free this one before the nodes come (a swap: assigning {}
+  // would keep the capacity).
+  std::vector<Aabb>().swap(primitive_boxes);
   Bvh bvh;
   // Leaves of one primitive (what the wide collapse starts from) make exactly 2n - 1 nodes,
   // every subtree's count known from its primitives: the nodes are written in place.
@@ -338,6 +375,62 @@ Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options) {
   if (in_place && out.next != bvh.nodes.size()) throw std::logic_error("build_sah: node count");
   bvh.order.resize(n);
   for (uint32_t i = 0; i < n; ++i) bvh.order[i] = builder.prims[i].index;
+  return bvh;
+}
+
+// The top, and what each chunk needs to be built again: the builder's records stay in the
+// order the top's partitions left them, and each chunk is built on a copy of its range.
+struct ChunkedBuild::State {
+  BuildOptions options;
+  Builder builder;
+  std::vector<TopChunk> chunks;
+  State(const std::vector<Aabb>& boxes, const BuildOptions& o) : options(o), builder(boxes, options) {}
+};
+
+ChunkedBuild::ChunkedBuild(std::vector<Aabb> primitive_boxes, const BuildOptions& options, uint32_t chunk_primitives) {
+  if (primitive_boxes.empty()) throw std::invalid_argument("ChunkedBuild: no primitives");
+  if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
+    throw std::invalid_argument("ChunkedBuild: leaf size out of range");
+  if (chunk_primitives < options.max_leaf) throw std::invalid_argument("ChunkedBuild: a chunk must hold a leaf");
+  const uint32_t n = uint32_t(primitive_boxes.size());
+  state_ = std::make_unique<State>(primitive_boxes, options);
+  std::vector<Aabb>().swap(primitive_boxes);
+  Builder& b = state_->builder;
+  BinScratch scratch;
+  b.build_top(top_.nodes, state_->chunks, 0, n, 1, b.bounds(0, n), chunk_primitives, scratch);
+  top_.depth = 0;  // filled by the chunks as they are built (chunk_depth)
+  uint32_t c = 0;
+  chunk_of_leaf_.assign(top_.nodes.size(), 0);
+  for (uint32_t i = 0; i < top_.nodes.size(); ++i)
+    if (top_.nodes[i].leaf()) chunk_of_leaf_[i] = c++;
+}
+
+ChunkedBuild::~ChunkedBuild() = default;
+
+uint32_t ChunkedBuild::chunk_count() const { return uint32_t(state_->chunks.size()); }
+
+uint32_t ChunkedBuild::chunk_begin(uint32_t c) const { return state_->chunks[c].begin; }
+
+uint32_t ChunkedBuild::chunk_depth(uint32_t c) const { return state_->chunks[c].depth; }
+
+Bvh ChunkedBuild::chunk(uint32_t c) const {
+  const TopChunk& chunk = state_->chunks[c];
+  const std::vector<BuildPrimitive>& all = state_->builder.prims;
+  Builder sub(std::vector<BuildPrimitive>(all.begin() + chunk.begin, all.begin() + chunk.end), state_->options);
+  const uint32_t n = chunk.end - chunk.begin;
+  Bvh bvh;
+  const bool in_place = state_->options.max_leaf == 1;
+  if (in_place)
+    bvh.nodes.resize(2 * size_t(n) - 1);
+  else
+    bvh.nodes.reserve(2 * size_t(n) / std::max(1u, state_->options.max_leaf / 2) + 1);
+  NodeWriter out{&bvh.nodes, in_place, 0};
+  BinScratch scratch;
+  // From the chunk's depth: the median-split rule counts from the root of the whole tree.
+  bvh.depth = sub.build(out, 0, n, chunk.depth, chunk.range, scratch);
+  if (in_place && out.next != bvh.nodes.size()) throw std::logic_error("ChunkedBuild: node count");
+  bvh.order.resize(n);
+  for (uint32_t i = 0; i < n; ++i) bvh.order[i] = sub.prims[i].index;
   return bvh;
 }
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "aabb.h"
@@ -16,13 +17,13 @@ namespace qbvh16::compiler {
 struct BuildOptions {
   uint32_t max_leaf = 16;
   unsigned threads = 1;
-  uint32_t bins = 32;             // 0: full sweep SAH instead of binning
+  uint32_t bins = 32;            // 0: full sweep SAH instead of binning
   Progress* progress = nullptr;  // advanced by the primitives of each leaf made
 };
 
 // Nodes are stored depth-first, children of node i after it; node 0 is the root.
 struct BuildNode {
-  Aabb box;  // box of the primitives' build boxes (the writer recomputes boxes after decode)
+  Aabb box;                    // box of the primitives' build boxes (the writer recomputes boxes after decode)
   uint32_t child[2] = {0, 0};  // inner node: node indices
   uint32_t first = 0;          // leaf: range in Bvh::order
   uint32_t count = 0;          // 0 for an inner node
@@ -38,5 +39,34 @@ struct Bvh {
 // Deterministic: the same boxes give the same tree for every thread count.
 // Takes the boxes by value: a caller that moves them in lets the build free them early.
 Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options);
+
+// The same tree built in pieces, for scenes whose whole binary tree would not fit in memory
+// (compile.h, CompileOptions::memory_limit). The constructor splits the top of the tree as
+// build_sah splits it, down to nodes of at most `chunk_primitives` primitives: the chunks,
+// which are the leaves of top() (first, count: the chunk's range of the whole tree's order).
+// chunk(c) then builds chunk c's subtree, exactly the one build_sah makes below that node
+// (leaves counting `first` from the chunk's start, `order` holding the scene's primitive
+// indices), the same on every call, so that a caller can build each chunk, keep what it
+// needs, free it, and build it again later. Deterministic for every thread count.
+class ChunkedBuild {
+ public:
+  ChunkedBuild(std::vector<Aabb> primitive_boxes, const BuildOptions& options, uint32_t chunk_primitives);
+  ~ChunkedBuild();
+  ChunkedBuild(const ChunkedBuild&) = delete;
+  ChunkedBuild& operator=(const ChunkedBuild&) = delete;
+
+  const Bvh& top() const { return top_; }  // its order and depth are left empty
+  uint32_t chunk_count() const;
+  uint32_t chunk_of_leaf(uint32_t top_node) const { return chunk_of_leaf_[top_node]; }
+  uint32_t chunk_begin(uint32_t c) const;  // where chunk c's primitives begin in the order
+  uint32_t chunk_depth(uint32_t c) const;  // its root's depth in the whole tree (root = 1)
+  Bvh chunk(uint32_t c) const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+  Bvh top_;
+  std::vector<uint32_t> chunk_of_leaf_;
+};
 
 }  // namespace qbvh16::compiler

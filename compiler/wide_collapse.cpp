@@ -23,6 +23,7 @@ constexpr int kFrameMaxExponent = kMaxWideExponent;
 constexpr uint32_t kChildQMax = 255;
 // Subtrees of at least this many binary nodes may be solved on another thread.
 constexpr uint32_t kParallelNodes = 1u << 16;
+constexpr uint32_t ChunkCrownsNone = 0xFFFFFFFFu;  // ChunkCrowns::kNone
 
 // What the dynamic programme decided for one binary node. cost(n, i) is the least SAH cost of
 // n's subtree when it may occupy up to i child slots of the wide node above it (i = 1: n itself
@@ -76,8 +77,7 @@ struct Collapser {
     if (node.leaf()) {
       if (node.count > options.max_leaf)
         throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(node.count) +
-                                    " primitives, more than the wide leaves' " +
-                                    std::to_string(options.max_leaf));
+                                    " primitives, more than the wide leaves' " + std::to_string(options.max_leaf));
       primitives[n] = uint8_t(node.count);
       d.as_leaf = true;
       for (uint32_t i = 1; i <= width; ++i) cost[i] = area * node.count * options.primitive_cost;
@@ -96,14 +96,36 @@ struct Collapser {
       left = solve(node.child[0], left_size);
       right = solve(node.child[1], right_size);
     }
+    return combine(n, left, right);
+  }
+
+  // A joined tree's (ChunkCrowns): the top's inner nodes solved here, each chunk's crown
+  // already decided by the chunk's own collapse, its root's table in crown_root_cost.
+  const std::vector<Costs>* crown_root_cost = nullptr;  // per joined node; used at crown roots
+  const std::vector<uint32_t>* crown_chunk = nullptr;
+  Costs solve_joined(uint32_t n) {
+    if ((*crown_chunk)[n] != ChunkCrownsNone) return (*crown_root_cost)[n];
+    const BuildNode& node = binary.nodes[n];
+    const Costs left = solve_joined(node.child[0]);
+    const Costs right = solve_joined(node.child[1]);
+    return combine(n, left, right);
+  }
+
+  // The cost table of inner node n from its children's, filling decisions[n].
+  Costs combine(uint32_t n, const Costs& left, const Costs& right) {
+    const BuildNode& node = binary.nodes[n];
+    const uint32_t width = options.width;
+    const double area = node.box.half_area();
+    Decision& d = decisions[n];
+    Costs cost;
+    cost.fill(kNever);
     primitives[n] = uint8_t(std::min(255u, uint32_t(primitives[node.child[0]]) + primitives[node.child[1]]));
     // i = 1: a wide node whose children share all `width` slots, or (small enough) a leaf.
     uint8_t k = 1;
     const double as_node = area * options.node_cost + distribute(left, right, width, &k);
     d.split[1] = k;  // the split of the wide node's own slots, used when it becomes one
     if (n == 0) as_node_cost = as_node;
-    const double as_leaf =
-        primitives[n] <= options.max_leaf ? area * primitives[n] * options.primitive_cost : kNever;
+    const double as_leaf = primitives[n] <= options.max_leaf ? area * primitives[n] * options.primitive_cost : kNever;
     d.as_leaf = as_leaf <= as_node;  // a tie goes to the leaf: one fetch less
     cost[1] = d.as_leaf ? as_leaf : as_node;
     for (uint32_t i = 2; i <= width; ++i) {
@@ -123,14 +145,16 @@ struct Emitter {
   const Bvh& binary;
   const std::vector<Decision>& decisions;
   const std::vector<uint8_t>& primitives;
+  WideTree& tree;
+  uint32_t order_offset = 0;  // a chunk's: where its primitives begin in the whole order
+  // A chunked build's crowns (ChunkCrowns below): their own first primitives, and where the
+  // wide nodes inside a chunk are emitted from.
+  const struct ChunkCrowns* crowns = nullptr;
 
   // Where node m's primitives begin in the order: at its leftmost leaf's (the build lists a
   // subtree's primitives together, leaf by leaf from the left).
-  uint32_t first_primitive(uint32_t m) const {
-    while (!binary.nodes[m].leaf()) m = binary.nodes[m].child[0];
-    return binary.nodes[m].first;
-  }
-  WideTree& tree;
+  uint32_t first_primitive(uint32_t m) const;
+  bool past_crown(uint32_t n) const;  // a crown's cut node, whose children are not joined
 
   // The children that binary node n contributes when it may take `slots` slots.
   void gather(uint32_t n, uint32_t slots, std::vector<uint32_t>& out) const {
@@ -140,6 +164,7 @@ struct Emitter {
       out.push_back(n);
       return;
     }
+    if (crowns && past_crown(n)) throw std::logic_error("collapse_wide_chunked: a gather went past a crown");
     const BuildNode& node = binary.nodes[n];
     gather(node.child[0], d.split[slots], out);
     gather(node.child[1], slots - d.split[slots], out);
@@ -147,7 +172,8 @@ struct Emitter {
 
   // Makes binary node n (an inner node chosen as a wide node) wide node `index`, and its wide
   // descendants after it, depth first. Returns the depth below and including it.
-  uint32_t emit(uint32_t n, uint32_t index, uint32_t width) {
+  uint32_t emit(uint32_t n, uint32_t index, uint32_t width);
+  uint32_t emit_here(uint32_t n, uint32_t index, uint32_t width) {
     std::vector<uint32_t> members;
     const BuildNode& node = binary.nodes[n];
     if (node.leaf()) {
@@ -166,7 +192,7 @@ struct Emitter {
       w.box.grow(child.box);
       child.leaf = decisions[m].as_leaf;
       if (child.leaf) {
-        child.index = first_primitive(m);
+        child.index = order_offset + first_primitive(m);
         child.count = primitives[m];
         ++tree.leaf_count;
       }
@@ -187,6 +213,64 @@ struct Emitter {
     return depth;
   }
 };
+
+// The collapse of a chunked build (collapse_wide_chunked). Its dynamic programme and emission
+// run on a joined tree: the top's nodes, with each chunk replaced by its crown, the binary
+// nodes of its first kCrownLevels levels, whose decisions, counts and cost tables come from
+// the chunk's own collapse. A wide node above the chunks gathers its children at most
+// kMaxWideWidth - 1 levels below itself, so never past a crown; a wide node inside a chunk is
+// emitted from the chunk's whole tree, built again (ChunkedBuild::chunk gives the same tree
+// every time) when the emission first reaches it. Each chunk's wide nodes are emitted
+// together (they are one subtree's), so each is built twice in all.
+constexpr uint32_t kCrownLevels = kMaxWideWidth;
+
+struct ChunkCrowns {
+  const ChunkedBuild& build;
+  const CollapseOptions& options;
+  uint32_t top_nodes = 0;       // joined nodes below this are the top's (a chunk's root keeps its index)
+  std::vector<uint32_t> chunk;  // per joined node: its chunk, or kNone (a top node)
+  std::vector<uint32_t> local;  // its index in the chunk's tree
+  std::vector<uint32_t> first;  // where its primitives begin in the whole order
+  std::vector<uint8_t> cut;     // a crown's deepest level: its children are not joined
+  static constexpr uint32_t kNone = ChunkCrownsNone;
+
+  ChunkCrowns(const ChunkedBuild& b, const CollapseOptions& o) : build(b), options(o) {}
+
+  // The chunk built again for the emission, and its decisions.
+  uint32_t loaded = kNone;
+  Bvh tree;
+  std::unique_ptr<Collapser> collapser;
+
+  // Emits chunk node `n` of the joined tree (an inner node chosen as a wide node) from its
+  // chunk's whole tree.
+  uint32_t emit(uint32_t n, uint32_t index, WideTree& out) {
+    const uint32_t c = chunk[n];
+    if (loaded != c) {
+      collapser.reset();
+      tree = build.chunk(c);
+      collapser.reset(new Collapser{tree, options, std::vector<Decision>(tree.nodes.size()),
+                                    std::vector<uint8_t>(tree.nodes.size())});
+      collapser->spare_threads = int(std::max(1u, options.threads)) - 1;
+      collapser->solve(0, uint32_t(tree.nodes.size()));
+      loaded = c;
+    }
+    Emitter e{tree, collapser->decisions, collapser->primitives, out, build.chunk_begin(c)};
+    return e.emit(local[n], index, options.width);
+  }
+};
+
+bool Emitter::past_crown(uint32_t n) const { return crowns->cut[n] != 0; }
+
+uint32_t Emitter::first_primitive(uint32_t m) const {
+  if (crowns) return crowns->first[m];
+  while (!binary.nodes[m].leaf()) m = binary.nodes[m].child[0];
+  return binary.nodes[m].first;
+}
+
+uint32_t Emitter::emit(uint32_t n, uint32_t index, uint32_t width) {
+  if (crowns && crowns->chunk[n] != ChunkCrowns::kNone) return const_cast<ChunkCrowns*>(crowns)->emit(n, index, tree);
+  return emit_here(n, index, width);
+}
 
 // decode_box_coordinate, as every reader decodes a child's coordinate.
 float decode(float origin, float scale, uint32_t q) {
@@ -264,6 +348,91 @@ WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
   tree.sah_cost = root_area > 0 ? cost / root_area : cost;
   tree.nodes.emplace_back();
   Emitter e{binary, c.decisions, c.primitives, tree};
+  tree.depth = e.emit(0, 0, options.width);
+  return tree;
+}
+
+WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions& options) {
+  if (options.width < 2 || options.width > kMaxWideWidth)
+    throw std::invalid_argument("collapse_wide: width must be 2.." + std::to_string(kMaxWideWidth));
+  if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
+    throw std::invalid_argument("collapse_wide: max_leaf must be 1.." + std::to_string(kMaxLeafPrimitives));
+  const Bvh& top = build.top();
+  if (top.nodes.size() == 1) {  // one chunk: its tree is the whole tree
+    const Bvh whole = build.chunk(0);
+    return collapse_wide(whole, options);
+  }
+  using Costs = Collapser::Costs;
+  ChunkCrowns crowns(build, options);
+  crowns.top_nodes = uint32_t(top.nodes.size());
+  Bvh joined;
+  joined.nodes = top.nodes;
+  std::vector<Decision> decisions(top.nodes.size());
+  std::vector<uint8_t> primitives(top.nodes.size(), 0);
+  std::vector<Costs> root_cost(top.nodes.size());
+  crowns.chunk.assign(top.nodes.size(), ChunkCrowns::kNone);
+  crowns.local.assign(top.nodes.size(), 0);
+  crowns.first.assign(top.nodes.size(), 0);
+  crowns.cut.assign(top.nodes.size(), 0);
+  WideTree tree;
+  uint64_t primitive_count = 0;
+  for (const BuildNode& node : top.nodes) primitive_count += node.count;  // the chunks'
+  tree.order.resize(primitive_count);
+
+  // Each chunk once through its own collapse: its order, its root's cost table, and its crown.
+  for (uint32_t n = 0; n < top.nodes.size(); ++n) {
+    if (!top.nodes[n].leaf()) continue;
+    const uint32_t c = build.chunk_of_leaf(n), begin = build.chunk_begin(c);
+    const Bvh sub = build.chunk(c);
+    std::copy(sub.order.begin(), sub.order.end(), tree.order.begin() + begin);
+    Collapser cc{sub, options, std::vector<Decision>(sub.nodes.size()), std::vector<uint8_t>(sub.nodes.size())};
+    cc.spare_threads = int(std::max(1u, options.threads)) - 1;
+    root_cost[n] = cc.solve(0, uint32_t(sub.nodes.size()));
+    Emitter walk{sub, cc.decisions, cc.primitives, tree};
+    // The crown, depth first: (local node, joined node, level).
+    std::vector<std::array<uint32_t, 3>> stack{{0, n, 0}};
+    while (!stack.empty()) {
+      const auto [l, j, level] = stack.back();
+      stack.pop_back();
+      BuildNode node = sub.nodes[l];
+      if (node.leaf()) node.first += begin;
+      decisions[j] = cc.decisions[l];
+      primitives[j] = cc.primitives[l];
+      crowns.chunk[j] = c;
+      crowns.local[j] = l;
+      crowns.first[j] = begin + walk.first_primitive(l);
+      crowns.cut[j] = !node.leaf() && level + 1 == kCrownLevels;
+      if (!node.leaf() && !crowns.cut[j]) {
+        for (int k = 0; k < 2; ++k) {
+          const uint32_t child = uint32_t(joined.nodes.size());
+          joined.nodes.emplace_back();
+          decisions.emplace_back();
+          primitives.push_back(0);
+          root_cost.emplace_back();
+          crowns.chunk.push_back(c);
+          crowns.local.push_back(0);
+          crowns.first.push_back(0);
+          crowns.cut.push_back(0);
+          stack.push_back({sub.nodes[l].child[k], child, level + 1});
+          node.child[k] = child;
+        }
+      }
+      joined.nodes[j] = node;
+    }
+  }
+  // The top's own first primitives, children before parents (they are stored after them).
+  for (uint32_t n = crowns.top_nodes; n-- > 0;)
+    if (crowns.chunk[n] == ChunkCrowns::kNone) crowns.first[n] = crowns.first[top.nodes[n].child[0]];
+
+  Collapser joint{joined, options, std::move(decisions), std::move(primitives)};
+  joint.crown_root_cost = &root_cost;
+  joint.crown_chunk = &crowns.chunk;
+  joint.solve_joined(0);
+  const double root_area = joined.nodes[0].box.half_area();
+  tree.sah_cost = root_area > 0 ? joint.as_node_cost / root_area : joint.as_node_cost;
+  tree.nodes.emplace_back();
+  Emitter e{joined, joint.decisions, joint.primitives, tree};
+  e.crowns = &crowns;
   tree.depth = e.emit(0, 0, options.width);
   return tree;
 }

@@ -24,8 +24,8 @@ namespace qbvh16::compiler {
 constexpr uint32_t kMaxWideWidth = 8;
 
 struct CollapseOptions {
-  uint32_t width = 8;      // children per wide node, 2..kMaxWideWidth
-  unsigned threads = 1;    // the result is the same for every count
+  uint32_t width = 8;    // children per wide node, 2..kMaxWideWidth
+  unsigned threads = 1;  // the result is the same for every count
   // Primitives per leaf. The compiler's default is 6 (compile.h): on armadillo at 3.3M
   // triangles, width 8, leaves of up to 4, 6 and 8 quads gave 15.28, 14.38 and 13.92
   // bytes/triangle at speeds within this CPU's noise of each other (2 threads, interleaved
@@ -62,7 +62,7 @@ struct QuantizedChildBox {
 };
 
 struct WideBuildNode {
-  Aabb box;                 // union of the children's boxes
+  Aabb box;  // union of the children's boxes
   uint32_t child_count = 0;
   WideChild child[kMaxWideWidth];
   WideFrame frame;
@@ -88,5 +88,10 @@ WideFrame wide_frame(const Aabb& box);
 QuantizedChildBox quantize_child_box(const WideFrame& frame, const Aabb& child);
 // The decoded box of q in frame, as every reader computes it.
 Aabb decode_child_box(const WideFrame& frame, const QuantizedChildBox& q);
+
+// The same collapse of a tree built in chunks (sah_builder.h, ChunkedBuild), holding one
+// chunk's binary tree at a time: the result is collapse_wide's of the whole tree, node for
+// node. Each chunk is built twice: once to learn its costs, once to emit its wide nodes.
+WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions& options);
 
 }  // namespace qbvh16::compiler

@@ -33,9 +33,9 @@ TEST(Cli, CompileValidateInfoRaysTraceRender) {
   CliRun r = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --json --threads 2");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto stats = nlohmann::json::parse(r.out);
-  for (const char* key : {"triangles", "quads", "lone_triangles", "nodes", "leaves", "sah_cost", "bytes_total",
-                          "bytes_per_triangle", "bytes_by_section", "max_vertex_error", "max_vertex_error_relative",
-                          "seconds"})
+  for (const char* key :
+       {"triangles", "quads", "lone_triangles", "nodes", "leaves", "sah_cost", "bytes_total", "bytes_per_triangle",
+        "bytes_by_section", "max_vertex_error", "max_vertex_error_relative", "seconds"})
     EXPECT_TRUE(stats.contains(key)) << key;
   EXPECT_EQ(stats["triangles"], 75408);
   EXPECT_EQ(stats["bytes_total"].get<uint64_t>(), fs::file_size(out));
@@ -85,7 +85,8 @@ TEST(Cli, CameraRaysSeeScenesOfAnySize) {
     {
       std::ofstream f(obj);
       f.precision(17);
-      for (const auto& p : bunny.positions) f << "v " << p[0] * scale << " " << p[1] * scale << " " << p[2] * scale << "\n";
+      for (const auto& p : bunny.positions)
+        f << "v " << p[0] * scale << " " << p[1] * scale << " " << p[2] * scale << "\n";
       for (const auto& t : bunny.triangles) f << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
     }
     EXPECT_EQ(run("compile " + obj + " -o " + file + " -q").code, 0);
@@ -199,13 +200,29 @@ TEST(Cli, BadInputNamesTheFileExitsTwoAndWritesNothing) {
   }
   EXPECT_EQ(run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --leaf-size 33").code, 2);
   EXPECT_FALSE(fs::exists(out));
+  // A memory limit below what the scene needs, and one that is not a size.
+  CliRun limit = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --memory-limit 1M");
+  EXPECT_EQ(limit.code, 2);
+  EXPECT_NE(limit.err.find(cgal_mesh("bunny00.off")), std::string::npos) << limit.err;
+  EXPECT_NE(limit.err.find("--memory-limit 0.00 GiB is below"), std::string::npos) << limit.err;
+  EXPECT_FALSE(fs::exists(out));
+  for (const char* size : {"12X", "G", "-1G", "0"}) {
+    limit = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --memory-limit " + size);
+    EXPECT_EQ(limit.code, 2) << size;
+    EXPECT_NE(limit.err.find("is not a size"), std::string::npos) << limit.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  EXPECT_EQ(run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " -q --memory-limit 1.5G").code, 0);
+  EXPECT_TRUE(fs::exists(out));
+  fs::remove(out);
 
   // A damaged file: validate says invalid (1); trace refuses it (2); garbage is unusable (2).
   const std::string good = tmp_path("cli_damaged.qbvh16");
   ASSERT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o " + good + " -q").code, 0);
   std::vector<uint8_t> bytes = read_bytes(good);
   bytes[bytes.size() / 2] ^= 0x40;
-  std::ofstream(good, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  std::ofstream(good, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
   CliRun r = run("validate " + good + " --json");
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(nlohmann::json::parse(r.out)["valid"], false);
@@ -241,7 +258,8 @@ TEST(Cli, DashMeansStandardInputAndOutput) {
   ASSERT_EQ(run("compile " + cgal_mesh("fandisk.off") + " -o " + scene + " -q").code, 0);
   ASSERT_EQ(run("rays " + scene + " --kind random --count 5000 -o " + rays + " -q").code, 0);
   ASSERT_EQ(run("trace " + scene + " --rays " + rays + " --out " + hits + " -q").code, 0);
-  r = run("rays " + scene + " --kind random --count 5000 -o - -q | " + cli + " trace " + scene + " --rays - --out - -q");
+  r = run("rays " + scene + " --kind random --count 5000 -o - -q | " + cli + " trace " + scene +
+          " --rays - --out - -q");
   ASSERT_EQ(r.code, 0) << r.err;
   const std::vector<uint8_t> expected = read_bytes(hits);
   EXPECT_EQ(std::vector<uint8_t>(r.out.begin(), r.out.end()), expected);
@@ -269,12 +287,11 @@ TEST(Cli, WideNodesCompileInfoValidateAndRefuseWhatTheyCannotHold) {
   ASSERT_EQ(run("rays " + out + " --kind diffuse --count 20000 -o " + rays + " -q").code, 0);
   EXPECT_EQ(run("trace " + out + " --rays " + rays + " --out " + hits + " --threads 2 -q").code, 0);
   // Each refusal and what its message must name.
-  const std::pair<std::string, std::string> refusals[] = {
-      {"--nodes wide --mode paper", "need --mode watertight"},
-      {"--nodes wide --mode float", "need --mode watertight"},
-      {"--nodes wide --leaf-size 17", "a leaf holds 1..16 quads"},
-      {"--nodes wide --node-width 9", "--node-width"},
-      {"--nodes ternary", "--nodes"}};
+  const std::pair<std::string, std::string> refusals[] = {{"--nodes wide --mode paper", "need --mode watertight"},
+                                                          {"--nodes wide --mode float", "need --mode watertight"},
+                                                          {"--nodes wide --leaf-size 17", "a leaf holds 1..16 quads"},
+                                                          {"--nodes wide --node-width 9", "--node-width"},
+                                                          {"--nodes ternary", "--nodes"}};
   for (const auto& [bad, says] : refusals) {
     const std::string refused = tmp_path("cli_wide_refused.qbvh16");
     std::remove(refused.c_str());

@@ -11,10 +11,11 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "matching.h"
+#include "memory_plan.h"
 #include "qbvh16/atomic_file.h"
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/splitmix64.h"
-#include "matching.h"
 #include "quads.h"
 #include "quantize.h"
 #include "rays.h"
@@ -23,6 +24,7 @@
 #include "subdivide.h"
 #include "test_util.h"
 #include "validate.h"
+#include "writer.h"
 
 namespace qbvh16::test {
 namespace {
@@ -55,8 +57,8 @@ TEST_P(AcceptanceMesh, SizesValidityDeterminismAndModeAgreement) {
 
   // All validate.
   for (const auto* bytes : {&paper, &flt, &tight}) {
-    const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes->data(), bytes->size()).data(),
-                                                        bytes->size(), name);
+    const validate::Report r =
+        validate::validate_bytes(FileBuffer::copy(bytes->data(), bytes->size()).data(), bytes->size(), name);
     EXPECT_TRUE(r.valid()) << name << ": " << (r.failures.empty() ? "" : r.failures.front());
     EXPECT_EQ(r.primitives_reached, r.primitives);
   }
@@ -106,11 +108,12 @@ TEST_P(AcceptanceMesh, SizesValidityDeterminismAndModeAgreement) {
     const double apart = std::fabs(double(ph[i].t) - double(fh[i].t)) * dl;
     far_apart += apart > budget / std::max(cosine, 1e-3) + slack;
   }
-  std::printf("%s: %zu rays, %llu hit in both modes, %llu hit in one only, %llu farther apart than the error "
-              "allows; paper %.2f B/tri, float %.2f B/tri, max error paper %.3g float %.3g (diag %.3g)\n",
-              name.c_str(), rays.size(), (unsigned long long)both, (unsigned long long)hit_miss,
-              (unsigned long long)far_apart, paper_stats.bytes_per_triangle(), float_stats.bytes_per_triangle(),
-              paper_stats.max_vertex_error, float_stats.max_vertex_error, diagonal);
+  std::printf(
+      "%s: %zu rays, %llu hit in both modes, %llu hit in one only, %llu farther apart than the error "
+      "allows; paper %.2f B/tri, float %.2f B/tri, max error paper %.3g float %.3g (diag %.3g)\n",
+      name.c_str(), rays.size(), (unsigned long long)both, (unsigned long long)hit_miss, (unsigned long long)far_apart,
+      paper_stats.bytes_per_triangle(), float_stats.bytes_per_triangle(), paper_stats.max_vertex_error,
+      float_stats.max_vertex_error, diagonal);
   EXPECT_GT(both, rays.size() / 20) << "the ray sets should hit the mesh often";
   // Disagreement is confined to silhouettes, where a shift of one decode error changes what a
   // grazing ray meets: a tiny fraction of the rays.
@@ -134,13 +137,12 @@ TEST_P(AcceptanceMesh, SizesValidityDeterminismAndModeAgreement) {
   EXPECT_LE(worst, paper_stats.max_vertex_error + slack) << name;
 }
 
-INSTANTIATE_TEST_SUITE_P(Cgal, AcceptanceMesh, ::testing::ValuesIn(acceptance_meshes()),
-                         [](const auto& info) {
-                           std::string s = info.param.substr(0, info.param.find('.'));
-                           for (char& c : s)
-                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-                           return s;
-                         });
+INSTANTIATE_TEST_SUITE_P(Cgal, AcceptanceMesh, ::testing::ValuesIn(acceptance_meshes()), [](const auto& info) {
+  std::string s = info.param.substr(0, info.param.find('.'));
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+});
 
 TEST(Compile, BoxRoundingIsOutwardAndTight) {
   const float origin = -3.25f, step = 0.0078125f * 1.1f;
@@ -190,8 +192,8 @@ TEST(Compile, AugmentingPathsPairNearlyEveryTriangle) {
     const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh(name));
     const compiler::QuadPairing pairing = compiler::pair_triangles(mesh);
     const uint64_t lone_by_choice = pairing.lone_triangles - pairing.unpairable_triangles;
-    EXPECT_LE(lone_by_choice, mesh.triangles.size() / 200) << name << ": " << lone_by_choice << " of "
-                                                            << mesh.triangles.size() << " triangles lone";
+    EXPECT_LE(lone_by_choice, mesh.triangles.size() / 200)
+        << name << ": " << lone_by_choice << " of " << mesh.triangles.size() << " triangles lone";
   }
 }
 
@@ -210,7 +212,8 @@ TEST(Compile, SweepSahBuildsValidDeterministicFiles) {
   const std::vector<uint8_t> one = compiler::compile_mesh(mesh, o, &sweep);
   o.threads = 2;
   EXPECT_EQ(compiler::compile_mesh(mesh, o, nullptr), one);
-  const validate::Report r = validate::validate_bytes(FileBuffer::copy(one.data(), one.size()).data(), one.size(), "sweep");
+  const validate::Report r =
+      validate::validate_bytes(FileBuffer::copy(one.data(), one.size()).data(), one.size(), "sweep");
   EXPECT_TRUE(r.valid());
   o.sah_bins = 32;
   compiler::compile_mesh(mesh, o, &binned);
@@ -282,8 +285,8 @@ TEST(Compile, CollapsedNonManifoldVerticesDoNotCrashThePairing) {
   EXPECT_GT(pairing.unpairable_triangles, 0u) << "the case must exercise the rules";
   for (auto mode : {compiler::Mode::Paper, compiler::Mode::Watertight}) {
     const std::vector<uint8_t> bytes = compile_bytes(mesh, mode);
-    const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(),
-                                                        bytes.size(), "armadillo+1e7");
+    const validate::Report r =
+        validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(), bytes.size(), "armadillo+1e7");
     EXPECT_TRUE(r.valid()) << (r.failures.empty() ? "" : r.failures.front());
   }
 }
@@ -354,7 +357,8 @@ std::vector<compiler::SourceMesh> messy_meshes() {
   out.push_back(apart);
   out.push_back(compiler::import_mesh(cgal_mesh("bunny00.off")));
   out.back().material_count = 3;
-  for (uint32_t t = 0; t < out.back().triangles.size(); ++t) out.back().triangle_material[t] = t % 7 == 0 ? 1 + t % 2 : 0;
+  for (uint32_t t = 0; t < out.back().triangles.size(); ++t)
+    out.back().triangle_material[t] = t % 7 == 0 ? 1 + t % 2 : 0;
   return out;
 }
 
@@ -504,7 +508,8 @@ TEST(Compile, SideBySideScene) {
   for (const compiler::SourceMesh& m : models) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for (size_t v = first; v < first + m.positions.size(); ++v)
-      for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], all.positions[v][a]), hi[a] = std::max(hi[a], all.positions[v][a]);
+      for (int a = 0; a < 3; ++a)
+        lo[a] = std::min(lo[a], all.positions[v][a]), hi[a] = std::max(hi[a], all.positions[v][a]);
     const double extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
     EXPECT_NEAR(extent, 1.0, 1e-12);
     if (first > 0) {
@@ -635,6 +640,73 @@ TEST(Compile, SubdivisionNumbersMidpointsInOrderOfFirstUse) {
       ASSERT_TRUE(m.positions == expected.positions) << threads << " threads";
       ASSERT_TRUE(m.triangle_material == expected.triangle_material);
     }
+  }
+}
+
+// A memory limit changes how the SAH build runs, never the file: under a limit that the whole
+// build would pass, the build goes in chunks (each built twice, collapse_wide_chunked) and
+// gives the bytes of an unlimited compile; so do chunks forced down to a few thousand
+// primitives, with several threads.
+TEST(Compile, MemoryLimitGivesTheSameBytesInChunks) {
+  compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("armadillo.off"));
+  compiler::subdivide(mesh, 1, 2);  // 207,552 triangles: chunks of at least 2^16 fit in it
+  compiler::CompileOptions o;
+  o.threads = 2;
+  compiler::CompileStats whole_stats;
+  const std::vector<uint8_t> whole = compiler::compile_mesh(mesh, o, &whole_stats);
+  EXPECT_EQ(whole_stats.build_chunks, 1u);
+
+  // The whole build's estimate, then the first limit below it, in steps of 1%, that needs
+  // chunks (the floor allows chunks of 2^16 and up: a window of some 5 MB here).
+  const compiler::QuadPairing pairing = compiler::pair_triangles(mesh, 2);
+  o.memory_limit = uint64_t(1) << 40;
+  const compiler::MemoryPlan unlimited = compiler::plan_memory(mesh, false, pairing.primitives.size(), o);
+  EXPECT_EQ(unlimited.chunk_primitives, 0u);
+  EXPECT_LT(unlimited.peak, uint64_t(1) << 30);
+  compiler::MemoryPlan limited;
+  for (o.memory_limit = unlimited.peak; limited.chunk_primitives == 0;) {
+    o.memory_limit -= unlimited.peak / 100;
+    limited = compiler::plan_memory(mesh, false, pairing.primitives.size(), o);
+  }
+  EXPECT_LT(limited.chunk_primitives, pairing.primitives.size());
+  EXPECT_LE(limited.peak, o.memory_limit);
+  compiler::CompileStats limited_stats;
+  EXPECT_TRUE(compiler::compile_mesh(mesh, o, &limited_stats) == whole);
+  EXPECT_GT(limited_stats.build_chunks, 1u);
+  EXPECT_EQ(limited_stats.estimated_peak_bytes, limited.peak);
+
+  const compiler::SourceMesh small = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  compiler::CompileOptions unchunked, chunked;
+  chunked.build_chunk = 500;
+  for (unsigned threads : {1u, 3u}) {
+    unchunked.threads = chunked.threads = threads;
+    compiler::CompileStats stats;
+    EXPECT_TRUE(compiler::compile_mesh(small, chunked, &stats) == compiler::compile_mesh(small, unchunked, nullptr));
+    EXPECT_GT(stats.build_chunks, 4u);
+  }
+}
+
+// Below what a scene needs whatever the chunks, the compile stops before the work, naming the
+// limit and the need; without wide nodes, where the build is never chunked, the same.
+TEST(Compile, MemoryLimitBelowTheFloorIsAClearError) {
+  const compiler::SourceMesh mesh = compiler::import_mesh(cgal_mesh("bunny00.off"));
+  for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs}) {
+    compiler::CompileOptions o;
+    o.nodes = nodes;
+    o.memory_limit = 16u << 20;
+    try {
+      compiler::compile_mesh(mesh, o, nullptr);
+      ADD_FAILURE() << "a 16 MiB limit passed";
+    } catch (const compiler::WriteError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("--memory-limit 0.02 GiB is below the"), std::string::npos) << what;
+      EXPECT_NE(what.find("GiB that"), std::string::npos) << what;
+    }
+    o.memory_limit = uint64_t(1) << 40;
+    compiler::CompileStats stats;
+    EXPECT_FALSE(compiler::compile_mesh(mesh, o, &stats).empty());
+    EXPECT_EQ(stats.build_chunks, 1u);
+    EXPECT_GT(stats.estimated_peak_bytes, 0u);
   }
 }
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Determinism by hash: every (mesh, mode) compiles to the same bytes for every thread count, and
+# Determinism by hash: every (mesh, mode) compiles to the same bytes for every thread count (and
+# wide nodes built in chunks, as under --memory-limit, to the same bytes as built whole), and
 # to the SHA-256 recorded in tests/determinism.sha256 (so also on every run and every machine
 # that runs CI). A change to the compiler's output must update that file on purpose:
 #   tests/determinism.sh QBVH16 CGAL_MESH_DIR WORK_DIR --update
@@ -17,16 +18,23 @@ for mesh in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv;
     options=(--mode "$mode")
     [ "$mode" = watertight ] && options=(--mode watertight --nodes pairs)
     [ "$mode" = wide ] && options=(--mode watertight --nodes wide)
-    for threads in 1 2 5; do
+    runs=(1 2 5)
+    # Wide nodes also built in chunks of 700 primitives (the memory limit's way): the same bytes.
+    [ "$mode" = wide ] && runs+=(chunked)
+    for threads in "${runs[@]}"; do
       out=$work/$mesh.$mode.t$threads.qbvh16
-      "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" "${options[@]}" --threads "$threads"
+      if [ "$threads" = chunked ]; then
+        "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" "${options[@]}" --threads 2 --build-chunk 700
+      else
+        "$qbvh16" -q compile "$meshes/$mesh.off" -o "$out" "${options[@]}" --threads "$threads"
+      fi
       hash=$(sha256sum "$out" | cut -d' ' -f1)
       rm -f "$out"
       if [ -z "$first" ]; then
         first=$hash
         echo "$hash  $mesh.$mode" >> "$actual"
       elif [ "$hash" != "$first" ]; then
-        echo "FAIL: $mesh --mode $mode --threads $threads gives $hash, --threads 1 gave $first" >&2
+        echo "FAIL: $mesh --mode $mode, run $threads, gives $hash, --threads 1 gave $first" >&2
         status=1
       fi
     done

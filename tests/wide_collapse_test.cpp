@@ -79,8 +79,10 @@ double greedy_cost(const compiler::Bvh& b, const CollapseOptions& o) {
       kids.push_back(b.nodes[m].child[1]);
     }
     for (uint32_t k : kids) {
-      if (prims[k] <= o.max_leaf) cost += b.nodes[k].box.half_area() * prims[k] * o.primitive_cost;
-      else node(k);
+      if (prims[k] <= o.max_leaf)
+        cost += b.nodes[k].box.half_area() * prims[k] * o.primitive_cost;
+      else
+        node(k);
     }
   };
   node(0);
@@ -166,6 +168,127 @@ TEST(Collapse, IsDeterministicAndRejectsLeavesItCannotHold) {
   EXPECT_THROW(compiler::collapse_wide(compiler::build_sah(boxes, fat), o), std::invalid_argument);
   o.width = 9;
   EXPECT_THROW(compiler::collapse_wide(binary, o), std::invalid_argument);
+}
+
+// Whether two binary trees are the same tree: node for node from the two roots, boxes,
+// counts and leaf ranges (b's leaves counting from b_first), and the two orders over them.
+void expect_same_subtree(const compiler::Bvh& a, uint32_t na, const compiler::Bvh& b, uint32_t nb, uint32_t b_first,
+                         uint32_t chunk_depth, uint32_t* depth_seen) {
+  const compiler::BuildNode& x = a.nodes[na];
+  const compiler::BuildNode& y = b.nodes[nb];
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_EQ(x.box.lo[k], y.box.lo[k]);
+    ASSERT_EQ(x.box.hi[k], y.box.hi[k]);
+  }
+  ASSERT_EQ(x.count, y.count);
+  if (x.leaf()) {
+    for (uint32_t i = 0; i < x.count; ++i) ASSERT_EQ(a.order[x.first + i], b.order[y.first + i]);
+    ASSERT_EQ(x.first, b_first + y.first);
+    *depth_seen = std::max(*depth_seen, chunk_depth);
+    return;
+  }
+  for (int k = 0; k < 2; ++k) expect_same_subtree(a, x.child[k], b, y.child[k], b_first, chunk_depth + 1, depth_seen);
+}
+
+// The chunked build is build_sah's tree, cut: its top, then each chunk's subtree below the
+// top's leaf for it, every time a chunk is built.
+TEST(ChunkedBuild, IsTheWholeBuildInPieces) {
+  const std::vector<Aabb> boxes = triangle_boxes("bunny00.off");
+  for (const uint32_t max_leaf : {1u, 4u})
+    for (const uint32_t chunk : {5u, 300u, 4000u, 1u << 20})
+      for (const unsigned threads : {1u, 3u}) {
+        compiler::BuildOptions o;
+        o.max_leaf = max_leaf;
+        o.threads = threads;
+        const compiler::Bvh whole = compiler::build_sah(boxes, o);
+        if (chunk < max_leaf) continue;
+        const compiler::ChunkedBuild pieces(boxes, o, chunk);
+        const compiler::Bvh& top = pieces.top();
+        uint32_t leaves = 0, depth = 0;
+        // Walk the two trees together: top nodes, then a chunk's subtree at each top leaf.
+        std::function<void(uint32_t, uint32_t, uint32_t)> walk = [&](uint32_t t, uint32_t w, uint32_t level) {
+          const compiler::BuildNode& x = top.nodes[t];
+          const compiler::BuildNode& y = whole.nodes[w];
+          for (int k = 0; k < 3; ++k) ASSERT_EQ(x.box.lo[k], y.box.lo[k]);
+          if (!x.leaf()) {
+            ASSERT_FALSE(y.leaf());
+            walk(x.child[0], y.child[0], level + 1);
+            walk(x.child[1], y.child[1], level + 1);
+            return;
+          }
+          const uint32_t c = pieces.chunk_of_leaf(t);
+          EXPECT_EQ(c, leaves++) << "chunks in left-to-right order";
+          ASSERT_LE(x.count, chunk);
+          EXPECT_EQ(pieces.chunk_depth(c), level);
+          const compiler::Bvh sub = pieces.chunk(c);
+          const compiler::Bvh again = pieces.chunk(c);
+          ASSERT_EQ(sub.nodes.size(), again.nodes.size());
+          ASSERT_EQ(sub.order, again.order);
+          EXPECT_EQ(pieces.chunk_begin(c), x.first);
+          expect_same_subtree(whole, w, sub, 0, x.first, level, &depth);
+        };
+        walk(0, 0, 1);
+        EXPECT_EQ(leaves, pieces.chunk_count());
+        EXPECT_EQ(depth, whole.depth) << "max_leaf " << max_leaf << " chunk " << chunk;
+        EXPECT_EQ(chunk >= boxes.size(), pieces.chunk_count() == 1);
+      }
+}
+
+void expect_same_wide_tree(const WideTree& a, const WideTree& b) {
+  ASSERT_EQ(a.nodes.size(), b.nodes.size());
+  ASSERT_EQ(a.order, b.order);
+  EXPECT_EQ(a.depth, b.depth);
+  EXPECT_EQ(a.leaf_count, b.leaf_count);
+  EXPECT_EQ(a.sah_cost, b.sah_cost);
+  for (size_t i = 0; i < a.nodes.size(); ++i) {
+    const compiler::WideBuildNode &x = a.nodes[i], &y = b.nodes[i];
+    ASSERT_EQ(x.child_count, y.child_count) << "node " << i;
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_EQ(x.box.lo[k], y.box.lo[k]) << "node " << i;
+      ASSERT_EQ(x.box.hi[k], y.box.hi[k]) << "node " << i;
+      ASSERT_EQ(x.frame.origin[k], y.frame.origin[k]) << "node " << i;
+      ASSERT_EQ(x.frame.exponent[k], y.frame.exponent[k]) << "node " << i;
+    }
+    for (uint32_t c = 0; c < x.child_count; ++c) {
+      ASSERT_EQ(x.child[c].leaf, y.child[c].leaf) << "node " << i << " child " << c;
+      ASSERT_EQ(x.child[c].index, y.child[c].index) << "node " << i << " child " << c;
+      ASSERT_EQ(x.child[c].count, y.child[c].count) << "node " << i << " child " << c;
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_EQ(x.child[c].box.lo[k], y.child[c].box.lo[k]);
+        ASSERT_EQ(x.child[c].box.hi[k], y.child[c].box.hi[k]);
+        ASSERT_EQ(x.q[c].lo[k], y.q[c].lo[k]);
+        ASSERT_EQ(x.q[c].hi[k], y.q[c].hi[k]);
+      }
+    }
+  }
+}
+
+// Collapsed chunk by chunk, the tree is collapse_wide's of the whole build, node for node:
+// chunks down to a few primitives (the wide nodes above them then gather children from
+// inside several chunks' crowns), every width and leaf size, several thread counts.
+TEST(ChunkedCollapse, IsTheWholeCollapse) {
+  for (const char* mesh : {"bunny00.off", "fandisk.off"}) {
+    const std::vector<Aabb> boxes = triangle_boxes(mesh);
+    compiler::BuildOptions b;
+    b.max_leaf = 1;
+    const compiler::Bvh whole = compiler::build_sah(boxes, b);
+    for (const uint32_t width : {2u, 8u})
+      for (const uint32_t max_leaf : {1u, 6u})
+        for (const uint32_t chunk : {1u, 3u, 40u, 2000u}) {
+          CollapseOptions o;
+          o.width = width;
+          o.max_leaf = max_leaf;
+          const WideTree expected = compiler::collapse_wide(whole, o);
+          for (const unsigned threads : {1u, 3u}) {
+            b.threads = o.threads = threads;
+            const compiler::ChunkedBuild pieces(boxes, b, chunk);
+            SCOPED_TRACE(std::string(mesh) + " width " + std::to_string(width) + " leaf " + std::to_string(max_leaf) +
+                         " chunk " + std::to_string(chunk) + " (" + std::to_string(pieces.chunk_count()) +
+                         " chunks), threads " + std::to_string(threads));
+            expect_same_wide_tree(compiler::collapse_wide_chunked(pieces, o), expected);
+          }
+        }
+  }
 }
 
 // A scene of one primitive still gets a wide node above its leaf; a few primitives apart are

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include "import/import.h"
 #include "lattice.h"
@@ -56,12 +57,9 @@ std::vector<Aabb> primitive_boxes(const SourceMesh& mesh, const QuadPairing& pai
 
 const char* mode_name(Mode mode) {
   switch (mode) {
-    case Mode::Paper:
-      return "paper";
-    case Mode::Float:
-      return "float";
-    case Mode::Watertight:
-      return "watertight";
+    case Mode::Paper: return "paper";
+    case Mode::Float: return "float";
+    case Mode::Watertight: return "watertight";
   }
   return "unknown";
 }
@@ -138,7 +136,11 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
 
   if (options.memory_limit) check_pairing_memory(mesh, frame.framed, options);
   timer.begin("quads");
-  const QuadPairing pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads) : lone_triangles(mesh);
+  QuadPairing pairing;
+  {
+    Progress bar("quads", mesh.triangles.size(), options.progress && is_quantized(options.mode), "tri");
+    pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads, &bar) : lone_triangles(mesh);
+  }
   timer.end();
 
   return_freed_memory();
@@ -161,7 +163,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   uint32_t build_chunks = 1;
   {
     // In chunks each is built twice (collapse_wide_chunked), and the bar counts both.
-    Progress bar("build", (memory.chunk_primitives ? 2 : 1) * pairing.primitives.size(), options.progress);
+    Progress bar("build", (memory.chunk_primitives ? 2 : 1) * pairing.primitives.size(), options.progress, "prim");
     build.progress = &bar;
     if (memory.chunk_primitives) {
       const ChunkedBuild chunked(primitive_boxes(mesh, pairing), build, memory.chunk_primitives);
@@ -186,7 +188,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     budget = budget > 0 ? std::min(budget, relative) : relative;
   }
   if (budget > 0) {
-    if (options.mode != Mode::Watertight) throw WriteError("an error budget (--max-error) needs --mode watertight");
+    if (options.mode != Mode::Watertight)
+      throw WriteError("an error budget (--max-error) needs --mode watertight");
     try {
       quantize_options.max_lattice_shift = shift_for_error(mesh, budget / to_world, to_world);
     } catch (const std::invalid_argument& e) {
@@ -194,6 +197,8 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     }
   }
   EncodedScene scene;
+  auto quantize_bar = std::make_unique<Progress>("quantize", pairing.primitives.size(), options.progress, "prim");
+  quantize_options.progress = quantize_bar.get();
   if (options.wide_nodes()) {
     if (!memory.chunk_primitives) {
       wide = collapse_wide(bvh, collapse);
@@ -204,6 +209,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   }
+  quantize_bar.reset();  // its line cleared before the stage's time is printed
   report.max_vertex_error *= to_world;
   scene.framed = frame.framed;
   scene.frame = frame.frame;
@@ -270,11 +276,20 @@ std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const
   timer.end();
   if (options.subdivide) {
     timer.begin("subdivide");
-    for (size_t i = 0; i < models.size(); ++i) {
-      try {
-        subdivide(models[i], options.subdivide, options.threads);
-      } catch (const std::invalid_argument& e) {
-        throw WriteError(inputs[i] + ": " + e.what());
+    {
+      uint64_t made = 0;  // the bar counts the triangles each level makes
+      for (const SourceMesh& m : models)
+        for (unsigned level = 1; level <= options.subdivide; ++level) made += m.triangles.size() << (2 * level);
+      Progress bar("subdivide", made, options.progress, "tri");
+      for (size_t i = 0; i < models.size(); ++i) {
+        try {
+          for (unsigned level = 0; level < options.subdivide; ++level) {
+            subdivide(models[i], 1, options.threads);
+            bar.advance(models[i].triangles.size());
+          }
+        } catch (const std::invalid_argument& e) {
+          throw WriteError(inputs[i] + ": " + e.what());
+        }
       }
     }
     timer.end();

@@ -21,15 +21,15 @@ enum class NodeLayout { Auto, Pairs, Wide };
 
 struct CompileOptions {
   Mode mode = Mode::Watertight;  // the default: as small as paper mode, and crack-free
-  uint32_t leaf_size = 0;        // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
+  uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   NodeLayout nodes = NodeLayout::Auto;
   uint32_t node_width = 8;  // with wide nodes: children per node, 2..kWideNodeWidth
   unsigned threads = 1;
-  uint32_t sah_bins = 32;                 // 0: full sweep SAH
-  unsigned subdivide = 0;                 // compile_files: midpoint subdivision levels applied after import
-  bool keep_ids = false;                  // write the hit id -> source triangle map (SourceTriangleIds)
-  double max_error = 0;                   // watertight: decode error budget in world units (0 = none)
-  double max_error_relative = 0;          // the same relative to the scene diagonal (0 = none)
+  uint32_t sah_bins = 32;  // 0: full sweep SAH
+  unsigned subdivide = 0;  // compile_files: midpoint subdivision levels applied after import
+  bool keep_ids = false;   // write the hit id -> source triangle map (SourceTriangleIds)
+  double max_error = 0;    // watertight: decode error budget in world units (0 = none)
+  double max_error_relative = 0;  // the same relative to the scene diagonal (0 = none)
   FramePolicy frame = FramePolicy::Auto;  // scene frame (format 1.2) where world space fails
   // Bytes the compile may hold (0: no limit). Scenes whose whole binary tree would not fit
   // are built in chunks (memory_plan.h), slower (each chunk is built twice) but to the same
@@ -39,8 +39,8 @@ struct CompileOptions {
   // Primitives per chunk of the SAH build, whatever the limit (0: as the limit needs); for
   // tests and measurements.
   uint32_t build_chunk = 0;
-  bool progress = false;                    // progress lines on stderr
-  std::string source_name;                  // recorded in the metadata (a file name, never a full path)
+  bool progress = false;   // progress lines on stderr
+  std::string source_name; // recorded in the metadata (a file name, never a full path)
   std::vector<std::string> resource_roots;  // compile_files: where else an asset may read its
                                             // buffers (ImportOptions, external_resource.h)
 
@@ -54,13 +54,13 @@ struct CompileOptions {
 };
 
 struct CompileStats {
-  uint64_t triangles = 0;         // source triangles
-  uint64_t stored_triangles = 0;  // triangles in the file (a collapsed quad keeps one)
+  uint64_t triangles = 0;        // source triangles
+  uint64_t stored_triangles = 0; // triangles in the file (a collapsed quad keeps one)
   uint64_t quads = 0;
   uint64_t lone_triangles = 0;
   uint64_t unpairable_triangles = 0;
   uint64_t primitives = 0;
-  uint64_t nodes = 0;  // stored nodes (2 per pair, the root not stored)
+  uint64_t nodes = 0;            // stored nodes (2 per pair, the root not stored)
   uint64_t leaves = 0;
   uint32_t depth = 0;
   double sah_cost = 0;
@@ -71,10 +71,10 @@ struct CompileStats {
   double scene_diagonal = 0;
   uint64_t precise_leaves = 0;  // leaves at 32-bit precision to meet --max-error
   uint64_t precise_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
-  bool framed = false;          // stored in a scene frame (kFeatureFrame)
+  bool framed = false;       // stored in a scene frame (kFeatureFrame)
   int32_t frame_exponent = 0;
-  uint32_t build_chunks = 1;                            // the SAH build's pieces under a memory limit
-  uint64_t estimated_peak_bytes = 0;                    // memory_plan.h's estimate, with a limit
+  uint32_t build_chunks = 1;         // pieces of the SAH build (more than 1 under a memory limit)
+  uint64_t estimated_peak_bytes = 0;  // with a memory limit: memory_plan.h's estimate
   std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order
 
   double quad_share() const { return triangles ? double(2 * quads) / double(triangles) : 0.0; }

@@ -197,7 +197,8 @@ void repair_along(const AugmentingPath& path, std::vector<uint32_t>& partner) {
 // (The batch's first path is never stale, so every batch makes progress.) What a batch does
 // depends on the matching before it and on its roots alone, so the result does not depend on
 // the threads.
-void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner, unsigned threads) {
+void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner, unsigned threads,
+                      const std::function<void(double)>& done) {
   constexpr size_t kBatch = 4096;
   const uint32_t n = uint32_t(partner.size());
   std::vector<uint32_t> roots;
@@ -231,6 +232,7 @@ void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner
       repair_along(path, partner);
       for (const auto& [a, outer] : path.steps) touched_in[a] = touched_in[outer] = stamp;
     }
+    if (done) done(double(next_root - deferred.size()) / double(roots.size()));
   }
 }
 

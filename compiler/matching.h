@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "triangle_adjacency.h"
@@ -18,6 +19,8 @@ namespace qbvh16::compiler {
 std::vector<uint32_t> greedy_matching(const TriangleAdjacency& adjacency, unsigned threads);
 
 // Re-pairs along augmenting paths: each adds one pair and keeps every paired triangle paired.
-void augment_matching(const TriangleAdjacency& adjacency, std::vector<uint32_t>& partner, unsigned threads);
+// done(share) after each batch of searches, share in [0, 1]: for a progress bar.
+void augment_matching(const TriangleAdjacency& adjacency, std::vector<uint32_t>& partner, unsigned threads,
+                      const std::function<void(double)>& done = {});
 
 }  // namespace qbvh16::compiler

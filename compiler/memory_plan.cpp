@@ -21,10 +21,11 @@ namespace {
 // crowns (wide_collapse.cpp) outweigh the chunks' own work.
 constexpr uint64_t kMinChunkPrimitives = 1u << 16;
 
-// Ratios of primitives to wide nodes and to file leaves, conservative: CGAL's meshes at the
-// default width and leaf size have about 22 primitives per node and 24 per leaf.
-constexpr uint64_t kPrimitivesPerWideNode = 16;
-constexpr uint64_t kPrimitivesPerLeaf = 16;
+// Ratios of primitives to wide nodes and to file leaves, conservative: at the default width
+// and leaf size, armadillo has 21.7 primitives per node and 23.8 per leaf at 13.3M triangles,
+// 22.4 and 24.8 at 213M.
+constexpr uint64_t kPrimitivesPerWideNode = 20;
+constexpr uint64_t kPrimitivesPerLeaf = 20;
 constexpr uint64_t kFixedMargin = uint64_t(64) << 20;
 uint64_t with_margin(uint64_t bytes) { return bytes + bytes / 16 + kFixedMargin; }
 

@@ -1,7 +1,10 @@
-// progress.h - a progress bar on stderr for the long stages, drawn only on a terminal.
+// progress.h - a progress bar on stderr for the long stages, drawn only on a terminal: the
+// stage, the share done and the rate, in the stage's items (triangles, primitives) a second.
 //
 // Workers call advance() from any thread (one relaxed atomic add); a drawing thread redraws
-// the bar ten times a second, so the hot loops never touch the terminal.
+// the bar ten times a second, so the hot loops never touch the terminal. A stage of several
+// passes advances each pass by its share of the items, so the rate is items of the stage a
+// second, whichever pass runs.
 #pragma once
 
 #include <atomic>
@@ -18,7 +21,9 @@ namespace qbvh16::compiler {
 class Progress {
  public:
   // A disabled Progress costs one atomic add per advance() and draws nothing.
-  Progress(std::string stage, uint64_t total, bool enabled) : stage_(std::move(stage)), total_(total) {
+  // total: the stage's items; unit: what they are, for the rate ("tri", "prim").
+  Progress(std::string stage, uint64_t total, bool enabled, std::string unit = "")
+      : stage_(std::move(stage)), unit_(std::move(unit)), total_(total), start_(std::chrono::steady_clock::now()) {
     if (enabled && total > 0) drawer_ = std::thread([this] { draw_loop(); });
   }
   ~Progress() {
@@ -29,28 +34,38 @@ class Progress {
       }
       wake_.notify_one();
       drawer_.join();
-      std::fprintf(stderr, "\r%*s\r", 60, "");
+      std::fprintf(stderr, "\r%*s\r", 72, "");
     }
   }
   Progress(const Progress&) = delete;
   Progress& operator=(const Progress&) = delete;
 
   void advance(uint64_t n) { count_.fetch_add(n, std::memory_order_relaxed); }
+  // Advances to `done` items in all (a pass that knows where it is rather than how far it went).
+  void advance_to(uint64_t done) {
+    uint64_t seen = count_.load(std::memory_order_relaxed);
+    while (seen < done && !count_.compare_exchange_weak(seen, done, std::memory_order_relaxed)) {}
+  }
+  uint64_t total() const { return total_; }
 
  private:
   void draw_loop() {
     std::unique_lock<std::mutex> lock(mutex_);
     while (!wake_.wait_for(lock, std::chrono::milliseconds(100), [this] { return done_; })) {
-      const double f = std::min(1.0, double(count_.load(std::memory_order_relaxed)) / double(total_));
+      const uint64_t done = std::min(count_.load(std::memory_order_relaxed), total_);
+      const double f = double(done) / double(total_);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
       const int filled = int(f * 30);
-      std::fprintf(stderr, "\rqbvh16: %-9s [%.*s%*s] %3d%%", stage_.c_str(), filled,
-                   "==============================", 30 - filled, "", int(f * 100));
+      std::fprintf(stderr, "\rqbvh16: %-9s [%.*s%*s] %3d%%  %7.2f M%s/s", stage_.c_str(), filled,
+                   "==============================", 30 - filled, "", int(f * 100),
+                   seconds > 0 ? double(done) / seconds * 1e-6 : 0.0, unit_.c_str());
       std::fflush(stderr);
     }
   }
 
-  std::string stage_;
+  std::string stage_, unit_;
   uint64_t total_;
+  std::chrono::steady_clock::time_point start_;
   std::atomic<uint64_t> count_{0};
   std::mutex mutex_;
   std::condition_variable wake_;

@@ -35,11 +35,17 @@ QuadPairing lone_triangles(const SourceMesh& mesh) {
   return out;
 }
 
-QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads) {
+QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads, Progress* progress) {
   const uint32_t n = uint32_t(mesh.triangles.size());
+  // The passes' shares of the stage, as measured at 13.3M triangles on 2 threads.
+  auto reached = [&](double share) {
+    if (progress) progress->advance_to(uint64_t(share * double(progress->total())));
+  };
   TriangleAdjacency adjacency = triangle_adjacency(mesh, threads);
+  reached(0.4);
   std::vector<uint32_t> partner = greedy_matching(adjacency, threads);
-  augment_matching(adjacency, partner, threads);
+  reached(0.5);
+  augment_matching(adjacency, partner, threads, [&](double share) { reached(0.5 + 0.45 * share); });
   // Matched: the perimeters, the largest array, are freed before the primitives come (a swap:
   // assigning {} would keep the capacity).
   std::vector<std::array<double, 3>>().swap(adjacency.perimeter);
@@ -77,6 +83,7 @@ QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads) {
     out.unpairable_triangles += unpairable[r];
   }
   out.lone_triangles = out.primitives.size() - out.quads;
+  reached(1.0);
   return out;
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "import/source_mesh.h"
+#include "progress.h"
 #include "triangle_adjacency.h"
 
 namespace qbvh16::compiler {
@@ -36,7 +37,8 @@ struct QuadPairing {
 };
 
 // Pairs the mesh's triangles on `threads` threads; the result is the same for every count.
-QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads = 1);
+// progress, if given, is advanced to its total (the triangles) pass by pass.
+QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads = 1, Progress* progress = nullptr);
 
 // One primitive per triangle, no pairing: the layout of float mode.
 QuadPairing lone_triangles(const SourceMesh& mesh);

@@ -140,6 +140,10 @@ struct Quantizer {
   }
 
   uint64_t leaf_count() const { return leaf_nodes.size(); }
+  // The stage's progress bar at `share` of its passes (their times measured at 13.3M).
+  void reached(double share) const {
+    if (options.progress) options.progress->advance_to(uint64_t(share * double(options.progress->total())));
+  }
   const BuildNode& leaf_node(uint64_t l) const { return bvh.nodes[leaf_nodes[l]]; }
 
   // Leaves in depth-first order, which is the node order; primitives follow their leaves, so
@@ -497,7 +501,9 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
   Quantizer q(mesh, pairing, g.groups, options, report);
   q.order_leaves();
   q.allocate_sections();
+  q.reached(0.4);  // the lattice plan (watertight)
   q.encode_leaves();
+  q.reached(0.7);
   q.store_material_ids();
   q.store_source_triangle_ids();
   q.count_triangles();
@@ -568,6 +574,7 @@ EncodedScene quantize_wide(const SourceMesh& mesh, const QuadPairing& pairing, c
     if (w.child_base == kInvalidId) w.child_base = 0;
   });
   out.tree_depth = wide.depth;
+  q.reached(0.9);
   if (report) {
     // SAH over the boxes the runtimes test, as for a pair tree: 1 for the root, then each
     // child's decoded area relative to the root's, times its triangles for a leaf.
@@ -605,7 +612,9 @@ EncodedScene quantize(const SourceMesh& mesh, const QuadPairing& pairing, const 
   Quantizer q(mesh, pairing, bvh, options, report);
   q.order_leaves();
   q.allocate_sections();
+  q.reached(0.4);  // the lattice plan (watertight)
   q.encode_leaves();
+  q.reached(0.7);
   q.store_material_ids();
   q.store_source_triangle_ids();
   q.grow_node_boxes();

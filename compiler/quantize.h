@@ -9,6 +9,7 @@
 
 #include "encoded_scene.h"
 #include "import/source_mesh.h"
+#include "progress.h"
 #include "quads.h"
 #include "sah_builder.h"
 #include "wide_collapse.h"
@@ -20,6 +21,7 @@ struct QuantizeOptions {
   unsigned threads = 1;
   bool keep_ids = false;                       // also fill EncodedScene::source_triangle_ids
   uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go precise
+  Progress* progress = nullptr;  // advanced to its total pass by pass (the primitives)
 };
 
 struct QuantizeReport {

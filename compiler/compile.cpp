@@ -162,12 +162,13 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   WideTree wide;  // a chunked build is collapsed in the build stage, chunk by chunk
   uint32_t build_chunks = 1;
   {
-    // In chunks each is built twice (collapse_wide_chunked), and the bar counts both.
+    // In chunks each but the first is built twice (collapse_wide_chunked); the bar counts both.
     Progress bar("build", (memory.chunk_primitives ? 2 : 1) * pairing.primitives.size(), options.progress, "prim");
     build.progress = &bar;
     if (memory.chunk_primitives) {
       const ChunkedBuild chunked(primitive_boxes(mesh, pairing), build, memory.chunk_primitives);
       build_chunks = chunked.chunk_count();
+      bar.set_total(2 * pairing.primitives.size() - chunked.chunk_size(0));
       wide = collapse_wide_chunked(chunked, collapse);
     } else {
       bvh = build_sah(primitive_boxes(mesh, pairing), build);

@@ -46,14 +46,16 @@ class Progress {
     uint64_t seen = count_.load(std::memory_order_relaxed);
     while (seen < done && !count_.compare_exchange_weak(seen, done, std::memory_order_relaxed)) {}
   }
-  uint64_t total() const { return total_; }
+  uint64_t total() const { return total_.load(std::memory_order_relaxed); }
+  void set_total(uint64_t total) { total_.store(total, std::memory_order_relaxed); }
 
  private:
   void draw_loop() {
     std::unique_lock<std::mutex> lock(mutex_);
     while (!wake_.wait_for(lock, std::chrono::milliseconds(100), [this] { return done_; })) {
-      const uint64_t done = std::min(count_.load(std::memory_order_relaxed), total_);
-      const double f = double(done) / double(total_);
+      const uint64_t total = std::max<uint64_t>(1, this->total());
+      const uint64_t done = std::min(count_.load(std::memory_order_relaxed), total);
+      const double f = double(done) / double(total);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
       const int filled = int(f * 30);
       std::fprintf(stderr, "\rqbvh16: %-9s [%.*s%*s] %3d%%  %7.2f M%s/s", stage_.c_str(), filled,
@@ -64,7 +66,7 @@ class Progress {
   }
 
   std::string stage_, unit_;
-  uint64_t total_;
+  std::atomic<uint64_t> total_;
   std::chrono::steady_clock::time_point start_;
   std::atomic<uint64_t> count_{0};
   std::mutex mutex_;

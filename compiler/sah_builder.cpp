@@ -411,6 +411,8 @@ uint32_t ChunkedBuild::chunk_count() const { return uint32_t(state_->chunks.size
 
 uint32_t ChunkedBuild::chunk_begin(uint32_t c) const { return state_->chunks[c].begin; }
 
+uint32_t ChunkedBuild::chunk_size(uint32_t c) const { return state_->chunks[c].end - state_->chunks[c].begin; }
+
 uint32_t ChunkedBuild::chunk_depth(uint32_t c) const { return state_->chunks[c].depth; }
 
 Bvh ChunkedBuild::chunk(uint32_t c) const {

@@ -59,6 +59,7 @@ class ChunkedBuild {
   uint32_t chunk_count() const;
   uint32_t chunk_of_leaf(uint32_t top_node) const { return chunk_of_leaf_[top_node]; }
   uint32_t chunk_begin(uint32_t c) const;  // where chunk c's primitives begin in the order
+  uint32_t chunk_size(uint32_t c) const;   // its primitives
   uint32_t chunk_depth(uint32_t c) const;  // its root's depth in the whole tree (root = 1)
   Bvh chunk(uint32_t c) const;
 

@@ -221,7 +221,8 @@ struct Emitter {
 // kMaxWideWidth - 1 levels below itself, so never past a crown; a wide node inside a chunk is
 // emitted from the chunk's whole tree, built again (ChunkedBuild::chunk gives the same tree
 // every time) when the emission first reaches it. Each chunk's wide nodes are emitted
-// together (they are one subtree's), so each is built twice in all.
+// together (they are one subtree's), so each is built twice in all, but the first chunk,
+// the last one solved and the first one emitted, once.
 constexpr uint32_t kCrownLevels = kMaxWideWidth;
 
 struct ChunkCrowns {
@@ -380,12 +381,19 @@ WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions&
   tree.order.resize(primitive_count);
 
   // Each chunk once through its own collapse: its order, its root's cost table, and its crown.
-  for (uint32_t n = 0; n < top.nodes.size(); ++n) {
+  // From the last chunk to the first: the emission below starts with the first, which is then
+  // kept rather than built a second time.
+  for (uint32_t n = crowns.top_nodes; n-- > 0;) {
     if (!top.nodes[n].leaf()) continue;
     const uint32_t c = build.chunk_of_leaf(n), begin = build.chunk_begin(c);
-    const Bvh sub = build.chunk(c);
+    crowns.collapser.reset();
+    crowns.tree = build.chunk(c);
+    crowns.loaded = c;
+    const Bvh& sub = crowns.tree;
     std::copy(sub.order.begin(), sub.order.end(), tree.order.begin() + begin);
-    Collapser cc{sub, options, std::vector<Decision>(sub.nodes.size()), std::vector<uint8_t>(sub.nodes.size())};
+    crowns.collapser.reset(new Collapser{sub, options, std::vector<Decision>(sub.nodes.size()),
+                                         std::vector<uint8_t>(sub.nodes.size())});
+    Collapser& cc = *crowns.collapser;
     cc.spare_threads = int(std::max(1u, options.threads)) - 1;
     root_cost[n] = cc.solve(0, uint32_t(sub.nodes.size()));
     Emitter walk{sub, cc.decisions, cc.primitives, tree};

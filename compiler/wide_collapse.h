@@ -91,7 +91,8 @@ Aabb decode_child_box(const WideFrame& frame, const QuantizedChildBox& q);
 
 // The same collapse of a tree built in chunks (sah_builder.h, ChunkedBuild), holding one
 // chunk's binary tree at a time: the result is collapse_wide's of the whole tree, node for
-// node. Each chunk is built twice: once to learn its costs, once to emit its wide nodes.
+// node. Each chunk is built twice, once to learn its costs and once to emit its wide nodes,
+// except the first, built once.
 WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions& options);
 
 }  // namespace qbvh16::compiler

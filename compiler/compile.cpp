@@ -103,7 +103,13 @@ nlohmann::json CompileStats::to_json() const {
   return j;
 }
 
-std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOptions& options, CompileStats* stats) {
+namespace {
+
+// The pipeline. `owned`, when given, is world_mesh itself, which the compile may consume: its
+// triangles are freed once paired (the primitives hold what the later stages need), and a
+// framed scene's world copy once moved into the frame.
+std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, const CompileOptions& options,
+                             CompileStats* stats) {
   const uint32_t leaf_size = options.effective_leaf_size();
   if (leaf_size < 1 || leaf_size > kMaxLeafPrimitives)
     throw WriteError("leaf size " + std::to_string(leaf_size) + " is outside the format's 1.." +
@@ -129,12 +135,18 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   } catch (const std::invalid_argument& e) {
     throw WriteError(e.what());
   }
+  const uint64_t triangle_count = world_mesh.triangles.size();
   SourceMesh local_mesh;
-  if (frame.framed) local_mesh = to_local(world_mesh, frame.frame);
+  if (frame.framed) {
+    local_mesh = to_local(world_mesh, frame.frame);
+    if (owned) *owned = SourceMesh{};
+  }
   const SourceMesh& mesh = frame.framed ? local_mesh : world_mesh;
+  SourceMesh* consumable = frame.framed ? &local_mesh : owned;
   const double to_world = frame.framed ? std::ldexp(1.0, frame.frame.exponent) : 1.0;
 
-  if (options.memory_limit) check_pairing_memory(mesh, frame.framed, options);
+  const MeshHolding holding{frame.framed, owned != nullptr};
+  if (options.memory_limit) check_pairing_memory(mesh, holding, options);
   timer.begin("quads");
   QuadPairing pairing;
   {
@@ -145,7 +157,12 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
 
   return_freed_memory();
   MemoryPlan memory;
-  if (options.memory_limit) memory = plan_memory(mesh, frame.framed, pairing.primitives.size(), options);
+  if (options.memory_limit)
+    memory = plan_memory(mesh, holding, pairing.primitives.size(), options);
+  if (consumable) {  // paired: only the positions are read from here on
+    std::vector<std::array<uint32_t, 3>>().swap(consumable->triangles);
+    std::vector<uint32_t>().swap(consumable->triangle_material);
+  }
   if (options.build_chunk && options.wide_nodes()) memory.chunk_primitives = options.build_chunk;
 
   timer.begin("build");
@@ -201,10 +218,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   auto quantize_bar = std::make_unique<Progress>("quantize", pairing.primitives.size(), options.progress, "prim");
   quantize_options.progress = quantize_bar.get();
   if (options.wide_nodes()) {
-    if (!memory.chunk_primitives) {
-      wide = collapse_wide(bvh, collapse);
-      bvh = Bvh{};  // the binary tree is not needed past its collapse: free it before the peak
-    }
+    if (!memory.chunk_primitives) wide = collapse_wide(std::move(bvh), collapse);  // frees the binary tree
     scene = quantize_wide(mesh, pairing, wide, quantize_options, &report);
     wide = WideTree{};
   } else {
@@ -233,7 +247,7 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
   timer.end();
 
   if (stats) {
-    stats->triangles = mesh.triangles.size();
+    stats->triangles = triangle_count;
     stats->build_chunks = build_chunks;
     stats->estimated_peak_bytes = memory.peak;
     stats->framed = frame.framed;
@@ -262,6 +276,16 @@ std::vector<uint8_t> compile_mesh(const SourceMesh& world_mesh, const CompileOpt
     stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
   }
   return bytes;
+}
+
+}  // namespace
+
+std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats) {
+  return compile(mesh, nullptr, options, stats);
+}
+
+std::vector<uint8_t> compile_mesh(SourceMesh&& mesh, const CompileOptions& options, CompileStats* stats) {
+  return compile(mesh, &mesh, options, stats);
 }
 
 std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const CompileOptions& options,
@@ -316,7 +340,7 @@ std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const
   if (named.source_name.empty()) named.source_name = names;
   std::vector<uint8_t> bytes;
   try {
-    bytes = compile_mesh(mesh, named, &stats);
+    bytes = compile_mesh(std::move(mesh), named, &stats);
   } catch (const WriteError& e) {
     throw WriteError(label + ": " + e.what());
   }

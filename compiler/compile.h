@@ -84,6 +84,9 @@ struct CompileStats {
 
 // Runs every stage after import and returns the file's bytes.
 std::vector<uint8_t> compile_mesh(const SourceMesh& mesh, const CompileOptions& options, CompileStats* stats);
+// The same, consuming the mesh: its triangles are freed once paired (16 bytes a triangle less
+// from the build on), its other arrays when the compile ends. The same bytes.
+std::vector<uint8_t> compile_mesh(SourceMesh&& mesh, const CompileOptions& options, CompileStats* stats);
 
 // import_mesh for each input (then subdivided), placed side by side in one scene when there are
 // several (side_by_side.h), then compile_mesh: the file's bytes, which the caller writes (the

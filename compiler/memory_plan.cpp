@@ -35,10 +35,17 @@ std::string gib(uint64_t bytes) {
   return text;
 }
 
-uint64_t mesh_bytes(const SourceMesh& mesh, bool framed) {
-  const uint64_t one = mesh.positions.size() * sizeof(mesh.positions[0]) +
-                       mesh.triangles.size() * (sizeof(mesh.triangles[0]) + sizeof(uint32_t));
-  return framed ? 2 * one : one;
+uint64_t positions_bytes(const SourceMesh& mesh) { return mesh.positions.size() * sizeof(mesh.positions[0]); }
+uint64_t triangles_bytes(const SourceMesh& mesh) {
+  return mesh.triangles.size() * (sizeof(mesh.triangles[0]) + sizeof(uint32_t));
+}
+
+// The mesh's copies during the pairing, and after it (MeshHolding).
+uint64_t mesh_bytes(const SourceMesh& mesh, MeshHolding holding, bool paired) {
+  const uint64_t whole = positions_bytes(mesh) + triangles_bytes(mesh);
+  const uint64_t world = holding.framed && !holding.owned ? whole : 0;
+  const bool stripped = paired && (holding.framed || holding.owned);
+  return world + (stripped ? positions_bytes(mesh) : whole);
 }
 
 // The pairing's own arrays at their peak (triangle_adjacency.cpp, matching.cpp, quads.cpp):
@@ -61,13 +68,13 @@ struct StagePeaks {
   uint64_t pairing, build_floor, build_per_primitive, quantize, serialize;
 };
 
-StagePeaks stage_peaks(const SourceMesh& mesh, bool framed, uint64_t p, const CompileOptions& options) {
-  const uint64_t mesh_b = mesh_bytes(mesh, framed);
+StagePeaks stage_peaks(const SourceMesh& mesh, MeshHolding holding, uint64_t p, const CompileOptions& options) {
+  const uint64_t mesh_b = mesh_bytes(mesh, holding, true);
   const uint64_t v = mesh.positions.size();
   const uint64_t prims = sizeof(SourcePrimitive) * p;
   const bool wide = options.wide_nodes(), watertight = options.mode == Mode::Watertight;
   StagePeaks s{};
-  s.pairing = mesh_b + (is_quantized(options.mode) ? pairing_bytes(mesh) : prims);
+  s.pairing = mesh_bytes(mesh, holding, false) + (is_quantized(options.mode) ? pairing_bytes(mesh) : prims);
   const uint64_t lattice = watertight ? 40 * v : 0;  // exact cells, snapped point, step a vertex
   const uint64_t points = watertight ? 12 * v : 0;   // the snapped points, kept to encode
   const uint64_t materials = mesh.material_count > 1 ? 4 * p : 0;
@@ -110,13 +117,14 @@ void fail(const CompileOptions& options, uint64_t needed, const char* what) {
 
 }  // namespace
 
-void check_pairing_memory(const SourceMesh& mesh, bool framed, const CompileOptions& options) {
-  const uint64_t needed = with_margin(stage_peaks(mesh, framed, 0, options).pairing);
+void check_pairing_memory(const SourceMesh& mesh, MeshHolding holding, const CompileOptions& options) {
+  const uint64_t needed = with_margin(stage_peaks(mesh, holding, 0, options).pairing);
   if (options.memory_limit < needed) fail(options, needed, "pairing the triangles into quads");
 }
 
-MemoryPlan plan_memory(const SourceMesh& mesh, bool framed, uint64_t primitives, const CompileOptions& options) {
-  const StagePeaks s = stage_peaks(mesh, framed, primitives, options);
+MemoryPlan plan_memory(const SourceMesh& mesh, MeshHolding holding, uint64_t primitives,
+                       const CompileOptions& options) {
+  const StagePeaks s = stage_peaks(mesh, holding, primitives, options);
   MemoryPlan plan;
   const uint64_t floor = with_margin(std::max({s.pairing, s.quantize, s.serialize}));
   if (options.memory_limit < floor) fail(options, floor, "the mesh, its quads and the file's sections");

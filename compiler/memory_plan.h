@@ -22,14 +22,22 @@ struct MemoryPlan {
   uint32_t chunk_primitives = 0;  // the build's chunk; 0 = the whole tree at once
 };
 
+// How the compile holds its mesh. framed: the stages read a local copy (frame.h); owned: the
+// compile consumes the caller's mesh (compile_mesh of an rvalue), so it frees the world copy
+// once framed. The copy the stages read loses its triangles after the pairing when it is the
+// compile's own (framed, or owned).
+struct MeshHolding {
+  bool framed = false;
+  bool owned = false;
+};
+
 // Before the pairing: throws WriteError when the limit is below what pairing this mesh needs.
-// framed: the stages work on a local copy of the mesh (frame.h), which counts twice.
-void check_pairing_memory(const SourceMesh& mesh, bool framed, const CompileOptions& options);
+void check_pairing_memory(const SourceMesh& mesh, MeshHolding holding, const CompileOptions& options);
 
 // After the pairing, with the primitives' count: the chunk that fits the limit (none when the
 // whole build fits, or without wide nodes, whose trees are small), or a WriteError naming
 // what the scene needs at least.
-MemoryPlan plan_memory(const SourceMesh& mesh, bool framed, uint64_t primitives, const CompileOptions& options);
+MemoryPlan plan_memory(const SourceMesh& mesh, MeshHolding holding, uint64_t primitives, const CompileOptions& options);
 
 // Gives the pages of freed memory back to the system, between stages: the C library keeps
 // freed blocks below its mapping threshold (the chunks' wide trees, the workers' arenas) for

@@ -28,13 +28,30 @@ constexpr uint32_t ChunkCrownsNone = 0xFFFFFFFFu;  // ChunkCrowns::kNone
 // What the dynamic programme decided for one binary node. cost(n, i) is the least SAH cost of
 // n's subtree when it may occupy up to i child slots of the wide node above it (i = 1: n itself
 // is one child, a leaf or a wide node of its own).
-struct Decision {
-  bool as_leaf = false;  // for i = 1: a leaf rather than a wide node
-  uint16_t fewer = 0;    // bit i: cost(n, i) is cost(n, i - 1), n does not use slot i
-  // split[i], i >= 2 and not fewer: the left child gets split[i] of the i slots; split[1]: of
-  // the wide node's own `width` slots, when n becomes one.
-  uint8_t split[kMaxWideWidth + 1] = {};
+// - as_leaf: for i = 1, a leaf rather than a wide node;
+// - fewer(i), i >= 2: cost(n, i) is cost(n, i - 1), n does not use slot i;
+// - split(i), i >= 2 and not fewer: the left child gets split(i) of the i slots; split(1): of
+//   the wide node's own `width` slots, when n becomes one.
+// Packed in 32 bits (a split is below kMaxWideWidth: 3 bits), since two decisions per
+// primitive are held at the collapse, the whole compile's peak of memory: 1 bit as_leaf,
+// 7 bits fewer (i = 2..8), 8 splits of 3 bits (i = 1..8).
+class Decision {
+ public:
+  bool as_leaf() const { return bits_ & 1u; }
+  void set_as_leaf(bool leaf) { bits_ = (bits_ & ~1u) | uint32_t(leaf); }
+  bool fewer(uint32_t i) const { return bits_ >> (i - 1) & 1u; }
+  void set_fewer(uint32_t i) { bits_ |= 1u << (i - 1); }
+  void set_fewer_all() { bits_ |= 0x7Fu << 1; }  // a leaf fills one slot whatever it is offered
+  uint32_t split(uint32_t i) const { return bits_ >> (8 + 3 * (i - 1)) & 7u; }
+  void set_split(uint32_t i, uint32_t k) {
+    const uint32_t at = 8 + 3 * (i - 1);
+    bits_ = (bits_ & ~(7u << at)) | (k & 7u) << at;
+  }
+
+ private:
+  uint32_t bits_ = 0;
 };
+static_assert(sizeof(Decision) == 4 && kMaxWideWidth == 8, "a decision packs 8 slots in 32 bits");
 
 struct Collapser {
   const Bvh& binary;
@@ -79,9 +96,9 @@ struct Collapser {
         throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(node.count) +
                                     " primitives, more than the wide leaves' " + std::to_string(options.max_leaf));
       primitives[n] = uint8_t(node.count);
-      d.as_leaf = true;
+      d.set_as_leaf(true);
       for (uint32_t i = 1; i <= width; ++i) cost[i] = area * node.count * options.primitive_cost;
-      d.fewer = uint16_t(~1u);  // a leaf fills one slot whatever it is offered
+      d.set_fewer_all();
       return cost;
     }
     const uint32_t left_size = node.child[1] - node.child[0], right_size = size - 1 - left_size;
@@ -123,16 +140,18 @@ struct Collapser {
     // i = 1: a wide node whose children share all `width` slots, or (small enough) a leaf.
     uint8_t k = 1;
     const double as_node = area * options.node_cost + distribute(left, right, width, &k);
-    d.split[1] = k;  // the split of the wide node's own slots, used when it becomes one
+    d.set_split(1, k);  // the split of the wide node's own slots, used when it becomes one
     if (n == 0) as_node_cost = as_node;
     const double as_leaf = primitives[n] <= options.max_leaf ? area * primitives[n] * options.primitive_cost : kNever;
-    d.as_leaf = as_leaf <= as_node;  // a tie goes to the leaf: one fetch less
-    cost[1] = d.as_leaf ? as_leaf : as_node;
+    d.set_as_leaf(as_leaf <= as_node);  // a tie goes to the leaf: one fetch less
+    cost[1] = d.as_leaf() ? as_leaf : as_node;
     for (uint32_t i = 2; i <= width; ++i) {
-      const double split = distribute(left, right, i, &d.split[i]);
+      uint8_t best_k = 0;
+      const double split = distribute(left, right, i, &best_k);
+      d.set_split(i, best_k);
       if (cost[i - 1] <= split) {
         cost[i] = cost[i - 1];
-        d.fewer |= uint16_t(1u << i);
+        d.set_fewer(i);
       } else {
         cost[i] = split;
       }
@@ -159,15 +178,15 @@ struct Emitter {
   // The children that binary node n contributes when it may take `slots` slots.
   void gather(uint32_t n, uint32_t slots, std::vector<uint32_t>& out) const {
     const Decision& d = decisions[n];
-    while (slots > 1 && (d.fewer >> slots & 1u)) --slots;
+    while (slots > 1 && d.fewer(slots)) --slots;
     if (slots == 1) {
       out.push_back(n);
       return;
     }
     if (crowns && past_crown(n)) throw std::logic_error("collapse_wide_chunked: a gather went past a crown");
     const BuildNode& node = binary.nodes[n];
-    gather(node.child[0], d.split[slots], out);
-    gather(node.child[1], slots - d.split[slots], out);
+    gather(node.child[0], d.split(slots), out);
+    gather(node.child[1], slots - d.split(slots), out);
   }
 
   // Makes binary node n (an inner node chosen as a wide node) wide node `index`, and its wide
@@ -180,8 +199,8 @@ struct Emitter {
       members.push_back(n);  // a root that is one leaf: one wide node with one child
     } else {
       const Decision& d = decisions[n];
-      gather(node.child[0], d.split[1], members);
-      gather(node.child[1], width - d.split[1], members);
+      gather(node.child[0], d.split(1), members);
+      gather(node.child[1], width - d.split(1), members);
     }
     WideBuildNode& w = tree.nodes[index];
     w.child_count = uint32_t(members.size());
@@ -190,7 +209,7 @@ struct Emitter {
       WideChild& child = w.child[c];
       child.box = binary.nodes[m].box;
       w.box.grow(child.box);
-      child.leaf = decisions[m].as_leaf;
+      child.leaf = decisions[m].as_leaf();
       if (child.leaf) {
         child.index = order_offset + first_primitive(m);
         child.count = primitives[m];
@@ -331,13 +350,15 @@ Aabb decode_child_box(const WideFrame& f, const QuantizedChildBox& q) {
   return b;
 }
 
-WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
+namespace {
+
+// collapse_wide without the order, which the callers copy or move in.
+WideTree collapse_nodes(const Bvh& binary, const CollapseOptions& options) {
   if (options.width < 2 || options.width > kMaxWideWidth)
     throw std::invalid_argument("collapse_wide: width must be 2.." + std::to_string(kMaxWideWidth));
   if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
     throw std::invalid_argument("collapse_wide: max_leaf must be 1.." + std::to_string(kMaxLeafPrimitives));
   WideTree tree;
-  tree.order = binary.order;
   if (binary.nodes.empty()) return tree;
   Collapser c{binary, options, std::vector<Decision>(binary.nodes.size()), std::vector<uint8_t>(binary.nodes.size())};
   c.spare_threads = int(std::max(1u, options.threads)) - 1;
@@ -350,6 +371,21 @@ WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
   tree.nodes.emplace_back();
   Emitter e{binary, c.decisions, c.primitives, tree};
   tree.depth = e.emit(0, 0, options.width);
+  return tree;
+}
+
+}  // namespace
+
+WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options) {
+  WideTree tree = collapse_nodes(binary, options);
+  tree.order = binary.order;
+  return tree;
+}
+
+WideTree collapse_wide(Bvh&& binary, const CollapseOptions& options) {
+  WideTree tree = collapse_nodes(binary, options);
+  tree.order = std::move(binary.order);
+  std::vector<BuildNode>().swap(binary.nodes);  // freed here, before the next stage
   return tree;
 }
 

@@ -80,6 +80,9 @@ struct WideTree {
 // Deterministic: the same binary tree and options give the same wide tree. Throws
 // std::invalid_argument for options out of range or a binary leaf larger than max_leaf.
 WideTree collapse_wide(const Bvh& binary, const CollapseOptions& options);
+// The same, consuming the binary tree: its order moves into the result (no copy is held at
+// the collapse, the compile's peak of memory) and its nodes are freed.
+WideTree collapse_wide(Bvh&& binary, const CollapseOptions& options);
 
 // The frame of a node whose children lie in `box`: origin = box.lo, and per axis the smallest
 // power of two whose 255 steps from the origin reach box.hi in float decode. Children's boxes

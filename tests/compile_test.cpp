@@ -660,13 +660,13 @@ TEST(Compile, MemoryLimitGivesTheSameBytesInChunks) {
   // chunks (the floor allows chunks of 2^16 and up: a window of some 5 MB here).
   const compiler::QuadPairing pairing = compiler::pair_triangles(mesh, 2);
   o.memory_limit = uint64_t(1) << 40;
-  const compiler::MemoryPlan unlimited = compiler::plan_memory(mesh, false, pairing.primitives.size(), o);
+  const compiler::MemoryPlan unlimited = compiler::plan_memory(mesh, {}, pairing.primitives.size(), o);
   EXPECT_EQ(unlimited.chunk_primitives, 0u);
   EXPECT_LT(unlimited.peak, uint64_t(1) << 30);
   compiler::MemoryPlan limited;
   for (o.memory_limit = unlimited.peak; limited.chunk_primitives == 0;) {
     o.memory_limit -= unlimited.peak / 100;
-    limited = compiler::plan_memory(mesh, false, pairing.primitives.size(), o);
+    limited = compiler::plan_memory(mesh, {}, pairing.primitives.size(), o);
   }
   EXPECT_LT(limited.chunk_primitives, pairing.primitives.size());
   EXPECT_LE(limited.peak, o.memory_limit);
@@ -683,6 +683,26 @@ TEST(Compile, MemoryLimitGivesTheSameBytesInChunks) {
     compiler::CompileStats stats;
     EXPECT_TRUE(compiler::compile_mesh(small, chunked, &stats) == compiler::compile_mesh(small, unchunked, nullptr));
     EXPECT_GT(stats.build_chunks, 4u);
+  }
+}
+
+// A compile that may consume its mesh frees the triangles once paired (and a framed scene's
+// world copy once framed), and writes the same bytes as one that only reads it.
+TEST(Compile, ConsumingTheMeshGivesTheSameBytes) {
+  compiler::SourceMesh plain = compiler::import_mesh(cgal_mesh("fandisk.off"));
+  compiler::SourceMesh far = plain;
+  for (auto& p : far.positions) p[0] += 1e7;  // needs a scene frame
+  for (const compiler::SourceMesh* mesh : {&plain, &far}) {
+    compiler::CompileOptions o;
+    o.memory_limit = uint64_t(1) << 36;
+    compiler::CompileStats read_stats, consumed_stats;
+    const std::vector<uint8_t> read = compiler::compile_mesh(*mesh, o, &read_stats);
+    compiler::SourceMesh copy = *mesh;
+    EXPECT_TRUE(compiler::compile_mesh(std::move(copy), o, &consumed_stats) == read);
+    EXPECT_EQ(consumed_stats.triangles, read_stats.triangles);
+    EXPECT_EQ(consumed_stats.framed, mesh == &far);
+    // Consumed, the estimate leaves the freed triangles out.
+    EXPECT_LT(consumed_stats.estimated_peak_bytes, read_stats.estimated_peak_bytes);
   }
 }
 

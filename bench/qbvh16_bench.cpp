@@ -159,7 +159,10 @@ nlohmann::json run(const Options& o) {
     const ChildRun c = run_child(argv);
     nlohmann::json stats = nlohmann::json::parse(c.out);
     stats["mode"] = m.name;
-    stats["peak_rss_mb"] = c.peak_rss_mb;
+    // The compile's own peak: the child's rusage also counts this process's pages, which the
+    // child shared until its exec (so later modes looked larger by the scenes loaded before).
+    stats["peak_rss_mb"] =
+        stats.contains("peak_resident_bytes") ? stats["peak_resident_bytes"].get<double>() / 1048576.0 : c.peak_rss_mb;
     stats["wall_seconds"] = c.seconds;
     modes.push_back(stats);
     scenes.push_back(Scene::load(file));

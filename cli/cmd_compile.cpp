@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -16,6 +18,15 @@
 namespace qbvh16::cli {
 
 namespace {
+
+// This process's peak resident set in bytes (Linux: VmHWM), or 0 where unknown. Its own: a
+// parent's rusage for it also counts the pages it shared with the parent before exec.
+uint64_t peak_resident_bytes() {
+  std::ifstream status("/proc/self/status");
+  for (std::string line; std::getline(status, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::strtoull(line.c_str() + 6, nullptr, 10) * 1024;
+  return 0;
+}
 
 // "12G", "1.5G", "800M", "4096": bytes, the suffixes K, M, G and T powers of 1024.
 uint64_t parse_size(const std::string& text, const char* option) {
@@ -176,6 +187,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
       nlohmann::json j = stats.to_json();
       j["input"] = args->inputs.size() == 1 ? nlohmann::json(args->inputs[0]) : nlohmann::json(args->inputs);
       j["output"] = args->output;
+      if (const uint64_t peak = peak_resident_bytes()) j["peak_resident_bytes"] = peak;
       j["mode"] = compiler::mode_name(o.mode);
       j["leaf_size"] = o.effective_leaf_size();
       std::cout << j.dump(2) << std::endl;

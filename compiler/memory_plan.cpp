@@ -60,9 +60,9 @@ uint64_t pairing_bytes(const SourceMesh& mesh) {
 }
 
 // Per primitive of a chunk, built and collapsed (sah_builder.h, wide_collapse.h): the copy of
-// its 32-byte build records, its binary tree (two nodes), and the collapse's decision and count
-// per node, and the chunk's order.
-uint64_t chunk_bytes_per_primitive() { return 32 + 2 * sizeof(BuildNode) + 2 * (12 + 1) + 4; }
+// its 32-byte build records, its binary tree (two nodes), the collapse's 4-byte decision and
+// 1-byte count per node, and the chunk's order.
+uint64_t chunk_bytes_per_primitive() { return 32 + 2 * sizeof(BuildNode) + 2 * (4 + 1) + 4; }
 
 struct StagePeaks {
   uint64_t pairing, build_floor, build_per_primitive, quantize, serialize;

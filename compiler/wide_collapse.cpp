@@ -86,21 +86,7 @@ struct Collapser {
   // first, so a node's left subtree is the nodes from n + 1 up to its right child.)
   Costs solve(uint32_t n, uint32_t size) {
     const BuildNode& node = binary.nodes[n];
-    const uint32_t width = options.width;
-    const double area = node.box.half_area();
-    Decision& d = decisions[n];
-    Costs cost;
-    cost.fill(kNever);
-    if (node.leaf()) {
-      if (node.count > options.max_leaf)
-        throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(node.count) +
-                                    " primitives, more than the wide leaves' " + std::to_string(options.max_leaf));
-      primitives[n] = uint8_t(node.count);
-      d.set_as_leaf(true);
-      for (uint32_t i = 1; i <= width; ++i) cost[i] = area * node.count * options.primitive_cost;
-      d.set_fewer_all();
-      return cost;
-    }
+    if (node.leaf()) return solve_leaf(n);
     const uint32_t left_size = node.child[1] - node.child[0], right_size = size - 1 - left_size;
     Costs left, right;
     if (size >= kParallelNodes && spare_threads.fetch_sub(1) > 0) {
@@ -114,6 +100,21 @@ struct Collapser {
       right = solve(node.child[1], right_size);
     }
     return combine(n, left, right);
+  }
+
+  // A leaf fills one slot whatever it is offered, at its area times its primitives' cost.
+  Costs solve_leaf(uint32_t n) {
+    const BuildNode& leaf = binary.nodes[n];
+    if (leaf.count > options.max_leaf)
+      throw std::invalid_argument("collapse_wide: a binary leaf holds " + std::to_string(leaf.count) +
+                                  " primitives, more than the wide leaves' " + std::to_string(options.max_leaf));
+    primitives[n] = uint8_t(leaf.count);
+    decisions[n].set_as_leaf(true);
+    decisions[n].set_fewer_all();
+    Costs cost;
+    cost.fill(kNever);
+    for (uint32_t i = 1; i <= options.width; ++i) cost[i] = leaf.box.half_area() * leaf.count * options.primitive_cost;
+    return cost;
   }
 
   // A joined tree's (ChunkCrowns): the top's inner nodes solved here, each chunk's crown

@@ -41,8 +41,10 @@ class Progress {
   Progress& operator=(const Progress&) = delete;
 
   void advance(uint64_t n) { count_.fetch_add(n, std::memory_order_relaxed); }
-  // Advances to `done` items in all (a pass that knows where it is rather than how far it went).
-  void advance_to(uint64_t done) {
+  // Advances to `share` (0..1) of the total: for a stage of several passes, each of which
+  // knows how far into the stage it ends rather than how many items it did.
+  void reach(double share) {
+    const uint64_t done = uint64_t(share * double(total()));
     uint64_t seen = count_.load(std::memory_order_relaxed);
     while (seen < done && !count_.compare_exchange_weak(seen, done, std::memory_order_relaxed)) {}
   }

@@ -39,7 +39,7 @@ QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads, Progress* p
   const uint32_t n = uint32_t(mesh.triangles.size());
   // The passes' shares of the stage, as measured at 13.3M triangles on 2 threads.
   auto reached = [&](double share) {
-    if (progress) progress->advance_to(uint64_t(share * double(progress->total())));
+    if (progress) progress->reach(share);
   };
   TriangleAdjacency adjacency = triangle_adjacency(mesh, threads);
   reached(0.4);

@@ -142,7 +142,7 @@ struct Quantizer {
   uint64_t leaf_count() const { return leaf_nodes.size(); }
   // The stage's progress bar at `share` of its passes (their times measured at 13.3M).
   void reached(double share) const {
-    if (options.progress) options.progress->advance_to(uint64_t(share * double(options.progress->total())));
+    if (options.progress) options.progress->reach(share);
   }
   const BuildNode& leaf_node(uint64_t l) const { return bvh.nodes[leaf_nodes[l]]; }
 

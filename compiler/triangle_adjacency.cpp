@@ -22,6 +22,24 @@ int slot_of_edge(const std::array<uint32_t, 3>& v, uint32_t a, uint32_t b) {
   return -1;  // not reached: the use was filed from this edge
 }
 
+// Triangle t and triangle u across t's edge kt: the edge's corners as t runs it (s0 to s1), the
+// corners off it (o0 of t, o1 of u), and the edge's slot in u.
+struct EdgePair {
+  uint32_t s0, s1, o0, o1;
+  int ku;
+};
+EdgePair edge_pair(const SourceMesh& mesh, uint32_t t, int kt, uint32_t u) {
+  const auto& vt = mesh.triangles[t];
+  const auto& vu = mesh.triangles[u];
+  EdgePair e;
+  e.s0 = vt[kt];
+  e.s1 = vt[(kt + 1) % 3];
+  e.ku = slot_of_edge(vu, e.s0, e.s1);
+  e.o0 = vt[(kt + 2) % 3];
+  e.o1 = vu[(e.ku + 2) % 3];
+  return e;
+}
+
 double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
   const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
   return std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -58,10 +76,8 @@ TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
           // Two uses by two triangles, of one material; then opposite directions (t runs the
           // edge from s0 to s1, u from s1 to s0) and distinct corners off the edge.
           if (uses_of_edge != 2 || u == kNoTriangle || mesh.triangle_material[t] != mesh.triangle_material[u]) continue;
-          const auto& vu = mesh.triangles[u];
-          const int ku = slot_of_edge(vu, s0, s1);
-          const uint32_t o0 = vt[(kt + 2) % 3], o1 = vu[(ku + 2) % 3];
-          if (vu[ku] != s1 || o0 == o1) continue;
+          const EdgePair e = edge_pair(mesh, t, kt, u);
+          if (mesh.triangles[u][e.ku] != s1 || e.o0 == e.o1) continue;
           out.neighbour[t][kt] = u;
         }
       }
@@ -73,20 +89,16 @@ TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
   parallel_ranges(n, threads, [&](uint64_t begin, uint64_t end) {
     for (uint64_t i = begin; i < end; ++i) {
       const uint32_t t = uint32_t(i);
-      const auto& vt = mesh.triangles[t];
       for (int kt = 0; kt < 3; ++kt) {
         const uint32_t u = out.neighbour[t][kt];
         if (u == kNoTriangle || u < t) continue;
-        const auto& vu = mesh.triangles[u];
-        const uint32_t s0 = vt[kt], s1 = vt[(kt + 1) % 3];
-        const int ku = slot_of_edge(vu, s0, s1);
-        const uint32_t o0 = vt[(kt + 2) % 3], o1 = vu[(ku + 2) % 3];
+        const EdgePair e = edge_pair(mesh, t, kt, u);
         const auto& p = mesh.positions;
         // The quad's outline, in one order for the pair (from the lower triangle's side).
-        const double perimeter =
-            distance(p[s0], p[o0]) + distance(p[o0], p[s1]) + distance(p[s1], p[o1]) + distance(p[o1], p[s0]);
+        const double perimeter = distance(p[e.s0], p[e.o0]) + distance(p[e.o0], p[e.s1]) +
+                                 distance(p[e.s1], p[e.o1]) + distance(p[e.o1], p[e.s0]);
         out.perimeter[t][kt] = perimeter;
-        out.perimeter[u][ku] = perimeter;
+        out.perimeter[u][e.ku] = perimeter;
       }
     }
   });

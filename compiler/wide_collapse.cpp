@@ -169,7 +169,7 @@ struct Emitter {
   uint32_t order_offset = 0;  // a chunk's: where its primitives begin in the whole order
   // A chunked build's crowns (ChunkCrowns below): their own first primitives, and where the
   // wide nodes inside a chunk are emitted from.
-  const struct ChunkCrowns* crowns = nullptr;
+  struct ChunkCrowns* crowns = nullptr;
 
   // Where node m's primitives begin in the order: at its leftmost leaf's (the build lists a
   // subtree's primitives together, leaf by leaf from the left).
@@ -289,7 +289,7 @@ uint32_t Emitter::first_primitive(uint32_t m) const {
 }
 
 uint32_t Emitter::emit(uint32_t n, uint32_t index, uint32_t width) {
-  if (crowns && crowns->chunk[n] != ChunkCrowns::kNone) return const_cast<ChunkCrowns*>(crowns)->emit(n, index, tree);
+  if (crowns && crowns->chunk[n] != ChunkCrowns::kNone) return crowns->emit(n, index, tree);
   return emit_here(n, index, width);
 }
 
@@ -353,12 +353,16 @@ Aabb decode_child_box(const WideFrame& f, const QuantizedChildBox& q) {
 
 namespace {
 
-// collapse_wide without the order, which the callers copy or move in.
-WideTree collapse_nodes(const Bvh& binary, const CollapseOptions& options) {
+void check_options(const CollapseOptions& options) {
   if (options.width < 2 || options.width > kMaxWideWidth)
     throw std::invalid_argument("collapse_wide: width must be 2.." + std::to_string(kMaxWideWidth));
   if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
     throw std::invalid_argument("collapse_wide: max_leaf must be 1.." + std::to_string(kMaxLeafPrimitives));
+}
+
+// collapse_wide without the order, which the callers copy or move in.
+WideTree collapse_nodes(const Bvh& binary, const CollapseOptions& options) {
+  check_options(options);
   WideTree tree;
   if (binary.nodes.empty()) return tree;
   Collapser c{binary, options, std::vector<Decision>(binary.nodes.size()), std::vector<uint8_t>(binary.nodes.size())};
@@ -391,10 +395,7 @@ WideTree collapse_wide(Bvh&& binary, const CollapseOptions& options) {
 }
 
 WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions& options) {
-  if (options.width < 2 || options.width > kMaxWideWidth)
-    throw std::invalid_argument("collapse_wide: width must be 2.." + std::to_string(kMaxWideWidth));
-  if (options.max_leaf < 1 || options.max_leaf > kMaxLeafPrimitives)
-    throw std::invalid_argument("collapse_wide: max_leaf must be 1.." + std::to_string(kMaxLeafPrimitives));
+  check_options(options);
   const Bvh& top = build.top();
   if (top.nodes.size() == 1) {  // one chunk: its tree is the whole tree
     const Bvh whole = build.chunk(0);

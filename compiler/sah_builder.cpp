@@ -50,19 +50,57 @@ struct RangeBounds {
     box.grow(p.box());
     centroids.grow(p.centroids());
   }
+  void grow(const RangeBounds& r) {
+    box.grow(r.box);
+    centroids.grow(r.centroids);
+  }
+};
+
+// Where a node is split, and what each side's pass over its primitives would gather.
+struct Split {
+  uint32_t mid;  // in (begin, end): both sides non-empty
+  RangeBounds left, right;
 };
 
 // The bins of one split search, kept per thread and reused (a node allocating its own was a
-// large share of the build's time).
+// large share of the build's time). Every bin is empty between searches: a search grows the
+// bins its primitives fall in, notes them in `used`, and empties just those when it is done,
+// so that a node of a few primitives neither clears nor scans the bins it does not touch.
 struct BinScratch {
   struct Bin {
-    Box4 box;
+    RangeBounds bounds;  // of the primitives in the bin: their boxes and their centroids
     uint32_t count = 0;
-    uint32_t at = 0;  // which bin (in `occupied`)
   };
-  std::vector<Bin> bin, occupied;
+  uint32_t bins = 0;
+  std::vector<Bin> bin[3];              // per axis, `bins` of them
+  std::vector<uint64_t> used[3];        // per axis, a bit per bin that holds a primitive
+  std::vector<uint32_t> occupied;       // one axis's used bins, in order
   std::vector<double> right_cost;
   std::vector<uint32_t> sorted[3];  // the sweep's
+
+  void size_for(uint32_t n) {
+    if (bins == n) return;
+    bins = n;
+    for (int a = 0; a < 3; ++a) {
+      bin[a].assign(n, Bin{});
+      used[a].assign((n + 63) / 64, 0);
+    }
+  }
+  // Lists axis a's used bins, in order, into `occupied`.
+  void list_used(int a) {
+    occupied.clear();
+    for (size_t w = 0; w < used[a].size(); ++w)
+      for (uint64_t bits = used[a][w]; bits != 0; bits &= bits - 1)
+        occupied.push_back(uint32_t(w * 64 + uint32_t(__builtin_ctzll(bits))));
+  }
+  // Empties axis a's used bins, for the next search.
+  void empty_bins(int a) {
+    for (size_t w = 0; w < used[a].size(); ++w) {
+      for (uint64_t bits = used[a][w]; bits != 0; bits &= bits - 1)
+        bin[a][w * 64 + uint32_t(__builtin_ctzll(bits))] = Bin{};
+      used[a][w] = 0;
+    }
+  }
 };
 
 // Where a subtree's nodes go: appended to a vector, or (in_place) written into a vector sized
@@ -127,15 +165,17 @@ struct Builder {
               [](const BuildPrimitive& x, const BuildPrimitive& y) { return x.index < y.index; });
   }
 
-  // Returns the split position in (begin, end), both sides non-empty.
-  uint32_t split(uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range, BinScratch& scratch) {
+  // A split with each side's bounds gathered by a pass over it.
+  Split split_at(uint32_t begin, uint32_t mid, uint32_t end) const { return Split{mid, bounds(begin, mid), bounds(mid, end)}; }
+
+  Split split(uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range, BinScratch& scratch) {
     const Aabb centroid_bounds = range.centroids.aabb();
     const float* clo = centroid_bounds.lo;
     const float* chi = centroid_bounds.hi;
     int widest = 0;
     for (int a = 1; a < 3; ++a)
       if (chi[a] - clo[a] > chi[widest] - clo[widest]) widest = a;
-    if (!(chi[widest] > clo[widest])) return halves_by_index(begin, end);  // all centroids equal
+    if (!(chi[widest] > clo[widest])) return split_at(begin, halves_by_index(begin, end), end);  // all centroids equal
 
     if (depth >= kMedianSplitDepth) {
       const uint32_t mid = begin + (end - begin) / 2;
@@ -144,20 +184,42 @@ struct Builder {
                          const float cx = x.centroid(widest), cy = y.centroid(widest);
                          return cx < cy || (cx == cy && x.index < y.index);
                        });
-      return mid;
+      return split_at(begin, mid, end);
     }
 
-    if (options.bins == 0) return sweep_split(begin, end, scratch);
+    if (options.bins == 0) return split_at(begin, sweep_split(begin, end, scratch), end);
 
     const uint32_t bins = options.bins;
+    scratch.size_for(bins);
     double k[3];
+    bool spread[3];
     for (int a = 0; a < 3; ++a) {
       const float extent = chi[a] - clo[a];
-      k[a] = extent > 0.0f ? double(bins) / double(extent) : 0.0;
+      spread[a] = extent > 0.0f;
+      k[a] = spread[a] ? double(bins) / double(extent) : 0.0;
     }
-    auto bin_of = [&](const BuildPrimitive& p, int a) {
-      return std::min(bins - 1, uint32_t((double(p.centroid(a)) - clo[a]) * k[a]));
+    auto bin_of = [&](float centroid, int a) {
+      return std::min(bins - 1, uint32_t((double(centroid) - clo[a]) * k[a]));
     };
+    // One pass bins the primitives on all three axes; each bin gathers its primitives' boxes,
+    // for the costs, and their centroids, so that the chosen plane's sides have their bounds
+    // without another pass.
+    for (uint32_t i = begin; i < end; ++i) {
+      const BuildPrimitive& p = prims[i];
+      const Box4 box = p.box();
+      const Lanes3 centroid = p.centroids();
+      float c[4];
+      centroid.store(c);  // the lanes are Aabb::centroid to the bit (box4.h)
+      for (int a = 0; a < 3; ++a) {
+        if (!spread[a]) continue;
+        const uint32_t b = bin_of(c[a], a);
+        BinScratch::Bin& bin = scratch.bin[a][b];
+        bin.bounds.box.grow(box);
+        bin.bounds.centroids.grow(centroid);
+        ++bin.count;
+        scratch.used[a][b >> 6] |= uint64_t(1) << (b & 63);
+      }
+    }
     // The planes between bins, per axis: the cost of a plane after bin b is that of the
     // occupied bins up to b on the left and after b on the right. Between two occupied bins
     // the planes all cost the same, and the first of them is the one kept (the comparison is
@@ -166,60 +228,47 @@ struct Builder {
     double best_cost = std::numeric_limits<double>::infinity();
     int best_axis = -1;
     uint32_t best_bin = 0;
+    Split best{};
     for (int a = 0; a < 3; ++a) {
-      if (!(chi[a] - clo[a] > 0.0f)) continue;
-      std::vector<BinScratch::Bin>& occupied = scratch.occupied;
-      occupied.clear();
-      if (end - begin <= kFewPrimitives) {
-        // Few primitives (most nodes, where leaves hold one): sorted by bin, not binned into
-        // `bins` slots that are mostly empty.
-        uint64_t keyed[kFewPrimitives];
-        const uint32_t n = end - begin;
-        for (uint32_t i = 0; i < n; ++i) keyed[i] = uint64_t(bin_of(prims[begin + i], a)) << 32 | (begin + i);
-        std::sort(keyed, keyed + n);
-        for (uint32_t i = 0; i < n; ++i) {
-          const uint32_t b = uint32_t(keyed[i] >> 32);
-          if (occupied.empty() || occupied.back().at != b) occupied.push_back(BinScratch::Bin{Box4{}, 0, b});
-          occupied.back().box.grow(prims[uint32_t(keyed[i])].box());
-          ++occupied.back().count;
-        }
-      } else {
-        std::vector<BinScratch::Bin>& bin = scratch.bin;
-        bin.assign(bins, BinScratch::Bin{});
-        for (uint32_t i = begin; i < end; ++i) {
-          const uint32_t b = bin_of(prims[i], a);
-          bin[b].box.grow(prims[i].box());
-          ++bin[b].count;
-        }
-        for (uint32_t b = 0; b < bins; ++b)
-          if (bin[b].count != 0) occupied.push_back(BinScratch::Bin{bin[b].box, bin[b].count, b});
-      }
+      if (!spread[a]) continue;
+      scratch.list_used(a);
+      const std::vector<uint32_t>& occupied = scratch.occupied;
+      const std::vector<BinScratch::Bin>& bin = scratch.bin[a];
       const size_t m = occupied.size();
-      if (m < 2) continue;
-      // Sweep from the right, then from the left.
-      scratch.right_cost.resize(m);
-      Box4 right;
-      uint32_t right_count = 0;
-      for (size_t i = m - 1; i > 0; --i) {
-        right.grow(occupied[i].box);
-        right_count += occupied[i].count;
-        scratch.right_cost[i - 1] = right.half_area() * right_count;
-      }
-      Box4 left;
-      uint32_t left_count = 0;
-      for (size_t i = 0; i + 1 < m; ++i) {
-        left.grow(occupied[i].box);
-        left_count += occupied[i].count;
-        const double cost = left.half_area() * left_count + scratch.right_cost[i];
-        if (cost < best_cost) {
-          best_cost = cost;
+      if (m >= 2) {
+        // Sweep from the right, then from the left.
+        scratch.right_cost.resize(m);
+        Box4 right;
+        uint32_t right_count = 0;
+        for (size_t i = m - 1; i > 0; --i) {
+          right.grow(bin[occupied[i]].bounds.box);
+          right_count += bin[occupied[i]].count;
+          scratch.right_cost[i - 1] = right.half_area() * right_count;
+        }
+        Box4 left;
+        uint32_t left_count = 0;
+        size_t best_i = m;
+        for (size_t i = 0; i + 1 < m; ++i) {
+          left.grow(bin[occupied[i]].bounds.box);
+          left_count += bin[occupied[i]].count;
+          const double cost = left.half_area() * left_count + scratch.right_cost[i];
+          if (cost < best_cost) {
+            best_cost = cost;
+            best_i = i;
+          }
+        }
+        if (best_i != m) {
           best_axis = a;
-          best_bin = occupied[i].at;
+          best_bin = occupied[best_i];
+          best = Split{};
+          for (size_t i = 0; i < m; ++i) (i <= best_i ? best.left : best.right).grow(bin[occupied[i]].bounds);
         }
       }
+      scratch.empty_bins(a);
     }
-    if (best_axis < 0) return halves_by_index(begin, end);
-    return partition(begin, end, [&](const BuildPrimitive& p) { return bin_of(p, best_axis) <= best_bin; });
+    if (best_axis < 0) return split_at(begin, halves_by_index(begin, end), end);
+    best.mid = partition(begin, end, [&](const BuildPrimitive& p) { return bin_of(p.centroid(best_axis), best_axis) <= best_bin; });
+    return best;
   }
 
   // Full sweep SAH: every object partition along every axis, in centroid order. Exact where
@@ -274,8 +323,10 @@ struct Builder {
       if (options.progress) options.progress->advance(end - begin);
       return 1;
     }
-    const uint32_t mid = split(begin, end, depth, range, scratch);
-    const RangeBounds left = bounds(begin, mid), right = bounds(mid, end);
+    const Split split_found = split(begin, end, depth, range, scratch);
+    const uint32_t mid = split_found.mid;
+    const RangeBounds& left = split_found.left;
+    const RangeBounds& right = split_found.right;
 
     const bool parallel = end - begin >= kParallelGrain && spare_threads.fetch_sub(1) > 0;
     if (!parallel) {
@@ -341,8 +392,10 @@ struct Builder {
       chunks.push_back(TopChunk{begin, end, depth, range});
       return;
     }
-    const uint32_t mid = split(begin, end, depth, range, scratch);
-    const RangeBounds left = bounds(begin, mid), right = bounds(mid, end);
+    const Split split_found = split(begin, end, depth, range, scratch);
+    const uint32_t mid = split_found.mid;
+    const RangeBounds& left = split_found.left;
+    const RangeBounds& right = split_found.right;
     nodes[self].child[0] = uint32_t(nodes.size());
     build_top(nodes, chunks, begin, mid, depth + 1, left, chunk_primitives, scratch);
     nodes[self].child[1] = uint32_t(nodes.size());

@@ -114,8 +114,13 @@ class SearchTree {
       generation_ = 1;
     }
   }
-  bool contains(uint32_t t) const { return slot_[find(t)].generation == generation_; }
-  void insert(uint32_t t, uint32_t from) { slot_[find(t)] = Slot{generation_, t, from}; }
+  // Adds t, reached from `from`, unless the tree holds it already; returns whether it was added.
+  bool insert(uint32_t t, uint32_t from) {
+    Slot& slot = slot_[find(t)];
+    if (slot.generation == generation_) return false;
+    slot = Slot{generation_, t, from};
+    return true;
+  }
   uint32_t reached_from(uint32_t t) const { return slot_[find(t)].from; }
 
  private:
@@ -161,16 +166,13 @@ void find_augmenting_path(const TriangleAdjacency& g, const std::vector<uint32_t
        ++next) {
     const uint32_t outer = frontier[next];
     for (const uint32_t a : g.neighbour[outer]) {
-      if (a == kNoTriangle || tree.contains(a)) continue;
-      tree.insert(a, outer);
+      if (a == kNoTriangle || !tree.insert(a, outer)) continue;
       const uint32_t b = partner[a];
       if (b == kNoTriangle) {  // a is lone: the path ends here
         end = a;
         break;
       }
-      if (tree.contains(b)) continue;
-      tree.insert(b, kNoTriangle);
-      frontier.push_back(b);
+      if (tree.insert(b, kNoTriangle)) frontier.push_back(b);
     }
   }
   for (uint32_t a = end; a != kNoTriangle;) {

@@ -12,6 +12,7 @@
 #include <thread>
 #include <utility>
 
+#include "parallel.h"
 #include "qbvh16/detail/decode.h"
 
 namespace qbvh16::compiler {
@@ -161,6 +162,13 @@ struct Collapser {
   }
 };
 
+// A wide node's children as binary nodes, in slot order.
+struct Members {
+  uint32_t node[kMaxWideWidth];
+  uint32_t count = 0;
+  void push_back(uint32_t m) { node[count++] = m; }
+};
+
 struct Emitter {
   const Bvh& binary;
   const std::vector<Decision>& decisions;
@@ -170,6 +178,8 @@ struct Emitter {
   // A chunked build's crowns (ChunkCrowns below): their own first primitives, and where the
   // wide nodes inside a chunk are emitted from.
   struct ChunkCrowns* crowns = nullptr;
+  // Whether tree.nodes already holds every node (emit_parallel), or grows as they are numbered.
+  bool presized = false;
 
   // Where node m's primitives begin in the order: at its leftmost leaf's (the build lists a
   // subtree's primitives together, leaf by leaf from the left).
@@ -177,7 +187,7 @@ struct Emitter {
   bool past_crown(uint32_t n) const;  // a crown's cut node, whose children are not joined
 
   // The children that binary node n contributes when it may take `slots` slots.
-  void gather(uint32_t n, uint32_t slots, std::vector<uint32_t>& out) const {
+  void gather(uint32_t n, uint32_t slots, Members& out) const {
     const Decision& d = decisions[n];
     while (slots > 1 && d.fewer(slots)) --slots;
     if (slots == 1) {
@@ -189,24 +199,39 @@ struct Emitter {
     gather(node.child[0], d.split(slots), out);
     gather(node.child[1], slots - d.split(slots), out);
   }
-
-  // Makes binary node n (an inner node chosen as a wide node) wide node `index`, and its wide
-  // descendants after it, depth first. Returns the depth below and including it.
-  uint32_t emit(uint32_t n, uint32_t index, uint32_t width);
-  uint32_t emit_here(uint32_t n, uint32_t index, uint32_t width) {
-    std::vector<uint32_t> members;
+  // The children of the wide node that binary node n becomes.
+  void members_of(uint32_t n, uint32_t width, Members& out) const {
     const BuildNode& node = binary.nodes[n];
     if (node.leaf()) {
-      members.push_back(n);  // a root that is one leaf: one wide node with one child
-    } else {
-      const Decision& d = decisions[n];
-      gather(node.child[0], d.split(1), members);
-      gather(node.child[1], width - d.split(1), members);
+      out.push_back(n);  // a root that is one leaf: one wide node with one child
+      return;
     }
+    const Decision& d = decisions[n];
+    gather(node.child[0], d.split(1), out);
+    gather(node.child[1], width - d.split(1), out);
+  }
+  bool inner_member(uint32_t m) const { return !decisions[m].as_leaf(); }
+
+  // The wide nodes that binary node n, as a wide node, emits: itself and its wide descendants.
+  uint32_t count_wide(uint32_t n, uint32_t width) const {
+    Members members;
+    members_of(n, width, members);
+    uint32_t count = 1;
+    for (uint32_t c = 0; c < members.count; ++c)
+      if (inner_member(members.node[c])) count += count_wide(members.node[c], width);
+    return count;
+  }
+
+  // Makes binary node n (an inner node chosen as a wide node) wide node `index`, and numbers
+  // its inner children consecutively from `cursor` on (the file addresses them from one
+  // base), advancing it; returns them, the first's index in *first.
+  Members fill(uint32_t n, uint32_t index, uint32_t width, uint32_t& cursor, uint32_t* first) {
+    Members members;
+    members_of(n, width, members);
     WideBuildNode& w = tree.nodes[index];
-    w.child_count = uint32_t(members.size());
+    w.child_count = members.count;
     for (uint32_t c = 0; c < w.child_count; ++c) {
-      const uint32_t m = members[c];
+      const uint32_t m = members.node[c];
       WideChild& child = w.child[c];
       child.box = binary.nodes[m].box;
       w.box.grow(child.box);
@@ -214,23 +239,93 @@ struct Emitter {
       if (child.leaf) {
         child.index = order_offset + first_primitive(m);
         child.count = primitives[m];
-        ++tree.leaf_count;
       }
     }
     w.frame = wide_frame(w.box);
     for (uint32_t c = 0; c < w.child_count; ++c) w.q[c] = quantize_child_box(w.frame, w.child[c].box);
-    // The inner children get consecutive indices (the file addresses them from one base),
-    // all after this node; then each is filled, depth first.
-    std::vector<std::pair<uint32_t, uint32_t>> inner;  // (binary node, wide index)
+    Members inner;
     for (uint32_t c = 0; c < w.child_count; ++c) {
       if (w.child[c].leaf) continue;
-      w.child[c].index = uint32_t(tree.nodes.size()) + uint32_t(inner.size());
-      inner.emplace_back(members[c], w.child[c].index);
+      w.child[c].index = cursor + inner.count;
+      inner.push_back(members.node[c]);
     }
-    tree.nodes.resize(tree.nodes.size() + inner.size());  // invalidates w
+    *first = cursor;
+    cursor += inner.count;
+    if (!presized) tree.nodes.resize(cursor);  // invalidates w
+    return inner;
+  }
+
+  // Emits wide node `index` from binary node n and its wide descendants after it, depth
+  // first, numbering from `cursor` on. Returns the depth below and including it.
+  uint32_t emit(uint32_t n, uint32_t index, uint32_t width, uint32_t& cursor);
+  uint32_t emit_here(uint32_t n, uint32_t index, uint32_t width, uint32_t& cursor) {
+    uint32_t first = 0;
+    const Members inner = fill(n, index, width, cursor, &first);
     uint32_t depth = 1;
-    for (const auto& [m, child_index] : inner) depth = std::max(depth, 1 + emit(m, child_index, width));
+    for (uint32_t c = 0; c < inner.count; ++c)
+      depth = std::max(depth, 1 + emit(inner.node[c], first + c, width, cursor));
     return depth;
+  }
+
+  // The whole tree from the root, with the same numbering as emit(0, 0, ...), on `threads`:
+  // the wide nodes of the first few levels find the subtrees below them (the tasks), whose
+  // sizes, counted in parallel, place each one in the depth-first numbering; the top is then
+  // filled, and the tasks emitted on the threads, each into its own range of the nodes.
+  uint32_t emit_parallel(uint32_t width, unsigned threads) {
+    uint32_t task_level = 2;  // the root's level is 1; the tasks are the wide nodes at this one
+    for (uint64_t reach = width; reach < 64; reach *= width) ++task_level;
+    std::vector<Task> tasks;
+    find_tasks(0, 1, task_level, width, tasks);
+    parallel_dynamic(tasks.size(), threads, 1, [&](uint64_t k) { tasks[k].count = count_wide(tasks[k].node, width); });
+    uint32_t cursor = 1, next_task = 0, depth = 0;
+    fill_top(0, 0, 1, task_level, width, cursor, tasks, next_task, depth);
+    tree.nodes.resize(cursor);  // the last tasks' ranges
+    presized = true;
+    parallel_dynamic(tasks.size(), threads, 1, [&](uint64_t k) {
+      Task& t = tasks[k];
+      uint32_t at = t.cursor;
+      t.depth = emit(t.node, t.index, width, at);
+      if (at != t.cursor + t.count - 1) throw std::logic_error("collapse_wide: a subtree's count");
+    });
+    presized = false;
+    for (const Task& t : tasks) depth = std::max(depth, task_level - 1 + t.depth);
+    return depth;
+  }
+
+ private:
+  // A subtree that emit_parallel gives a thread: binary node `node` as wide node `index`,
+  // its `count` wide nodes but itself numbered from `cursor`.
+  struct Task {
+    uint32_t node, index, cursor, count, depth;
+  };
+
+  // The wide nodes at task_level, in depth-first order.
+  void find_tasks(uint32_t n, uint32_t level, uint32_t task_level, uint32_t width, std::vector<Task>& tasks) const {
+    if (level == task_level) {
+      tasks.push_back(Task{n, 0, 0, 0, 0});
+      return;
+    }
+    Members members;
+    members_of(n, width, members);
+    for (uint32_t c = 0; c < members.count; ++c)
+      if (inner_member(members.node[c])) find_tasks(members.node[c], level + 1, task_level, width, tasks);
+  }
+  // emit_here for the levels above the tasks (the nodes growing as numbered): a task's
+  // subtree is left to it, its range kept. `depth`: the deepest level filled.
+  void fill_top(uint32_t n, uint32_t index, uint32_t level, uint32_t task_level, uint32_t width, uint32_t& cursor,
+                std::vector<Task>& tasks, uint32_t& next_task, uint32_t& depth) {
+    if (level == task_level) {
+      Task& t = tasks[next_task++];
+      t.index = index;
+      t.cursor = cursor;
+      cursor += t.count - 1;
+      return;
+    }
+    depth = std::max(depth, level);
+    uint32_t first = 0;
+    const Members inner = fill(n, index, width, cursor, &first);
+    for (uint32_t c = 0; c < inner.count; ++c)
+      fill_top(inner.node[c], first + c, level + 1, task_level, width, cursor, tasks, next_task, depth);
   }
 };
 
@@ -264,7 +359,7 @@ struct ChunkCrowns {
 
   // Emits chunk node `n` of the joined tree (an inner node chosen as a wide node) from its
   // chunk's whole tree.
-  uint32_t emit(uint32_t n, uint32_t index, WideTree& out) {
+  uint32_t emit(uint32_t n, uint32_t index, WideTree& out, uint32_t& cursor) {
     const uint32_t c = chunk[n];
     if (loaded != c) {
       collapser.reset();
@@ -276,7 +371,7 @@ struct ChunkCrowns {
       loaded = c;
     }
     Emitter e{tree, collapser->decisions, collapser->primitives, out, build.chunk_begin(c)};
-    return e.emit(local[n], index, options.width);
+    return e.emit(local[n], index, options.width, cursor);
   }
 };
 
@@ -288,9 +383,17 @@ uint32_t Emitter::first_primitive(uint32_t m) const {
   return binary.nodes[m].first;
 }
 
-uint32_t Emitter::emit(uint32_t n, uint32_t index, uint32_t width) {
-  if (crowns && crowns->chunk[n] != ChunkCrowns::kNone) return crowns->emit(n, index, tree);
-  return emit_here(n, index, width);
+uint32_t Emitter::emit(uint32_t n, uint32_t index, uint32_t width, uint32_t& cursor) {
+  if (crowns && crowns->chunk[n] != ChunkCrowns::kNone) return crowns->emit(n, index, tree, cursor);
+  return emit_here(n, index, width, cursor);
+}
+
+// The leaves of a wide tree: its nodes' leaf children.
+uint64_t count_leaves(const WideTree& tree) {
+  uint64_t leaves = 0;
+  for (const WideBuildNode& w : tree.nodes)
+    for (uint32_t c = 0; c < w.child_count; ++c) leaves += w.child[c].leaf;
+  return leaves;
 }
 
 // decode_box_coordinate, as every reader decodes a child's coordinate.
@@ -375,7 +478,13 @@ WideTree collapse_nodes(const Bvh& binary, const CollapseOptions& options) {
   tree.sah_cost = root_area > 0 ? cost / root_area : cost;
   tree.nodes.emplace_back();
   Emitter e{binary, c.decisions, c.primitives, tree};
-  tree.depth = e.emit(0, 0, options.width);
+  if (options.threads > 1 && binary.nodes.size() >= kParallelNodes) {
+    tree.depth = e.emit_parallel(options.width, options.threads);
+  } else {
+    uint32_t cursor = 1;
+    tree.depth = e.emit(0, 0, options.width, cursor);
+  }
+  tree.leaf_count = count_leaves(tree);
   return tree;
 }
 
@@ -479,7 +588,9 @@ WideTree collapse_wide_chunked(const ChunkedBuild& build, const CollapseOptions&
   tree.nodes.emplace_back();
   Emitter e{joined, joint.decisions, joint.primitives, tree};
   e.crowns = &crowns;
-  tree.depth = e.emit(0, 0, options.width);
+  uint32_t cursor = 1;
+  tree.depth = e.emit(0, 0, options.width, cursor);
+  tree.leaf_count = count_leaves(tree);
   return tree;
 }
 

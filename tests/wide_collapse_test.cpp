@@ -291,6 +291,26 @@ TEST(ChunkedCollapse, IsTheWholeCollapse) {
   }
 }
 
+// On several threads the wide nodes are emitted in parallel (subtrees below the first levels
+// placed by their counted sizes): the same tree, node for node, as on one thread. The mesh's
+// binary tree is above the size from which the emission runs in parallel.
+TEST(Collapse, IsTheSameTreeOnEveryThreadCount) {
+  const std::vector<Aabb> boxes = triangle_boxes("refined_elephant.off");
+  const compiler::Bvh binary = binary_tree(boxes);
+  ASSERT_GE(binary.nodes.size(), 1u << 16);
+  for (const uint32_t width : {2u, 4u, 8u}) {
+    CollapseOptions o;
+    o.width = width;
+    o.max_leaf = 6;
+    const WideTree expected = compiler::collapse_wide(binary, o);
+    for (const unsigned threads : {2u, 5u}) {
+      o.threads = threads;
+      SCOPED_TRACE("width " + std::to_string(width) + ", threads " + std::to_string(threads));
+      expect_same_wide_tree(compiler::collapse_wide(binary, o), expected);
+    }
+  }
+}
+
 // A scene of one primitive still gets a wide node above its leaf; a few primitives apart are
 // leaves of their own under the root (a node's cost is paid once, a leaf's area per primitive).
 TEST(Collapse, SmallScenesHaveOneNode) {

@@ -201,7 +201,11 @@ void repair_along(const AugmentingPath& path, std::vector<uint32_t>& partner) {
 // the threads.
 void augment_matching(const TriangleAdjacency& g, std::vector<uint32_t>& partner, unsigned threads,
                       const std::function<void(double)>& done) {
-  constexpr size_t kBatch = 4096;
+  // Smaller batches waste fewer searches (a root paired by an earlier path of its batch, a
+  // path gone stale) and leave fewer lone triangles; at 13.3M triangles (armadillo, 2
+  // threads) 512 rather than 4096 cut the searches from 589k to 554k and the outer
+  // triangles of the wasted ones from 4.6M to 2.6M, and left 63,300 lone rather than 64,564.
+  constexpr size_t kBatch = 512;
   const uint32_t n = uint32_t(partner.size());
   std::vector<uint32_t> roots;
   for (uint32_t t = 0; t < n; ++t)

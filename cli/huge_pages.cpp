@@ -3,7 +3,7 @@
 // A compile allocates its large arrays stage by stage (edge tables, build records, trees,
 // sections) and fills each right away, so with 4 KiB pages the kernel takes a fault per page:
 // at 13.3M triangles about 990,000 of them, a fifth of the compile's processor time
-// (bench/cpu/2026-12-24-huge-pages.md). Where the kernel leaves transparent huge pages to
+// (bench/cpu/2026-12-24-compile.md). Where the kernel leaves transparent huge pages to
 // madvise (/sys/kernel/mm/transparent_hugepage/enabled), a block advised before its first touch
 // is faulted in 2 MiB at a time instead. glibc's own switch for this (the
 // glibc.malloc.hugetlb=1 tunable) can only be set from the environment before the program

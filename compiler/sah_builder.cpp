@@ -72,9 +72,9 @@ struct BinScratch {
     uint32_t count = 0;
   };
   uint32_t bins = 0;
-  std::vector<Bin> bin[3];              // per axis, `bins` of them
-  std::vector<uint64_t> used[3];        // per axis, a bit per bin that holds a primitive
-  std::vector<uint32_t> occupied;       // one axis's used bins, in order
+  std::vector<Bin> bin[3];         // per axis, `bins` of them
+  std::vector<uint64_t> used[3];   // per axis, a bit per bin that holds a primitive
+  std::vector<uint32_t> occupied;  // one axis's used bins, in order
   std::vector<double> right_cost;
   std::vector<uint32_t> sorted[3];  // the sweep's
 
@@ -166,7 +166,9 @@ struct Builder {
   }
 
   // A split with each side's bounds gathered by a pass over it.
-  Split split_at(uint32_t begin, uint32_t mid, uint32_t end) const { return Split{mid, bounds(begin, mid), bounds(mid, end)}; }
+  Split split_at(uint32_t begin, uint32_t mid, uint32_t end) const {
+    return Split{mid, bounds(begin, mid), bounds(mid, end)};
+  }
 
   Split split(uint32_t begin, uint32_t end, uint32_t depth, const RangeBounds& range, BinScratch& scratch) {
     const Aabb centroid_bounds = range.centroids.aabb();
@@ -267,7 +269,8 @@ struct Builder {
       scratch.empty_bins(a);
     }
     if (best_axis < 0) return split_at(begin, halves_by_index(begin, end), end);
-    best.mid = partition(begin, end, [&](const BuildPrimitive& p) { return bin_of(p.centroid(best_axis), best_axis) <= best_bin; });
+    best.mid = partition(begin, end,
+                         [&](const BuildPrimitive& p) { return bin_of(p.centroid(best_axis), best_axis) <= best_bin; });
     return best;
   }
 

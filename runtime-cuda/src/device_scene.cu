@@ -24,9 +24,11 @@ constexpr int kRefillThreads = 8;
 // instead of the counter, the warps that drew cheap rays ended early (achieved occupancy 34% of
 // 50%). On an H200 the counter alone gave incoherent rays 2-13% more rays a second, and cost
 // coherent camera rays 4-12% (bench/gpu/h200-2026-12-22-counter-speculation.md; perhaps the
-// counter's allocation per launch, on launches of a third of a millisecond). The counter is the
-// launch's own (DeviceScene::trace allocates it on the stream), so concurrent launches on
-// several streams need nothing extra. The kernel only schedules: each ray is the kernel's
+// counter's allocation per launch, on launches of a third of a millisecond: from the default
+// pool, which gives its memory back at every synchronization; the scene's own pool keeps it,
+// bench/gpu/h200-2026-12-24-counter-pool.md). The counter is the launch's own
+// (DeviceScene::trace allocates it on the stream), so concurrent launches on several streams
+// need nothing extra. The kernel only schedules: each ray is the kernel's
 // traversal T (traverse.h: Traversal or WideTraversal), started, advanced round by round and
 // finished by the calls trace_world makes on the CPU, hence the same hits, whoever takes it.
 //
@@ -129,7 +131,21 @@ DeviceScene DeviceScene::upload(const Scene& scene) {
   check(cudaMalloc(&d.memory_, d.bytes_), "cudaMalloc (scene)");
   check(cudaMemcpy(d.memory_, scene.file_bytes(), d.bytes_, cudaMemcpyHostToDevice), "cudaMemcpy (scene)");
   d.rebase_view(scene.view(), scene.file_bytes());
+  d.create_counter_pool();
   return d;
+}
+
+void DeviceScene::create_counter_pool() {
+  int device = 0;
+  check(cudaGetDevice(&device), "cudaGetDevice");
+  cudaMemPoolProps props{};
+  props.allocType = cudaMemAllocationTypePinned;
+  props.location.type = cudaMemLocationTypeDevice;
+  props.location.id = device;
+  check(cudaMemPoolCreate(&counter_pool_, &props), "cudaMemPoolCreate (ray counters)");
+  uint64_t keep = UINT64_MAX;  // never hand the pool's memory back while the scene lives
+  check(cudaMemPoolSetAttribute(counter_pool_, cudaMemPoolAttrReleaseThreshold, &keep),
+        "cudaMemPoolSetAttribute (ray counters)");
 }
 
 namespace {
@@ -193,17 +209,20 @@ DeviceScene DeviceScene::load(const std::string& path, const DeviceLoadOptions& 
   }
   check(cudaStreamSynchronize(staging.stream), "cudaStreamSynchronize (upload)");
   d.rebase_view(checked.view, file.data());
+  d.create_counter_pool();
   return d;
 }
 
 DeviceScene::DeviceScene(DeviceScene&& o) noexcept
-    : memory_(std::exchange(o.memory_, nullptr)), bytes_(std::exchange(o.bytes_, 0)),
-      staging_bytes_(std::exchange(o.staging_bytes_, 0)), view_(o.view_) {}
+    : memory_(std::exchange(o.memory_, nullptr)), counter_pool_(std::exchange(o.counter_pool_, nullptr)),
+      bytes_(std::exchange(o.bytes_, 0)), staging_bytes_(std::exchange(o.staging_bytes_, 0)), view_(o.view_) {}
 
 DeviceScene& DeviceScene::operator=(DeviceScene&& o) noexcept {
   if (this != &o) {
     if (memory_) cudaFree(memory_);
+    if (counter_pool_) cudaMemPoolDestroy(counter_pool_);
     memory_ = std::exchange(o.memory_, nullptr);
+    counter_pool_ = std::exchange(o.counter_pool_, nullptr);
     bytes_ = std::exchange(o.bytes_, 0);
     staging_bytes_ = std::exchange(o.staging_bytes_, 0);
     view_ = o.view_;
@@ -213,14 +232,18 @@ DeviceScene& DeviceScene::operator=(DeviceScene&& o) noexcept {
 
 DeviceScene::~DeviceScene() {
   if (memory_) cudaFree(memory_);
+  // Counters still in use by launches in flight are released when those finish.
+  if (counter_pool_) cudaMemPoolDestroy(counter_pool_);
 }
 
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
-  // The launch's ray counter, in stream order: allocated, zeroed, used and freed on `stream`.
+  // The launch's ray counter, in stream order: allocated (from the scene's pool), zeroed, used
+  // and freed on `stream`.
   unsigned long long* next_ray = nullptr;
-  check(cudaMallocAsync(reinterpret_cast<void**>(&next_ray), sizeof *next_ray, stream), "cudaMallocAsync (ray counter)");
+  check(cudaMallocFromPoolAsync(reinterpret_cast<void**>(&next_ray), sizeof *next_ray, counter_pool_, stream),
+        "cudaMallocFromPoolAsync (ray counter)");
   cudaError_t status = cudaMemsetAsync(next_ray, 0, sizeof *next_ray, stream);
   if (status == cudaSuccess) {
     with_traversal(view_, [&](auto kind) {

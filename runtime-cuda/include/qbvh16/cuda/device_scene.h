@@ -70,8 +70,16 @@ class DeviceScene {
   DeviceScene() = default;
   // Points view_ at the device copy of the file whose host image started at host_base.
   void rebase_view(const SceneView& host, const uint8_t* host_base);
+  // Creates counter_pool_ on the current device.
+  void create_counter_pool();
 
   void* memory_ = nullptr;
+  // Where each trace launch takes its ray counter from (stream-ordered allocations, so that
+  // launches on several streams at once need nothing shared). The scene's own pool keeps its
+  // memory between launches: the default pool hands its memory back to the driver at every
+  // synchronization, and allocating the counter from it cost short launches up to a fifth of
+  // their time.
+  cudaMemPool_t counter_pool_ = nullptr;
   uint64_t bytes_ = 0;
   uint64_t staging_bytes_ = 0;
   SceneView view_;

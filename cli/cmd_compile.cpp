@@ -84,7 +84,7 @@ void print_stats(const compiler::CompileStats& s, const std::string& output, com
 Command add_compile(CLI::App& app, const GlobalOptions& global) {
   struct Args {
     std::vector<std::string> inputs;
-    std::string output, mode = "watertight", frame = "auto", nodes = "auto";
+    std::string output, mode = "watertight", frame = "auto", nodes = "auto", leaves = "quads";
     uint32_t node_width = 8;
     uint32_t leaf_size = 0;
     unsigned threads = 0;
@@ -112,6 +112,11 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "mode: nodes of up to 8 children with 8-bit boxes in each node's frame, small leaves) or pairs "
                  "(format 1.2: binary nodes, sibling boxes 16-bit on one global grid, leaves of up to 32 quads)")
       ->check(CLI::IsMember({"auto", "pairs", "wide"}));
+  app.add_option("--leaves", args->leaves,
+                 "With wide nodes: quads (the default: four 16-bit offsets a quad, format 1.3) or clusters (format "
+                 "1.4: each leaf's distinct vertices stored once at the fewest bits, quads as small indices; the "
+                 "same vertices and hits, fewer bytes)")
+      ->check(CLI::IsMember({"quads", "clusters"}));
   app.add_option("--node-width", args->node_width, "With --nodes wide: children per node, 2..8 (default 8)")
       ->check(CLI::Range(2, 8));
   app.add_option("--leaf-size,--leaf-quads", args->leaf_size,
@@ -165,6 +170,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
               : args->nodes == "pairs" ? compiler::NodeLayout::Pairs
                                        : compiler::NodeLayout::Auto;
     o.node_width = args->node_width;
+    o.leaves = args->leaves == "clusters" ? compiler::LeafLayout::Clusters : compiler::LeafLayout::Quads;
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;

@@ -16,6 +16,7 @@ add_library(qbvh16_compiler STATIC
   frame.cpp
   side_by_side.cpp
   wide_collapse.cpp
+  clusters.cpp
   memory_plan.cpp
 )
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

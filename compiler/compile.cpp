@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "clusters.h"
 #include "import/import.h"
 #include "lattice.h"
 #include "memory_plan.h"
@@ -88,6 +89,12 @@ nlohmann::json CompileStats::to_json() const {
   // The keys before precise leaves had their name, kept for the scripts that read them.
   j["wide_leaves"] = precise_leaves;
   j["wide_bytes"] = precise_bytes;
+  if (clustered) {
+    j["clusters"] = {{"vertices", cluster_vertices},
+                     {"vertices_per_triangle", stored_triangles ? double(cluster_vertices) / double(stored_triangles) : 0.0},
+                     {"vertex_bytes", cluster_vertex_bits / 8},
+                     {"index_bytes", cluster_index_bits / 8}};
+  }
   j["build_chunks"] = build_chunks;
   if (estimated_peak_bytes) j["estimated_peak_bytes"] = estimated_peak_bytes;
   j["framed"] = framed;
@@ -215,12 +222,19 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     }
   }
   EncodedScene scene;
+  ClusterReport cluster_report;
+  if (options.leaves == LeafLayout::Clusters && !options.wide_nodes())
+    throw WriteError("clustered leaves need wide nodes (--nodes wide, the default in watertight mode)");
   auto quantize_bar = std::make_unique<Progress>("quantize", pairing.primitives.size(), options.progress, "prim");
   quantize_options.progress = quantize_bar.get();
   if (options.wide_nodes()) {
     if (!memory.chunk_primitives) wide = collapse_wide(std::move(bvh), collapse);  // frees the binary tree
     scene = quantize_wide(mesh, pairing, wide, quantize_options, &report);
     wide = WideTree{};
+    if (options.leaves == LeafLayout::Clusters) {
+      if (options.mode != Mode::Watertight) throw WriteError("clustered leaves need --mode watertight");
+      encode_clusters(scene, options.threads, &cluster_report);
+    }
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   }
@@ -237,6 +251,7 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   meta["mode"] = mode_name(options.mode);
   meta["leaf_size"] = leaf_size;
   if (options.wide_nodes()) meta["node_width"] = options.node_width;
+  if (scene.clustered()) meta["leaves"] = "clusters";
   if (!options.source_name.empty()) meta["source"] = options.source_name;
   scene.metadata = meta.dump();
   timer.end();
@@ -273,6 +288,10 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     stats->max_vertex_error = report.max_vertex_error;
     stats->precise_leaves = report.precise_leaves;
     stats->precise_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_high_begin.size() * 4;
+    stats->clustered = scene.clustered();
+    stats->cluster_vertices = cluster_report.vertices;
+    stats->cluster_vertex_bits = cluster_report.vertex_bits;
+    stats->cluster_index_bits = cluster_report.index_bits;
     stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
   }
   return bytes;

@@ -19,11 +19,16 @@ namespace qbvh16::compiler {
 // the same size (bench/cpu/2026-12-16-wide-default.md).
 enum class NodeLayout { Auto, Pairs, Wide };
 
+// The leaves of a wide tree: quads of four 16-bit offsets each (format 1.3), or clusters of
+// shared, bit-packed vertices and small indices (format 1.4, clusters.h).
+enum class LeafLayout { Quads, Clusters };
+
 struct CompileOptions {
   Mode mode = Mode::Watertight;  // the default: as small as paper mode, and crack-free
   uint32_t leaf_size = 0;  // primitives per leaf; 0 = the mode's default (16 quads / 4 triangles)
   NodeLayout nodes = NodeLayout::Auto;
   uint32_t node_width = 8;  // with wide nodes: children per node, 2..kWideNodeWidth
+  LeafLayout leaves = LeafLayout::Quads;  // Clusters needs wide nodes
   unsigned threads = 1;
   uint32_t sah_bins = 32;  // 0: full sweep SAH
   unsigned subdivide = 0;  // compile_files: midpoint subdivision levels applied after import
@@ -71,6 +76,10 @@ struct CompileStats {
   double scene_diagonal = 0;
   uint64_t precise_leaves = 0;  // leaves at 32-bit precision to meet --max-error
   uint64_t precise_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
+  bool clustered = false;       // clustered leaves (format 1.4): then the three below
+  uint64_t cluster_vertices = 0;     // distinct vertices stored, summed over clusters
+  uint64_t cluster_vertex_bits = 0;  // bits of the vertex streams
+  uint64_t cluster_index_bits = 0;   // bits of the index streams
   bool framed = false;       // stored in a scene frame (kFeatureFrame)
   int32_t frame_exponent = 0;
   uint32_t build_chunks = 1;         // pieces of the SAH build (more than 1 under a memory limit)

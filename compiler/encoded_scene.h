@@ -36,7 +36,9 @@ struct EncodedScene {
   std::vector<LeafDecodeLattice> leaf_lattice;  // watertight mode
   std::vector<uint32_t> leaf_high_begin;      // watertight under a budget; empty if no precise leaf
   std::vector<QuadQ16> quads_high;            // high offset halves of the precise leaves' quads
-  std::vector<QuadQ16> quads;                 // paper mode
+  std::vector<QuadQ16> quads;                 // paper and watertight mode, unless clustered
+  std::vector<ClusterHeader> cluster_headers;  // clustered leaves (format 1.4), per leaf
+  std::vector<uint32_t> cluster_data;          // their index and vertex words, then one 0 word
   std::vector<NodePairF32> pairs_f32;         // float mode
   std::vector<TriangleF32> triangles;         // float mode
   std::vector<uint32_t> leaf_begin;           // leaf_count + 1 entries
@@ -44,7 +46,11 @@ struct EncodedScene {
   std::vector<uint32_t> source_triangle_ids;  // per hit id; empty unless asked for (--keep-ids)
   std::string metadata;                       // JSON; empty for none
 
-  uint64_t primitive_count() const { return is_quantized(mode) ? quads.size() : triangles.size(); }
+  bool clustered() const { return !cluster_headers.empty(); }
+  uint64_t primitive_count() const {
+    if (clustered()) return leaf_begin.back();
+    return is_quantized(mode) ? quads.size() : triangles.size();
+  }
   uint64_t leaf_count() const { return leaf_begin.empty() ? 0 : leaf_begin.size() - 1; }
   bool wide() const { return !wide_nodes.empty(); }
   // The header's node_pair_count: pairs, or wide nodes in a file with them.

@@ -48,6 +48,8 @@ void check_limits(const EncodedScene& s) {
     throw WriteError("source triangle ids do not match the hit ids");
   if (s.wide() && (s.mode != Mode::Watertight || !s.pairs_q16.empty()))
     throw WriteError("wide nodes are for watertight mode, instead of node pairs");
+  if (s.clustered() && (!s.wide() || !s.quads.empty() || s.cluster_headers.size() != s.leaf_count()))
+    throw WriteError("clustered leaves are for wide nodes, one cluster a leaf, instead of quads");
 }
 
 }  // namespace
@@ -63,7 +65,10 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
       sections.push_back(section(SectionType::WideNodesQ8, true, s.wide_nodes));
     else
       sections.push_back(section(SectionType::NodePairsQ16, true, s.pairs_q16));
-    if (watertight) {
+    if (s.clustered()) {
+      sections.push_back(section(SectionType::VertexLattice, true, lattice));
+      sections.push_back(section(SectionType::ClusterHeaders, true, s.cluster_headers));
+    } else if (watertight) {
       sections.push_back(section(SectionType::VertexLattice, true, lattice));
       sections.push_back(section(SectionType::LeafDecodeLattice, true, s.leaf_lattice));
       if (!s.leaf_high_begin.empty()) {
@@ -74,7 +79,10 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
       sections.push_back(section(SectionType::LeafDecodeQ16, true, s.leaf_decode));
     }
     sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
-    sections.push_back(section(SectionType::QuadsQ16, true, s.quads));
+    if (s.clustered())
+      sections.push_back(section(SectionType::ClusterData, true, s.cluster_data));
+    else
+      sections.push_back(section(SectionType::QuadsQ16, true, s.quads));
   } else {
     sections.push_back(section(SectionType::NodePairsF32, true, s.pairs_f32));
     sections.push_back(section(SectionType::LeafPrimitiveBegin, true, s.leaf_begin));
@@ -93,12 +101,13 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   h.version_major = kVersionMajor;
   // The oldest minor version that has every feature used, so that a file without wide nodes
   // stays byte for byte what format 1.2 wrote (1.2 writers wrote 2 for every file).
-  h.version_minor = s.wide() ? 3 : 2;
+  h.version_minor = s.clustered() ? 4 : s.wide() ? 3 : 2;
   h.header_size = sizeof(FileHeader);
   h.feature_flags = (paper ? uint32_t{kFeatureQuantized} : uint32_t{0}) |
                     (watertight ? uint32_t{kFeatureWatertight} : uint32_t{0}) |
                     (s.framed ? uint32_t{kFeatureFrame} : uint32_t{0}) |
-                    (s.wide() ? uint32_t{kFeatureWideNodes} : uint32_t{0});
+                    (s.wide() ? uint32_t{kFeatureWideNodes} : uint32_t{0}) |
+                    (s.clustered() ? uint32_t{kFeatureClusters} : uint32_t{0});
   h.section_count = uint32_t(sections.size());
   h.section_table_offset = sizeof(FileHeader);
   for (int a = 0; a < 3; ++a) {

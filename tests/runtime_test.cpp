@@ -27,6 +27,7 @@ struct Case {
   double max_error_relative = 0;  // watertight: a budget tight enough to make precise leaves
   compiler::FramePolicy frame = compiler::FramePolicy::Auto;  // Always: rays go through the frame
   uint32_t node_width = 0;  // watertight: wide nodes of this width (format 1.3); 0 = pairs
+  bool clusters = false;    // wide nodes: clustered leaves (format 1.4)
 };
 
 // Test names print the case, not its bytes (padding included, which differ between builds).
@@ -35,6 +36,7 @@ void PrintTo(const Case& c, std::ostream* os) {
   if (c.max_error_relative > 0) *os << " budget " << c.max_error_relative;
   if (c.frame == compiler::FramePolicy::Always) *os << " framed";
   if (c.node_width) *os << " wide " << c.node_width;
+  if (c.clusters) *os << " clusters";
 }
 
 class TraversalMatchesBruteForce : public ::testing::TestWithParam<Case> {};
@@ -48,6 +50,7 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   o.frame = GetParam().frame;
   o.nodes = GetParam().node_width != 0 ? compiler::NodeLayout::Wide : compiler::NodeLayout::Pairs;
   o.node_width = GetParam().node_width ? GetParam().node_width : 8;
+  o.leaves = GetParam().clusters ? compiler::LeafLayout::Clusters : compiler::LeafLayout::Quads;
   compiler::CompileStats stats;
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
   if (o.max_error_relative > 0) {
@@ -96,7 +99,13 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
                                            Case{compiler::Mode::Watertight, 1, 0, compiler::FramePolicy::Auto, 8},
                                            Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Auto, 4},
                                            Case{compiler::Mode::Watertight, 3, 4e-7, compiler::FramePolicy::Auto, 8},
-                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8}));
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8},
+                                           // Clustered leaves (format 1.4).
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Auto, 8, true},
+                                           Case{compiler::Mode::Watertight, 1, 0, compiler::FramePolicy::Auto, 8, true},
+                                           Case{compiler::Mode::Watertight, 16, 0, compiler::FramePolicy::Auto, 4, true},
+                                           Case{compiler::Mode::Watertight, 3, 4e-7, compiler::FramePolicy::Auto, 8, true},
+                                           Case{compiler::Mode::Watertight, 4, 0, compiler::FramePolicy::Always, 8, true}));
 
 // A warp's vote as one thread of it meets it: the other threads still need leaf work three
 // times in four (so the thread visits nodes speculatively while it has leaf work), whatever
@@ -108,8 +117,9 @@ struct BusyWarp {
 
 // The GPU's step form run as in a warp whose other threads keep it visiting nodes (BusyWarp);
 // *kept_later counts the rays for which it kept a node's leaves for later (speculation).
+template <class Layout>
 Hit trace_in_busy_warp(const SceneView& s, const Ray& ray, bool any_hit, SplitMix64& rng, uint64_t* kept_later) {
-  using T = WideTraversal<WatertightLayout, true>;
+  using T = WideTraversal<Layout, true>;
   StackEntry stack[T::kStackSize];
   T t;
   start_world(t, s, ray, any_hit);
@@ -125,9 +135,10 @@ Hit trace_in_busy_warp(const SceneView& s, const Ray& ray, bool any_hit, SplitMi
 // The GPU's form of the wide traversal (kLeafSteps: a node's leaves tested one quad a step
 // after the node, in slot order; in a warp, nodes visited speculatively meanwhile) against the
 // CPU's (in the node's step, four or eight quads at a time): the same closest hit and the same
-// any-hit, to the bit, on wide files with 16-bit, precise and framed leaves, for camera,
-// diffuse, shadow and edge rays.
-TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
+// any-hit, to the bit, on wide files with 16-bit, precise and framed leaves, and clustered
+// ones, for camera, diffuse, shadow and edge rays.
+template <class Layout>
+void expect_leaf_steps_give_the_cpu_forms_hits(compiler::LeafLayout leaves) {
   struct File {
     const char* mesh;
     double max_error_relative;
@@ -139,10 +150,12 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
     compiler::CompileOptions o;
     o.max_error_relative = f.max_error_relative;
     o.frame = f.frame;
+    o.leaves = leaves;
     const std::vector<uint8_t> bytes = compiler::compile_mesh(compiler::import_mesh(cgal_mesh(f.mesh)), o, nullptr);
     const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), f.mesh);
     const SceneView& s = scene.view();
     ASSERT_NE(s.wide_nodes, nullptr) << "the default layout is wide nodes";
+    ASSERT_EQ(s.cluster_headers != nullptr, leaves == compiler::LeafLayout::Clusters);
     const FileHeader& h = scene.header();
     std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
     for (const std::vector<Ray>& more : {tools::diffuse_rays(scene, 64, 48, 6000, 3), tools::shadow_rays(scene, 64, 48, 6000, 4),
@@ -152,9 +165,9 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
     SplitMix64 rng{7};
     for (const bool any_hit : {false, true})
       for (const Ray& ray : rays) {
-        const Hit cpu = trace_world<WideTraversal<WatertightLayout, false>>(s, ray, any_hit);
-        const Hit steps = trace_world<WideTraversal<WatertightLayout, true>>(s, ray, any_hit);
-        const Hit warp = trace_in_busy_warp(s, ray, any_hit, rng, &kept_later);
+        const Hit cpu = trace_world<WideTraversal<Layout, false>>(s, ray, any_hit);
+        const Hit steps = trace_world<WideTraversal<Layout, true>>(s, ray, any_hit);
+        const Hit warp = trace_in_busy_warp<Layout>(s, ray, any_hit, rng, &kept_later);
         hits += cpu.prim != kInvalidId;
         ASSERT_TRUE(same_bits(cpu, steps) && same_bits(cpu, warp))
             << f.mesh << (any_hit ? " any" : " closest") << " hit: ray (" << ray.org[0] << " " << ray.org[1] << " "
@@ -165,6 +178,14 @@ TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
     EXPECT_GT(hits, rays.size() / 2) << f.mesh << ": the ray sets should mostly hit";
     EXPECT_GT(kept_later, rays.size() / 10) << f.mesh << ": speculation should often keep a second node's leaves";
   }
+}
+
+TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {
+  expect_leaf_steps_give_the_cpu_forms_hits<WatertightLayout>(compiler::LeafLayout::Quads);
+}
+
+TEST(WideTraversal, LeafStepsGiveTheCpuFormsHitsOnClusters) {
+  expect_leaf_steps_give_the_cpu_forms_hits<ClusterLayout>(compiler::LeafLayout::Clusters);
 }
 
 // occupied_slots (wide_traversal.h, by word arithmetic) is the inner mask and the leaf slots
@@ -299,11 +320,14 @@ TEST(CpuInstructionSets, SameHitsOnEveryLayout) {
   if (n < 2) GTEST_SKIP() << "this processor runs only the baseline loop: nothing to compare";
   for (const char* name : {"armadillo.off", "fandisk.off"}) {
     for (const compiler::Mode mode : {compiler::Mode::Watertight, compiler::Mode::Paper, compiler::Mode::Float})
-      for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs}) {
+      for (const compiler::NodeLayout nodes : {compiler::NodeLayout::Wide, compiler::NodeLayout::Pairs})
+       for (const compiler::LeafLayout leaves : {compiler::LeafLayout::Quads, compiler::LeafLayout::Clusters}) {
         if (nodes == compiler::NodeLayout::Wide && mode != compiler::Mode::Watertight) continue;
+        if (leaves == compiler::LeafLayout::Clusters && nodes != compiler::NodeLayout::Wide) continue;
         compiler::CompileOptions o;
         o.mode = mode;
         o.nodes = nodes;
+        o.leaves = leaves;
         const std::vector<uint8_t> bytes = compiler::compile_mesh(compiler::import_mesh(cgal_mesh(name)), o, nullptr);
         const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), name);
         const FileHeader& h = scene.header();

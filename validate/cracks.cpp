@@ -387,7 +387,7 @@ double decode_bound(const Scene& scene, uint32_t id, const Triangle& t) {
   double step = ulp;
   if (v.quantized) {
     const uint32_t leaf = scene.leaf_of(id / 2);
-    step = v.watertight ? std::ldexp(double(v.lattice->step), int(v.leaf_lattice[leaf].shift))
+    step = v.watertight ? std::ldexp(double(v.lattice->step), int(leaf_shift(v, leaf)))
                         : double(v.leaf_decode[leaf].scale);
   }
   return std::sqrt(3.0) * (step + 2 * ulp) * v.frame_to_world;

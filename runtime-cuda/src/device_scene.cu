@@ -123,6 +123,8 @@ void DeviceScene::rebase_view(const SceneView& h, const uint8_t* host_base) {
   view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
   view_.quads_high = rebase(h.quads_high, host_base, device_base);
   view_.wide_nodes = rebase(h.wide_nodes, host_base, device_base);
+  view_.cluster_headers = rebase(h.cluster_headers, host_base, device_base);
+  view_.cluster_data = rebase(h.cluster_data, host_base, device_base);
 }
 
 DeviceScene DeviceScene::upload(const Scene& scene) {

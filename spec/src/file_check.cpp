@@ -20,7 +20,7 @@ namespace {
 std::string str(uint64_t v) { return std::to_string(v); }
 
 bool is_known_type(uint32_t type) {
-  return type >= uint32_t(SectionType::NodePairsQ16) && type <= uint32_t(SectionType::WideNodesQ8);
+  return type >= uint32_t(SectionType::NodePairsQ16) && type <= kLastKnownSection;
 }
 
 struct Checker {
@@ -330,6 +330,28 @@ struct Checker {
       v.pairs_q16 = require<NodePairQ16>(SectionType::NodePairsQ16, h.node_pair_count);
     }
     const bool have_nodes = wide ? v.wide_nodes != nullptr : v.pairs_q16 != nullptr;
+    if (h.feature_flags & kFeatureClusters) {
+      if (!wide) return fail("the clusters feature needs the wide-nodes one");
+      forbid(SectionType::QuadsQ16, "clustered");
+      forbid(SectionType::LeafDecodeQ16, "clustered");
+      forbid(SectionType::LeafDecodeLattice, "clustered");
+      forbid(SectionType::LeafWideBegin, "clustered");
+      forbid(SectionType::QuadsHigh16, "clustered");
+      v.lattice = require<VertexLattice>(SectionType::VertexLattice, 1);
+      v.cluster_headers = require<ClusterHeader>(SectionType::ClusterHeaders, h.leaf_count);
+      const SectionEntry* d = find(SectionType::ClusterData);
+      if (!d) return fail("missing required section ClusterData");
+      if (d->size % 4 != 0 || d->size < 4)
+        return fail("section ClusterData holds " + str(d->size) + " bytes, not a whole number of words (at least one)");
+      if (d->size / 4 > uint64_t(UINT32_MAX))
+        return fail("section ClusterData holds " + str(d->size / 4) + " words, more than 32-bit word indices reach");
+      v.cluster_data = reinterpret_cast<const uint32_t*>(data + d->offset);
+      cluster_words_ = d->size / 4;
+      if (v.lattice) check_lattice(*v.lattice, nullptr, 0);
+      return;
+    }
+    forbid(SectionType::ClusterHeaders, "quad-leaf (kFeatureClusters clear)");
+    forbid(SectionType::ClusterData, "quad-leaf (kFeatureClusters clear)");
     v.quads = require<QuadQ16>(SectionType::QuadsQ16, h.primitive_count);
     if (v.watertight) {
       forbid(SectionType::LeafDecodeQ16, "watertight");
@@ -456,6 +478,57 @@ struct Checker {
 
   uint64_t high_quads_ = 0;
 
+  // Clustered leaves (1.4), once the leaf ranges are known good: each header's fields in range
+  // and decoding inside the lattice; the clusters' words in leaf order, each holding its index
+  // stream, the section ending one word after the last; every index naming a vertex inside its
+  // cluster's words; and the triangles against the header's count. After this, no decode reads
+  // outside ClusterData (cluster_field reads the word after a field's first).
+  void check_clusters() {
+    const SceneView& v = out.view;
+    uint64_t triangles = 0;
+    for (uint32_t l = 0; l < v.leaf_count; ++l) {
+      const ClusterHeader& h = v.cluster_headers[l];
+      const std::string where = "cluster " + str(l);
+      const uint32_t shift = cluster_shift(h), index_width = cluster_index_width(h);
+      if ((cluster_packed(h) >> 8) != 0 || shift > kMaxLatticeShift || index_width == 0 ||
+          index_width > kMaxClusterIndexWidth)
+        return fail(where + " has a lattice shift above " + str(kMaxLatticeShift) + ", an index width outside 1.." +
+                    str(kMaxClusterIndexWidth) + " or a reserved bit set");
+      uint64_t stride = 0;
+      for (int a = 0; a < 3; ++a) {
+        const uint64_t base = cluster_base(h, a), width = cluster_width(h, a);
+        const uint64_t top = base + ((((uint64_t(1) << width)) - 1) << shift);
+        if (width > kMaxClusterWidth || base % (uint64_t(1) << shift) != 0 || top > uint64_t(kLatticeCells))
+          return fail(where + " has a base off its step or vertex fields that reach past the lattice");
+        stride += width;
+      }
+      const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
+      const uint64_t begin = h.data_begin;
+      const uint64_t end = l + 1 < v.leaf_count ? uint64_t(v.cluster_headers[l + 1].data_begin) : cluster_words_ - 1;
+      const uint64_t vertex_begin = begin + cluster_index_words(quads, index_width);
+      if (begin != next_cluster_word_ || end < vertex_begin || end > cluster_words_ - 1)
+        return fail(where + ": its words at " + str(begin) + " are out of order, overlap the next cluster's or run past "
+                    "ClusterData");
+      next_cluster_word_ = end;
+      // Vertices whose every bit lies before `end` (with no bits, any index reads the stream's
+      // first word and the next, so there must be one).
+      const uint64_t vertices = stride != 0 ? (end - vertex_begin) * 32 / stride : end > vertex_begin ? UINT64_MAX : 0;
+      const ClusterDecode c = cluster_decode(h, v.cluster_data, quads);
+      for (uint32_t j = 0; j < quads; ++j) {
+        for (uint32_t k = 0; k < 4; ++k)
+          if (cluster_corner_index(c, j, k) >= vertices)
+            return fail(where + " quad " + str(j) + " names vertex " + str(cluster_corner_index(c, j, k)) +
+                        ", the cluster holds " + str(vertices));
+        triangles += is_lone_cluster_quad(c, j) ? 1 : 2;
+      }
+    }
+    if (triangles != out.header.triangle_count)
+      fail("the clusters hold " + str(triangles) + " triangles, the header says " + str(out.header.triangle_count));
+  }
+
+  uint64_t cluster_words_ = 0;
+  uint64_t next_cluster_word_ = 0;
+
   // The scene frame (1.2): present exactly when kFeatureFrame is set, with a finite origin and
   // an exponent whose powers of two are normal doubles that keep a float ray in range.
   void check_frame() {
@@ -493,6 +566,9 @@ struct Checker {
     forbid(SectionType::LeafDecodeLattice, "float");
     forbid(SectionType::LeafWideBegin, "float");
     forbid(SectionType::QuadsHigh16, "float");
+    forbid(SectionType::ClusterHeaders, "float");
+    forbid(SectionType::ClusterData, "float");
+    if (h.feature_flags & kFeatureClusters) fail("the clusters feature needs the wide-nodes one");
     if (h.feature_flags & kFeatureWatertight) fail("the watertight feature needs the quantized one");
     v.pairs_f32 = require<NodePairF32>(SectionType::NodePairsF32, h.node_pair_count);
     v.triangles = require<TriangleF32>(SectionType::TrianglesF32, h.primitive_count);
@@ -560,7 +636,10 @@ struct Checker {
     check_leaf_ranges(v.leaf_begin);
     if (!out.problems.empty()) return;
     if (v.leaf_high_begin) check_precise_leaves();
-    if (v.quantized && out.problems.empty()) check_quads();
+    if (v.cluster_headers && out.problems.empty())
+      check_clusters();
+    else if (v.quantized && out.problems.empty())
+      check_quads();
     if (v.wide_nodes)
       check_wide_tree(v.wide_nodes, v.leaf_begin);
     else if (v.quantized)
@@ -596,6 +675,8 @@ const char* section_type_name(uint32_t type) {
     case SectionType::LeafWideBegin: return "LeafWideBegin";
     case SectionType::QuadsHigh16: return "QuadsHigh16";
     case SectionType::SceneFrame: return "SceneFrame";
+    case SectionType::ClusterHeaders: return "ClusterHeaders";
+    case SectionType::ClusterData: return "ClusterData";
   }
   return "unknown";
 }
@@ -617,6 +698,8 @@ const char* section_purpose(uint32_t type) {
     case SectionType::LeafWideBegin: return "which leaves keep 32-bit offsets to meet the error budget";
     case SectionType::QuadsHigh16: return "high halves of those leaves' 32-bit offsets";
     case SectionType::SceneFrame: return "local frame: the scene is far from the origin, or very large or small";
+    case SectionType::ClusterHeaders: return "per-cluster lattice base, step and bit widths (clustered leaves)";
+    case SectionType::ClusterData: return "the geometry: clusters' quad indices and bit-packed vertices";
   }
   return "unknown to this reader: skipped";
 }

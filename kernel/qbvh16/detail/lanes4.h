@@ -49,6 +49,10 @@ struct Lanes4 {
     const __m128i q = _mm_sll_epi32(_mm_setr_epi32(*p[0], *p[1], *p[2], *p[3]), _mm_cvtsi32_si128(int(shift)));
     return Lanes4(_mm_cvtepi32_ps(_mm_add_epi32(q, _mm_set1_epi32(base))));
   }
+  // Four 32-bit integers (lattice coordinates, at most 2^24: exact).
+  static Lanes4 from_i32(const int32_t* p) {
+    return Lanes4(_mm_cvtepi32_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
+  }
   void store(float* p) const { _mm_storeu_ps(p, v); }
   static Lanes4 load(const float* p) { return Lanes4(_mm_loadu_ps(p)); }
 };
@@ -98,6 +102,7 @@ struct Lanes4 {
     for (int i = 0; i < 4; ++i) r.v[i] = float(base + int32_t(*p[i]) * (int32_t(1) << shift));
     return r;
   }
+  static Lanes4 from_i32(const int32_t* p) { return Lanes4{{float(p[0]), float(p[1]), float(p[2]), float(p[3])}}; }
   void store(float* p) const { for (int i = 0; i < 4; ++i) p[i] = v[i]; }
   static Lanes4 load(const float* p) { return Lanes4{{p[0], p[1], p[2], p[3]}}; }
 };

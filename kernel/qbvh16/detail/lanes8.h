@@ -38,6 +38,10 @@ struct Lanes8 {
     const __m256i n = _mm256_sll_epi32(_mm256_cvtepi16_epi32(q), _mm_cvtsi32_si128(int(shift)));
     return Lanes8(_mm256_cvtepi32_ps(_mm256_add_epi32(n, _mm256_set1_epi32(base))));
   }
+  // Eight 32-bit integers (lattice coordinates, at most 2^24: exact).
+  static Lanes8 from_i32(const int32_t* p) {
+    return Lanes8(_mm256_cvtepi32_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p))));
+  }
   void store(float* p) const { _mm256_storeu_ps(p, v); }
   static Lanes8 load(const float* p) { return Lanes8(_mm256_loadu_ps(p)); }
 };

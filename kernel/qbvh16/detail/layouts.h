@@ -180,6 +180,83 @@ struct QuantizedLayoutT {
 using QuantizedLayout = QuantizedLayoutT<false>;
 using WatertightLayout = QuantizedLayoutT<true>;
 
+// Clustered leaves (format 1.4, with wide nodes only): a quad's corners are four indices into
+// its cluster's bit-packed lattice points (decode.h), decoded as every watertight vertex is, so
+// the corners, and so the hits, are those of the same scene with quad leaves.
+struct ClusterLayout {
+  struct LeafState {
+    uint32_t begin, end;     // the leaf's primitives
+    ClusterDecode cluster;
+  };
+
+  QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
+    LeafState l;
+    l.begin = s.leaf_begin[leaf];
+    l.end = s.leaf_begin[leaf + 1];
+    l.cluster = cluster_decode(load_record(s.cluster_headers + leaf), s.cluster_data, l.end - l.begin);
+    prefetch_range(l.cluster.indices, l.cluster.vertices + 1);
+    return l;
+  }
+
+  // The lattice points of quad q's corners, and whether it is a lone triangle.
+  QBVH16_HD static bool corner_points(const LeafState& l, uint32_t q, int32_t n[4][3]) {
+    uint32_t index[4];
+    QBVH16_UNROLL
+    for (uint32_t k = 0; k < 4; ++k) {
+      index[k] = cluster_corner_index(l.cluster, q - l.begin, k);
+      cluster_lattice_point(l.cluster, index[k], n[k]);
+    }
+    return index[3] == index[2];
+  }
+
+  QBVH16_HD static bool intersect_primitive(const SceneView& s, const LeafState& l, uint32_t q,
+                                            const RayPrecomp& r, HitRecorder& rec) {
+    int32_t n[4][3];
+    const bool lone = corner_points(l, q, n);
+    ShearedVertex p[4];
+    QBVH16_UNROLL
+    for (int k = 0; k < 4; ++k) {
+      float corner[3];
+      for (int a = 0; a < 3; ++a)
+        corner[a] = decode_lattice_value<float>(s.lattice->origin[a], s.lattice->step, static_cast<float>(n[k][a]));
+      p[k] = shear_vertex(r, corner);
+    }
+    if (separated(p)) return false;  // neither triangle can be hit
+    return rec.record_quad(r, p, lone, q);
+  }
+
+  QBVH16_HD static bool intersect_primitives(const SceneView& s, const LeafState& l, uint32_t first, uint32_t end,
+                                             const RayPrecomp& r, HitRecorder& rec) {
+    for (uint32_t q = first; q < end; ++q)
+      if (intersect_primitive(s, l, q, r, rec)) return true;
+    return false;
+  }
+
+#if !defined(__CUDACC__)
+  // The CPU: the batch's corners gathered as lattice points, one quad per lane, then decoded
+  // and sheared in lanes, each lane's arithmetic that of intersect_primitive for its quad.
+  static bool intersect_primitive_list(const SceneView& s, const LeafState& l, const uint32_t* index, int count,
+                                       const RayPrecomp& r, HitRecorder& rec) {
+    using L = QuadLanes;
+    constexpr int kLanes = L::kLanes;
+    alignas(32) int32_t column[4][3][kLanes];
+    uint32_t lone = 0;
+    for (int j = 0; j < kLanes; ++j) {  // spare lanes repeat the last quad, and are then ignored
+      int32_t n[4][3];
+      lone |= uint32_t(corner_points(l, index[j < count ? j : count - 1], n)) << j;
+      for (int k = 0; k < 4; ++k)
+        for (int a = 0; a < 3; ++a) column[k][a][j] = n[k][a];
+    }
+    auto coordinate = [&](int k, int a) {
+      return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), L::from_i32(column[k][a]));
+    };
+    ShearedT<L> p[4];
+    for (int k = 0; k < 4; ++k) p[k] = shear_permuted<L>(r, coordinate(k, r.kx), coordinate(k, r.ky), coordinate(k, r.kz));
+    return intersect_sheared_quads<L>(p, index, count, [&](int j) { return ((lone >> j) & 1u) != 0; }, r, rec);
+  }
+#endif
+};
+
 struct FloatLayout {
   QBVH16_HD static void load_pair(const SceneView& s, uint32_t pair, float lo[2][3],
                                   float hi[2][3], NodeInfo info[2]) {

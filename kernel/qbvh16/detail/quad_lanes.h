@@ -79,25 +79,13 @@ TriangleLanes<L> intersect_sheared_lanes(const RayPrecomp& r, const ShearedT<L>&
   return out;
 }
 
-// Quads index[0], ..., index[count - 1] (count <= L::kLanes) of `quads`, in that order, one per
-// lane. corners(columns, k, a) is corner k's coordinate a of every lane (an L: the leaf's
-// decode of the columns, lanes4.h's I16Columns4 or lanes8.h's I16Columns8). true to stop (any
-// hit).
-template <class L, class Corners>
-bool intersect_quad_lanes(const QuadQ16* quads, const uint32_t* index, int count, const Corners& corners,
-                          const RayPrecomp& r, HitRecorder& rec) {
+// Quads index[0], ..., index[count - 1] (count <= L::kLanes), in that order, one per lane, from
+// their corners p[k] sheared into the ray's space (lane j: quad j's corner k); lone(j) tells
+// whether quad j is a lone triangle. true to stop (any hit).
+template <class L, class Lone>
+bool intersect_sheared_quads(ShearedT<L> p[4], const uint32_t* index, int count, const Lone& lone,
+                             const RayPrecomp& r, HitRecorder& rec) {
   constexpr int kLanes = L::kLanes;
-  // Spare lanes repeat the last quad, and are then ignored.
-  const QuadQ16* quad[kLanes];
-  const int16_t* row[kLanes];
-  for (int j = 0; j < kLanes; ++j) {
-    quad[j] = quads + index[j < count ? j : count - 1];
-    row[j] = &quad[j]->v[0][0];
-  }
-  const auto columns = load_columns(row, L());
-  ShearedT<L> p[4];
-  for (int k = 0; k < 4; ++k)
-    p[k] = shear_permuted<L>(r, corners(columns, k, r.kx), corners(columns, k, r.ky), corners(columns, k, r.kz));
   // The quad's separation test (intersect.h, separated of four corners).
   const auto separated =
       all_positive_lanes(p[0].x, p[1].x, p[2].x, p[3].x) | all_negative_lanes(p[0].x, p[1].x, p[2].x, p[3].x) |
@@ -124,7 +112,7 @@ bool intersect_quad_lanes(const QuadQ16* quads, const uint32_t* index, int count
   static constexpr int kCorners[2][3] = {{0, 1, 2}, {0, 2, 3}};
   for (int j = 0; j < count; ++j) {
     if (((live >> j) & 1) == 0) continue;
-    const int triangles = is_lone_triangle(*quad[j]) ? 1 : 2;
+    const int triangles = lone(j) ? 1 : 2;
     for (int i = 0; i < triangles; ++i) {
       const uint32_t id = 2 * index[j] + uint32_t(i);
       TriangleHit h;
@@ -141,6 +129,28 @@ bool intersect_quad_lanes(const QuadQ16* quads, const uint32_t* index, int count
     }
   }
   return false;
+}
+
+// Quads index[0], ..., index[count - 1] (count <= L::kLanes) of `quads`, in that order, one per
+// lane. corners(columns, k, a) is corner k's coordinate a of every lane (an L: the leaf's
+// decode of the columns, lanes4.h's I16Columns4 or lanes8.h's I16Columns8). true to stop (any
+// hit).
+template <class L, class Corners>
+bool intersect_quad_lanes(const QuadQ16* quads, const uint32_t* index, int count, const Corners& corners,
+                          const RayPrecomp& r, HitRecorder& rec) {
+  constexpr int kLanes = L::kLanes;
+  // Spare lanes repeat the last quad, and are then ignored.
+  const QuadQ16* quad[kLanes];
+  const int16_t* row[kLanes];
+  for (int j = 0; j < kLanes; ++j) {
+    quad[j] = quads + index[j < count ? j : count - 1];
+    row[j] = &quad[j]->v[0][0];
+  }
+  const auto columns = load_columns(row, L());
+  ShearedT<L> p[4];
+  for (int k = 0; k < 4; ++k)
+    p[k] = shear_permuted<L>(r, corners(columns, k, r.kx), corners(columns, k, r.ky), corners(columns, k, r.kz));
+  return intersect_sheared_quads<L>(p, index, count, [&](int j) { return is_lone_triangle(*quad[j]); }, r, rec);
 }
 
 // Quads [first, end) of `quads`, kLanes at a time, as intersect_quad_lanes.

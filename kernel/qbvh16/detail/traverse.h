@@ -51,6 +51,7 @@ struct PairTraversalOf {
 #endif
 template <class F>
 QBVH16_HD auto with_traversal(const SceneView& s, F&& f) {
+  if (s.cluster_headers) return f(TraversalKind<WideTraversal<ClusterLayout>>{});  // wide nodes only
   if (s.wide_nodes) return f(TraversalKind<WideTraversal<WatertightLayout>>{});  // watertight only
   return with_layout(s, PairTraversalOf<F>{f});
 }

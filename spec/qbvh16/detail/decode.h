@@ -134,7 +134,104 @@ QBVH16_HD bool is_lone_triangle(const QuadQ16& quad) {
          quad.v[3][2] == quad.v[2][2];
 }
 
+// --- Clustered leaves (1.4, format.h) ---
+
+// A ClusterHeader's fields (format.h gives their bits).
+QBVH16_HD constexpr uint32_t cluster_base(const ClusterHeader& h, int a) { return h.axis[a] & 0x00FFFFFFu; }
+QBVH16_HD constexpr uint32_t cluster_width(const ClusterHeader& h, int a) { return (h.axis[a] >> 24) & 0x1Fu; }
+QBVH16_HD constexpr uint32_t cluster_packed(const ClusterHeader& h) {
+  return (h.axis[0] >> 29) | (h.axis[1] >> 29) << 3 | (h.axis[2] >> 29) << 6;
+}
+QBVH16_HD constexpr uint32_t cluster_shift(const ClusterHeader& h) { return cluster_packed(h) & 0xFu; }
+QBVH16_HD constexpr uint32_t cluster_index_width(const ClusterHeader& h) { return (cluster_packed(h) >> 4) & 0xFu; }
+// The header of these fields (each in range; make_cluster_header does not check).
+QBVH16_HD constexpr ClusterHeader make_cluster_header(const uint32_t base[3], const uint32_t width[3], uint32_t shift,
+                                            uint32_t index_width, uint32_t data_begin) {
+  const uint32_t packed = shift | index_width << 4;
+  ClusterHeader h{};
+  for (int a = 0; a < 3; ++a) h.axis[a] = base[a] | width[a] << 24 | ((packed >> (3 * a)) & 7u) << 29;
+  h.data_begin = data_begin;
+  return h;
+}
+// Words of a cluster's index stream: 4 indices of index_width bits per quad, whole words.
+QBVH16_HD constexpr uint64_t cluster_index_words(uint64_t quads, uint32_t index_width) {
+  return (4 * quads * index_width + 31) / 32;
+}
+
+
+// The `width`-bit field at bit `bit` of the word stream `words` (width <= 24: any bit of a word
+// and the field fit the two words read, which are aligned whole words).
+QBVH16_HD uint32_t cluster_field(const uint32_t* words, uint32_t bit, uint32_t width) {
+  const uint32_t* w = words + (bit >> 5);
+  const uint64_t window = uint64_t(w[0]) | uint64_t(w[1]) << 32;
+  return uint32_t(window >> (bit & 31u)) & ((1u << width) - 1u);
+}
+
+// What decoding one cluster's quads needs, read once from its header.
+struct ClusterDecode {
+  const uint32_t* indices;   // its index stream
+  const uint32_t* vertices;  // its vertex stream
+  uint32_t base[3];
+  uint32_t width[3];
+  uint32_t stride;           // bits per vertex: width[0] + width[1] + width[2]
+  uint32_t shift;
+  uint32_t index_width;
+};
+
+QBVH16_HD ClusterDecode cluster_decode(const ClusterHeader& h, const uint32_t* data, uint32_t quads) {
+  ClusterDecode c;
+  c.indices = data + h.data_begin;
+  c.index_width = cluster_index_width(h);
+  c.vertices = c.indices + cluster_index_words(quads, c.index_width);
+  c.shift = cluster_shift(h);
+  c.stride = 0;
+  for (int a = 0; a < 3; ++a) {
+    c.base[a] = cluster_base(h, a);
+    c.width[a] = cluster_width(h, a);
+    c.stride += c.width[a];
+  }
+  return c;
+}
+
+// Index k (0..3) of the cluster's quad j (its position in the leaf).
+QBVH16_HD uint32_t cluster_corner_index(const ClusterDecode& c, uint32_t j, uint32_t k) {
+  return cluster_field(c.indices, (4 * j + k) * c.index_width, c.index_width);
+}
+
+// A quad whose index 3 repeats index 2 is a lone triangle.
+QBVH16_HD bool is_lone_cluster_quad(const ClusterDecode& c, uint32_t j) {
+  return cluster_corner_index(c, j, 3) == cluster_corner_index(c, j, 2);
+}
+
+// The lattice point of the cluster's vertex i: base + field << shift per axis, exact in uint32
+// (the reader checked that it stays within kLatticeCells).
+QBVH16_HD void cluster_lattice_point(const ClusterDecode& c, uint32_t i, int32_t n[3]) {
+  uint32_t bit = i * c.stride;
+  for (int a = 0; a < 3; ++a) {
+    n[a] = int32_t(c.base[a] + (cluster_field(c.vertices, bit, c.width[a]) << c.shift));
+    bit += c.width[a];
+  }
+}
+
+// The world position of the cluster's vertex i: its lattice point decoded as every watertight
+// vertex is (decode_lattice_value), so a lattice point decodes to the same bits everywhere.
+QBVH16_HD void decode_cluster_vertex(const VertexLattice& lattice, const ClusterDecode& c, uint32_t i, float out[3]) {
+  int32_t n[3];
+  cluster_lattice_point(c, i, n);
+  for (int a = 0; a < 3; ++a) out[a] = decode_lattice_value<float>(lattice.origin[a], lattice.step, static_cast<float>(n[a]));
+}
+
 // --- Through a checked file's SceneView (scene_view.h) ---
+
+// Leaf `leaf`'s cluster (a clustered file).
+QBVH16_HD ClusterDecode open_cluster(const SceneView& s, uint32_t leaf) {
+  return cluster_decode(s.cluster_headers[leaf], s.cluster_data, s.leaf_begin[leaf + 1] - s.leaf_begin[leaf]);
+}
+
+// The step of a watertight leaf's offsets in lattice cells, as a power of two: 2^leaf_shift.
+QBVH16_HD uint32_t leaf_shift(const SceneView& s, uint32_t leaf) {
+  return s.cluster_headers ? cluster_shift(s.cluster_headers[leaf]) : s.leaf_lattice[leaf].shift;
+}
 
 // Where a leaf's high offset halves start, or kInvalidId for a 16-bit leaf (watertight mode).
 QBVH16_HD uint32_t high_begin(const SceneView& s, uint32_t leaf) {
@@ -144,15 +241,21 @@ QBVH16_HD uint32_t high_begin(const SceneView& s, uint32_t leaf) {
 // Whether quad `prim` of leaf `leaf` is a lone triangle: v3 repeats v2, in both offset halves
 // for a precise leaf.
 QBVH16_HD bool is_lone_primitive(const SceneView& s, uint32_t leaf, uint32_t prim) {
+  if (s.cluster_headers) return is_lone_cluster_quad(open_cluster(s, leaf), prim - s.leaf_begin[leaf]);
   if (!is_lone_triangle(s.quads[prim])) return false;
   const uint32_t high = s.watertight ? high_begin(s, leaf) : kInvalidId;
   return high == kInvalidId || is_lone_triangle(s.quads_high[high + (prim - s.leaf_begin[leaf])]);
 }
 
 // Corner k of quad `prim` of leaf `leaf`, decoded as the file's mode says: per-leaf cube
-// (paper) or global lattice (watertight, 16-bit or precise leaf). For code outside the traversal
-// loop, which is specialised.
+// (paper) or global lattice (watertight: 16-bit or precise leaf, or cluster). For code outside
+// the traversal loop, which is specialised.
 QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t prim, int k, float out[3]) {
+  if (s.cluster_headers) {
+    const ClusterDecode c = open_cluster(s, leaf);
+    decode_cluster_vertex(*s.lattice, c, cluster_corner_index(c, prim - s.leaf_begin[leaf], uint32_t(k)), out);
+    return;
+  }
   const QuadQ16& quad = s.quads[prim];
   if (!s.watertight) {
     decode_vertex(s.leaf_decode[leaf], quad.v[k], out);

@@ -1,4 +1,4 @@
-// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.3.
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.4.
 //
 // This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
 // the normative prose around it and names these structures. Every part of the project
@@ -20,10 +20,11 @@ namespace qbvh16 {
 // "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
 constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
 constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
-constexpr uint16_t kVersionMinor = 3;  // a reader accepts any minor version of its major
+constexpr uint16_t kVersionMinor = 4;  // a reader accepts any minor version of its major
                                        // 1.1 adds watertight mode (kFeatureWatertight),
                                        // 1.2 the scene frame (kFeatureFrame),
-                                       // 1.3 wide nodes (kFeatureWideNodes)
+                                       // 1.3 wide nodes (kFeatureWideNodes),
+                                       // 1.4 clustered leaves (kFeatureClusters)
 
 // Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
 // to a GPU as one block with every section naturally aligned.
@@ -60,9 +61,13 @@ enum FeatureFlag : uint32_t {
   kFeatureWideNodes = 1u << 3,  // (1.3) with kFeatureWatertight: the tree is WideNodesQ8
                                 // (eight children a node, 8-bit boxes in the node's frame)
                                 // instead of NodePairsQ16
+  kFeatureClusters = 1u << 4,   // (1.4) with kFeatureWideNodes: each leaf is a cluster, its
+                                // vertices stored once at the fewest bits (ClusterHeaders,
+                                // ClusterData) instead of QuadsQ16 and LeafDecodeLattice
 };
 constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
-constexpr uint32_t kKnownRequiredFeatures = kFeatureQuantized | kFeatureWatertight | kFeatureFrame | kFeatureWideNodes;
+constexpr uint32_t kKnownRequiredFeatures =
+    kFeatureQuantized | kFeatureWatertight | kFeatureFrame | kFeatureWideNodes | kFeatureClusters;
 
 // ---------------------------------------------------------------------------------------------
 // Sections. Values are never reused; new sections get new numbers.
@@ -83,7 +88,10 @@ enum class SectionType : uint32_t {
   QuadsHigh16 = 13,         // QuadQ16[precise leaves' quads]       (watertight, error budget)
   SceneFrame = 14,          // SceneFrame (one)                      (with kFeatureFrame)
   WideNodesQ8 = 15,         // WideNodeQ8[node_pair_count]           (with kFeatureWideNodes)
+  ClusterHeaders = 16,      // ClusterHeader[leaf_count]             (with kFeatureClusters)
+  ClusterData = 17,         // uint32_t words: indices and vertices  (with kFeatureClusters)
 };
+constexpr uint32_t kLastKnownSection = uint32_t(SectionType::ClusterData);
 
 enum SectionFlag : uint32_t {
   kSectionRequired = 1u << 0,  // a reader that does not know the type must reject the file
@@ -266,6 +274,41 @@ struct WideNodeQ8 {  // 80 bytes
   uint8_t hi[3][kWideNodeWidth];
 };
 
+// Clustered leaves (1.4, with kFeatureClusters, which needs kFeatureWideNodes). Each leaf of
+// the file (a wide node's group) is a cluster: its distinct vertices stored once, as unsigned
+// offsets on the leaf's step of the global vertex lattice (VertexLattice), with per axis the
+// fewest bits that hold them; its quads as four small indices into those vertices. Vertex i of
+// a cluster decodes, per axis a, to the lattice point
+//   n = base[a] + field << shift      (field: width[a] bits; uint32 arithmetic, exact)
+// and then as every watertight vertex does (decode_lattice_value): the same lattice point gives
+// the same float in every cluster, so the mode stays watertight.
+//
+// A cluster's words in ClusterData, from data_begin: first its quads' indices, 4 per quad, each
+// index_width bits, quad j's index k at bit (4 j + k) * index_width; then, from the next whole
+// word, its vertices, vertex i at bit i * (width[0] + width[1] + width[2]) with its x field
+// first, then y, then z. Bit b of a stream is bit (b mod 32) of word (b / 32), little-endian, so
+// a field is read from two aligned whole words (cluster_field, decode.h). A quad whose index 3
+// repeats index 2 is a lone triangle. The section ends with one word past the last cluster's
+// data (so a field's two-word read stays inside it); writers write it 0.
+//
+// The header packs its fields into four words:
+//   word a (a = 0, 1, 2): bits 0..23 base[a], bits 24..28 width[a], bits 29..31 three bits of
+//                         `packed` (word 0 its bits 0..2, word 1 bits 3..5, word 2 bits 6..8);
+//   packed: bits 0..3 shift (0..kMaxLatticeShift), bits 4..7 index_width
+//           (1..kMaxClusterIndexWidth), bit 8 zero;
+//   word 3: data_begin, the cluster's first word in ClusterData.
+// base[a] is a multiple of 2^shift, and base[a] + ((2^width[a] - 1) << shift) <= kLatticeCells,
+// so every field decodes inside the lattice (exactly, float(n) <= 2^24).
+struct ClusterHeader {  // 16 bytes
+  uint32_t axis[3];
+  uint32_t data_begin;
+};
+constexpr uint32_t kClusterBaseBits = 24;        // base[a] < 2^24
+constexpr uint32_t kMaxClusterWidth = 24;        // bits of a vertex field
+constexpr uint32_t kMaxClusterIndexWidth = 9;    // a group holds up to 128 quads, 512 corners
+
+// The accessors of these fields, and make_cluster_header, are in decode.h.
+
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.
 constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
@@ -320,6 +363,12 @@ static_assert(offsetof(WideNodeQ8, group) == 20, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, leaf_meta) == 24, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, lo) == 32, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, hi) == 56, "WideNodeQ8 layout");
+static_assert(sizeof(ClusterHeader) == 16, "ClusterHeader size");
+static_assert(offsetof(ClusterHeader, data_begin) == 12, "ClusterHeader layout");
+// A vertex field (up to 24 bits at any bit of a word) fits the 64 bits of two words, and the
+// largest field decodes to at most the lattice's top: 2^24 - 1 < kLatticeCells.
+static_assert(kMaxClusterWidth + 31 <= 64 && kMaxClusterIndexWidth + 31 <= 64, "cluster fields span two words");
+static_assert((uint64_t(1) << kMaxClusterWidth) - 1 < uint64_t(kLatticeCells) + 1, "cluster fields inside the lattice");
 // The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
 static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),
               "lattice limits overflow int32");

@@ -27,6 +27,8 @@ struct SceneView {
   const LeafDecodeLattice* leaf_lattice = nullptr;     // watertight mode (leaf_decode is null)
   const uint32_t* leaf_high_begin = nullptr;           // watertight with precise leaves, else null
   const QuadQ16* quads_high = nullptr;                 // watertight with precise leaves, else null
+  const ClusterHeader* cluster_headers = nullptr;      // clustered leaves (1.4; quads is null), else null
+  const uint32_t* cluster_data = nullptr;              // clustered leaves: their index and vertex words
   const NodePairF32* pairs_f32 = nullptr;     // float mode
   const TriangleF32* triangles = nullptr;      // float mode
   const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries

@@ -278,6 +278,9 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     stats->sah_cost = report.sah_cost;
     stats->bytes_total = bytes.size();
     const FileCheck check = check_file(bytes.data(), bytes.size());
+    // The reader's checks on what was just written (they run here for the statistics anyway):
+    // a file that fails them is a bug of the writer, and is never handed on.
+    if (!check.ok()) throw WriteError("internal error: the file written fails the reader's checks: " + check.problems.front());
     uint64_t counted = 0;
     for (const SectionInfo& s : check.sections) {
       stats->bytes_by_section[section_type_name(s.entry.type)] = s.entry.size;

@@ -13,14 +13,16 @@ actual=$work/determinism.sha256
 : > "$actual"
 status=0
 for mesh in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do
-  for mode in paper watertight float wide; do  # watertight on pairs (1.2) and on wide nodes (1.3)
+  # watertight on pairs (1.2), on wide nodes (1.3), and on wide nodes with clustered leaves (1.4)
+  for mode in paper watertight float wide clusters; do
     first=
     options=(--mode "$mode")
     [ "$mode" = watertight ] && options=(--mode watertight --nodes pairs)
     [ "$mode" = wide ] && options=(--mode watertight --nodes wide)
+    [ "$mode" = clusters ] && options=(--mode watertight --nodes wide --leaves clusters)
     runs=(1 2 5)
     # Wide nodes also built in chunks of 700 primitives (the memory limit's way): the same bytes.
-    [ "$mode" = wide ] && runs+=(chunked)
+    [ "$mode" = wide ] || [ "$mode" = clusters ] && runs+=(chunked)
     for threads in "${runs[@]}"; do
       out=$work/$mesh.$mode.t$threads.qbvh16
       if [ "$threads" = chunked ]; then

@@ -497,9 +497,8 @@ struct Checker {
       uint64_t stride = 0;
       for (int a = 0; a < 3; ++a) {
         const uint64_t base = cluster_base(h, a), width = cluster_width(h, a);
-        const uint64_t top = base + ((((uint64_t(1) << width)) - 1) << shift);
-        if (width > kMaxClusterWidth || base % (uint64_t(1) << shift) != 0 || top > uint64_t(kLatticeCells))
-          return fail(where + " has a base off its step or vertex fields that reach past the lattice");
+        if (width > kMaxClusterWidth || base % (uint64_t(1) << shift) != 0)
+          return fail(where + " has a base off its step or a vertex field wider than " + str(kMaxClusterWidth) + " bits");
         stride += width;
       }
       const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
@@ -515,10 +514,20 @@ struct Checker {
       const uint64_t vertices = stride != 0 ? (end - vertex_begin) * 32 / stride : end > vertex_begin ? UINT64_MAX : 0;
       const ClusterDecode c = cluster_decode(h, v.cluster_data, quads);
       for (uint32_t j = 0; j < quads; ++j) {
-        for (uint32_t k = 0; k < 4; ++k)
-          if (cluster_corner_index(c, j, k) >= vertices)
-            return fail(where + " quad " + str(j) + " names vertex " + str(cluster_corner_index(c, j, k)) +
-                        ", the cluster holds " + str(vertices));
+        for (uint32_t k = 0; k < 4; ++k) {
+          const uint32_t i = cluster_corner_index(c, j, k);
+          if (i >= vertices)
+            return fail(where + " quad " + str(j) + " names vertex " + str(i) + ", the cluster holds " + str(vertices));
+          // The vertex's lattice point, in 64 bits: inside the lattice, so decode.h's 32-bit sum
+          // is exact and float(n) too.
+          uint32_t bit = i * c.stride;
+          for (int a = 0; a < 3; ++a) {
+            const uint64_t n = uint64_t(c.base[a]) + (uint64_t(cluster_field(c.vertices, bit, c.width[a])) << c.shift);
+            if (n > uint64_t(kLatticeCells))
+              return fail(where + " quad " + str(j) + " names a vertex outside the lattice");
+            bit += c.width[a];
+          }
+        }
         triangles += is_lone_cluster_quad(c, j) ? 1 : 2;
       }
     }

@@ -297,8 +297,8 @@ struct WideNodeQ8 {  // 80 bytes
 //   packed: bits 0..3 shift (0..kMaxLatticeShift), bits 4..7 index_width
 //           (1..kMaxClusterIndexWidth), bit 8 zero;
 //   word 3: data_begin, the cluster's first word in ClusterData.
-// base[a] is a multiple of 2^shift, and base[a] + ((2^width[a] - 1) << shift) <= kLatticeCells,
-// so every field decodes inside the lattice (exactly, float(n) <= 2^24).
+// base[a] is a multiple of 2^shift, and every vertex a quad names decodes to n <= kLatticeCells
+// on each axis, so the sum is exact in uint32 and float(n) is exact.
 struct ClusterHeader {  // 16 bytes
   uint32_t axis[3];
   uint32_t data_begin;
@@ -365,10 +365,9 @@ static_assert(offsetof(WideNodeQ8, lo) == 32, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, hi) == 56, "WideNodeQ8 layout");
 static_assert(sizeof(ClusterHeader) == 16, "ClusterHeader size");
 static_assert(offsetof(ClusterHeader, data_begin) == 12, "ClusterHeader layout");
-// A vertex field (up to 24 bits at any bit of a word) fits the 64 bits of two words, and the
-// largest field decodes to at most the lattice's top: 2^24 - 1 < kLatticeCells.
+// A vertex field (up to 24 bits at any bit of a word) fits the 64 bits of two words.
 static_assert(kMaxClusterWidth + 31 <= 64 && kMaxClusterIndexWidth + 31 <= 64, "cluster fields span two words");
-static_assert((uint64_t(1) << kMaxClusterWidth) - 1 < uint64_t(kLatticeCells) + 1, "cluster fields inside the lattice");
+
 // The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
 static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),
               "lattice limits overflow int32");

@@ -129,13 +129,13 @@ void encode_clusters(EncodedScene& s, unsigned threads, ClusterReport* report) {
     }
   });
   for (uint32_t l = 0; l < leaves; ++l) words[l + 1] += words[l];
-  if (words[leaves] + 1 > uint64_t(UINT32_MAX))
+  if (words[leaves] + kClusterPadWords > uint64_t(UINT32_MAX))
     throw WriteError("format limit exceeded: " + std::to_string(words[leaves]) + " words of cluster data, at most " +
-                     std::to_string(UINT32_MAX - 1));
-  // Pass 2: the headers and the streams, each cluster into its own words (the last word, one
-  // past every cluster, stays 0).
+                     std::to_string(UINT32_MAX - kClusterPadWords));
+  // Pass 2: the headers and the streams, each cluster into its own words (the padding after
+  // the last stays 0).
   s.cluster_headers.resize(leaves);
-  s.cluster_data.assign(words[leaves] + 1, 0);
+  s.cluster_data.assign(words[leaves] + kClusterPadWords, 0);
   parallel_ranges(leaves, threads, [&](uint64_t begin, uint64_t end) {
     PointTable table;
     Cluster c;

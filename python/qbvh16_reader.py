@@ -11,6 +11,10 @@ numbers (Rn) refer to spec/qbvh16.md.
     g = qbvh16_reader.read("wide.qbvh16")       # format 1.3, wide nodes (feature bit 3)
     lo, hi = g.wide_child_boxes()                # (nodes, 8, 3) float32 each, §6.10
     g.check_conservative()                       # §6.10/§13.4 writer rule (not a §11 check)
+
+    c = qbvh16_reader.read("clusters.qbvh16")   # format 1.4, clustered leaves (feature bit 4)
+    n = c.lattice_points()                       # (quads, 4, 3) int64 lattice points, §6.11/§7.7
+    tris, present = c.decoded_triangles()        # the same API as any quantized file
 """
 
 from __future__ import annotations
@@ -47,8 +51,10 @@ FEATURE_QUANTIZED = 1 << 0
 FEATURE_WATERTIGHT = 1 << 1
 FEATURE_FRAME = 1 << 2
 FEATURE_WIDE_NODES = 1 << 3  # (1.3) the tree is WideNodesQ8, §6.10
+FEATURE_CLUSTERS = 1 << 4    # (1.4) leaves are clusters: ClusterHeaders, ClusterData
 REQUIRED_FEATURE_MASK = 0x0000FFFF
-KNOWN_REQUIRED_FEATURES = FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME | FEATURE_WIDE_NODES
+KNOWN_REQUIRED_FEATURES = (FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME |
+                           FEATURE_WIDE_NODES | FEATURE_CLUSTERS)
 MAX_FRAME_EXPONENT = 160
 SCENE_FRAME_STRUCT = struct.Struct("<3diI")  # §3.3 type 14
 
@@ -71,11 +77,13 @@ LEAF_WIDE_BEGIN = 12
 QUADS_HIGH16 = 13
 SCENE_FRAME = 14
 WIDE_NODES_Q8 = 15
+CLUSTER_HEADERS = 16  # (1.4) ClusterHeader[leaf_count]
+CLUSTER_DATA = 17     # (1.4) u32 words: each cluster's index stream, then its vertex stream
 SECTION_NAMES = {
     1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
     5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
     10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
-    14: "SceneFrame", 15: "WideNodesQ8",
+    14: "SceneFrame", 15: "WideNodesQ8", 16: "ClusterHeaders", 17: "ClusterData",
 }
 
 # §6.10 wide nodes (1.3)
@@ -83,6 +91,13 @@ WIDE_NODE_WIDTH = 8
 MAX_WIDE_LEAF_PRIMITIVES = 16  # leaf_meta: a leaf slot's quad count, 1..16
 MAX_WIDE_GROUP_PRIMITIVES = WIDE_NODE_WIDTH * MAX_WIDE_LEAF_PRIMITIVES  # R17 with wide nodes
 MIN_WIDE_EXPONENT = -126      # 2^exponent is a normal float32
+
+# §6.11 clustered leaves (1.4)
+LATTICE_CELLS = 1 << 24       # kLatticeCells: lattice coordinates of vertices, 0..2^24
+CLUSTER_BASE_BITS = 24        # base[a] < 2^24 (bits 0..23 of its header word)
+MAX_CLUSTER_WIDTH = 24        # bits of a vertex field
+MAX_CLUSTER_INDEX_WIDTH = 9   # a group holds up to 128 quads, 512 corners
+CLUSTER_PAD_WORDS = 2         # ClusterData's padding words after the last cluster's
 
 # --------------------------------------------------------------------------------------------
 # Layouts (§3.1, §3.2, §6), all little-endian
@@ -106,6 +121,8 @@ WIDE_NODE_Q8_DT = np.dtype([("origin", "<f4", 3), ("exponent", "i1", 3), ("inner
                             ("leaf_meta", "u1", WIDE_NODE_WIDTH),
                             ("lo", "u1", (3, WIDE_NODE_WIDTH)),
                             ("hi", "u1", (3, WIDE_NODE_WIDTH))])  # §6.10
+CLUSTER_HEADER_DT = np.dtype([("axis", "<u4", 3), ("data_begin", "<u4")])  # §6.11
+assert CLUSTER_HEADER_DT.itemsize == 16
 assert NODE_PAIR_Q16.itemsize == 32 and NODE_PAIR_F32.itemsize == 64
 assert WIDE_NODE_Q8_DT.itemsize == 80 and WIDE_NODE_Q8_DT.fields["hi"][1] == 56
 assert QUAD_Q16_DT.itemsize == 24 and TRIANGLE_F32_DT.itemsize == 36
@@ -113,6 +130,24 @@ assert QUAD_Q16_DT.itemsize == 24 and TRIANGLE_F32_DT.itemsize == 36
 
 class QbvhFormatError(ValueError):
     """A file failed one of the reader checks of spec §11."""
+
+
+@dataclass(frozen=True)
+class ClusterFields:
+    """The fields of every ClusterHeader (§6.11), int64 arrays: base, width (leaves, 3); shift,
+    index_width, data_begin and reserved (bit 8 of `packed`, must be 0), (leaves,)."""
+    base: np.ndarray
+    width: np.ndarray
+    shift: np.ndarray
+    index_width: np.ndarray
+    data_begin: np.ndarray
+    reserved: np.ndarray
+
+
+def cluster_index_words(quads, index_width):
+    """§6.11 I = ceil(4 Q index_width / 32): whole words of a cluster's index stream of Q quads
+    (decode.h cluster_index_words)."""
+    return (4 * np.asarray(quads, np.int64) * index_width + 31) // 32
 
 
 @dataclass(frozen=True)
@@ -153,6 +188,7 @@ class QbvhFile:
         self.high_begin = self.quads_high = None  # §7.5 precise leaves (watertight only)
         self.node_pairs = None  # NodePairsQ16 or NodePairsF32 records (pair trees)
         self.wide_nodes = None  # WideNodesQ8 records (1.3, feature bit 3)
+        self.cluster_headers = self.cluster_data = None  # (1.4, feature bit 4)
         self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
 
     # -- helpers --------------------------------------------------------------------------
@@ -171,6 +207,12 @@ class QbvhFile:
     def wide(self) -> bool:
         """Format 1.3 wide nodes (feature bit 3): the tree is WideNodesQ8, not node pairs."""
         return bool(self.feature_flags & FEATURE_WIDE_NODES)
+
+    @property
+    def clustered(self) -> bool:
+        """Format 1.4 clustered leaves (feature bit 4): each leaf is a cluster (ClusterHeaders,
+        ClusterData) instead of QuadsQ16 and LeafDecodeLattice."""
+        return bool(self.feature_flags & FEATURE_CLUSTERS)
 
     @property
     def mode(self) -> str:
@@ -284,7 +326,10 @@ class QbvhFile:
         """Quantized modes: int64 (primitive_count, 4, 3) offsets q of every quad vertex.
 
         For a precise leaf (§7.5) the offset is i32(u16(high) << 16 | u16(low)); elsewhere it is
-        the i16 value of QuadsQ16."""
+        the i16 value of QuadsQ16. A clustered file stores no offsets: see lattice_points()."""
+        if self.clustered:
+            raise ValueError("a clustered file (feature bit 4) has no QuadsQ16: use "
+                             "lattice_points() or cluster_corners()")
         q = self.quads.astype(np.int64)
         if self.high_begin is not None:
             for leaf in np.nonzero(self.high_begin != INVALID_ID)[0]:
@@ -300,17 +345,87 @@ class QbvhFile:
         counts = np.diff(self.begin.astype(np.int64))
         return np.repeat(np.arange(self.leaf_count, dtype=np.int64), counts)
 
+    # -- §6.11, §7.7 clustered leaves (1.4) ------------------------------------------------
+    def _require_clusters(self):
+        if not self.clustered:
+            raise ValueError("not a clustered file (feature bit 4 clear)")
+
+    def cluster_fields(self) -> ClusterFields:
+        """Every leaf's ClusterHeader fields (§6.11; decode.h cluster_base and the others)."""
+        self._require_clusters()
+        axis = self.cluster_headers["axis"].astype(np.int64)  # (leaves, 3)
+        top = axis >> 29  # bits 29..31 of word a: bits 3a..3a+2 of `packed`
+        packed = top[:, 0] | (top[:, 1] << 3) | (top[:, 2] << 6)
+        return ClusterFields(base=axis & ((1 << CLUSTER_BASE_BITS) - 1), width=(axis >> 24) & 0x1F,
+                             shift=packed & 0xF, index_width=(packed >> 4) & 0xF,
+                             reserved=packed >> 8,
+                             data_begin=self.cluster_headers["data_begin"].astype(np.int64))
+
+    def cluster_field(self, bit, width) -> np.ndarray:
+        """§6.11 (decode.h cluster_field) over arrays: the `width`-bit field at bit `bit` of
+        ClusterData (bit b is bit b % 32 of word b // 32), read from the two aligned whole words
+        holding it. int64 arrays (broadcast) in, int64 out. The caller keeps the field's bits
+        inside the section (R33g does, for every index and every named vertex); the value
+        depends on those bits alone (a word past the section, which the second word of a
+        zero-width field at its very end would be, is taken as 0 rather than read)."""
+        words = np.append(self.cluster_data.astype(np.uint64), np.uint64(0))
+        bit = np.asarray(bit, np.int64)
+        w = bit >> 5
+        window = words[w] | (words[w + 1] << np.uint64(32))
+        mask = (np.uint64(1) << np.asarray(width, np.int64).astype(np.uint64)) - np.uint64(1)
+        return ((window >> (bit & 31).astype(np.uint64)) & mask).astype(np.int64)
+
+    def cluster_corners(self, quads=None) -> np.ndarray:
+        """int64 (quads, 4): index k of every quad j of its leaf's cluster (§6.11: index_width
+        bits at bit (4 j + k) * index_width of the index stream, from data_begin),
+        for every quad or for the quad numbers `quads` (an int array)."""
+        c = self.cluster_fields()
+        begin = self.begin.astype(np.int64)
+        quad = np.arange(self.primitive_count) if quads is None else np.asarray(quads, np.int64)
+        leaf = self.primitive_leaf()[quad]
+        j = quad - begin[leaf]  # the quad's place in its leaf
+        iw = c.index_width[leaf][:, None]
+        bit = 32 * c.data_begin[leaf][:, None] + (4 * j[:, None] + np.arange(4)) * iw
+        return self.cluster_field(bit, iw)
+
+    def cluster_lattice_points(self, leaf, index) -> np.ndarray:
+        """int64 (..., 3): §7.7 lattice point of vertex `index` of cluster `leaf` (arrays of one
+        shape): n[a] = base[a] + (field << shift), the vertex at bit index * W of the vertex
+        stream (from the next whole word after the index stream), fields x, y, z (§6.11)."""
+        c = self.cluster_fields()
+        leaf, index = np.asarray(leaf, np.int64), np.asarray(index, np.int64)
+        quads = np.diff(self.begin.astype(np.int64))
+        vertex_word = c.data_begin + cluster_index_words(quads, c.index_width)
+        width = c.width[leaf]  # (..., 3)
+        start = 32 * vertex_word[leaf] + index * width.sum(axis=-1)
+        offset = np.cumsum(width, axis=-1) - width  # x first, then y, then z
+        field = self.cluster_field(start[..., None] + offset, width)
+        return c.base[leaf] + (field << c.shift[leaf][..., None])
+
+    def lattice_points(self) -> np.ndarray:
+        """Watertight mode: int64 (primitive_count, 4, 3) lattice coordinates n of every quad
+        corner. Quad leaves (§7.5): n = base + q * 2^shift. Clusters (§7.7): the corner's vertex
+        in its leaf's cluster, n = base + (field << shift). Both decode as origin + float(n) *
+        step, so a clustered file and the quad-leaf file it was made from have the same n."""
+        if not self.watertight:
+            raise ValueError(f"a {self.mode}-mode file has no vertex lattice")
+        leaf = self.primitive_leaf()
+        if self.clustered:
+            return self.cluster_lattice_points(leaf[:, None], self.cluster_corners())
+        dec = self.leaf_lattice[leaf]
+        base = dec["base"].astype(np.int64)[:, None, :]
+        shift = dec["shift"].astype(np.int64)[:, None, None]
+        return base + self.quad_offsets() * (np.int64(1) << shift)
+
     def decoded_vertices(self) -> np.ndarray:
         """Quantized modes: float32 (primitive_count, 4, 3), the four decoded quad vertices."""
         leaf = self.primitive_leaf()
         if self.watertight:
-            # §7.5: n = base + q * 2^shift in int32 (exact within the checked limits),
+            # §7.5: n = base + q * 2^shift in int32 (exact within the checked limits), or a
+            # cluster's base + (field << shift) (§7.7, 0..2^24 by R33g);
             # vertex = origin + float(n) * step, product then sum in float32.
-            dec = self.leaf_lattice[leaf]
-            base = dec["base"].astype(np.int64)[:, None, :]
-            shift = dec["shift"].astype(np.int64)[:, None, None]
-            n64 = base + self.quad_offsets() * (np.int64(1) << shift)
-            assert np.all(np.abs(n64) < 2**31)  # guaranteed by the §7.5 reader checks
+            n64 = self.lattice_points()
+            assert np.all(np.abs(n64) < 2**31)  # guaranteed by the §7.5 and R33g reader checks
             n = n64.astype(np.int32)
             origin = self.lattice["origin"][0].astype(np.float32)
             step = np.float32(self.lattice["step"][0])
@@ -323,6 +438,9 @@ class QbvhFile:
 
     def lone(self) -> np.ndarray:
         """Quantized modes: bool per quad, True for a lone triangle (v3 = v2, §6.6, §7.5)."""
+        if self.clustered:  # §6.11: index 3 repeats index 2
+            corner = self.cluster_corners()
+            return corner[:, 3] == corner[:, 2]
         q = self.quad_offsets()
         return np.all(q[:, 3, :] == q[:, 2, :], axis=1)
 
@@ -683,14 +801,16 @@ def _section_of_size(f: QbvhFile, section_type: int, size: int, rule: str) -> np
     return f.payload(section_type)
 
 
-def _forbid(f: QbvhFile, types, rule: str):
+def _forbid(f: QbvhFile, types, rule: str, kind: str | None = None):
     for t in types:
         if t in f.known:
-            f.fail(f"{rule}: section {SECTION_NAMES[t]} must not be present in {f.mode} mode")
+            f.fail(f"{rule}: section {SECTION_NAMES[t]} must not be present in "
+                   f"{kind or f.mode + ' mode'}")
 
 
 def _check_mode_sections(f: QbvhFile):
-    """R20-R33, R33a-R33c, R33e: presence and sizes of the sections of each mode (§3.3, §5)."""
+    """R20-R33, R33a-R33c, R33e, R33f: presence and sizes of the sections of each mode (§3.3,
+    §5)."""
     L, P = f.leaf_count, f.primitive_count
     if f.feature_flags & FEATURE_WATERTIGHT and not f.quantized:  # R33a, §4.2
         f.fail("R33a: feature bit 1 (watertight) set without bit 0 (quantized)")
@@ -698,6 +818,11 @@ def _check_mode_sections(f: QbvhFile):
         f.fail("R33e: feature bit 3 (wide nodes) set without bit 1 (watertight)")
     if not f.wide and WIDE_NODES_Q8 in f.known:  # R33e
         f.fail("R33e: section WideNodesQ8 without feature bit 3 (wide nodes)")
+    if f.clustered and not f.wide:  # R33f (1.4)
+        f.fail("R33f: feature bit 4 (clusters) set without bit 3 (wide nodes)")
+    if not f.clustered:  # R33f
+        _forbid(f, (CLUSTER_HEADERS, CLUSTER_DATA), "R33f",
+                "a file without feature bit 4 (clusters)")
     _section_of_size(f, LEAF_PRIMITIVE_BEGIN, 4 * (L + 1), "R20")
     f.begin = f.array(LEAF_PRIMITIVE_BEGIN, "<u4")
     if f.quantized:
@@ -716,9 +841,28 @@ def _check_mode_sections(f: QbvhFile):
         else:
             _section_of_size(f, NODE_PAIRS_Q16, 32 * f.node_pair_count, "R23")
             f.node_pairs = f.array(NODE_PAIRS_Q16, NODE_PAIR_Q16)
-        _section_of_size(f, QUADS_Q16, 24 * P, "R23")
-        f.quads = f.array(QUADS_Q16, QUAD_Q16_DT)
-        if f.watertight:
+        if not f.clustered:
+            _section_of_size(f, QUADS_Q16, 24 * P, "R23")
+            f.quads = f.array(QUADS_Q16, QUAD_Q16_DT)
+        if f.clustered:  # R33f (1.4, §6.11): clusters in the place of the quads' sections
+            _forbid(f, (QUADS_Q16, LEAF_DECODE_Q16, LEAF_DECODE_LATTICE, LEAF_WIDE_BEGIN,
+                        QUADS_HIGH16), "R33f", "a clustered file (feature bit 4)")
+            _section_of_size(f, VERTEX_LATTICE, 16, "R33f")
+            _section_of_size(f, CLUSTER_HEADERS, 16 * L, "R33f")
+            data = f.known.get(CLUSTER_DATA)
+            if data is None:
+                f.fail("R33f: required section ClusterData is missing (clustered file)")
+            if data.size % 4 or data.size < 4 * CLUSTER_PAD_WORDS:
+                f.fail(f"R33f: section ClusterData is {data.size} bytes, not a whole number of "
+                       f"32-bit words (at least the {CLUSTER_PAD_WORDS} of padding)")
+            if data.size // 4 > 0xFFFFFFFF:
+                f.fail(f"R33f: section ClusterData holds {data.size // 4} words, more than 32-bit "
+                       f"word indices (data_begin) reach")
+            f.lattice = f.array(VERTEX_LATTICE, VERTEX_LATTICE_DT)
+            f.cluster_headers = f.array(CLUSTER_HEADERS, CLUSTER_HEADER_DT)
+            f.cluster_data = f.array(CLUSTER_DATA, "<u4")
+            f.high_begin = f.quads_high = None
+        elif f.watertight:
             _forbid(f, (LEAF_DECODE_Q16,), "R33a")
             _section_of_size(f, VERTEX_LATTICE, 16, "R33a")
             _section_of_size(f, LEAF_DECODE_LATTICE, 16 * L, "R33a")
@@ -791,6 +935,8 @@ def _check_decode_parameters(f: QbvhFile):
         f.fail(f"R33a: lattice origin {origin.tolist()} is not finite")
     if not (math.isfinite(step) and step > 0 and math.frexp(step)[0] == 0.5):
         f.fail(f"R33a: lattice step {step} is not a positive finite power of two")
+    if f.clustered:  # (1.4) each cluster's base and step are checked by R33g
+        return
     # §7.5: per leaf shift <= 14, |base| <= 2^25, base a multiple of 2^shift
     base = f.leaf_lattice["base"].astype(np.int64)
     shift = f.leaf_lattice["shift"].astype(np.int64)
@@ -849,7 +995,7 @@ def _check_precise_leaves(f: QbvhFile):
 
 def _check_quads(f: QbvhFile):
     """R25 and R26 (§6.6; in precise leaves the low halves may hold -32768, §7.5)."""
-    if not f.quantized:
+    if not f.quantized or f.clustered:  # clusters: R33g counts their triangles
         return
     has_min = np.any(f.quads == -32768, axis=(1, 2))
     if f.high_begin is not None:
@@ -859,6 +1005,96 @@ def _check_quads(f: QbvhFile):
     triangles = int(np.sum(np.where(f.lone(), 1, 2)))
     if triangles != f.triangle_count:  # R26
         f.fail(f"R26: triangle_count {f.triangle_count}, the quads hold {triangles}")
+
+
+def _check_clusters(f: QbvhFile):
+    """R33g (1.4, §6.11, §7.7), leaf by leaf in leaf order (as check_clusters of
+    spec/src/file_check.cpp); needs R34 (the leaf sizes). Each header's fields in range (bit 8
+    of `packed` clear, shift <= 14, index width 1..9, field widths <= 24, base a multiple of
+    2^shift); the clusters' words in leaf order from word 0, each holding at least its index
+    stream, the section ending CLUSTER_PAD_WORDS (2) words past the last cluster's; every index
+    below its cluster's capacity (whole vertices in its words), and each vertex so named with
+    lattice point n <= 2^24 on every axis (so the 32-bit sum of §7.7 and float(n) are exact);
+    and the triangles against the header's triangle_count. After them every index and named
+    vertex lies inside ClusterData."""
+    if not f.clustered:
+        return
+    c = f.cluster_fields()
+    words = len(f.cluster_data)
+    quads = np.diff(f.begin.astype(np.int64))
+    bad_packed = ((c.reserved != 0) | (c.shift > MAX_LATTICE_SHIFT) | (c.index_width == 0) |
+                  (c.index_width > MAX_CLUSTER_INDEX_WIDTH))
+    bad_axis = (c.width > MAX_CLUSTER_WIDTH) | (c.base % (np.int64(1) << c.shift[:, None]) != 0)
+    # a cluster's words run from its data_begin to the next one's (the last: to the padding)
+    last = words - CLUSTER_PAD_WORDS  # one past the last cluster's words
+    begin = c.data_begin
+    end = np.append(c.data_begin[1:], last)
+    vertex_begin = begin + cluster_index_words(quads, c.index_width)
+    expected = np.append(0, end[:-1])
+    bad_words = (begin != expected) | (end < vertex_begin) | (end > last)
+    bad = bad_packed | np.any(bad_axis, axis=1) | bad_words
+    first_bad = int(np.argmax(bad)) if bad.any() else f.leaf_count
+    # Vertices whose every bit lies before `end`; with no bits (stride 0) any index reads the
+    # vertex stream's first word and the next, so there must be one: then every index is good.
+    stride = c.width.sum(axis=1)
+    room = np.maximum(end - vertex_begin, 0) * 32
+    vertices = np.where(stride > 0, room // np.maximum(stride, 1),
+                        np.where(end > vertex_begin, np.iinfo(np.int64).max, 0))
+    # The corners of the clusters before the first bad one (their index streams lie inside the
+    # data), each naming a vertex inside its cluster's words whose lattice point is in 0..2^24.
+    leaf = f.primitive_leaf()
+    checked = np.arange(int(f.begin[first_bad]) if first_bad < f.leaf_count else f.primitive_count)
+    corners = f.cluster_corners(checked)
+    past = corners >= vertices[leaf[checked]][:, None]
+    n = np.zeros(corners.shape + (3,), np.int64)
+    inside = ~past  # read only the vertices inside their cluster's words
+    corner_leaf = np.broadcast_to(leaf[checked][:, None], corners.shape)
+    n[inside] = f.cluster_lattice_points(corner_leaf[inside], corners[inside])
+    outside = np.any(n > LATTICE_CELLS, axis=2)  # n >= 0: base and fields are unsigned
+    if (past | outside).any():  # the first, quad by quad and corner by corner
+        p, k = (int(x) for x in np.argwhere(past | outside)[0])
+        l = int(leaf[p])
+        where = f"R33g: cluster {l} quad {p - int(f.begin[l])} (quad {p}) corner {k}"
+        if past[p, k]:
+            f.fail(f"{where} names vertex {int(corners[p, k])}, the cluster's words hold "
+                   f"{int(vertices[l])} vertices")
+        f.fail(f"{where} names vertex {int(corners[p, k])}, whose lattice point {n[p, k].tolist()} "
+               f"is outside the lattice (0..2^24 on every axis)")
+    if first_bad < f.leaf_count:
+        f.fail(_cluster_problem(f, c, first_bad, begin[first_bad], expected[first_bad],
+                                end[first_bad], vertex_begin[first_bad], words))
+    triangles = int(np.sum(np.where(corners[:, 3] == corners[:, 2], 1, 2)))
+    if triangles != f.triangle_count:
+        f.fail(f"R33g: triangle_count {f.triangle_count}, the clusters hold {triangles} "
+               f"(a quad whose index 3 repeats index 2 is one triangle)")
+
+
+def _cluster_problem(f: QbvhFile, c: ClusterFields, l: int, begin, expected, end, vertex_begin,
+                     words) -> str:
+    """What is wrong with cluster l's header or words: the first problem in check_clusters'
+    order."""
+    where = f"R33g: cluster {l}"
+    s, iw = int(c.shift[l]), int(c.index_width[l])
+    if c.reserved[l]:
+        return f"{where} has bit 8 of its packed field (bit 31 of header word 2) set: reserved, 0"
+    if s > MAX_LATTICE_SHIFT:
+        return f"{where} has lattice shift {s}, above {MAX_LATTICE_SHIFT}"
+    if not 1 <= iw <= MAX_CLUSTER_INDEX_WIDTH:
+        return f"{where} has index width {iw}, not in 1..{MAX_CLUSTER_INDEX_WIDTH}"
+    for a in range(3):
+        b, w = int(c.base[l, a]), int(c.width[l, a])
+        if w > MAX_CLUSTER_WIDTH:
+            return f"{where} axis {a} has a field width of {w} bits, above {MAX_CLUSTER_WIDTH}"
+        if b % (1 << s):
+            return f"{where} axis {a} base {b} is not a multiple of its step 2^{s}"
+    if begin != expected:
+        return (f"{where} data_begin {int(begin)}, expected {int(expected)} (clusters take "
+                f"ClusterData's words one after another in leaf order, from word 0)")
+    if end > words - CLUSTER_PAD_WORDS:
+        return (f"{where}: its words [{int(begin)}, {int(end)}) run past ClusterData ({words} "
+                f"words, the last {CLUSTER_PAD_WORDS} past every cluster's)")
+    return (f"{where}: its words [{int(begin)}, {int(end)}) do not hold its index stream of "
+            f"{int(vertex_begin - begin)} words (the next cluster's data_begin is too small)")
 
 
 def _check_boxes_and_triangles(f: QbvhFile):
@@ -891,7 +1127,8 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     """Read and check a .qbvh16 file (a path, or the file's bytes); raise QbvhFormatError.
 
     Performs every reader check of spec §11 (R1-R35, R35w for wide nodes) and the 1.1 checks
-    of §7.5 (lattice, precise leaves) and §3.3 (SourceTriangleIds size). R16 is skipped only if
+    of §7.5 (lattice, precise leaves) and §3.3 (SourceTriangleIds size); for clustered leaves
+    (1.4) R33f and R33g. R16 is skipped only if
     verify_checksums is False. Box conservativeness is a writer rule that §11 does not ask of
     readers: call QbvhFile.check_conservative() for it."""
     if isinstance(source, (bytes, bytearray, memoryview)):
@@ -904,12 +1141,13 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     _check_header(f)                         # R1-R10
     _check_section_table(f, verify_checksums)  # R11-R16
     _check_counts(f)                         # R17-R19
-    _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a-R33c, R33e
+    _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a-R33c, R33e, R33f
     _check_frame(f)                          # R33d (1.2)
     _check_decode_parameters(f)              # R24, §7.5 lattice
     _check_leaves(f)                         # R34
-    _check_precise_leaves(f)                    # §7.5 precise leaves (needs R34)
-    _check_quads(f)                          # R25, R26
+    _check_precise_leaves(f)                 # §7.5 precise leaves (needs R34)
+    _check_clusters(f)                       # R33g (1.4) clusters (needs R34)
+    _check_quads(f)                          # R25, R26 (quad leaves)
     _check_boxes_and_triangles(f)            # R27, R31, R32
     f.check_tree()                           # R35, or R35w with wide nodes (1.3)
     return f

@@ -11,7 +11,9 @@ import json
 import os
 import random
 import struct
+import subprocess
 import sys
+import tempfile
 import unittest
 import zlib
 
@@ -23,6 +25,8 @@ import qbvh16_reader as q  # noqa: E402
 VECTORS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "spec", "vectors")
 VECTOR_FILES = sorted(glob.glob(os.path.join(VECTORS, "*.qbvh16")))
 WIDE_VECTOR_FILES = [p for p in VECTOR_FILES if ".wide-nodes" in os.path.basename(p)]
+CLUSTER_VECTOR_FILES = [p for p in VECTOR_FILES if ".clusters" in os.path.basename(p)]
+REPOSITORY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])  # §14
 
 
@@ -38,6 +42,45 @@ def vector_bytes(name):
 def read_json(path):
     with open(path, encoding="utf-8") as fh:
         return json.load(fh)
+
+
+def vector_name(path):
+    return os.path.basename(path)[:-len(".qbvh16")]
+
+
+def cluster_recipes():
+    """{name: (source, options)} of the clustered vectors, from their lines in regenerate.sh
+    (`compile NAME SOURCE OPTIONS...`, one line each)."""
+    recipes = {}
+    with open(os.path.join(VECTORS, "regenerate.sh"), encoding="utf-8") as fh:
+        for line in fh:
+            words = line.split()
+            if len(words) > 3 and words[0] == "compile" and ".clusters" in words[1]:
+                recipes[words[1]] = (words[2], words[3:])
+    return recipes
+
+
+def reference_cli():
+    """The C++ reference tool, to compile twins and to ask its reader: $QBVH16_CLI, else
+    build/cli/qbvh16 of this tree; None where neither is there (those tests are skipped)."""
+    for path in (os.environ.get("QBVH16_CLI"), os.path.join(REPOSITORY, "build", "cli", "qbvh16")):
+        if path and os.path.isfile(path) and os.access(path, os.X_OK):
+            return path
+    return None
+
+
+def compile_vector(cli, source, options, out):
+    subprocess.run([cli, "-q", "compile", os.path.join(VECTORS, "src", source), "-o", out, *options],
+                   check=True, capture_output=True)
+
+
+def cpp_accepts(cli, data):
+    """Whether the C++ reader (`qbvh16 info`) accepts the file `data`."""
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "file.qbvh16")
+        with open(path, "wb") as fh:
+            fh.write(data)
+        return subprocess.run([cli, "info", path], capture_output=True).returncode == 0
 
 
 # ----------------------------------------------------------------------------------------------
@@ -176,8 +219,11 @@ class TestVectors(unittest.TestCase):
         self.assertEqual(modes, {"paper", "watertight", "float"})
         self.assertTrue(any(q.SOURCE_TRIANGLE_IDS in q.read(p).known for p in VECTOR_FILES))
         self.assertTrue(any(q.QUADS_HIGH16 in q.read(p).known for p in VECTOR_FILES))
-        # wide nodes (1.3): single-node trees, trees with inner nodes, and a framed one
-        self.assertEqual([p for p in VECTOR_FILES if q.read(p).wide], WIDE_VECTOR_FILES)
+        # wide nodes (1.3): single-node trees, trees with inner nodes, and a framed one; and
+        # the same with clustered leaves (1.4)
+        self.assertEqual([p for p in VECTOR_FILES if q.read(p).wide],
+                         sorted(WIDE_VECTOR_FILES + CLUSTER_VECTOR_FILES))
+        self.assertEqual([p for p in VECTOR_FILES if q.read(p).clustered], CLUSTER_VECTOR_FILES)
         wide = [q.read(p) for p in WIDE_VECTOR_FILES]
         self.assertTrue(any(f.tree_depth > 1 for f in wide))
         self.assertTrue(any(f.frame_exponent is not None for f in wide))
@@ -305,7 +351,8 @@ class TestVectors(unittest.TestCase):
 class TestDamage(unittest.TestCase):
     SAMPLE = ["strip.paper.qbvh16", "grid2x2.precise.qbvh16", "tetra.float.qbvh16",
               "lone.watertight.qbvh16", "strip.watertight-ids.qbvh16",
-              "strip.wide-nodes-w2.qbvh16", "tetra.wide-nodes-framed.qbvh16"]
+              "strip.wide-nodes-w2.qbvh16", "tetra.wide-nodes-framed.qbvh16",
+              "strip.clusters-w2.qbvh16"]
 
     def assertRejected(self, data, *words):
         with self.assertRaises(q.QbvhFormatError) as cm:
@@ -394,7 +441,10 @@ class TestDamage(unittest.TestCase):
             # without it has a section of no place (or, with several nodes, the wrong count)
             msg = self.assertRejected(set_header(data, 24, "<I", flags ^ q.FEATURE_WIDE_NODES))
             self.assertTrue("R33e" in msg or (flags & q.FEATURE_WIDE_NODES and "R18" in msg), msg)
-            for bit in (4, 15):  # unassigned required bits in 1.3
+            # bit 4 (1.4) needs bit 3 and the cluster sections in the place of the quads'; a
+            # clustered file without it has sections of no place
+            self.assertRejected(set_header(data, 24, "<I", flags ^ q.FEATURE_CLUSTERS), "R33f")
+            for bit in (5, 15):  # unassigned required bits in 1.4
                 self.assertRejected(set_header(data, 24, "<I", flags | (1 << bit)), "R6")
         # watertight without quantized
         data = vector_bytes("tetra.float.qbvh16")
@@ -404,7 +454,7 @@ class TestDamage(unittest.TestCase):
         for name in self.SAMPLE:
             f = q.read(vector_bytes(name))
             base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
-            for t in (0, 16, 99, 0xFFFFFFFF):  # 15 (WideNodesQ8) is known in 1.3
+            for t in (0, 18, 99, 0xFFFFFFFF):  # 15 is known in 1.3, 16 and 17 in 1.4
                 with self.subTest(name, type=t):
                     extra = (t, 0, b"opaque payload")
                     g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped
@@ -694,6 +744,364 @@ class TestWideNodes(unittest.TestCase):
         with self.assertRaises(q.QbvhFormatError) as cm:
             g.check_conservative()
         self.assertIn("§13.4", str(cm.exception))
+
+
+def cluster_header(base, width, shift, index_width, data_begin, reserved=0):
+    """A ClusterHeader of these fields (§6.11, as decode.h make_cluster_header), with the
+    reserved bit 8 of `packed` too: one CLUSTER_HEADER_DT record."""
+    packed = shift | index_width << 4 | reserved << 8
+    h = np.zeros((), q.CLUSTER_HEADER_DT)
+    h["axis"] = [base[a] | width[a] << 24 | ((packed >> (3 * a)) & 7) << 29 for a in range(3)]
+    h["data_begin"] = data_begin
+    return h
+
+
+def bit_length(x):
+    return int(x).bit_length()
+
+
+class TestClusters(unittest.TestCase):
+    """Format 1.4 clustered leaves (feature bit 4, ClusterHeaders, ClusterData, §6.11, §7.7,
+    R33f, R33g)."""
+
+    assertRejected = TestDamage.assertRejected
+
+    def test_reads_clustered_files(self):
+        self.assertGreaterEqual(len(CLUSTER_VECTOR_FILES), 8)
+        self.assertEqual(sorted(cluster_recipes()),
+                         sorted(vector_name(p) for p in CLUSTER_VECTOR_FILES))
+        seen = set()
+        for path in CLUSTER_VECTOR_FILES:
+            with self.subTest(vector_name(path)):
+                f = q.read(path)
+                e = read_json(path[:-len(".qbvh16")] + ".expected.json")
+                self.assertTrue(f.clustered and f.wide and f.watertight)
+                self.assertEqual((f.version_minor, e["version"]), (4, "1.4"))
+                self.assertEqual(f.feature_flags & 0xFFFF & ~q.FEATURE_FRAME,
+                                 q.FEATURE_QUANTIZED | q.FEATURE_WATERTIGHT | q.FEATURE_WIDE_NODES |
+                                 q.FEATURE_CLUSTERS)
+                self.assertEqual(e["metadata"]["leaves"], "clusters")
+                for t in (q.CLUSTER_HEADERS, q.CLUSTER_DATA, q.VERTEX_LATTICE, q.WIDE_NODES_Q8):
+                    self.assertIn(t, f.known)
+                for t in (q.QUADS_Q16, q.LEAF_DECODE_LATTICE, q.LEAF_DECODE_Q16, q.LEAF_WIDE_BEGIN,
+                          q.QUADS_HIGH16, q.NODE_PAIRS_Q16):
+                    self.assertNotIn(t, f.known)
+                with self.assertRaises(ValueError):
+                    f.quad_offsets()
+                c = f.cluster_fields()
+                quads = np.diff(f.begin.astype(np.int64))
+                corners = f.cluster_corners()
+                n = f.lattice_points()
+                leaf = f.primitive_leaf()
+                # The writer's layout (§6.11): each cluster's words right after the one
+                # before, its index stream then its vertex stream of whole words, and the
+                # padding words past the last, 0.
+                stride = c.width.sum(axis=1)
+                named = [np.unique(corners[leaf == l]) for l in range(f.leaf_count)]
+                index_words = q.cluster_index_words(quads, c.index_width)
+                vertex_words = np.array([(len(v) * s + 31) // 32 for v, s in zip(named, stride)])
+                sizes = index_words + vertex_words
+                self.assertEqual(c.data_begin.tolist(), (np.cumsum(sizes) - sizes).tolist())
+                self.assertEqual(len(f.cluster_data), int(np.sum(sizes)) + q.CLUSTER_PAD_WORDS)
+                self.assertEqual(f.cluster_data[-q.CLUSTER_PAD_WORDS:].tolist(),
+                                 [0] * q.CLUSTER_PAD_WORDS)
+                self.assertTrue(np.all(c.reserved == 0))
+                for l in range(f.leaf_count):
+                    points = n[leaf == l].reshape(-1, 3)
+                    # every stored vertex is named, each distinct lattice point stored once, at
+                    # the fewest bits per axis and the fewest index bits
+                    self.assertEqual(named[l].tolist(), list(range(len(named[l]))))
+                    self.assertEqual(len(np.unique(points, axis=0)), len(named[l]))
+                    fields = (points - c.base[l]) >> c.shift[l]
+                    self.assertEqual(c.base[l].tolist(), points.min(axis=0).tolist())
+                    self.assertEqual(c.width[l].tolist(),
+                                     [bit_length(fields[:, a].max()) for a in range(3)])
+                    self.assertEqual(int(c.index_width[l]), max(1, bit_length(len(named[l]) - 1)))
+                self.assertTrue(np.all((n >= 0) & (n <= q.LATTICE_CELLS)))
+                self.assertEqual(f.check_tree(), f.tree_depth)
+                f.check_conservative()
+                _, present = f.decoded_triangles()
+                seen |= {"several clusters"} if f.leaf_count > 1 else set()
+                seen |= {"lone triangle"} if not present[1::2].all() else set()
+                seen |= {"zero-width field"} if np.any(c.width == 0) else set()
+                seen |= {"24-bit field"} if np.any(c.width == q.MAX_CLUSTER_WIDTH) else set()
+                seen |= {"shift 0"} if np.any(c.shift == 0) else set()
+                seen |= {"framed"} if f.frame_exponent is not None else set()
+                seen |= {"inner nodes"} if f.tree_depth > 1 else set()
+        self.assertEqual(seen, {"several clusters", "lone triangle", "zero-width field",
+                                "24-bit field", "shift 0", "framed", "inner nodes"})
+
+    def test_bit_streams_against_plain_integers(self):
+        """The vectorised decode against a reading of ClusterData as one little-endian integer:
+        bit b of the stream is bit b of it (bit b % 32 of word b / 32)."""
+        for path in CLUSTER_VECTOR_FILES:
+            with self.subTest(vector_name(path)):
+                f = q.read(path)
+                c = f.cluster_fields()
+                stream = int.from_bytes(f.payload(q.CLUSTER_DATA), "little")
+                bits = lambda at, width: (stream >> at) & ((1 << width) - 1)  # noqa: E731
+                corners, n = f.cluster_corners().tolist(), f.lattice_points().tolist()
+                for l in range(f.leaf_count):
+                    b, e = int(f.begin[l]), int(f.begin[l + 1])
+                    iw, shift = int(c.index_width[l]), int(c.shift[l])
+                    base, width = c.base[l].tolist(), c.width[l].tolist()
+                    index_at = 32 * int(c.data_begin[l])
+                    vertex_at = 32 * (int(c.data_begin[l]) + (4 * (e - b) * iw + 31) // 32)
+                    for j in range(e - b):
+                        for k in range(4):
+                            i = bits(index_at + (4 * j + k) * iw, iw)
+                            self.assertEqual(corners[b + j][k], i)
+                            at = vertex_at + i * sum(width)
+                            for a in range(3):
+                                field = bits(at, width[a])
+                                self.assertEqual(n[b + j][k][a], base[a] + (field << shift))
+                                at += width[a]
+                # the decode: float32(origin + float32(float32(n) * step)), as every lattice vertex
+                origin = f.lattice["origin"][0].astype(np.float32)
+                step = np.float32(f.lattice["step"][0])
+                expected = (origin + np.asarray(n, np.float32) * step).astype(np.float32)
+                self.assertEqual(f.decoded_vertices().tobytes(), expected.tobytes())
+
+    def test_cluster_field_reads_across_words(self):
+        """§6.11 fields (decode.h cluster_field): anywhere in two words, up to 24 bits."""
+        f = q.read(vector_bytes("lone.clusters.qbvh16"))
+        rng = random.Random(7)
+        words = np.array([rng.getrandbits(32) for _ in range(9)], np.uint32)
+        f.cluster_data = words
+        stream = int.from_bytes(words.astype("<u4").tobytes(), "little")
+        for bit in list(range(0, 8 * 32 - 24)) + [8 * 32 - 1]:
+            for width in (0, 1, 7, 9, 17, 24):
+                with self.subTest(bit=bit, width=width):
+                    self.assertEqual(int(f.cluster_field(bit, width)),
+                                     (stream >> bit) & ((1 << width) - 1))
+
+    def test_zero_width_field_at_the_very_end(self):
+        """grid2x2.clusters is flat in z (width 0): its last vertex's z field starts right
+        after the cluster's words, at the first padding word (a two-word read of it, as
+        cluster_field did with one padding word, took the word past ClusterData). Its value is
+        base[2] all the same, and this reader reads nothing past the section."""
+        f = q.read(vector_bytes("grid2x2.clusters.qbvh16"))
+        c = f.cluster_fields()
+        self.assertEqual(c.width[-1].tolist()[2], 0)
+        stride = int(c.width[-1].sum())
+        quads = int(f.begin[-1] - f.begin[-2])
+        vertex_begin = int(c.data_begin[-1] + q.cluster_index_words(quads, c.index_width[-1]))
+        last = int(f.cluster_corners().max())
+        z_bit = 32 * vertex_begin + (last + 1) * stride  # the z field (no bits) after x and y
+        self.assertEqual(z_bit // 32, len(f.cluster_data) - q.CLUSTER_PAD_WORDS)
+        self.assertTrue(np.all(f.lattice_points()[..., 2] == c.base[-1, 2]))
+
+    # -- the quad-leaf twin: the same options without --leaves clusters ---------------------
+    # The committed wide-node vectors that are such twins (compiled with the same options and
+    # the same quads; not tetra's, made before the compiler paired tetra's quads differently).
+    COMMITTED_TWINS = {"grid2x2.clusters": "grid2x2.wide-nodes",
+                       "strip.clusters": "strip.wide-nodes",
+                       "lone.clusters": "lone.wide-nodes",
+                       "grid2x2.clusters-w2": "grid2x2.wide-nodes-w2",
+                       "strip.clusters-w2": "strip.wide-nodes-w2"}
+
+    def assertTwins(self, clustered, quads):
+        """The clustered file decodes bit for bit to the vertices, triangles and tree of the
+        quad-leaf file it was made from."""
+        self.assertTrue(clustered.clustered and quads.wide and not quads.clustered)
+        for name in ("primitive_count", "triangle_count", "leaf_count", "node_pair_count",
+                     "tree_depth", "max_leaf_primitives", "scene_min", "scene_max",
+                     "box_grid_origin", "box_grid_step"):
+            self.assertEqual(getattr(clustered, name), getattr(quads, name), name)
+        for t in (q.WIDE_NODES_Q8, q.LEAF_PRIMITIVE_BEGIN, q.VERTEX_LATTICE, q.SCENE_FRAME):
+            self.assertEqual(clustered.payload(t), quads.payload(t), q.SECTION_NAMES[t])
+        self.assertEqual(clustered.lattice_points().tolist(), quads.lattice_points().tolist())
+        self.assertEqual(clustered.decoded_vertices().tobytes(), quads.decoded_vertices().tobytes())
+        self.assertEqual(clustered.lone().tolist(), quads.lone().tolist())
+        tc, pc = clustered.decoded_triangles()
+        tq, pq = quads.decoded_triangles()
+        self.assertEqual(pc.tolist(), pq.tolist())
+        self.assertEqual(tc[pc].tobytes(), tq[pq].tobytes())
+
+    def test_same_triangles_as_the_committed_twins(self):
+        """Where a committed wide-node vector is the twin: the same decode, and the same rays
+        and C++ hits (its traversal of clusters answers as of quads)."""
+        for name, twin in self.COMMITTED_TWINS.items():
+            with self.subTest(name):
+                options = "--mode watertight --nodes wide --leaves clusters --leaf-size 1".split()
+                if twin.endswith("-w2"):
+                    options += ["--node-width", "2"]
+                self.assertEqual(cluster_recipes()[name][1], options)
+                self.assertTwins(q.read(vector_bytes(name + ".qbvh16")),
+                                 q.read(vector_bytes(twin + ".qbvh16")))
+                for suffix in (".rays.npy", ".hits.npy"):
+                    self.assertEqual(vector_bytes(name + suffix), vector_bytes(twin + suffix),
+                                     suffix)
+
+    def test_same_triangles_as_a_compiled_twin(self):
+        """Every clustered vector against its twin compiled now (its regenerate.sh options
+        without --leaves clusters), where the compiler still makes the vector itself byte for
+        byte (otherwise the twin made now need not be the vector's)."""
+        cli = reference_cli()
+        if cli is None:
+            self.skipTest("no qbvh16 tool (set QBVH16_CLI)")
+        compared = 0
+        with tempfile.TemporaryDirectory() as d:
+            for name, (source, options) in sorted(cluster_recipes().items()):
+                with self.subTest(name):
+                    self.assertIn("clusters", options)
+                    at = options.index("--leaves")
+                    self.assertEqual(options[at:at + 2], ["--leaves", "clusters"])
+                    again = os.path.join(d, name + ".qbvh16")
+                    twin = os.path.join(d, name + ".twin.qbvh16")
+                    compile_vector(cli, source, options, again)
+                    if read_bytes(again) != vector_bytes(name + ".qbvh16"):
+                        continue  # the compiler has changed since the vector was made
+                    compile_vector(cli, source, options[:at] + options[at + 2:], twin)
+                    t = q.read(twin)
+                    self.assertTwins(q.read(again), t)
+                    if "--max-error-relative" in options:  # the twin keeps 32-bit offsets
+                        self.assertIn(q.QUADS_HIGH16, t.known)
+                    compared += 1
+        self.assertGreaterEqual(compared, len(self.COMMITTED_TWINS))
+
+    # -- damaged files ------------------------------------------------------------------------
+    def _headers(self, f, leaf, **changes):
+        """ClusterHeaders of `f` with cluster `leaf`'s fields changed (base, width: per-axis
+        lists; shift, index_width, data_begin, reserved)."""
+        c = f.cluster_fields()
+        fields = dict(base=c.base[leaf].tolist(), width=c.width[leaf].tolist(),
+                      shift=int(c.shift[leaf]), index_width=int(c.index_width[leaf]),
+                      data_begin=int(c.data_begin[leaf]), reserved=int(c.reserved[leaf]))
+        fields.update(changes)
+        headers = f.cluster_headers.copy()
+        headers[leaf] = cluster_header(**fields)
+        return with_payload(f, q.CLUSTER_HEADERS, headers.tobytes())
+
+    def _with_corner(self, f, quad, k, index):
+        """ClusterData of `f` with index k of quad `quad` set to `index` (which must fit)."""
+        c = f.cluster_fields()
+        leaf = int(f.primitive_leaf()[quad])
+        iw = int(c.index_width[leaf])
+        assert index < 1 << iw
+        stream = int.from_bytes(f.payload(q.CLUSTER_DATA), "little")
+        at = 32 * int(c.data_begin[leaf]) + (4 * (quad - int(f.begin[leaf])) + k) * iw
+        stream = stream & ~(((1 << iw) - 1) << at) | index << at
+        return with_payload(f, q.CLUSTER_DATA, stream.to_bytes(4 * len(f.cluster_data), "little"))
+
+    def _rejected_by_both(self, data, *words):
+        """Rejected by this reader, naming `words`, and (where the tool is here) by the C++
+        reader too."""
+        message = self.assertRejected(data, *words)
+        cli = reference_cli()
+        if cli is not None:
+            self.assertFalse(cpp_accepts(cli, data),
+                             f"the C++ reader accepts what this one rejects: {message}")
+        return message
+
+    def test_damaged_headers_are_rejected(self):
+        for name in ("grid2x2.clusters-w2.qbvh16", "strip.clusters-w2.qbvh16",
+                     "strip.clusters-budget.qbvh16"):
+            f = q.read(vector_bytes(name))
+            c = f.cluster_fields()
+            last = f.leaf_count - 1
+            shifted = int(np.argmax(c.shift > 0)) if np.any(c.shift > 0) else None
+            cases = [
+                (0, dict(shift=15), ("R33g", "cluster 0", "shift 15")),
+                (last, dict(shift=15), ("R33g", f"cluster {last}", "shift 15")),
+                (0, dict(index_width=0), ("R33g", "index width 0")),
+                (0, dict(index_width=10), ("R33g", "index width 10")),
+                (0, dict(reserved=1), ("R33g", "reserved")),
+                (0, dict(width=[25] + c.width[0].tolist()[1:]), ("R33g", "axis 0", "25 bits")),
+                (0, dict(data_begin=1), ("R33g", "data_begin 1, expected 0")),
+                (last, dict(data_begin=len(f.cluster_data)),
+                 ("R33g", "run past ClusterData" if last else "data_begin")),
+            ]
+            if shifted is not None:
+                base = c.base[shifted].tolist()
+                cases.append((shifted, dict(base=[base[0] + 1] + base[1:]),
+                              ("R33g", "multiple of its step")))
+            if f.leaf_count > 1:  # cluster 1 starting inside cluster 0's index stream
+                cases.append((1, dict(data_begin=0), ("R33g", "cluster 0", "index stream")))
+            # a vertex with a field above 0 on an axis whose base is the lattice's last step
+            axis = int(np.argmax(c.width[0] > 0))
+            top = c.base[0].tolist()
+            top[axis] = q.LATTICE_CELLS - (1 << int(c.shift[0]))
+            cases.append((0, dict(base=top), ("R33g", "outside the lattice")))
+            for leaf, changes, words in cases:
+                with self.subTest(name, leaf=leaf, changes=changes):
+                    self._rejected_by_both(self._headers(f, leaf, **changes), *words)
+
+    def test_damaged_indices_are_rejected(self):
+        for name in ("grid2x2.clusters.qbvh16", "strip.clusters-w2.qbvh16", "lone.clusters.qbvh16"):
+            f = q.read(vector_bytes(name))
+            c = f.cluster_fields()
+            leaf = f.primitive_leaf()
+            corners = f.cluster_corners()
+            quad = int(f.begin[-2])  # the first quad of the last cluster
+            stored = int(corners[leaf == leaf[quad]].max()) + 1
+            # the cluster's words hold whole vertices up to the next cluster's data (or the
+            # section's padding): an index at or past that count names bits outside them
+            index_words = int(q.cluster_index_words(int(f.begin[-1]) - quad, c.index_width[-1]))
+            last = len(f.cluster_data) - q.CLUSTER_PAD_WORDS  # one past the cluster's words
+            room = (last - int(c.data_begin[-1]) - index_words) * 32
+            capacity = room // int(c.width[-1].sum())
+            iw = int(c.index_width[-1])
+            with self.subTest(name, case="past the vertices"):
+                self.assertLess(capacity, 1 << iw, "no index this wide reaches past the vertices")
+                self._rejected_by_both(self._with_corner(f, quad, 1, capacity), "R33g",
+                                       f"names vertex {capacity}", f"hold {capacity} vertices")
+            with self.subTest(name, case="an unused vertex slot is fine"):
+                if stored < capacity:  # the words' slack (under a word) may hold one more vertex
+                    q.read(self._with_corner(f, quad, 1, stored))
+            # quad 0 made a lone triangle (index 3 = index 2), or a lone one made whole: the
+            # header's triangle count no longer holds
+            lone = corners[0, 3] == corners[0, 2]
+            with self.subTest(name, case="lone made whole" if lone else "made lone"):
+                self.assertNotEqual(int(corners[0, 0]), int(corners[0, 2]))
+                made = self._with_corner(f, 0, 3, int(corners[0, 0 if lone else 2]))
+                self._rejected_by_both(made, "R33g", "triangle_count")
+            with self.subTest(name, case="triangle_count"):
+                self._rejected_by_both(rebuild(f, triangle_count=f.triangle_count + 1),
+                                       "R33g", "triangle_count")
+
+    def test_sections_and_feature_bits(self):
+        """R33f: bit 4 with bit 3; ClusterHeaders of 16 bytes a leaf and ClusterData of whole
+        words, at least the padding, in the place of QuadsQ16 and LeafDecodeLattice; and neither
+        without bit 4."""
+        f = q.read(vector_bytes("strip.clusters-w2.qbvh16"))
+        base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+        data = f.payload(q.CLUSTER_DATA)
+        without = lambda t: rebuild(f, [s for s in base if s[0] != t])  # noqa: E731
+        headers = f.payload(q.CLUSTER_HEADERS)
+        cases = [
+            (rebuild(f, feature_flags=f.feature_flags & ~q.FEATURE_CLUSTERS),
+             ("R33f", "ClusterHeaders")),
+            (without(q.CLUSTER_HEADERS), ("R33f", "ClusterHeaders", "missing")),
+            (without(q.CLUSTER_DATA), ("R33f", "ClusterData", "missing")),
+            (without(q.VERTEX_LATTICE), ("R33f", "VertexLattice", "missing")),
+            (with_payload(f, q.CLUSTER_HEADERS, headers[:-16]), ("R33f", "ClusterHeaders")),
+            (with_payload(f, q.CLUSTER_DATA, data + b"\0"), ("R33f", "whole number")),
+            (with_payload(f, q.CLUSTER_DATA, b""), ("R33f", "at least")),
+            (with_payload(f, q.CLUSTER_DATA, bytes(4 * q.CLUSTER_PAD_WORDS - 4)),
+             ("R33f", "at least")),
+            (with_payload(f, q.CLUSTER_DATA, data[:-4]), ("R33g",)),  # a padding word short
+            (rebuild(f, base + [(q.QUADS_Q16, 1, bytes(24 * f.primitive_count))]),
+             ("R33f", "QuadsQ16")),
+            (rebuild(f, base + [(q.LEAF_DECODE_LATTICE, 1, bytes(16 * f.leaf_count))]),
+             ("R33f", "LeafDecodeLattice")),
+        ]
+        # cluster sections in a quad-leaf wide file, and bit 4 without bit 3 in a pair tree
+        g = q.read(vector_bytes("strip.wide-nodes-w2.qbvh16"))
+        extra = [(s.type, s.flags, g.data[s.offset:s.offset + s.size]) for s in g.sections]
+        cases.append((rebuild(g, extra + [(q.CLUSTER_HEADERS, 1, bytes(16 * g.leaf_count))]),
+                      ("R33f", "ClusterHeaders")))
+        h = q.read(vector_bytes("strip.watertight.qbvh16"))
+        cases.append((rebuild(h, feature_flags=h.feature_flags | q.FEATURE_CLUSTERS),
+                      ("R33f", "bit 3")))
+        for i, (damaged, words) in enumerate(cases):
+            with self.subTest(case=i, words=words):
+                self._rejected_by_both(damaged, *words)
+        # the lattice's own checks hold in a clustered file too
+        lat = f.lattice.copy()
+        lat["step"][0] *= np.float32(1.5)
+        self._rejected_by_both(with_payload(f, q.VERTEX_LATTICE, lat.tobytes()),
+                               "R33a", "power of two")
 
 
 class TestCrc(unittest.TestCase):

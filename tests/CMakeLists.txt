@@ -122,6 +122,8 @@ endif()
 add_test(NAME python_reader
          COMMAND ${QBVH16_PYTHON} -m unittest discover -s ${CMAKE_SOURCE_DIR}/python -v
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+# The program it compiles the clustered vectors' quad-leaf twins with, and checks rejections by.
+set_tests_properties(python_reader PROPERTIES ENVIRONMENT QBVH16_CLI=$<TARGET_FILE:qbvh16>)
 
 # --- the C API's shared library, loaded by Python's ctypes as another language's FFI would ------
 add_test(NAME c_shared_ctypes

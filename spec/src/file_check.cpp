@@ -341,8 +341,9 @@ struct Checker {
       v.cluster_headers = require<ClusterHeader>(SectionType::ClusterHeaders, h.leaf_count);
       const SectionEntry* d = find(SectionType::ClusterData);
       if (!d) return fail("missing required section ClusterData");
-      if (d->size % 4 != 0 || d->size < 4)
-        return fail("section ClusterData holds " + str(d->size) + " bytes, not a whole number of words (at least one)");
+      if (d->size % 4 != 0 || d->size < 4 * kClusterPadWords)
+        return fail("section ClusterData holds " + str(d->size) + " bytes, not a whole number of words (at least " +
+                    str(kClusterPadWords) + ")");
       if (d->size / 4 > uint64_t(UINT32_MAX))
         return fail("section ClusterData holds " + str(d->size / 4) + " words, more than 32-bit word indices reach");
       v.cluster_data = reinterpret_cast<const uint32_t*>(data + d->offset);
@@ -480,9 +481,9 @@ struct Checker {
 
   // Clustered leaves (1.4), once the leaf ranges are known good: each header's fields in range
   // and decoding inside the lattice; the clusters' words in leaf order, each holding its index
-  // stream, the section ending one word after the last; every index naming a vertex inside its
+  // stream, the section ending kClusterPadWords words after the last; every index naming a vertex inside its
   // cluster's words; and the triangles against the header's count. After this, no decode reads
-  // outside ClusterData (cluster_field reads the word after a field's first).
+  // outside ClusterData (cluster_window reads up to two words past a field's first).
   void check_clusters() {
     const SceneView& v = out.view;
     uint64_t triangles = 0;
@@ -503,9 +504,10 @@ struct Checker {
       }
       const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
       const uint64_t begin = h.data_begin;
-      const uint64_t end = l + 1 < v.leaf_count ? uint64_t(v.cluster_headers[l + 1].data_begin) : cluster_words_ - 1;
+      const uint64_t last = cluster_words_ - kClusterPadWords;  // one past the last cluster's words
+      const uint64_t end = l + 1 < v.leaf_count ? uint64_t(v.cluster_headers[l + 1].data_begin) : last;
       const uint64_t vertex_begin = begin + cluster_index_words(quads, index_width);
-      if (begin != next_cluster_word_ || end < vertex_begin || end > cluster_words_ - 1)
+      if (begin != next_cluster_word_ || end < vertex_begin || end > last)
         return fail(where + ": its words at " + str(begin) + " are out of order, overlap the next cluster's or run past "
                     "ClusterData");
       next_cluster_word_ = end;

@@ -25,6 +25,17 @@ compile strip.float-framed strip.off --mode float --leaf-size 1 --frame always
 compile tetra.wide-nodes-framed tetra.obj --mode watertight --nodes wide --leaf-size 1 --frame always
 compile grid2x2.wide-nodes-w2 grid2x2.obj --mode watertight --nodes wide --leaf-size 1 --node-width 2
 compile strip.wide-nodes-w2 strip.off --mode watertight --nodes wide --leaf-size 1 --node-width 2
+# Clustered leaves (format 1.4): the wide-node vectors above with --leaves clusters, and one
+# under an error budget (the widest fields). One line each: python/test_qbvh16_reader.py reads
+# these lines to compile each one's quad-leaf twin (the same options without --leaves clusters).
+compile tetra.clusters tetra.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1
+compile grid2x2.clusters grid2x2.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1
+compile strip.clusters strip.off --mode watertight --nodes wide --leaves clusters --leaf-size 1
+compile lone.clusters lone.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1
+compile tetra.clusters-framed tetra.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1 --frame always
+compile grid2x2.clusters-w2 grid2x2.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1 --node-width 2
+compile strip.clusters-w2 strip.off --mode watertight --nodes wide --leaves clusters --leaf-size 1 --node-width 2
+compile strip.clusters-budget strip.off --mode watertight --nodes wide --leaves clusters --leaf-size 1 --max-error-relative 1e-7
 # Expected values: the C++ side's description of each file, and its hits for rays that the
 # Python reader aims at the centroid of every decoded triangle.
 for f in "$V"/*.qbvh16; do

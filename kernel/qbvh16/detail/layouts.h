@@ -194,18 +194,16 @@ struct ClusterLayout {
     l.begin = s.leaf_begin[leaf];
     l.end = s.leaf_begin[leaf + 1];
     l.cluster = cluster_decode(load_record(s.cluster_headers + leaf), s.cluster_data, l.end - l.begin);
-    prefetch_range(l.cluster.indices, l.cluster.vertices + 1);
+    prefetch_range(l.cluster.indices, l.cluster.vertices + 2);
     return l;
   }
 
   // The lattice points of quad q's corners, and whether it is a lone triangle.
   QBVH16_HD static bool corner_points(const LeafState& l, uint32_t q, int32_t n[4][3]) {
     uint32_t index[4];
+    cluster_corner_indices(l.cluster, q - l.begin, index);
     QBVH16_UNROLL
-    for (uint32_t k = 0; k < 4; ++k) {
-      index[k] = cluster_corner_index(l.cluster, q - l.begin, k);
-      cluster_lattice_point(l.cluster, index[k], n[k]);
-    }
+    for (uint32_t k = 0; k < 4; ++k) cluster_lattice_point(l.cluster, index[k], n[k]);
     return index[3] == index[2];
   }
 

@@ -159,12 +159,28 @@ QBVH16_HD constexpr uint64_t cluster_index_words(uint64_t quads, uint32_t index_
 }
 
 
-// The `width`-bit field at bit `bit` of the word stream `words` (width <= 24: any bit of a word
-// and the field fit the two words read, which are aligned whole words).
-QBVH16_HD uint32_t cluster_field(const uint32_t* words, uint32_t bit, uint32_t width) {
+// Bits bit, bit + 1, ... of the word stream `words` in the low bits of the result: at least 57
+// of them (above those, other bits of the stream). The CPU reads the eight bytes from the one
+// holding the first bit; the GPU, which loads whole aligned words, the three words from the one
+// holding it. Either way the 57 bits are the stream's, so both decode the same integers; the
+// reads stay inside ClusterData through its padding (kClusterPadWords).
+QBVH16_HD uint64_t cluster_window(const uint32_t* words, uint32_t bit) {
+#if defined(__CUDA_ARCH__)
   const uint32_t* w = words + (bit >> 5);
-  const uint64_t window = uint64_t(w[0]) | uint64_t(w[1]) << 32;
-  return uint32_t(window >> (bit & 31u)) & ((1u << width) - 1u);
+  const uint32_t offset = bit & 31u;
+  const uint64_t low = (uint64_t(w[0]) | uint64_t(w[1]) << 32) >> offset;
+  return offset == 0 ? low : low | uint64_t(w[2]) << (64u - offset);
+#else
+  uint64_t window;
+  memcpy(&window, reinterpret_cast<const uint8_t*>(words) + (bit >> 3), sizeof window);  // little-endian
+  return window >> (bit & 7u);
+#endif
+}
+
+// The `width`-bit field (width <= 57) at bit `bit` of the stream.
+QBVH16_HD uint32_t low_bits(uint64_t window, uint32_t width) { return uint32_t(window & ((uint64_t(1) << width) - 1u)); }
+QBVH16_HD uint32_t cluster_field(const uint32_t* words, uint32_t bit, uint32_t width) {
+  return low_bits(cluster_window(words, bit), width);
 }
 
 // What decoding one cluster's quads needs, read once from its header.
@@ -198,6 +214,13 @@ QBVH16_HD uint32_t cluster_corner_index(const ClusterDecode& c, uint32_t j, uint
   return cluster_field(c.indices, (4 * j + k) * c.index_width, c.index_width);
 }
 
+// The four indices of quad j, from one read (4 * index_width <= 36 bits).
+QBVH16_HD void cluster_corner_indices(const ClusterDecode& c, uint32_t j, uint32_t index[4]) {
+  const uint64_t window = cluster_window(c.indices, 4 * j * c.index_width);
+  QBVH16_UNROLL
+  for (uint32_t k = 0; k < 4; ++k) index[k] = low_bits(window >> (k * c.index_width), c.index_width);
+}
+
 // A quad whose index 3 repeats index 2 is a lone triangle.
 QBVH16_HD bool is_lone_cluster_quad(const ClusterDecode& c, uint32_t j) {
   return cluster_corner_index(c, j, 3) == cluster_corner_index(c, j, 2);
@@ -205,8 +228,17 @@ QBVH16_HD bool is_lone_cluster_quad(const ClusterDecode& c, uint32_t j) {
 
 // The lattice point of the cluster's vertex i: base + field << shift per axis, exact in uint32
 // (the reader checked that it stays within kLatticeCells).
+// A vertex of up to 57 bits (three fields of 19) comes from one read, a wider one field by field.
 QBVH16_HD void cluster_lattice_point(const ClusterDecode& c, uint32_t i, int32_t n[3]) {
   uint32_t bit = i * c.stride;
+  if (c.stride <= 57) {
+    uint64_t window = cluster_window(c.vertices, bit);
+    for (int a = 0; a < 3; ++a) {
+      n[a] = int32_t(c.base[a] + (low_bits(window, c.width[a]) << c.shift));
+      window >>= c.width[a];
+    }
+    return;
+  }
   for (int a = 0; a < 3; ++a) {
     n[a] = int32_t(c.base[a] + (cluster_field(c.vertices, bit, c.width[a]) << c.shift));
     bit += c.width[a];

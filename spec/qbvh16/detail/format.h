@@ -287,9 +287,10 @@ struct WideNodeQ8 {  // 80 bytes
 // index_width bits, quad j's index k at bit (4 j + k) * index_width; then, from the next whole
 // word, its vertices, vertex i at bit i * (width[0] + width[1] + width[2]) with its x field
 // first, then y, then z. Bit b of a stream is bit (b mod 32) of word (b / 32), little-endian, so
-// a field is read from two aligned whole words (cluster_field, decode.h). A quad whose index 3
-// repeats index 2 is a lone triangle. The section ends with one word past the last cluster's
-// data (so a field's two-word read stays inside it); writers write it 0.
+// 57 bits from any bit on are read as eight bytes or three aligned words (cluster_window,
+// decode.h). A quad whose index 3 repeats index 2 is a lone triangle. The section ends with
+// kClusterPadWords words past the last cluster's data, so that such a read stays inside it;
+// writers write them 0.
 //
 // The header packs its fields into four words:
 //   word a (a = 0, 1, 2): bits 0..23 base[a], bits 24..28 width[a], bits 29..31 three bits of
@@ -306,6 +307,7 @@ struct ClusterHeader {  // 16 bytes
 constexpr uint32_t kClusterBaseBits = 24;        // base[a] < 2^24
 constexpr uint32_t kMaxClusterWidth = 24;        // bits of a vertex field
 constexpr uint32_t kMaxClusterIndexWidth = 9;    // a group holds up to 128 quads, 512 corners
+constexpr uint32_t kClusterPadWords = 2;         // ClusterData's words after the last cluster's
 
 // The accessors of these fields, and make_cluster_header, are in decode.h.
 
@@ -365,8 +367,8 @@ static_assert(offsetof(WideNodeQ8, lo) == 32, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, hi) == 56, "WideNodeQ8 layout");
 static_assert(sizeof(ClusterHeader) == 16, "ClusterHeader size");
 static_assert(offsetof(ClusterHeader, data_begin) == 12, "ClusterHeader layout");
-// A vertex field (up to 24 bits at any bit of a word) fits the 64 bits of two words.
-static_assert(kMaxClusterWidth + 31 <= 64 && kMaxClusterIndexWidth + 31 <= 64, "cluster fields span two words");
+// A read of 57 bits (cluster_window) holds any field, and a quad's four indices.
+static_assert(kMaxClusterWidth <= 57 && 4 * kMaxClusterIndexWidth <= 57, "cluster fields fit one window");
 
 // The lattice arithmetic stays inside int32: |base| + 32767 * 2^kMaxLatticeShift < 2^31.
 static_assert(int64_t(kMaxLatticeBase) + int64_t(32767) * (int64_t(1) << kMaxLatticeShift) < (int64_t(1) << 31),

@@ -6,7 +6,8 @@
 # adds an Nsight Compute summary of each kernel on the 5.7M-triangle elephant. Needs gpu-tools/
 # (tests/gpu/package_tools.sh). MODES (default "watertight paper float wide"; watertight on pairs,
 # wide = watertight on wide nodes, the compiler's default, traced by builds that have it; wideN:
-# the same with leaves of N quads) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
+# the same with leaves of N quads; clusters: wide nodes with clustered leaves, format 1.4, traced
+# by builds that have them) picks the files. Writes $OUT/results.txt (bench/gpu/*-before-after.txt).
 set -uo pipefail
 OUT=${OUT:-out}; mkdir -p $OUT
 export LD_LIBRARY_PATH="$PWD/gpu-tools/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
@@ -22,6 +23,7 @@ for spec in "armadillo 0" "refined_elephant 3"; do
   for mode in $MODES; do
     opts=(--mode $mode); [ $mode = watertight ] && opts=(--mode watertight --nodes pairs)
     [ $mode = wide ] && opts=(--mode watertight --nodes wide)
+    [ $mode = clusters ] && opts=(--mode watertight --nodes wide --leaves clusters)
     case $mode in wide[0-9]*) opts=(--mode watertight --nodes wide --leaf-size ${mode#wide}) ;; esac  # wide4: leaves of 4 quads
     $q compile gpu-tools/data/$m.off --subdivide $l "${opts[@]}" -o w/$m$l-$mode.qbvh16 -q & pids+=($!)
   done
@@ -41,6 +43,7 @@ for spec in armadillo0 refined_elephant3; do for mode in $MODES; do for kind in 
     b=build-gpu/tests/gpu/qbvh16_gpu_compare; [ $v != new ] && b=scratch-gpu/$v/$b
     [ -x $b ] || continue
     [[ $mode == wide* ]] && [ $v = base ] && ! [ -f scratch-gpu/base/kernel/qbvh16/detail/wide_traversal.h ] && continue
+    [ $mode = clusters ] && [ -d scratch-gpu/$v ] && ! grep -q ClusterHeaders scratch-gpu/$v/spec/qbvh16/detail/format.h && continue
     $b w/$spec-$mode.qbvh16 w/$spec-$kind.npy "${any[@]}" --label $v-$spec-$mode-$kind 2>&1 | grep RESULT | tee -a $OUT/results.txt
   done
 done; done; done

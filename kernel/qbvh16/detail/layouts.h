@@ -19,6 +19,7 @@
 #if !defined(__CUDACC__)
 #include "qbvh16/detail/lanes4.h"      // the CPU decodes a quad's corners in four lanes
 #include "qbvh16/detail/quad_lanes.h"  // and tests a leaf's quads four or eight at a time
+#include "qbvh16/detail/cluster_lanes8.h"  // with AVX2, eight quads of a cluster decoded at once
 #endif
 
 namespace qbvh16 {
@@ -237,6 +238,19 @@ struct ClusterLayout {
                                        const RayPrecomp& r, HitRecorder& rec) {
     using L = QuadLanes;
     constexpr int kLanes = L::kLanes;
+#if defined(__AVX2__)
+    if (l.cluster.stride <= 57) {  // each vertex from one window, as cluster_lattice_point reads it
+      uint32_t local[kLanes];
+      for (int j = 0; j < kLanes; ++j) local[j] = index[j < count ? j : count - 1] - l.begin;
+      const ClusterCorners8 corners = cluster_corners8(l.cluster, local);
+      auto coordinate = [&](int k, int a) {
+        return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), L(_mm256_cvtepi32_ps(corners.n[k][a])));
+      };
+      ShearedT<L> p[4];
+      for (int k = 0; k < 4; ++k) p[k] = shear_permuted<L>(r, coordinate(k, r.kx), coordinate(k, r.ky), coordinate(k, r.kz));
+      return intersect_sheared_quads<L>(p, index, count, [&](int j) { return ((corners.lone >> j) & 1u) != 0; }, r, rec);
+    }
+#endif
     alignas(32) int32_t column[4][3][kLanes];
     uint32_t lone = 0;
     for (int j = 0; j < kLanes; ++j) {  // spare lanes repeat the last quad, and are then ignored

@@ -1,4 +1,5 @@
 // cmd_info.cpp - `qbvh16 info FILE [--json]`.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -7,9 +8,36 @@
 
 #include "commands.h"
 #include "io.h"
+#include "qbvh16/detail/decode.h"
 #include "qbvh16/scene.h"
 
 namespace qbvh16::cli {
+
+// A clustered file's bytes by what they hold: the vertex and index streams (their bits, as
+// bytes), the per-cluster headers and leaf ranges, and the nodes. A cluster's vertex count is
+// not stored: it is one more than the largest index its quads name.
+nlohmann::json cluster_parts(const Scene& scene) {
+  const SceneView& v = scene.view();
+  uint64_t vertices = 0, vertex_bits = 0, index_bits = 0;
+  for (uint32_t l = 0; l < v.leaf_count; ++l) {
+    const ClusterDecode c = open_cluster(v, l);
+    const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
+    uint32_t count = 0;
+    for (uint32_t q = 0; q < quads; ++q)
+      for (uint32_t k = 0; k < 4; ++k) count = std::max(count, cluster_corner_index(c, q, k) + 1);
+    vertices += count;
+    vertex_bits += uint64_t(count) * c.stride;
+    index_bits += 4 * uint64_t(quads) * c.index_width;
+  }
+  const double triangles = double(std::max<uint64_t>(1, scene.header().triangle_count));
+  return {{"clusters", v.leaf_count},
+          {"vertices", vertices},
+          {"vertices_per_triangle", double(vertices) / triangles},
+          {"vertex_bytes", double(vertex_bits) / 8},
+          {"index_bytes", double(index_bits) / 8},
+          {"header_bytes", double(v.leaf_count) * (sizeof(ClusterHeader) + sizeof(uint32_t))},
+          {"node_bytes", double(v.node_pair_count) * sizeof(WideNodeQ8)}};
+}
 
 Command add_info(CLI::App& app, const GlobalOptions&) {
   struct Args {
@@ -55,6 +83,7 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
                           {"size", s.entry.size},
                           {"purpose", section_purpose(s.entry.type)}});
     j["sections"] = sections;
+    if (v.cluster_headers) j["clusters"] = cluster_parts(scene);
     const std::string meta = scene.metadata();
     if (!meta.empty()) j["metadata"] = nlohmann::json::parse(meta, nullptr, false);
     if (args->json) {
@@ -76,6 +105,15 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     for (const SectionInfo& s : scene.sections())
       std::printf("    %-20s %12llu bytes %-10s %s\n", section_type_name(s.entry.type), (unsigned long long)s.entry.size,
                   (s.entry.flags & kSectionRequired) ? "required" : "optional", section_purpose(s.entry.type));
+    if (v.cluster_headers) {
+      const nlohmann::json& c = j["clusters"];
+      const double t = double(std::max<uint64_t>(1, h.triangle_count));
+      std::printf("  clusters  %llu vertices (%.3f a triangle); bytes a triangle: vertices %.2f, indices %.2f, "
+                  "cluster headers %.2f, nodes %.2f\n",
+                  (unsigned long long)c["vertices"].get<uint64_t>(), c["vertices_per_triangle"].get<double>(),
+                  c["vertex_bytes"].get<double>() / t, c["index_bytes"].get<double>() / t,
+                  c["header_bytes"].get<double>() / t, c["node_bytes"].get<double>() / t);
+    }
     if (!meta.empty()) std::printf("  metadata  %s\n", meta.c_str());
     return 0;
   };

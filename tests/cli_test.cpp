@@ -126,6 +126,29 @@ TEST(Cli, PreciseLeafStatisticsKeepTheirEarlierKeys) {
             sections["LeafWideBegin"].get<uint64_t>() + sections["QuadsHigh16"].get<uint64_t>());
 }
 
+// Clustered leaves: `compile --json` and `info --json` count the same distinct vertices, and
+// the parts info gives (vertex and index streams, headers, nodes) fit in the file's bytes.
+TEST(Cli, ClusteredFileStatisticsAndInfoAgree) {
+  const std::string out = tmp_path("cli_clusters.qbvh16");
+  CliRun r = run("compile " + cgal_mesh("bunny00.off") + " -o " + out + " --leaves clusters --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto stats = nlohmann::json::parse(r.out);
+  r = run("info " + out + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto info = nlohmann::json::parse(r.out);
+  EXPECT_EQ(info["version"], "1.4");
+  ASSERT_TRUE(info.contains("clusters"));
+  const auto& c = info["clusters"];
+  EXPECT_EQ(c["vertices"], stats["clusters"]["vertices"]);
+  EXPECT_EQ(c["clusters"], info["leaves"]);
+  const double parts = c["vertex_bytes"].get<double>() + c["index_bytes"].get<double>() +
+                       c["header_bytes"].get<double>() + c["node_bytes"].get<double>();
+  EXPECT_LE(parts, info["bytes_total"].get<double>());
+  EXPECT_GT(parts, 0.9 * info["bytes_total"].get<double>()) << "the parts are nearly all of the file";
+  const auto& sections = stats["bytes_by_section"];
+  EXPECT_LE(c["vertex_bytes"].get<double>() + c["index_bytes"].get<double>(), sections["ClusterData"].get<double>());
+}
+
 // Every kind of bad input the issue lists, through the program as a pipeline step runs it:
 // exit 2, the file and the problem named on stderr, no output file and no temporary left.
 TEST(Cli, EveryBadInputFormatFailsCleanly) {

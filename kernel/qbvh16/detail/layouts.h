@@ -195,7 +195,8 @@ struct ClusterLayout {
     l.begin = s.leaf_begin[leaf];
     l.end = s.leaf_begin[leaf + 1];
     l.cluster = cluster_decode(load_record(s.cluster_headers + leaf), s.cluster_data, l.end - l.begin);
-    prefetch_range(l.cluster.indices, l.cluster.vertices + 2);
+    // Its indices and about as many vertices as a closed mesh's quads name (two new ones a quad).
+    prefetch_range(l.cluster.indices, l.cluster.vertices + (2 * (l.end - l.begin) + 2) * l.cluster.stride / 32 + 2);
     return l;
   }
 

@@ -217,6 +217,7 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
       throw WriteError("an error budget (--max-error) needs --mode watertight");
     try {
       quantize_options.max_lattice_shift = shift_for_error(mesh, budget / to_world, to_world);
+      if (options.leaves == LeafLayout::Clusters) quantize_options.min_lattice_shift = quantize_options.max_lattice_shift;
     } catch (const std::invalid_argument& e) {
       throw WriteError(e.what());
     }
@@ -289,7 +290,8 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     stats->bytes_by_section["header_table_padding"] = bytes.size() - counted;
     stats->scene_diagonal = box.diagonal();
     stats->max_vertex_error = report.max_vertex_error;
-    stats->precise_leaves = report.precise_leaves;
+    // Clusters hold any offset in wider fields: no leaf of theirs is "precise".
+    stats->precise_leaves = scene.clustered() ? 0 : report.precise_leaves;
     stats->precise_bytes = uint64_t(scene.quads_high.size()) * sizeof(QuadQ16) + scene.leaf_high_begin.size() * 4;
     stats->clustered = scene.clustered();
     stats->cluster_vertices = cluster_report.vertices;

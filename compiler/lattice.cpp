@@ -73,7 +73,8 @@ uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_wor
 }
 
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& prims, const Bvh& bvh,
-                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift, unsigned threads) {
+                         const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift, unsigned threads,
+                         uint32_t min_shift) {
   LatticePlan plan;
   plan.lattice = make_lattice(mesh);
   const VertexLattice& l = plan.lattice;
@@ -94,7 +95,7 @@ LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimiti
 
   // Start each leaf at the step its own extent needs (with room for the base's rounding); the
   // loop below then only raises the steps that snapping to neighbours' steps pushes over.
-  std::vector<uint32_t> shift(leaf_count, 0);
+  std::vector<uint32_t> shift(leaf_count, std::min(min_shift, max_shift));
   parallel_for(leaf_count, threads, [&](uint64_t leaf) {
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
     for_each_vertex(leaf, [&](uint32_t v) {

@@ -35,9 +35,10 @@ uint32_t shift_for_error(const SourceMesh& mesh, double max_error, double to_wor
 
 // leaf_nodes: the BVH's leaf nodes in file order. A leaf that would need a step above
 // max_shift keeps the step 2^max_shift and stores 32-bit offsets (a "precise" leaf), so that no vertex
-// is snapped coarser than max_shift: that is how an error budget is met.
+// is snapped coarser than max_shift: that is how an error budget is met. No leaf takes a step
+// finer than 2^min(min_shift, max_shift).
 LatticePlan plan_lattice(const SourceMesh& mesh, const std::vector<SourcePrimitive>& primitives, const Bvh& bvh,
                          const std::vector<uint32_t>& leaf_nodes, uint32_t max_shift = kMaxLatticeShift,
-                         unsigned threads = 1);
+                         unsigned threads = 1, uint32_t min_shift = 0);
 
 }  // namespace qbvh16::compiler

@@ -170,7 +170,8 @@ struct Quantizer {
   // here: each leaf's base and shift, and which leaves keep 32-bit offsets for the error budget.
   void allocate_sections() {
     if (watertight) {
-      lattice = plan_lattice(mesh, prims, bvh, leaf_nodes, options.max_lattice_shift, options.threads);
+      lattice = plan_lattice(mesh, prims, bvh, leaf_nodes, options.max_lattice_shift, options.threads,
+                             options.min_lattice_shift);
       out.lattice = lattice.lattice;
       out.leaf_lattice = lattice.leaves;
       out.quads.resize(prims.size());

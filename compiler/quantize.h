@@ -21,6 +21,10 @@ struct QuantizeOptions {
   unsigned threads = 1;
   bool keep_ids = false;                       // also fill EncodedScene::source_triangle_ids
   uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go precise
+  // Watertight: the finest step a leaf takes (2^min_lattice_shift cells), even where 16-bit
+  // offsets could hold a finer one. Clustered leaves under an error budget take the budget's
+  // step everywhere: their fields widen as they need, so a finer step only costs bits.
+  uint32_t min_lattice_shift = 0;
   Progress* progress = nullptr;  // advanced to its total pass by pass (the primitives)
 };
 

@@ -96,24 +96,37 @@ TEST(Clusters, SameVerticesAndHitsAsQuadLeavesInFewerBytes) {
   }
 }
 
-// Under an error budget, a leaf that 16-bit offsets cannot hold at the budget's step keeps
-// 32-bit offsets in a quad file; a cluster just takes wider fields. The same vertices either way.
-TEST(Clusters, ErrorBudgetWidensFieldsInsteadOfPreciseLeaves) {
-  compiler::CompileStats quad_stats, cluster_stats;
-  const std::vector<uint8_t> qb = compile_leaves(mesh_of("fandisk.off"), compiler::LeafLayout::Quads, 4e-7, 2, &quad_stats);
-  const std::vector<uint8_t> cb = compile_leaves(mesh_of("fandisk.off"), compiler::LeafLayout::Clusters, 4e-7, 2, &cluster_stats);
+// Under an error budget a quad file keeps 32-bit offsets in the leaves that 16-bit ones cannot
+// hold at the budget's step; clusters take the budget's step everywhere and fields as wide as
+// they need: no precise leaves, the error within the budget, crack-free, and a looser budget
+// gives fewer bytes than the default lattice.
+TEST(Clusters, ErrorBudgetChoosesTheStepAndTheFieldsWiden) {
+  const compiler::SourceMesh& mesh = mesh_of("fandisk.off");
+  compiler::CompileStats quad_stats, tight, loose, plain;
+  const std::vector<uint8_t> qb = compile_leaves(mesh, compiler::LeafLayout::Quads, 4e-7, 2, &quad_stats);
+  const std::vector<uint8_t> cb = compile_leaves(mesh, compiler::LeafLayout::Clusters, 4e-7, 2, &tight);
   ASSERT_GT(quad_stats.precise_leaves, 0u) << "the budget should force precise leaves in the quad file";
+  EXPECT_EQ(tight.precise_leaves, 0u);
   EXPECT_EQ(section_entry(cb, SectionType::QuadsHigh16).size, 0u);
   EXPECT_EQ(section_entry(cb, SectionType::LeafWideBegin).size, 0u);
-  const Scene quads = Scene::from_bytes(qb.data(), qb.size(), "fandisk (quads)");
-  const Scene clusters = Scene::from_bytes(cb.data(), cb.size(), "fandisk (clusters)");
+  EXPECT_LE(tight.max_vertex_error_relative, 4e-7);
+  EXPECT_LT(cb.size(), qb.size());
+  const Scene clusters = Scene::from_bytes(cb.data(), cb.size(), "fandisk (clusters, budget)");
   uint32_t widest = 0;
   for (uint32_t l = 0; l < clusters.view().leaf_count; ++l)
     for (int a = 0; a < 3; ++a) widest = std::max(widest, cluster_width(clusters.view().cluster_headers[l], a));
-  EXPECT_GT(widest, 16u) << "a precise leaf's offsets need more than 16 bits somewhere";
-  expect_same_geometry(quads, clusters, "fandisk under a budget");
-  expect_same_hits(quads, clusters, "fandisk under a budget");
-  EXPECT_LE(cluster_stats.max_vertex_error_relative, 4e-7);
+  EXPECT_GT(widest, 16u) << "the budget's step needs fields wider than 16 bits somewhere";
+  const validate::SourceGeometry source{mesh.positions, mesh.triangles};
+  const FileBuffer copy = FileBuffer::copy(cb.data(), cb.size());
+  const validate::Report r = validate::validate_bytes(copy.data(), copy.size(), "budget.qbvh16", source);
+  ASSERT_TRUE(r.valid()) << (r.failures.empty() ? "" : r.failures.front());
+  EXPECT_EQ(r.cracks->gaps, 0u);
+  EXPECT_EQ(r.cracks->leaks, 0u);
+  // A budget looser than the default lattice's error: one step for all, fewer bits.
+  const std::vector<uint8_t> pb = compile_leaves(mesh, compiler::LeafLayout::Clusters, 0, 2, &plain);
+  const std::vector<uint8_t> lb = compile_leaves(mesh, compiler::LeafLayout::Clusters, 4 * plain.max_vertex_error_relative, 2, &loose);
+  EXPECT_LE(loose.max_vertex_error_relative, 4 * plain.max_vertex_error_relative);
+  EXPECT_LT(lb.size(), pb.size());
 }
 
 TEST(Clusters, SameBytesOnEveryThreadCount) {

@@ -115,11 +115,13 @@ struct ModeConfig {
   std::vector<std::string> extra;  // further compile options
 };
 // "watertight": on node pairs (format 1.2); "wide": on wide nodes (format 1.3, the default of
-// `qbvh16 compile`), with the compiler's default leaf size.
+// `qbvh16 compile`), with the compiler's default leaf size; "clusters": the same tree with
+// clustered leaves (format 1.4).
 const ModeConfig kModes[] = {{"float", "float", 4, {}},
                              {"paper", "paper", 16, {}},
                              {"watertight", "watertight", 16, {"--nodes", "pairs"}},
-                             {"wide", "watertight", 6, {"--nodes", "wide"}}};
+                             {"wide", "watertight", 6, {"--nodes", "wide"}},
+                             {"clusters", "watertight", 6, {"--nodes", "wide", "--leaves", "clusters"}}};
 
 uint64_t count_hits(const std::vector<Hit>& hits) {
   uint64_t n = 0;

@@ -25,7 +25,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 CGAL_MESHES = ["armadillo", "bunny00", "refined_elephant", "fandisk_large", "ChineseDragon-10kv"]
 LARGE = [("armadillo", 3), ("armadillo", 4)]  # 3.3M and 13.3M triangles
-MODES = ["float", "paper", "watertight", "wide"]  # wide: watertight on wide nodes (1.3)
+# wide: watertight on wide nodes (1.3); clusters: the same with clustered leaves (1.4)
+MODES = ["float", "paper", "watertight", "wide", "clusters"]
 KINDS = ["camera", "shadow", "diffuse"]
 
 
@@ -89,10 +90,11 @@ def storage_section(results):
         tris = r["triangles"]
         for m in r["modes"]:
             sec = m["bytes_by_section"]
-            nodes = sec.get("NodePairsQ16", 0) + sec.get("NodePairsF32", 0)
+            nodes = sec.get("NodePairsQ16", 0) + sec.get("NodePairsF32", 0) + sec.get("WideNodesQ8", 0)
             decode = sum(sec.get(k, 0) for k in ("LeafDecodeQ16", "VertexLattice", "LeafDecodeLattice",
-                                                   "LeafPrimitiveBegin", "SceneFrame"))
-            prims = sum(sec.get(k, 0) for k in ("QuadsQ16", "TrianglesF32", "QuadsHigh16", "LeafWideBegin"))
+                                                   "LeafPrimitiveBegin", "SceneFrame", "ClusterHeaders"))
+            prims = sum(sec.get(k, 0) for k in ("QuadsQ16", "TrianglesF32", "QuadsHigh16", "LeafWideBegin",
+                                                "ClusterData"))
             build = " / ".join(f"{stage(m, s):.3f}" for s in ("quads", "build", "quantize", "serialize"))
             out.append(f"| {r['scene']} | {tris} | {m['mode']} | {f2(m['bytes_per_triangle'])} | "
                        f"{m['bytes_total'] / 1e6:.1f} | {nodes / tris:.2f} | {decode / tris:.2f} | {prims / tris:.2f} | "
@@ -110,10 +112,10 @@ def speed_section(results):
            "camera (1024x768, closest hit), shadow (1M any-hit rays from the camera hits to random",
            "points near the scene centre: rtcOccluded for Embree), diffuse (1M cosine bounces from",
            "the camera hits, closest hit). Embree i1 = rtcIntersect1/rtcOccluded1 per ray, i8 =",
-           "packets of 8 consecutive rays. The last column is wide (watertight mode on wide nodes, the",
-           "default) over Embree high i1, 2 threads.", "",
-           "| scene | rays | float | paper | watertight | wide | Embree high i1 | high i8 | compact i1 | compact i8 | wide / high i1 |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "packets of 8 consecutive rays. The last columns are wide (watertight mode on wide nodes, the",
+           "default) and clusters (the same tree with clustered leaves) over Embree high i1, 2 threads.", "",
+           "| scene | rays | float | paper | watertight | wide | clusters | Embree high i1 | high i8 | compact i1 | compact i8 | wide / high i1 | clusters / high i1 |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         modes = {m["mode"]: m for m in r["modes"]}
         embree = {e["config"]: e for e in r.get("embree", [])}
@@ -129,10 +131,13 @@ def speed_section(results):
                 for packet in ("intersect1", "intersect8"):
                     t = embree[config]["speed"][kind]["mrays"][packet] if config in embree else None
                     cells.append(f"{t['1']:.2f} / {t['2']:.2f}" if t else "-")
-            ratio = "-"
-            if "high" in embree and "wide" in modes:
-                ratio = f"{modes['wide']['speed'][kind]['mrays']['2'] / embree['high']['speed'][kind]['mrays']['intersect1']['2']:.2f}"
-            out.append(f"| {r['scene']} | {kind} | " + " | ".join(cells) + f" | {ratio} |")
+            ratios = []
+            for mode in ("wide", "clusters"):
+                ratio = "-"
+                if "high" in embree and mode in modes:
+                    ratio = f"{modes[mode]['speed'][kind]['mrays']['2'] / embree['high']['speed'][kind]['mrays']['intersect1']['2']:.2f}"
+                ratios.append(ratio)
+            out.append(f"| {r['scene']} | {kind} | " + " | ".join(cells + ratios) + " |")
     return out + [""]
 
 

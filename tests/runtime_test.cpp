@@ -55,7 +55,9 @@ TEST_P(TraversalMatchesBruteForce, OnFandiskAllRayKinds) {
   const std::vector<uint8_t> bytes = compiler::compile_mesh(mesh, o, &stats);
   if (o.max_error_relative > 0) {
     // Clusters hold the budget's offsets in wider fields instead.
-    if (!GetParam().clusters) EXPECT_GT(stats.precise_leaves, 0u) << "the budget should force some leaves precise";
+    if (!GetParam().clusters) {
+      EXPECT_GT(stats.precise_leaves, 0u) << "the budget should force some leaves precise";
+    }
     EXPECT_LE(stats.max_vertex_error_relative, o.max_error_relative);
   }
   const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "fandisk");

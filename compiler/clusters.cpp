@@ -47,9 +47,7 @@ struct Cluster {
   uint32_t index_width = 1;
 
   uint64_t index_words() const { return cluster_index_words(corner.size() / 4, index_width); }
-  uint64_t vertex_words() const {
-    return (uint64_t(points.size()) * (width[0] + width[1] + width[2]) + 31) / 32;
-  }
+  uint64_t vertex_words() const { return (uint64_t(points.size()) * (width[0] + width[1] + width[2]) + 31) / 32; }
 };
 
 // Distinct points found through a small open-addressing table (a leaf has at most
@@ -98,8 +96,8 @@ void gather(const EncodedScene& s, uint32_t l, PointTable& table, Cluster& c) {
   }
   c.index_width = std::max<uint32_t>(1, bit_length(uint32_t(c.points.size() - 1)));
   if (c.index_width > kMaxClusterIndexWidth)
-    throw WriteError("leaf " + std::to_string(l) + " has " + std::to_string(c.points.size()) + " distinct vertices, more than " +
-                     "a cluster's indices reach");
+    throw WriteError("leaf " + std::to_string(l) + " has " + std::to_string(c.points.size()) +
+                     " distinct vertices, more than a cluster's indices reach");
 }
 
 // ORs `value` (< 2^width, width <= 24) into the zeroed stream at bit `bit`.

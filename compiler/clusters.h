@@ -16,9 +16,9 @@ namespace qbvh16::compiler {
 
 // What the clusters hold, for the statistics.
 struct ClusterReport {
-  uint64_t vertices = 0;       // distinct lattice points, summed over clusters
-  uint64_t vertex_bits = 0;    // bits of the vertex streams (before word padding)
-  uint64_t index_bits = 0;     // bits of the index streams (before word padding)
+  uint64_t vertices = 0;     // distinct lattice points, summed over clusters
+  uint64_t vertex_bits = 0;  // bits of the vertex streams (before word padding)
+  uint64_t index_bits = 0;   // bits of the index streams (before word padding)
 };
 
 // Replaces the quads (QuadsQ16, LeafDecodeLattice and any precise leaves' high halves) of a

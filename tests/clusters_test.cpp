@@ -60,8 +60,8 @@ void expect_same_geometry(const Scene& quads, const Scene& clusters, const std::
 void expect_same_hits(const Scene& quads, const Scene& clusters, const std::string& what) {
   const FileHeader& h = quads.header();
   std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 64, 48);
-  for (const std::vector<Ray>& more : {tools::diffuse_rays(quads, 64, 48, 5000, 3), tools::shadow_rays(quads, 64, 48, 5000, 4),
-                                       tools::feature_rays(quads, 5000, 5)})
+  for (const std::vector<Ray>& more : {tools::diffuse_rays(quads, 64, 48, 5000, 3),
+                                       tools::shadow_rays(quads, 64, 48, 5000, 4), tools::feature_rays(quads, 5000, 5)})
     rays.insert(rays.end(), more.begin(), more.end());
   uint64_t hits = 0;
   for (const bool any_hit : {false, true})
@@ -69,8 +69,8 @@ void expect_same_hits(const Scene& quads, const Scene& clusters, const std::stri
       const Hit a = any_hit ? quads.occluded(ray) : quads.intersect(ray);
       const Hit b = any_hit ? clusters.occluded(ray) : clusters.intersect(ray);
       hits += a.prim != kInvalidId;
-      ASSERT_TRUE(same_bits(a, b)) << what << (any_hit ? " any" : " closest") << " hit: quads t=" << a.t << " id=" << a.prim
-                                   << ", clusters t=" << b.t << " id=" << b.prim;
+      ASSERT_TRUE(same_bits(a, b)) << what << (any_hit ? " any" : " closest") << " hit: quads t=" << a.t
+                                   << " id=" << a.prim << ", clusters t=" << b.t << " id=" << b.prim;
     }
   EXPECT_GT(hits, rays.size() / 2) << what << ": the ray sets should mostly hit";
 }
@@ -92,7 +92,8 @@ TEST(Clusters, SameVerticesAndHitsAsQuadLeavesInFewerBytes) {
     EXPECT_LT(double(cb.size()), 0.7 * double(qb.size())) << name;
     EXPECT_EQ(cluster_stats.max_vertex_error, quad_stats.max_vertex_error) << name;
     EXPECT_GT(cluster_stats.cluster_vertices, 0u);
-    EXPECT_LT(cluster_stats.cluster_vertices, 4 * cluster_stats.primitives) << name << ": corners shared in a cluster are stored once";
+    EXPECT_LT(cluster_stats.cluster_vertices, 4 * cluster_stats.primitives)
+        << name << ": corners shared in a cluster are stored once";
   }
 }
 
@@ -124,13 +125,15 @@ TEST(Clusters, ErrorBudgetChoosesTheStepAndTheFieldsWiden) {
   EXPECT_EQ(r.cracks->leaks, 0u);
   // A budget looser than the default lattice's error: one step for all, fewer bits.
   const std::vector<uint8_t> pb = compile_leaves(mesh, compiler::LeafLayout::Clusters, 0, 2, &plain);
-  const std::vector<uint8_t> lb = compile_leaves(mesh, compiler::LeafLayout::Clusters, 4 * plain.max_vertex_error_relative, 2, &loose);
+  const std::vector<uint8_t> lb =
+      compile_leaves(mesh, compiler::LeafLayout::Clusters, 4 * plain.max_vertex_error_relative, 2, &loose);
   EXPECT_LE(loose.max_vertex_error_relative, 4 * plain.max_vertex_error_relative);
   EXPECT_LT(lb.size(), pb.size());
 }
 
 TEST(Clusters, SameBytesOnEveryThreadCount) {
-  const std::vector<uint8_t> one = compile_leaves(mesh_of("refined_elephant.off"), compiler::LeafLayout::Clusters, 0, 1);
+  const std::vector<uint8_t> one =
+      compile_leaves(mesh_of("refined_elephant.off"), compiler::LeafLayout::Clusters, 0, 1);
   for (const unsigned threads : {2u, 5u})
     EXPECT_TRUE(one == compile_leaves(mesh_of("refined_elephant.off"), compiler::LeafLayout::Clusters, 0, threads))
         << threads << " threads";
@@ -196,7 +199,9 @@ std::vector<uint8_t> with_fields(uint32_t l, Edit edit) {
   const ClusterHeader h = header_at(b, l);
   Fields f{{cluster_base(h, 0), cluster_base(h, 1), cluster_base(h, 2)},
            {cluster_width(h, 0), cluster_width(h, 1), cluster_width(h, 2)},
-           cluster_shift(h), cluster_index_width(h), h.data_begin};
+           cluster_shift(h),
+           cluster_index_width(h),
+           h.data_begin};
   edit(f);
   set_header(b, l, make_cluster_header(f.base, f.width, f.shift, f.index_width, f.data_begin));
   return b;
@@ -215,10 +220,11 @@ TEST(Clusters, ReaderRefusesDamagedClustersWithAReason) {
   expect_refused(with_fields(1, [](Fields& f) { f.shift = kMaxLatticeShift + 1; }), "lattice shift above");
   expect_refused(with_fields(1, [](Fields& f) { f.index_width = 0; }), "index width outside");
   expect_refused(with_fields(1, [](Fields& f) { f.index_width = kMaxClusterIndexWidth + 1; }), "index width outside");
-  expect_refused(with_fields(1, [](Fields& f) {
-                   f.shift = 3;
-                   f.base[0] |= 1;
-                 }),
+  expect_refused(with_fields(1,
+                             [](Fields& f) {
+                               f.shift = 3;
+                               f.base[0] |= 1;
+                             }),
                  "base off its step");
   expect_refused(with_fields(1, [](Fields& f) { f.width[1] = kMaxClusterWidth + 1; }), "wider than");
   // A cluster moved to the lattice's top edge: its vertices above it.

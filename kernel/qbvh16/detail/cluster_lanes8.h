@@ -35,7 +35,8 @@ inline __m256i low_halves(__m256i lo, __m256i hi) {
 // cluster_window of each lane's bit, gathered: the eight bytes from the byte holding it,
 // shifted down by the bit's place in that byte.
 inline __m256i gather_windows(const uint32_t* words, __m256i bit) {
-  const __m256i window = _mm256_i64gather_epi64(reinterpret_cast<const long long*>(words), _mm256_srli_epi64(bit, 3), 1);
+  const __m256i window =
+      _mm256_i64gather_epi64(reinterpret_cast<const long long*>(words), _mm256_srli_epi64(bit, 3), 1);
   return _mm256_srlv_epi64(window, _mm256_and_si256(bit, _mm256_set1_epi64x(7)));
 }
 

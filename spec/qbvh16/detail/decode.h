@@ -166,10 +166,11 @@ QBVH16_HD constexpr uint64_t cluster_index_words(uint64_t quads, uint32_t index_
 // reads stay inside ClusterData through its padding (kClusterPadWords).
 QBVH16_HD uint64_t cluster_window(const uint32_t* words, uint32_t bit) {
 #if defined(__CUDA_ARCH__)
+  // Two funnel shifts: bits [bit, bit + 32) and [bit + 32, bit + 64) of the stream.
   const uint32_t* w = words + (bit >> 5);
   const uint32_t offset = bit & 31u;
-  const uint64_t low = (uint64_t(w[0]) | uint64_t(w[1]) << 32) >> offset;
-  return offset == 0 ? low : low | uint64_t(w[2]) << (64u - offset);
+  const uint32_t w1 = w[1];
+  return uint64_t(__funnelshift_r(w[0], w1, offset)) | uint64_t(__funnelshift_r(w1, w[2], offset)) << 32;
 #else
   uint64_t window;
   memcpy(&window, reinterpret_cast<const uint8_t*>(words) + (bit >> 3), sizeof window);  // little-endian

@@ -14,7 +14,7 @@
 namespace qbvh16::cli {
 
 // A clustered file's bytes by what they hold: the vertex and index streams (their bits, as
-// bytes), the per-cluster headers and leaf ranges, and the nodes. A cluster's vertex count is
+// bytes), the per-cluster headers and leaf ranges, the nodes, and the materials if several. A cluster's vertex count is
 // not stored: it is one more than the largest index its quads name.
 nlohmann::json cluster_parts(const Scene& scene) {
   const SceneView& v = scene.view();
@@ -30,13 +30,17 @@ nlohmann::json cluster_parts(const Scene& scene) {
     index_bits += 4 * uint64_t(quads) * c.index_width;
   }
   const double triangles = double(std::max<uint64_t>(1, scene.header().triangle_count));
+  uint64_t material_bytes = 0;
+  for (const SectionInfo& s : scene.sections())
+    if (s.entry.type == uint32_t(SectionType::ClusterMaterials)) material_bytes = s.entry.size;
   return {{"clusters", v.leaf_count},
           {"vertices", vertices},
           {"vertices_per_triangle", double(vertices) / triangles},
           {"vertex_bytes", double(vertex_bits) / 8},
           {"index_bytes", double(index_bits) / 8},
           {"header_bytes", double(v.leaf_count) * (sizeof(ClusterHeader) + sizeof(uint32_t))},
-          {"node_bytes", double(v.node_pair_count) * sizeof(WideNodeQ8)}};
+          {"node_bytes", double(v.node_pair_count) * sizeof(WideNodeQ8)},
+          {"material_bytes", double(material_bytes)}};
 }
 
 Command add_info(CLI::App& app, const GlobalOptions&) {
@@ -113,6 +117,8 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
                   (unsigned long long)c["vertices"].get<uint64_t>(), c["vertices_per_triangle"].get<double>(),
                   c["vertex_bytes"].get<double>() / t, c["index_bytes"].get<double>() / t,
                   c["header_bytes"].get<double>() / t, c["node_bytes"].get<double>() / t);
+      if (c["material_bytes"].get<double>() > 0)
+        std::printf("            materials %.2f bytes a triangle\n", c["material_bytes"].get<double>() / t);
     }
     if (!meta.empty()) std::printf("  metadata  %s\n", meta.c_str());
     return 0;

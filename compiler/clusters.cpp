@@ -107,6 +107,45 @@ void put_bits(uint32_t* words, uint64_t bit, uint32_t value) {
   words[(bit >> 5) + 1] |= uint32_t(shifted >> 32);
 }
 
+// ClusterMaterials (format.h): a cluster of one material stores it in its entry; one of
+// several, a palette of its distinct materials in first-seen order and a small index a quad.
+std::vector<uint32_t> encode_materials(const EncodedScene& s, uint64_t& palettes) {
+  const uint32_t leaves = uint32_t(s.leaf_count());
+  std::vector<uint32_t> out(leaves, 0);
+  std::vector<uint32_t> palette;
+  palettes = 0;
+  for (uint32_t l = 0; l < leaves; ++l) {
+    const uint32_t first = s.leaf_begin[l], quads = s.leaf_begin[l + 1] - first;
+    palette.clear();
+    for (uint32_t j = 0; j < quads; ++j) {
+      const uint32_t m = s.material_ids[first + j];
+      if (m >= kClusterPaletteFlag)
+        throw WriteError("format limit exceeded: material " + std::to_string(m) + ", at most " +
+                         std::to_string(kClusterPaletteFlag - 1));
+      if (std::find(palette.begin(), palette.end(), m) == palette.end()) palette.push_back(m);
+    }
+    if (palette.size() == 1) {
+      out[l] = palette[0];
+      continue;
+    }
+    ++palettes;
+    const uint64_t p = out.size();
+    if (p + cluster_palette_words(palette.size(), quads) > kClusterPaletteFlag)
+      throw WriteError("format limit exceeded: more than 2^31 words of cluster materials");
+    out[l] = kClusterPaletteFlag | uint32_t(p);
+    out.push_back(uint32_t(palette.size()));
+    out.insert(out.end(), palette.begin(), palette.end());
+    const uint32_t width = cluster_palette_index_width(uint32_t(palette.size()));
+    const uint64_t stream = out.size();
+    out.resize(stream + (uint64_t(quads) * width + 31) / 32, 0);
+    for (uint32_t j = 0; j < quads; ++j) {
+      const uint32_t index = uint32_t(std::find(palette.begin(), palette.end(), s.material_ids[first + j]) - palette.begin());
+      out[stream + (uint64_t(j) * width >> 5)] |= index << (j * width & 31);
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 void encode_clusters(EncodedScene& s, unsigned threads, ClusterReport* report) {
@@ -151,8 +190,14 @@ void encode_clusters(EncodedScene& s, unsigned threads, ClusterReport* report) {
         }
     }
   });
+  uint64_t palettes = 0;
+  if (!s.material_ids.empty()) {
+    s.cluster_materials = encode_materials(s, palettes);
+    std::vector<uint32_t>().swap(s.material_ids);
+  }
   if (report) {
     *report = ClusterReport{};
+    report->palettes = palettes;
     for (const ClusterReport& p : parts) {
       report->vertices += p.vertices;
       report->vertex_bits += p.vertex_bits;

@@ -19,11 +19,14 @@ struct ClusterReport {
   uint64_t vertices = 0;     // distinct lattice points, summed over clusters
   uint64_t vertex_bits = 0;  // bits of the vertex streams (before word padding)
   uint64_t index_bits = 0;   // bits of the index streams (before word padding)
+  uint64_t palettes = 0;     // clusters of several materials (each with a palette)
 };
 
 // Replaces the quads (QuadsQ16, LeafDecodeLattice and any precise leaves' high halves) of a
-// watertight scene with wide nodes by clusters (ClusterHeaders, ClusterData). The same bytes
-// for every thread count. Throws WriteError where a cluster exceeds the format's limits.
+// watertight scene with wide nodes by clusters (ClusterHeaders, ClusterData), and the material
+// of each quad, if the scene has several, by one material or a palette a cluster
+// (ClusterMaterials). The same bytes for every thread count. Throws WriteError where a cluster
+// exceeds the format's limits.
 void encode_clusters(EncodedScene& scene, unsigned threads, ClusterReport* report = nullptr);
 
 }  // namespace qbvh16::compiler

@@ -93,7 +93,8 @@ nlohmann::json CompileStats::to_json() const {
     j["clusters"] = {{"vertices", cluster_vertices},
                      {"vertices_per_triangle", stored_triangles ? double(cluster_vertices) / double(stored_triangles) : 0.0},
                      {"vertex_bytes", cluster_vertex_bits / 8},
-                     {"index_bytes", cluster_index_bits / 8}};
+                     {"index_bytes", cluster_index_bits / 8},
+                     {"palettes", cluster_palettes}};
   }
   j["build_chunks"] = build_chunks;
   if (estimated_peak_bytes) j["estimated_peak_bytes"] = estimated_peak_bytes;
@@ -297,6 +298,7 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     stats->cluster_vertices = cluster_report.vertices;
     stats->cluster_vertex_bits = cluster_report.vertex_bits;
     stats->cluster_index_bits = cluster_report.index_bits;
+    stats->cluster_palettes = cluster_report.palettes;
     stats->max_vertex_error_relative = stats->scene_diagonal > 0 ? report.max_vertex_error / stats->scene_diagonal : 0;
   }
   return bytes;

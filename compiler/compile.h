@@ -76,10 +76,11 @@ struct CompileStats {
   double scene_diagonal = 0;
   uint64_t precise_leaves = 0;  // leaves at 32-bit precision to meet --max-error
   uint64_t precise_bytes = 0;   // what they cost: LeafWideBegin + QuadsHigh16
-  bool clustered = false;       // clustered leaves (format 1.4): then the three below
+  bool clustered = false;       // clustered leaves (format 1.4): then the four below
   uint64_t cluster_vertices = 0;     // distinct vertices stored, summed over clusters
   uint64_t cluster_vertex_bits = 0;  // bits of the vertex streams
   uint64_t cluster_index_bits = 0;   // bits of the index streams
+  uint64_t cluster_palettes = 0;     // clusters of several materials
   bool framed = false;       // stored in a scene frame (kFeatureFrame)
   int32_t frame_exponent = 0;
   uint32_t build_chunks = 1;         // pieces of the SAH build (more than 1 under a memory limit)

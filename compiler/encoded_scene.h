@@ -38,7 +38,8 @@ struct EncodedScene {
   std::vector<QuadQ16> quads_high;            // high offset halves of the precise leaves' quads
   std::vector<QuadQ16> quads;                 // paper and watertight mode, unless clustered
   std::vector<ClusterHeader> cluster_headers;  // clustered leaves (format 1.4), per leaf
-  std::vector<uint32_t> cluster_data;          // their index and vertex words, then one 0 word
+  std::vector<uint32_t> cluster_data;          // their index and vertex words, then two 0 words
+  std::vector<uint32_t> cluster_materials;     // their materials, if several (then no material_ids)
   std::vector<NodePairF32> pairs_f32;         // float mode
   std::vector<TriangleF32> triangles;         // float mode
   std::vector<uint32_t> leaf_begin;           // leaf_count + 1 entries

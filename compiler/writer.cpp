@@ -50,6 +50,8 @@ void check_limits(const EncodedScene& s) {
     throw WriteError("wide nodes are for watertight mode, instead of node pairs");
   if (s.clustered() && (!s.wide() || !s.quads.empty() || s.cluster_headers.size() != s.leaf_count()))
     throw WriteError("clustered leaves are for wide nodes, one cluster a leaf, instead of quads");
+  if (!s.cluster_materials.empty() && (!s.clustered() || !s.material_ids.empty()))
+    throw WriteError("cluster materials are for clustered leaves, instead of material ids");
 }
 
 }  // namespace
@@ -91,6 +93,8 @@ std::vector<uint8_t> serialize(const EncodedScene& s) {
   const std::vector<SceneFrame> frame = {s.frame};
   if (s.framed) sections.push_back(section(SectionType::SceneFrame, true, frame));
   if (!s.material_ids.empty()) sections.push_back(section(SectionType::MaterialIds, false, s.material_ids));
+  if (!s.cluster_materials.empty())
+    sections.push_back(section(SectionType::ClusterMaterials, false, s.cluster_materials));
   if (!s.source_triangle_ids.empty())
     sections.push_back(section(SectionType::SourceTriangleIds, false, s.source_triangle_ids));
   if (!s.metadata.empty())

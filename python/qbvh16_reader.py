@@ -79,11 +79,13 @@ SCENE_FRAME = 14
 WIDE_NODES_Q8 = 15
 CLUSTER_HEADERS = 16  # (1.4) ClusterHeader[leaf_count]
 CLUSTER_DATA = 17     # (1.4) u32 words: each cluster's index stream, then its vertex stream
+CLUSTER_MATERIALS = 18  # (1.4) u32 words: a material or a palette a cluster (optional)
 SECTION_NAMES = {
     1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
     5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
     10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
     14: "SceneFrame", 15: "WideNodesQ8", 16: "ClusterHeaders", 17: "ClusterData",
+    18: "ClusterMaterials",
 }
 
 # §6.10 wide nodes (1.3)
@@ -98,6 +100,7 @@ CLUSTER_BASE_BITS = 24        # base[a] < 2^24 (bits 0..23 of its header word)
 MAX_CLUSTER_WIDTH = 24        # bits of a vertex field
 MAX_CLUSTER_INDEX_WIDTH = 9   # a group holds up to 128 quads, 512 corners
 CLUSTER_PAD_WORDS = 2         # ClusterData's padding words after the last cluster's
+CLUSTER_PALETTE_FLAG = 1 << 31  # §6.12: a ClusterMaterials entry naming a palette
 
 # --------------------------------------------------------------------------------------------
 # Layouts (§3.1, §3.2, §6), all little-endian
@@ -142,6 +145,18 @@ class ClusterFields:
     index_width: np.ndarray
     data_begin: np.ndarray
     reserved: np.ndarray
+
+
+def cluster_palette_index_width(count):
+    """§6.12 bits of a palette index for a palette of `count` materials: 1, 2, 4 or 8, a power
+    of two, so no index straddles two words (decode.h cluster_palette_index_width)."""
+    return 1 if count <= 2 else 2 if count <= 4 else 4 if count <= 16 else 8
+
+
+def cluster_palette_words(count, quads):
+    """§6.12 words of a palette of `count` materials for `quads` quads: its size, its
+    materials, then the quads' indices in whole words (decode.h cluster_palette_words)."""
+    return 1 + count + (quads * cluster_palette_index_width(count) + 31) // 32
 
 
 def cluster_index_words(quads, index_width):
@@ -189,6 +204,7 @@ class QbvhFile:
         self.node_pairs = None  # NodePairsQ16 or NodePairsF32 records (pair trees)
         self.wide_nodes = None  # WideNodesQ8 records (1.3, feature bit 3)
         self.cluster_headers = self.cluster_data = None  # (1.4, feature bit 4)
+        self.cluster_materials = None  # ClusterMaterials words (1.4, optional)
         self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
 
     # -- helpers --------------------------------------------------------------------------
@@ -344,6 +360,31 @@ class QbvhFile:
         """Leaf index of every primitive (§6.5)."""
         counts = np.diff(self.begin.astype(np.int64))
         return np.repeat(np.arange(self.leaf_count, dtype=np.int64), counts)
+
+    def materials(self) -> np.ndarray:
+        """uint32 (primitive_count,): each primitive's material, from MaterialIds (§6.8) or, in
+        a clustered file, ClusterMaterials (§6.12; decode.h cluster_material); 0 everywhere in a
+        scene of one material."""
+        ids = self.array(MATERIAL_IDS, "<u4")
+        if ids is not None:
+            return ids.copy()
+        m = self.cluster_materials
+        out = np.zeros(self.primitive_count, np.uint32)
+        if m is None:
+            return out
+        for l in range(self.leaf_count):
+            first, last = int(self.begin[l]), int(self.begin[l + 1])
+            entry = int(m[l])
+            if not entry & CLUSTER_PALETTE_FLAG:
+                out[first:last] = entry
+                continue
+            p = entry & ~CLUSTER_PALETTE_FLAG
+            count = int(m[p])
+            width = cluster_palette_index_width(count)
+            bit = np.arange(last - first, dtype=np.int64) * width
+            index = (m[p + 1 + count + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
+            out[first:last] = m[p + 1 + index]
+        return out
 
     # -- §6.11, §7.7 clustered leaves (1.4) ------------------------------------------------
     def _require_clusters(self):
@@ -895,6 +936,16 @@ def _check_mode_sections(f: QbvhFile):
         f.triangles = f.array(TRIANGLES_F32, TRIANGLE_F32_DT)
         if f.triangle_count != P:  # R30
             f.fail(f"R30: triangle_count {f.triangle_count} != primitive_count {P}")
+    if f.clustered:  # R33h (1.4): a clustered file's materials are per cluster
+        _forbid(f, (MATERIAL_IDS,), "R33h", "a clustered file (feature bit 4)")
+        s = f.known.get(CLUSTER_MATERIALS)
+        if s is not None:
+            if s.size % 4 or s.size // 4 < L or s.size // 4 > CLUSTER_PALETTE_FLAG:
+                f.fail(f"R33h: section ClusterMaterials is {s.size} bytes, not a whole number of "
+                       f"words from {L} (one a cluster) to 2^31")
+            f.cluster_materials = f.array(CLUSTER_MATERIALS, "<u4")
+    else:
+        _forbid(f, (CLUSTER_MATERIALS,), "R33h", "a file without feature bit 4 (clusters)")
     if MATERIAL_IDS in f.known:  # R33
         _section_of_size(f, MATERIAL_IDS, 4 * P, "R33")
     if SOURCE_TRIANGLE_IDS in f.known:  # R33c, §3.3 type 11
@@ -1069,6 +1120,37 @@ def _check_clusters(f: QbvhFile):
                f"(a quad whose index 3 repeats index 2 is one triangle)")
 
 
+def _check_cluster_materials(f: QbvhFile):
+    """R33h (1.4, §6.12), after R34 (as check_cluster_materials of spec/src/file_check.cpp):
+    each palette right after the one before (the first after the entries), of 2..quads
+    materials, inside the section; every quad's index inside its palette; the last palette
+    ends at the section's end."""
+    m = f.cluster_materials
+    if m is None:
+        return
+    words = len(m)
+    nxt = f.leaf_count
+    for l in np.flatnonzero(m[:f.leaf_count] & CLUSTER_PALETTE_FLAG).tolist():
+        p = int(m[l]) & ~CLUSTER_PALETTE_FLAG
+        quads = int(f.begin[l + 1]) - int(f.begin[l])
+        where = f"R33h: cluster {l}'s material palette"
+        if p != nxt or p >= words:
+            f.fail(f"{where} at word {p} is out of order or past the section (expected {nxt})")
+        count = int(m[p])
+        if count < 2 or count > quads or p + cluster_palette_words(count, quads) > words:
+            f.fail(f"{where} has {count} materials for {quads} quads (2 to one a quad) or runs "
+                   f"past the section")
+        width = cluster_palette_index_width(count)
+        bit = np.arange(quads, dtype=np.int64) * width
+        index = (m[p + 1 + count + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
+        if (index >= count).any():
+            j = int(np.argmax(index >= count))
+            f.fail(f"{where}: quad {j} names entry {int(index[j])} of {count}")
+        nxt = p + cluster_palette_words(count, quads)
+    if nxt != words:
+        f.fail(f"R33h: section ClusterMaterials holds {words} words, its entries and palettes {nxt}")
+
+
 def _cluster_problem(f: QbvhFile, c: ClusterFields, l: int, begin, expected, end, vertex_begin,
                      words) -> str:
     """What is wrong with cluster l's header or words: the first problem in check_clusters'
@@ -1128,7 +1210,7 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
 
     Performs every reader check of spec §11 (R1-R35, R35w for wide nodes) and the 1.1 checks
     of §7.5 (lattice, precise leaves) and §3.3 (SourceTriangleIds size); for clustered leaves
-    (1.4) R33f and R33g. R16 is skipped only if
+    (1.4) R33f, R33g and R33h. R16 is skipped only if
     verify_checksums is False. Box conservativeness is a writer rule that §11 does not ask of
     readers: call QbvhFile.check_conservative() for it."""
     if isinstance(source, (bytes, bytearray, memoryview)):
@@ -1147,6 +1229,7 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
     _check_leaves(f)                         # R34
     _check_precise_leaves(f)                 # §7.5 precise leaves (needs R34)
     _check_clusters(f)                       # R33g (1.4) clusters (needs R34)
+    _check_cluster_materials(f)              # R33h (1.4) cluster materials (needs R34)
     _check_quads(f)                          # R25, R26 (quad leaves)
     _check_boxes_and_triangles(f)            # R27, R31, R32
     f.check_tree()                           # R35, or R35w with wide nodes (1.3)

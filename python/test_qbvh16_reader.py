@@ -454,7 +454,7 @@ class TestDamage(unittest.TestCase):
         for name in self.SAMPLE:
             f = q.read(vector_bytes(name))
             base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
-            for t in (0, 18, 99, 0xFFFFFFFF):  # 15 is known in 1.3, 16 and 17 in 1.4
+            for t in (0, 19, 99, 0xFFFFFFFF):  # 15 is known in 1.3, 16 to 18 in 1.4
                 with self.subTest(name, type=t):
                     extra = (t, 0, b"opaque payload")
                     g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped
@@ -828,8 +828,10 @@ class TestClusters(unittest.TestCase):
                 seen |= {"shift 0"} if np.any(c.shift == 0) else set()
                 seen |= {"framed"} if f.frame_exponent is not None else set()
                 seen |= {"inner nodes"} if f.tree_depth > 1 else set()
+                m = f.cluster_materials
+                seen |= {"palette"} if m is not None and np.any(m[:f.leaf_count] & q.CLUSTER_PALETTE_FLAG) else set()
         self.assertEqual(seen, {"several clusters", "lone triangle", "zero-width field",
-                                "24-bit field", "shift 0", "framed", "inner nodes"})
+                                "24-bit field", "shift 0", "framed", "inner nodes", "palette"})
 
     def test_bit_streams_against_plain_integers(self):
         """The vectorised decode against a reading of ClusterData as one little-endian integer:
@@ -913,6 +915,10 @@ class TestClusters(unittest.TestCase):
         self.assertEqual(clustered.lattice_points().tolist(), quads.lattice_points().tolist())
         self.assertEqual(clustered.decoded_vertices().tobytes(), quads.decoded_vertices().tobytes())
         self.assertEqual(clustered.lone().tolist(), quads.lone().tolist())
+        # each primitive's material, from ClusterMaterials against MaterialIds (§6.12, §6.8)
+        self.assertEqual(clustered.materials().tolist(), quads.materials().tolist())
+        self.assertNotIn(q.MATERIAL_IDS, clustered.known)
+        self.assertEqual(q.CLUSTER_MATERIALS in clustered.known, q.MATERIAL_IDS in quads.known)
         tc, pc = clustered.decoded_triangles()
         tq, pq = quads.decoded_triangles()
         self.assertEqual(pc.tolist(), pq.tolist())
@@ -1059,6 +1065,56 @@ class TestClusters(unittest.TestCase):
             with self.subTest(name, case="triangle_count"):
                 self._rejected_by_both(rebuild(f, triangle_count=f.triangle_count + 1),
                                        "R33g", "triangle_count")
+
+    def test_cluster_materials(self):
+        """§6.12: grid2x2-materials.clusters keeps its three materials in one palette (its four
+        quads in one cluster), each quad's the source's; R33h refuses damaged palettes and
+        ClusterMaterials where it has no place, in this reader and the C++ one."""
+        f = q.read(vector_bytes("grid2x2-materials.clusters.qbvh16"))
+        m = f.cluster_materials
+        self.assertNotIn(q.MATERIAL_IDS, f.known)
+        self.assertEqual(f.leaf_count, 1)
+        self.assertEqual(int(m[0]), q.CLUSTER_PALETTE_FLAG | 1)  # the palette after the entry
+        self.assertEqual(int(m[1]), 3)
+        self.assertEqual(len(m), 1 + q.cluster_palette_words(3, 4))
+        # each quad's material against the source's usemtl groups (red 0, green 1, blue 2 in
+        # order of first use): decoded quad centres say which quad of the grid it is
+        tri, _ = f.decoded_triangles()
+        centre = tri[0::2].mean(axis=1)  # the quad's first triangle
+        source = {(0, 0): 0, (1, 0): 1, (0, 1): 0, (1, 1): 2}
+        expected = [source[(int(c[0] >= 1), int(c[1] >= 1))] for c in f.world_points(centre)]
+        self.assertEqual(f.materials().tolist(), expected)
+        base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+        words = m.copy()
+
+        def with_words(**at):
+            w = words.copy()
+            for i, v in at.items():
+                w[int(i[1:])] = v
+            return with_payload(f, q.CLUSTER_MATERIALS, w.tobytes())
+
+        cases = [
+            (with_words(w0=q.CLUSTER_PALETTE_FLAG | 2), ("R33h", "out of order")),
+            (with_words(w1=1), ("R33h", "1 materials for 4 quads")),
+            (with_words(w1=5), ("R33h", "5 materials for 4 quads")),
+            (with_words(w5=int(words[5]) | 0xC0), ("R33h", "quad 3 names entry 3 of 3")),
+            (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes() + bytes(4)), ("R33h", "holds 7 words")),
+            (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes()[:-1]), ("R33h", "whole number")),
+            (rebuild(f, [(q.MATERIAL_IDS if t == q.CLUSTER_MATERIALS else t, fl, d) for t, fl, d in base]),
+             ("R33h", "MaterialIds")),
+        ]
+        g = q.read(vector_bytes("grid2x2.wide-nodes.qbvh16"))
+        extra = [(s.type, s.flags, g.data[s.offset:s.offset + s.size]) for s in g.sections]
+        cases.append((rebuild(g, extra + [(q.CLUSTER_MATERIALS, 0, bytes(4 * g.leaf_count))]),
+                      ("R33h", "ClusterMaterials")))
+        for i, (damaged, expect) in enumerate(cases):
+            with self.subTest(case=i, words=expect):
+                self._rejected_by_both(damaged, *expect)
+        # a palette of one material named by every quad is no palette; an entry naming the
+        # material itself (bit 31 clear, no palette) is a file this reader reads
+        single = np.array([2], np.uint32)
+        self.assertEqual(q.read(with_payload(f, q.CLUSTER_MATERIALS, single.tobytes())).materials().tolist(),
+                         [2, 2, 2, 2])
 
     def test_sections_and_feature_bits(self):
         """R33f: bit 4 with bit 3; ClusterHeaders of 16 bytes a leaf and ClusterData of whole

@@ -106,7 +106,7 @@ add_executable(c_api_test c_api_test.c)
 target_link_libraries(c_api_test PRIVATE qbvh16_runtime_cpu m)
 set_target_properties(c_api_test PROPERTIES LINKER_LANGUAGE CXX C_STANDARD 99)
 add_test(NAME c_api
-         COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16")
+         COMMAND sh -c "$<TARGET_FILE:qbvh16> compile ${QBVH16_CGAL_DATA}/bunny00.off -o ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 -q && $<TARGET_FILE:c_api_test> ${CMAKE_CURRENT_BINARY_DIR}/tmp/c_api.qbvh16 ${CMAKE_SOURCE_DIR}/spec/vectors/grid2x2-materials.clusters.qbvh16")
 
 # --- the CPU example app runs (the CUDA one is compiled only: no GPU here) ---------------------
 if(TARGET example_render_cpu)  # none with QBVH16_BUILD_EXAMPLES=OFF

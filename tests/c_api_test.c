@@ -19,8 +19,8 @@ static int passed, failed;
   } while (0)
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    fprintf(stderr, "usage: c_api_test FILE.qbvh16\n");
+  if (argc != 3) {
+    fprintf(stderr, "usage: c_api_test FILE.qbvh16 MULTI_MATERIAL.qbvh16\n");
     return 2;
   }
   qbvh16_scene* scene = NULL;
@@ -70,6 +70,28 @@ int main(int argc, char** argv) {
   CHECK(strstr(qbvh16_last_error(), "garbage: not a qbvh16 file") != NULL);
   CHECK(qbvh16_trace(NULL, rays, closest, 1, 0, 0) == QBVH16_ERROR_ARGUMENT);
   CHECK(qbvh16_get_info(scene, NULL) == QBVH16_ERROR_ARGUMENT);
+
+  /* Materials: one in the first file (0 for every id); the second, a clustered grid of four
+   * quads with three materials in one palette, names each of them. */
+  uint32_t material = 7;
+  CHECK(qbvh16_material(scene, 0, &material) == QBVH16_OK && material == 0);
+  CHECK(qbvh16_material(scene, (uint32_t)(2 * info.primitives), &material) == QBVH16_ERROR_ARGUMENT);
+  CHECK(strstr(qbvh16_last_error(), "out of range") != NULL);
+  CHECK(qbvh16_material(NULL, 0, &material) == QBVH16_ERROR_ARGUMENT);
+  qbvh16_scene* grid = NULL;
+  CHECK(qbvh16_open(argv[2], &grid) == QBVH16_OK);
+  if (grid) {
+    qbvh16_info grid_info;
+    CHECK(qbvh16_get_info(grid, &grid_info) == QBVH16_OK);
+    unsigned seen = 0, valid = 1;
+    for (uint32_t id = 0; id < 2 * grid_info.primitives; ++id) {
+      valid &= qbvh16_material(grid, id, &material) == QBVH16_OK && material < 3;
+      if (material < 3) seen |= 1u << material;
+    }
+    CHECK(valid);
+    CHECK(seen == 7u);
+    qbvh16_close(grid);
+  }
   CHECK(strcmp(qbvh16_status_string(QBVH16_ERROR_FORMAT), "not a valid qbvh16 file") == 0);
 
   qbvh16_close(scene);

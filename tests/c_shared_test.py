@@ -64,7 +64,7 @@ def main():
     failures = []
 
     symbols = exported_symbols(lib_path)
-    expected = sorted(["qbvh16_open", "qbvh16_open_memory", "qbvh16_close", "qbvh16_get_info", "qbvh16_trace",
+    expected = sorted(["qbvh16_open", "qbvh16_open_memory", "qbvh16_close", "qbvh16_get_info", "qbvh16_trace", "qbvh16_material",
                        "qbvh16_last_error", "qbvh16_status_string"])
     if symbols != expected:
         failures.append("exported symbols %s, expected %s" % (symbols, expected))

@@ -268,6 +268,139 @@ TEST(Clusters, ReaderRefusesDamagedClustersWithAReason) {
   }
 }
 
+// A CAD part with a material a face orientation: each triangle takes the axis and sign its
+// normal leans to most (6 materials), so the mesh is patches of one material with borders
+// between them, where triangles stay lone, as on a CAD model's faces.
+compiler::SourceMesh with_orientation_materials(compiler::SourceMesh mesh) {
+  mesh.material_count = 6;
+  mesh.triangle_material.resize(mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& p = mesh.positions;
+    const auto& i = mesh.triangles[t];
+    double e1[3], e2[3];
+    for (int a = 0; a < 3; ++a) e1[a] = p[i[1]][a] - p[i[0]][a], e2[a] = p[i[2]][a] - p[i[0]][a];
+    const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (std::abs(n[a]) > std::abs(n[axis])) axis = a;
+    mesh.triangle_material[t] = uint32_t(2 * axis + (n[axis] < 0));
+  }
+  return mesh;
+}
+
+const compiler::SourceMesh& multi_material_fandisk() {
+  static const compiler::SourceMesh m = with_orientation_materials(mesh_of("fandisk_large.off"));
+  return m;
+}
+
+std::vector<uint8_t> compile_with_ids(const compiler::SourceMesh& mesh, compiler::LeafLayout leaves,
+                                      compiler::CompileStats* stats = nullptr) {
+  compiler::CompileOptions o;
+  o.leaves = leaves;
+  o.keep_ids = true;
+  o.threads = 2;
+  return compiler::compile_mesh(mesh, o, stats);
+}
+
+// Every hit id's material is its source triangle's, in the clustered file as in the quad-leaf
+// one, from about a word a cluster instead of one a primitive.
+TEST(Clusters, MaterialsPerClusterAreTheSourceTrianglesInFewBytes) {
+  const compiler::SourceMesh& mesh = multi_material_fandisk();
+  compiler::CompileStats quad_stats, cluster_stats;
+  const std::vector<uint8_t> qb = compile_with_ids(mesh, compiler::LeafLayout::Quads, &quad_stats);
+  const std::vector<uint8_t> cb = compile_with_ids(mesh, compiler::LeafLayout::Clusters, &cluster_stats);
+  const Scene quads = Scene::from_bytes(qb.data(), qb.size(), "quads");
+  const Scene clusters = Scene::from_bytes(cb.data(), cb.size(), "clusters");
+  ASSERT_NE(quads.material_ids(), nullptr);
+  EXPECT_EQ(clusters.material_ids(), nullptr) << "a clustered file has no MaterialIds";
+  EXPECT_EQ(section_entry(cb, SectionType::MaterialIds).size, 0u);
+  const uint32_t* ids = clusters.source_triangle_ids();
+  ASSERT_NE(ids, nullptr);
+  std::vector<uint64_t> seen(mesh.material_count, 0);
+  for (uint32_t id = 0; id < clusters.id_count(); ++id) {
+    ASSERT_EQ(clusters.material(id), quads.material(id)) << "hit id " << id;
+    if (ids[id] == kInvalidId) continue;
+    ASSERT_EQ(clusters.material(id), mesh.triangle_material[ids[id]]) << "hit id " << id;
+    ++seen[clusters.material(id)];
+  }
+  for (uint32_t m = 0; m < mesh.material_count; ++m) EXPECT_GT(seen[m], 0u) << "material " << m;
+  // Some clusters straddle a border (palettes), most do not.
+  const uint32_t leaves = clusters.header().leaf_count;
+  EXPECT_GT(cluster_stats.cluster_palettes, 0u);
+  EXPECT_LT(cluster_stats.cluster_palettes, leaves / 2);
+  const uint64_t material_bytes = section_entry(cb, SectionType::ClusterMaterials).size;
+  EXPECT_GE(material_bytes, 4u * leaves);
+  EXPECT_LT(material_bytes * 4, section_entry(qb, SectionType::MaterialIds).size)
+      << "a word a cluster and small palettes, against a word a primitive";
+  // The hits do not depend on the materials' storage.
+  expect_same_geometry(quads, clusters, "multi-material fandisk");
+  expect_same_hits(quads, clusters, "multi-material fandisk");
+}
+
+// A cluster's word and its palette, damaged: each refused with its reason.
+TEST(Clusters, ReaderRefusesDamagedMaterialPalettes) {
+  const std::vector<uint8_t> good = compile_with_ids(multi_material_fandisk(), compiler::LeafLayout::Clusters);
+  ASSERT_EQ(load_error(good), "");
+  const SectionEntry e = section_entry(good, SectionType::ClusterMaterials);
+  const uint32_t leaves = header_of(good).leaf_count;
+  auto word = [&](const std::vector<uint8_t>& b, uint64_t i) { return read_at<uint32_t>(b, e.offset + 4 * i); };
+  auto with_word = [&](uint64_t i, uint32_t value) {
+    std::vector<uint8_t> b = good;
+    write_at(b, e.offset + 4 * i, value);
+    refresh_checksums(b);
+    return b;
+  };
+  uint32_t first = leaves;  // the first cluster with a palette
+  for (uint32_t l = 0; l < leaves; ++l)
+    if (word(good, l) & kClusterPaletteFlag) {
+      first = l;
+      break;
+    }
+  ASSERT_LT(first, leaves);
+  const uint32_t p = word(good, first) & ~kClusterPaletteFlag;
+  EXPECT_EQ(p, leaves) << "the first palette follows the entries";
+  expect_refused(with_word(first, kClusterPaletteFlag | (p + 1)), "out of order");
+  expect_refused(with_word(p, 1), "materials for");
+  expect_refused(with_word(p, 200), "materials for");
+  // Every index of the palette's quads set to the top of its field: past a palette of fewer
+  // materials than the field holds, or (a full field) a palette entry, so still loadable.
+  {
+    const uint32_t count = word(good, p);
+    const uint32_t width = cluster_palette_index_width(count);
+    std::vector<uint8_t> b = with_word(p + 1 + count, word(good, p + 1 + count) | ((1u << width) - 1u));
+    if (count < (1u << width))
+      expect_refused(b, "names entry");
+    else
+      EXPECT_EQ(load_error(b), "");
+  }
+  // A clustered file with a MaterialIds section, or a quad-leaf file with ClusterMaterials.
+  {
+    std::vector<uint8_t> b = good;
+    for (uint32_t i = 0;; ++i) {
+      SectionEntry s = read_at<SectionEntry>(b, sizeof(FileHeader) + i * sizeof(SectionEntry));
+      if (s.type != uint32_t(SectionType::ClusterMaterials)) continue;
+      s.type = uint32_t(SectionType::MaterialIds);
+      write_at(b, sizeof(FileHeader) + i * sizeof(SectionEntry), s);
+      break;
+    }
+    refresh_checksums(b);
+    expect_refused(b, "MaterialIds has no place in a clustered");
+  }
+  // The section cut short of its palettes.
+  {
+    std::vector<uint8_t> b = good;
+    for (uint32_t i = 0;; ++i) {
+      SectionEntry s = read_at<SectionEntry>(b, sizeof(FileHeader) + i * sizeof(SectionEntry));
+      if (s.type != uint32_t(SectionType::ClusterMaterials)) continue;
+      s.size -= 4;
+      write_at(b, sizeof(FileHeader) + i * sizeof(SectionEntry), s);
+      break;
+    }
+    refresh_checksums(b);
+    EXPECT_NE(load_error(b), "");
+  }
+}
+
 // Every truncation of a clustered file, and every single-byte change of its cluster headers,
 // is refused or loads into a scene that traces without reading outside the file (the sanitizer
 // build watches the reads).

@@ -69,6 +69,11 @@ qbvh16_status qbvh16_get_info(const qbvh16_scene* scene, qbvh16_info* out);
 qbvh16_status qbvh16_trace(const qbvh16_scene* scene, const qbvh16_ray* rays, qbvh16_hit* hits, uint64_t count,
                            int any_hit, unsigned threads);
 
+/* The material of hit id `id` (a hit's `prim`) into *out: the source's material index, from
+ * MaterialIds or, in a clustered file (format 1.4), ClusterMaterials; 0 in a scene of one
+ * material. QBVH16_ERROR_ARGUMENT for an id the scene cannot return. */
+qbvh16_status qbvh16_material(const qbvh16_scene* scene, uint32_t id, uint32_t* out);
+
 /* The message of this thread's last failed call ("" if none); valid until its next failure. */
 const char* qbvh16_last_error(void);
 const char* qbvh16_status_string(qbvh16_status status);

@@ -88,6 +88,15 @@ qbvh16_status qbvh16_trace(const qbvh16_scene* scene, const qbvh16_ray* rays, qb
   return QBVH16_OK;
 }
 
+qbvh16_status qbvh16_material(const qbvh16_scene* scene, uint32_t id, uint32_t* out) {
+  if (!scene || !out) return fail(QBVH16_ERROR_ARGUMENT, "qbvh16_material: NULL argument");
+  if (id >= scene->scene.id_count())
+    return fail(QBVH16_ERROR_ARGUMENT, "qbvh16_material: hit id " + std::to_string(id) + " out of range (the scene has " +
+                                           std::to_string(scene->scene.id_count()) + ")");
+  *out = scene->scene.material(id);
+  return QBVH16_OK;
+}
+
 const char* qbvh16_last_error(void) { return last_error.c_str(); }
 
 const char* qbvh16_status_string(qbvh16_status status) {

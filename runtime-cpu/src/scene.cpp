@@ -76,6 +76,16 @@ bool Scene::is_absent(uint32_t id) const {
   return is_lone_primitive(v, leaf_of(id / 2), id / 2);
 }
 
+uint32_t Scene::material(uint32_t id) const {
+  if (id >= id_count()) throw std::out_of_range("triangle id " + std::to_string(id) + " out of range");
+  const SceneView& v = view();
+  const uint32_t prim = v.quantized ? id / 2 : id;
+  if (check_.material_ids) return check_.material_ids[prim];
+  if (!check_.cluster_materials) return 0;
+  const uint32_t leaf = leaf_of(prim);
+  return cluster_material(check_.cluster_materials, leaf, prim - v.leaf_begin[leaf]);
+}
+
 Triangle Scene::triangle(uint32_t id) const {
   if (id >= id_count()) throw std::out_of_range("triangle id " + std::to_string(id) + " out of range");
   const SceneView& v = view();

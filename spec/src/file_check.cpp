@@ -540,6 +540,36 @@ struct Checker {
   uint64_t cluster_words_ = 0;
   uint64_t next_cluster_word_ = 0;
 
+  // ClusterMaterials (format.h): each palette where the one before ends, of 2..quads materials,
+  // inside the section, every quad's index inside its palette, and the last palette at the end.
+  void check_cluster_materials() {
+    const SceneView& v = out.view;
+    const uint32_t* m = out.cluster_materials;
+    const uint64_t words = cluster_material_words_;
+    uint64_t next = v.leaf_count;
+    for (uint32_t l = 0; l < v.leaf_count; ++l) {
+      if ((m[l] & kClusterPaletteFlag) == 0) continue;
+      const std::string where = "cluster " + str(l) + "'s material palette";
+      const uint64_t p = m[l] & ~kClusterPaletteFlag;
+      const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
+      if (p != next || p >= words) return fail(where + " at word " + str(p) + " is out of order or past the section");
+      const uint64_t count = m[p];
+      if (count < 2 || count > quads || p + cluster_palette_words(count, quads) > words)
+        return fail(where + " has " + str(count) + " materials for " + str(quads) +
+                    " quads (2 to one a quad) or runs past the section");
+      const uint32_t width = cluster_palette_index_width(uint32_t(count));
+      for (uint32_t j = 0; j < quads; ++j) {
+        const uint64_t bit = uint64_t(j) * width;
+        const uint32_t index = (m[p + 1 + count + (bit >> 5)] >> (bit & 31)) & ((1u << width) - 1u);
+        if (index >= count) return fail(where + ": quad " + str(j) + " names entry " + str(index) + " of " + str(count));
+      }
+      next = p + cluster_palette_words(count, quads);
+    }
+    if (next != words)
+      fail("section ClusterMaterials holds " + str(words) + " words, its entries and palettes " + str(next));
+  }
+  uint64_t cluster_material_words_ = 0;
+
   // The scene frame (1.2): present exactly when kFeatureFrame is set, with a finite origin and
   // an exponent whose powers of two are normal doubles that keep a float ray in range.
   void check_frame() {
@@ -631,9 +661,20 @@ struct Checker {
     else
       check_float();
     check_frame();
-    if (const SectionEntry* m = find(SectionType::MaterialIds)) {
-      out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
-      (void)m;
+    if (h.feature_flags & kFeatureClusters) {
+      forbid(SectionType::MaterialIds, "clustered (its materials are in ClusterMaterials)");
+      if (const SectionEntry* m = find(SectionType::ClusterMaterials)) {
+        if (m->size % 4 != 0 || m->size / 4 < h.leaf_count || m->size / 4 > uint64_t(kClusterPaletteFlag))
+          fail("section ClusterMaterials holds " + str(m->size) + " bytes, not a whole number of words from " +
+               str(h.leaf_count) + " (one a cluster) to 2^31");
+        else
+          out.cluster_materials = reinterpret_cast<const uint32_t*>(data + m->offset);
+        cluster_material_words_ = m->size / 4;
+      }
+    } else {
+      forbid(SectionType::ClusterMaterials, "quad-leaf (kFeatureClusters clear)");
+      if (find(SectionType::MaterialIds))
+        out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
     }
     if (find(SectionType::SourceTriangleIds)) {
       const uint64_t ids = (h.feature_flags & kFeatureQuantized) ? 2 * h.primitive_count : h.primitive_count;
@@ -647,8 +688,10 @@ struct Checker {
     check_leaf_ranges(v.leaf_begin);
     if (!out.problems.empty()) return;
     if (v.leaf_high_begin) check_precise_leaves();
-    if (v.cluster_headers && out.problems.empty())
+    if (v.cluster_headers && out.problems.empty()) {
       check_clusters();
+      if (out.cluster_materials) check_cluster_materials();
+    }
     else if (v.quantized && out.problems.empty())
       check_quads();
     if (v.wide_nodes)
@@ -688,6 +731,7 @@ const char* section_type_name(uint32_t type) {
     case SectionType::SceneFrame: return "SceneFrame";
     case SectionType::ClusterHeaders: return "ClusterHeaders";
     case SectionType::ClusterData: return "ClusterData";
+    case SectionType::ClusterMaterials: return "ClusterMaterials";
   }
   return "unknown";
 }
@@ -711,6 +755,7 @@ const char* section_purpose(uint32_t type) {
     case SectionType::SceneFrame: return "local frame: the scene is far from the origin, or very large or small";
     case SectionType::ClusterHeaders: return "per-cluster lattice base, step and bit widths (clustered leaves)";
     case SectionType::ClusterData: return "the geometry: clusters' quad indices and bit-packed vertices";
+    case SectionType::ClusterMaterials: return "material per cluster, or a small palette: the scene has several";
   }
   return "unknown to this reader: skipped";
 }

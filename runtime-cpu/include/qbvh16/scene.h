@@ -59,6 +59,11 @@ class Scene {
   const SceneView& view() const { return check_.view; }
   const std::vector<SectionInfo>& sections() const { return check_.sections; }
   std::string metadata() const;  // the Metadata section's JSON, empty if absent
+  // The material of hit id `id` (from MaterialIds or, in a clustered file, ClusterMaterials);
+  // 0 in a scene of one material.
+  uint32_t material(uint32_t id) const;
+  // The MaterialIds section (per primitive), or null: a clustered file stores its materials per
+  // cluster instead (material() reads both).
   const uint32_t* material_ids() const { return check_.material_ids; }
   // Hit id -> source triangle index, when the file was compiled with --keep-ids; else null.
   const uint32_t* source_triangle_ids() const { return check_.source_triangle_ids; }

@@ -222,6 +222,28 @@ QBVH16_HD void cluster_corner_indices(const ClusterDecode& c, uint32_t j, uint32
   for (uint32_t k = 0; k < 4; ++k) index[k] = low_bits(window >> (k * c.index_width), c.index_width);
 }
 
+// Bits of a palette index for a palette of `count` materials (format.h, ClusterMaterials).
+QBVH16_HD constexpr uint32_t cluster_palette_index_width(uint32_t count) {
+  return count <= 2 ? 1u : count <= 4 ? 2u : count <= 16 ? 4u : 8u;
+}
+// Words of a palette of `count` materials for `quads` quads: its size, its materials, indices.
+QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint64_t quads) {
+  return 1 + count + (quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
+}
+
+// The material of quad j of cluster `leaf`, from the ClusterMaterials words (checked by the
+// reader: every entry, size and index in range).
+QBVH16_HD uint32_t cluster_material(const uint32_t* materials, uint32_t leaf, uint32_t j) {
+  const uint32_t entry = materials[leaf];
+  if ((entry & kClusterPaletteFlag) == 0) return entry;
+  const uint32_t* palette = materials + (entry & ~kClusterPaletteFlag);
+  const uint32_t count = palette[0];
+  const uint32_t width = cluster_palette_index_width(count);
+  const uint32_t bit = j * width;
+  const uint32_t index = (palette[1 + count + (bit >> 5)] >> (bit & 31u)) & ((1u << width) - 1u);
+  return palette[1 + index];
+}
+
 // A quad whose index 3 repeats index 2 is a lone triangle.
 QBVH16_HD bool is_lone_cluster_quad(const ClusterDecode& c, uint32_t j) {
   return cluster_corner_index(c, j, 3) == cluster_corner_index(c, j, 2);

@@ -90,8 +90,9 @@ enum class SectionType : uint32_t {
   WideNodesQ8 = 15,         // WideNodeQ8[node_pair_count]           (with kFeatureWideNodes)
   ClusterHeaders = 16,      // ClusterHeader[leaf_count]             (with kFeatureClusters)
   ClusterData = 17,         // uint32_t words: indices and vertices  (with kFeatureClusters)
+  ClusterMaterials = 18,    // uint32_t words: materials per cluster (kFeatureClusters, optional)
 };
-constexpr uint32_t kLastKnownSection = uint32_t(SectionType::ClusterData);
+constexpr uint32_t kLastKnownSection = uint32_t(SectionType::ClusterMaterials);
 
 enum SectionFlag : uint32_t {
   kSectionRequired = 1u << 0,  // a reader that does not know the type must reject the file
@@ -310,6 +311,21 @@ constexpr uint32_t kMaxClusterIndexWidth = 9;    // a group holds up to 128 quad
 constexpr uint32_t kClusterPadWords = 2;         // ClusterData's words after the last cluster's
 
 // The accessors of these fields, and make_cluster_header, are in decode.h.
+
+// Materials of clustered leaves (1.4; optional, present when the scene has several materials,
+// instead of MaterialIds). A cluster keeps one material or a small palette of them, so a
+// material costs about a word per cluster instead of one per primitive. ClusterMaterials is a
+// uint32_t word array; word l (l < leaf_count) is cluster l's entry:
+//   bit 31 clear: every quad of the cluster has material `entry` (so such ids are < 2^31);
+//   bit 31 set:   bits 0..30 are p, the word where the cluster's palette starts:
+//                 word p the palette's size c (2..the cluster's quads), words p + 1 .. p + c
+//                 its materials, then from word p + 1 + c each quad's palette index, quad j's at
+//                 bit j * w of that stream (little-endian words, as ClusterData's), w the
+//                 power of two cluster_palette_index_width(c) (1, 2, 4 or 8), so that no index
+//                 straddles two words.
+// The palettes follow the entries in cluster order, each right after the one before, and the
+// last ends at the section's end.
+constexpr uint32_t kClusterPaletteFlag = 1u << 31;
 
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.

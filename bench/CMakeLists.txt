@@ -27,3 +27,14 @@ endif()
 # JSON and an absolute-difference EXR. Python cannot read EXR here.
 add_executable(qbvh16_image_diff image_diff.cpp)
 target_link_libraries(qbvh16_image_diff PRIVATE OpenEXR::OpenEXR)
+
+# Our clusters against meshoptimizer's meshlets (issue 15), where libmeshoptimizer-dev is.
+find_package(meshoptimizer CONFIG QUIET)
+if(meshoptimizer_FOUND)
+  add_executable(qbvh16_meshlet_compare meshlet_compare.cpp)
+  target_include_directories(qbvh16_meshlet_compare PRIVATE ${CMAKE_SOURCE_DIR}/compiler)
+  target_link_libraries(qbvh16_meshlet_compare PRIVATE qbvh16_compiler qbvh16_import qbvh16_runtime_cpu
+                        meshoptimizer::meshoptimizer CLI11::CLI11 nlohmann_json::nlohmann_json)
+else()
+  message(STATUS "qbvh16: meshoptimizer not found (libmeshoptimizer-dev): qbvh16_meshlet_compare is not built")
+endif()

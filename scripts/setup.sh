@@ -12,6 +12,7 @@ packages=(
   clang libclang-rt-14-dev   # libFuzzer and the sanitizers (fuzz/)
   libcgal-demo   # CGAL's mesh data set: /usr/share/doc/libcgal-dev/data.tar.gz
   libembree-dev python3-matplotlib   # the benchmark peer (Embree 3) and the plots of bench/
+  libmeshoptimizer-dev   # bench/meshlet_compare.cpp: our clusters against its meshlets
 )
 
 missing=()

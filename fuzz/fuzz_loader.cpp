@@ -58,7 +58,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* raw, size_t raw_size) {
       scene.intersect(ray);
       scene.occluded(ray);
     }
-    for (uint32_t id = 0; id < scene.id_count() && id < 64; ++id) scene.triangle(id);
+    for (uint32_t id = 0; id < scene.id_count() && id < 64; ++id) {
+      scene.triangle(id);
+      scene.material(id);  // MaterialIds, or a cluster's entry and palette (ClusterMaterials)
+    }
   } catch (const qbvh16::LoadError&) {
     // Rejected with a reason: the expected outcome for most inputs.
   }

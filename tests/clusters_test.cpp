@@ -294,11 +294,11 @@ const compiler::SourceMesh& multi_material_fandisk() {
 }
 
 std::vector<uint8_t> compile_with_ids(const compiler::SourceMesh& mesh, compiler::LeafLayout leaves,
-                                      compiler::CompileStats* stats = nullptr) {
+                                      compiler::CompileStats* stats = nullptr, unsigned threads = 2) {
   compiler::CompileOptions o;
   o.leaves = leaves;
   o.keep_ids = true;
-  o.threads = 2;
+  o.threads = threads;
   return compiler::compile_mesh(mesh, o, stats);
 }
 
@@ -332,9 +332,11 @@ TEST(Clusters, MaterialsPerClusterAreTheSourceTrianglesInFewBytes) {
   EXPECT_GE(material_bytes, 4u * leaves);
   EXPECT_LT(material_bytes * 4, section_entry(qb, SectionType::MaterialIds).size)
       << "a word a cluster and small palettes, against a word a primitive";
-  // The hits do not depend on the materials' storage.
+  // The hits do not depend on the materials' storage, and the bytes not on the threads.
   expect_same_geometry(quads, clusters, "multi-material fandisk");
   expect_same_hits(quads, clusters, "multi-material fandisk");
+  for (const unsigned threads : {1u, 5u})
+    EXPECT_TRUE(cb == compile_with_ids(mesh, compiler::LeafLayout::Clusters, nullptr, threads)) << threads << " threads";
 }
 
 // A cluster's word and its palette, damaged: each refused with its reason.

@@ -6,8 +6,12 @@ Usage:
                                [--docs DIR] [--quick]
 
 For every mesh (CGAL's .off meshes under BUILD/cgal-data/data/meshes/), every mode in (paper,
-watertight) at leaf sizes 2, 4, 8, 16, 32 quads, and float mode at 1, 2, 4, 8 triangles (float
-mode with 4 triangles per leaf, the compiler's default, is the reference), it measures
+watertight) on node pairs at leaf sizes 2, 4, 8, 16, 32 quads; watertight on wide nodes (`wide`,
+the compiler's default) and with clustered leaves (`clusters`, format 1.4) at leaf sizes 2, 4,
+6, 8, 16 quads (a slot's; a cluster is a node's slots), and clusters at the default leaf size
+under error budgets (--max-error-relative 3e-6, 1e-5, 3e-5, 1e-4: the bits a coordinate); and
+float mode at 1, 2, 4, 8 triangles (float mode with 4 triangles per leaf, the compiler's default
+for float mode, is the reference), it measures
 
   - vertex decode error: every decoded triangle corner against its source vertex (files compiled
     with --keep-ids; python/qbvh16_reader.py decodes; the .off is parsed here), max and RMS over
@@ -31,7 +35,8 @@ With --docs DIR the plots are also copied to DIR/figures/ and the section links 
 bench/run_bench.py can call markdown_section(build_dir, work_dir, docs_dir, quick).
 
 --quick (a smoke test for CI; its numbers mean nothing): bunny00 only, leaf sizes 4 and 16
-(float: 4 only), 20000 rays, 128x96 renders, one trace run per file.
+(float: 4 only; wide and clusters: 4; one budget, 1e-4), 20000 rays, 128x96 renders, one trace
+run per file.
 """
 import argparse
 import csv
@@ -52,17 +57,26 @@ sys.path.insert(0, os.path.join(ROOT, "python"))
 import qbvh16_reader  # noqa: E402
 
 DEFAULT_MESHES = ["armadillo", "bunny00"]
-QUANTIZED_MODES = ["paper", "watertight"]
+QUANTIZED_MODES = ["paper", "watertight"]  # on node pairs
 QUANTIZED_LEAVES = [2, 4, 8, 16, 32]
+WIDE_MODES = ["wide", "clusters"]  # watertight on wide nodes, quad or clustered leaves
+WIDE_LEAVES = [2, 4, 6, 8, 16]
+DEFAULT_WIDE_LEAF = 6
+CLUSTER_BUDGETS = [3e-6, 1e-5, 3e-5, 1e-4]  # --max-error-relative of the clustered files
+MODE_OPTIONS = {"float": ["--mode", "float", "--nodes", "pairs"],
+                "paper": ["--mode", "paper", "--nodes", "pairs"],
+                "watertight": ["--mode", "watertight", "--nodes", "pairs"],
+                "wide": ["--mode", "watertight", "--nodes", "wide"],
+                "clusters": ["--mode", "watertight", "--nodes", "wide", "--leaves", "clusters"]}
 FLOAT_LEAVES = [1, 2, 4, 8]
 REFERENCE_LEAF = 4  # float mode, triangles per leaf
 INVALID = 0xFFFFFFFF
 
-COLUMNS = ["mesh", "triangles", "mode", "leaf_size", "bytes_per_triangle", "mrays_per_s",
+COLUMNS = ["mesh", "triangles", "mode", "leaf_size", "budget", "bytes_per_triangle", "mrays_per_s",
            "vertex_err_max_rel", "vertex_err_rms_rel", "hit_err_max_rel", "hit_err_p999_rel",
            "hit_err_same_tri_max_rel", "hit_other_tri_share", "hit_one_only_share", "image_rmse",
            "image_psnr_db"]
-HEADINGS = {"mesh": "mesh", "triangles": "triangles", "mode": "mode", "leaf_size": "leaf",
+HEADINGS = {"mesh": "mesh", "triangles": "triangles", "mode": "mode", "leaf_size": "leaf", "budget": "budget",
             "bytes_per_triangle": "bytes/tri", "mrays_per_s": "Mrays/s",
             "vertex_err_max_rel": "vertex err max", "vertex_err_rms_rel": "vertex err RMS",
             "hit_err_max_rel": "hit err max", "hit_err_p999_rel": "hit err p99.9",
@@ -175,9 +189,18 @@ def image_error(image_diff, ref_exr, exr, diff_exr):
 
 # -- the sweep ---------------------------------------------------------------------------------
 def configurations(quick):
+    """(mode, leaf size, error budget) triples; budget 0: the mode's default lattice."""
     q_leaves = [4, 16] if quick else QUANTIZED_LEAVES
     f_leaves = [REFERENCE_LEAF] if quick else FLOAT_LEAVES
-    return [("float", n) for n in f_leaves] + [(m, n) for m in QUANTIZED_MODES for n in q_leaves]
+    w_leaves = [4] if quick else WIDE_LEAVES
+    budgets = [1e-4] if quick else CLUSTER_BUDGETS
+    return ([("float", n, 0) for n in f_leaves] + [(m, n, 0) for m in QUANTIZED_MODES for n in q_leaves] +
+            [(m, n, 0) for m in WIDE_MODES for n in w_leaves] +
+            [("clusters", DEFAULT_WIDE_LEAF, b) for b in budgets])
+
+
+def config_name(mode, leaf, budget):
+    return f"{mode}-L{leaf}" + (f"-E{budget:g}" if budget else "")
 
 
 def sweep_mesh(build_dir, work_dir, mesh, quick):
@@ -196,18 +219,19 @@ def sweep_mesh(build_dir, work_dir, mesh, quick):
     repeats = 1 if quick else 3
 
     configs = configurations(quick)
-    configs.sort(key=lambda c: (c != ("float", REFERENCE_LEAF)))  # the reference first
+    configs.sort(key=lambda c: (c != ("float", REFERENCE_LEAF, 0)))  # the reference first
     rays_path = os.path.join(work, "diffuse.npy")
     rows, paths, ref_hits, rays = [], [], None, None
-    for mode, leaf in configs:
-        name = f"{mode}-L{leaf}"
+    for mode, leaf, budget in configs:
+        name = config_name(mode, leaf, budget)
         log(f"{mesh} {name}")
         path = os.path.join(work, name + ".qbvh16")
-        c = json.loads(run([qbvh16, "compile", off, "-o", path, "--mode", mode, "--nodes", "pairs", "--leaf-size", leaf,
-                            "--keep-ids", "--json", "-q"]).stdout)
+        budget_options = ["--max-error-relative", budget] if budget else []
+        c = json.loads(run([qbvh16, "compile", off, "-o", path, *MODE_OPTIONS[mode], "--leaf-size", leaf,
+                            *budget_options, "--keep-ids", "--json", "-q"]).stdout)
         # bytes/triangle as the file would be without the optional --keep-ids section
         ids_bytes = c["bytes_by_section"].get("SourceTriangleIds", 0)
-        row = {"mesh": mesh, "triangles": c["triangles"], "mode": mode, "leaf_size": leaf,
+        row = {"mesh": mesh, "triangles": c["triangles"], "mode": mode, "leaf_size": leaf, "budget": budget,
                "bytes_per_triangle": (c["bytes_total"] - ids_bytes) / c["triangles"],
                "compiler_vertex_err_max_rel": c["max_vertex_error_relative"],
                "scene_diagonal": diag}
@@ -235,12 +259,12 @@ def sweep_mesh(build_dir, work_dir, mesh, quick):
     for row in rows:
         row["mrays_per_s"] = statistics.median(row["mrays_runs"])
     order = {c: i for i, c in enumerate(configurations(quick))}
-    rows.sort(key=lambda r: order[(r["mode"], r["leaf_size"])])
+    rows.sort(key=lambda r: order[(r["mode"], r["leaf_size"], r["budget"])])
     return rows
 
 
 # -- outputs -----------------------------------------------------------------------------------
-MARKERS = {"float": "^", "paper": "o", "watertight": "s"}
+MARKERS = {"float": "^", "paper": "o", "watertight": "s", "wide": "D", "clusters": "P", "clusters, budget": "x"}
 COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown"]
 
 
@@ -255,8 +279,10 @@ def _plot(rows, path, panels, title, repeats):
         positive = [v for v in values if v > 0]
         floor = min(positive) / 10 if positive else 1e-12
         for mi, mesh in enumerate(meshes):
-            for mode in ["float"] + QUANTIZED_MODES:
-                sel = [r for r in rows if r["mesh"] == mesh and r["mode"] == mode]
+            for mode in ["float"] + QUANTIZED_MODES + WIDE_MODES + ["clusters, budget"]:
+                budgeted = mode == "clusters, budget"
+                sel = [r for r in rows if r["mesh"] == mesh and r["mode"] == mode.split(",")[0]
+                       and bool(r["budget"]) == budgeted]
                 if not sel:
                     continue
                 x = [r["mrays_per_s"] for r in sel]
@@ -265,7 +291,8 @@ def _plot(rows, path, panels, title, repeats):
                         linewidth=0.8, markersize=6, markerfacecolor="none" if mode == "paper" else None,
                         label=f"{mesh} {mode}")
                 for r, xi, yi in zip(sel, x, y):
-                    ax.annotate(str(r["leaf_size"]), (xi, yi), textcoords="offset points", xytext=(4, 3),
+                    tag = f"{r['budget']:g}" if budgeted else str(r["leaf_size"])
+                    ax.annotate(tag, (xi, yi), textcoords="offset points", xytext=(4, 3),
                                 fontsize=7, color=COLORS[mi % len(COLORS)])
         if log_y:
             ax.set_yscale("log")
@@ -277,7 +304,7 @@ def _plot(rows, path, panels, title, repeats):
         ax.set_ylabel(label)
         ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
     axes[0][0].legend(fontsize=7, loc="best")
-    fig.suptitle(title + " (numbers: leaf size, quads or float triangles)", fontsize=10)
+    fig.suptitle(title + " (numbers: leaf size, quads or float triangles; x: clusters' error budget)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -315,6 +342,8 @@ def write_outputs(rows, work_dir, repeats):
 def _fmt(key, v):
     if key in ("mesh", "mode", "triangles", "leaf_size"):
         return str(v)
+    if key == "budget":
+        return "-" if not v else f"{v:g}"
     if key == "image_psnr_db":
         return "inf" if math.isinf(v) else f"{v:.1f}"
     if key in ("bytes_per_triangle", "mrays_per_s"):
@@ -349,8 +378,10 @@ def section_lines(rows, work_dir, csv_path, figure_links, quick):
         "(`build/bench/qbvh16_image_diff`, linear RGB, PSNR with peak 1.0). *Mrays/s*: `qbvh16 trace --threads 2`",
         "on those diffuse rays, " + ("one run" if quick else "median of 3 runs") + " (trace time alone). "
         "*Bytes/tri*: `qbvh16 compile --json`, without the",
-        "SourceTriangleIds section that `--keep-ids` adds. Leaf sizes are quads (paper, watertight) or",
-        "triangles (float).", "",
+        "SourceTriangleIds section that `--keep-ids` adds. Leaf sizes are quads (paper, watertight on node",
+        "pairs; a slot's quads on wide nodes: `wide`, the compiler's default, and `clusters`, format 1.4,",
+        "whose cluster is a node's slots) or triangles (float). *Budget*: `--max-error-relative` of a",
+        "clustered file, which then stores every coordinate at the budget's step, in the fewest bits.", "",
         "| " + " | ".join(HEADINGS[k] for k in COLUMNS) + " |",
         "|" + "|".join("---" for _ in COLUMNS) + "|"]
     for r in rows:

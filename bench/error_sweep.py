@@ -304,7 +304,7 @@ def _plot(rows, path, panels, title, repeats):
         ax.set_ylabel(label)
         ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
     axes[0][0].legend(fontsize=7, loc="best")
-    fig.suptitle(title + " (numbers: leaf size, quads or float triangles; x: clusters' error budget)", fontsize=10)
+    fig.suptitle(title + "\n(numbers: leaf size, quads or float triangles; x: the clusters' error budget)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -4,6 +4,13 @@
 //
 //   qbvh16_meshlet_compare MESH... [--leaf-size N]   (one JSON object a mesh on stdout)
 //
+// It also measures, without writing such a file, what the reconciling step would give:
+// clusters that span the groups of a subtree of up to T triangles (several nodes' leaves
+// naming one cluster's vertex table). Each such cluster stores its distinct lattice points once
+// at the finest step of its groups and the fewest bits an axis, its quads' indices at the bits
+// of its vertex count, a 16-byte header, and each group keeps 8 bytes (its index stream's word
+// and its cluster); against today's one cluster a group (16-byte header each).
+//
 // Ours are the groups of the SAH tree's wide nodes (each node's leaf quads), so they are as
 // compact in space as the tree needs; meshoptimizer's are grown for vertex reuse. For each, at
 // about the same number of triangles a cluster: the distinct vertices a triangle (what the
@@ -121,6 +128,95 @@ Summary meshlets(const qbvh16::compiler::SourceMesh& mesh, size_t max_vertices, 
   return s;
 }
 
+// Clusters merged over subtrees of at most `limit` triangles (see the top): bytes a triangle
+// of the leaves (vertex and index streams, cluster headers, per-group references).
+nlohmann::json merged(const qbvh16::Scene& scene, uint64_t limit) {
+  using namespace qbvh16;
+  const SceneView& v = scene.view();
+  const uint32_t nodes = uint32_t(v.node_pair_count);
+  auto inner_children = [&](uint32_t n, auto visit) {
+    const WideNodeQ8& node = v.wide_nodes[n];
+    uint32_t next = node.child_base;
+    for (uint32_t c = 0; c < kWideNodeWidth; ++c)
+      if (node.inner_mask >> c & 1) visit(next++);
+  };
+  // Triangles below each node (children are stored after their parents).
+  std::vector<uint64_t> below(nodes, 0);
+  for (uint32_t n = nodes; n-- > 0;) {
+    const uint32_t g = v.wide_nodes[n].group;
+    if (g != kInvalidId) {
+      const ClusterDecode c = open_cluster(v, g);
+      for (uint32_t j = 0; j < v.leaf_begin[g + 1] - v.leaf_begin[g]; ++j) below[n] += is_lone_cluster_quad(c, j) ? 1 : 2;
+    }
+    inner_children(n, [&](uint32_t child) { below[n] += below[child]; });
+  }
+  double bits = 0;
+  uint64_t clusters = 0, groups = 0, vertices = 0;
+  std::vector<std::array<int32_t, 3>> points;
+  std::vector<uint32_t> members;
+  // One cluster of the groups in `member`: its points, step, widths and indices.
+  auto emit = [&]() {
+    if (members.empty()) return;
+    points.clear();
+    uint32_t shift = kMaxLatticeShift;
+    uint64_t quads = 0;
+    for (uint32_t g : members) {
+      const ClusterDecode c = open_cluster(v, g);
+      shift = std::min(shift, c.shift);
+      const uint32_t count = v.leaf_begin[g + 1] - v.leaf_begin[g];
+      quads += count;
+      for (uint32_t j = 0; j < count; ++j)
+        for (uint32_t k = 0; k < 4; ++k) {
+          std::array<int32_t, 3> n;
+          cluster_lattice_point(c, cluster_corner_index(c, j, k), n.data());
+          points.push_back(n);
+        }
+    }
+    std::sort(points.begin(), points.end());
+    points.erase(std::unique(points.begin(), points.end()), points.end());
+    uint32_t stride = 0;
+    for (int a = 0; a < 3; ++a) {
+      int32_t lo = points[0][a], hi = lo;
+      for (const auto& p : points) lo = std::min(lo, p[a]), hi = std::max(hi, p[a]);
+      stride += bit_length(uint32_t(hi - lo) >> shift);
+    }
+    const uint32_t index_width = std::max<uint32_t>(1, bit_length(uint32_t(points.size() - 1)));
+    // Today's layout (limit 0) needs no references: its clusters are the groups.
+    const double references = limit == 0 ? 0.0 : 8 * 8.0 * double(members.size());
+    bits += double(points.size()) * stride + 4.0 * double(quads) * index_width + 8 * 16.0 + references;
+    vertices += points.size();
+    groups += members.size();
+    ++clusters;
+    members.clear();
+  };
+  // Top down: a subtree of at most `limit` triangles is one cluster; above, a node's own group
+  // is one.
+  auto gather = [&](uint32_t n, auto&& self) -> void {
+    if (v.wide_nodes[n].group != kInvalidId) members.push_back(v.wide_nodes[n].group);
+    inner_children(n, [&](uint32_t child) { self(child, self); });
+  };
+  auto walk = [&](uint32_t n, auto&& self) -> void {
+    if (below[n] <= limit) {
+      gather(n, gather);
+      emit();
+      return;
+    }
+    if (v.wide_nodes[n].group != kInvalidId) {
+      members.push_back(v.wide_nodes[n].group);
+      emit();
+    }
+    inner_children(n, [&](uint32_t child) { self(child, self); });
+  };
+  walk(0, walk);
+  const double t = double(std::max<uint64_t>(1, scene.header().triangle_count));
+  return {{"limit_triangles", limit},
+          {"clusters", clusters},
+          {"groups", groups},
+          {"triangles_per_cluster", t / double(std::max<uint64_t>(1, clusters))},
+          {"vertices_per_triangle", double(vertices) / t},
+          {"leaf_bytes_per_triangle", bits / 8 / t}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -156,6 +252,8 @@ int main(int argc, char** argv) {
       j["meshopt_same_size"] = meshlets(mesh, 255, max_triangles).json(all.area(), bits_per_vertex);
       j["meshopt_same_size"]["max_triangles"] = max_triangles;
       j["meshopt_64_124"] = meshlets(mesh, 64, 124).json(all.area(), bits_per_vertex);
+      // Today's leaves in the same terms (limit 0: a cluster a group), then merged ones.
+      for (const uint64_t limit : {0, 96, 192, 384, 768}) j["merged"].push_back(merged(scene, limit));
       std::printf("%s\n", j.dump().c_str());
     } catch (const std::exception& e) {
       std::fprintf(stderr, "%s: %s\n", path.c_str(), e.what());

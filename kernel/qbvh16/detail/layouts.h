@@ -56,6 +56,12 @@ struct QuantizedLayoutT {
     uint32_t high;                // watertight mode: where the high halves start, or kInvalidId
   };
 
+  // Asks for what open_leaf reads first, while the node's boxes are tested (the CPU).
+  QBVH16_HD static void prefetch_leaf(const SceneView& s, uint32_t leaf) {
+    prefetch(s.leaf_begin + leaf);
+    prefetch(kLattice ? static_cast<const void*>(s.leaf_lattice + leaf) : static_cast<const void*>(s.leaf_decode + leaf));
+  }
+
   QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
     LeafState l;
     l.begin = s.leaf_begin[leaf];
@@ -190,6 +196,12 @@ struct ClusterLayout {
     ClusterDecode cluster;
   };
 
+  // Asks for what open_leaf reads first, while the node's boxes are tested (the CPU).
+  QBVH16_HD static void prefetch_leaf(const SceneView& s, uint32_t leaf) {
+    prefetch(s.leaf_begin + leaf);
+    prefetch(s.cluster_headers + leaf);
+  }
+
   QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
     LeafState l;
     l.begin = s.leaf_begin[leaf];
@@ -243,7 +255,7 @@ struct ClusterLayout {
     if (l.cluster.stride <= 57) {  // each vertex from one window, as cluster_lattice_point reads it
       uint32_t local[kLanes];
       for (int j = 0; j < kLanes; ++j) local[j] = index[j < count ? j : count - 1] - l.begin;
-      const ClusterCorners8 corners = cluster_corners8(l.cluster, local);
+      const ClusterCorners8 corners = cluster_corners8(l.cluster, local, count);
       auto coordinate = [&](int k, int a) {
         return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), L(_mm256_cvtepi32_ps(corners.n[k][a])));
       };
@@ -286,6 +298,8 @@ struct FloatLayout {
   struct LeafState {
     uint32_t begin, end;
   };
+
+  QBVH16_HD static void prefetch_leaf(const SceneView& s, uint32_t leaf) { prefetch(s.leaf_begin + leaf); }
 
   QBVH16_HD static LeafState open_leaf(const SceneView& s, uint32_t leaf) {
     return {s.leaf_begin[leaf], s.leaf_begin[leaf + 1]};

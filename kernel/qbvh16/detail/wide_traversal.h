@@ -353,6 +353,7 @@ struct WideTraversal {
   // is skipped when it starts beyond the cull distance at the time it is gathered.
   void visit_node_and_leaves(const SceneView& s, StackEntry* stack) {
     const auto& n = load_record(s.wide_nodes + node);
+    if (n.group != kInvalidId) Layout::prefetch_leaf(s, n.group);  // its misses under the box tests
     float t_entry[kWideNodeWidth];
     const uint32_t entered = children_entered<false>(n, r, rec.cull, t_entry);
     uint32_t leaves = entered & ~uint32_t(n.inner_mask);

@@ -324,6 +324,13 @@ TEST(Clusters, MaterialsPerClusterAreTheSourceTrianglesInFewBytes) {
     ++seen[clusters.material(id)];
   }
   for (uint32_t m = 0; m < mesh.material_count; ++m) EXPECT_GT(seen[m], 0u) << "material " << m;
+  // The leaf search behind it (decode.h, for both runtimes): each primitive inside its leaf.
+  const SceneView& v = clusters.view();
+  for (uint32_t p = 0; p < v.primitive_count; ++p) {
+    const uint32_t l = leaf_of_primitive(v, p);
+    ASSERT_TRUE(l < v.leaf_count && v.leaf_begin[l] <= p && p < v.leaf_begin[l + 1]) << "primitive " << p;
+  }
+  EXPECT_EQ(hit_material(v, 0), clusters.material(0));
   // Some clusters straddle a border (palettes), most do not.
   const uint32_t leaves = clusters.header().leaf_count;
   EXPECT_GT(cluster_stats.cluster_palettes, 0u);

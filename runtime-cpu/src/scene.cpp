@@ -65,10 +65,7 @@ uint64_t Scene::id_count() const {
   return view().quantized ? 2 * view().primitive_count : view().primitive_count;
 }
 
-uint32_t Scene::leaf_of(uint32_t prim) const {
-  const SceneView& v = view();
-  return uint32_t(std::upper_bound(v.leaf_begin, v.leaf_begin + v.leaf_count + 1, prim) - v.leaf_begin) - 1;
-}
+uint32_t Scene::leaf_of(uint32_t prim) const { return leaf_of_primitive(view(), prim); }
 
 bool Scene::is_absent(uint32_t id) const {
   const SceneView& v = view();
@@ -78,12 +75,7 @@ bool Scene::is_absent(uint32_t id) const {
 
 uint32_t Scene::material(uint32_t id) const {
   if (id >= id_count()) throw std::out_of_range("triangle id " + std::to_string(id) + " out of range");
-  const SceneView& v = view();
-  const uint32_t prim = v.quantized ? id / 2 : id;
-  if (check_.material_ids) return check_.material_ids[prim];
-  if (!check_.cluster_materials) return 0;
-  const uint32_t leaf = leaf_of(prim);
-  return cluster_material(check_.cluster_materials, leaf, prim - v.leaf_begin[leaf]);
+  return hit_material(view(), id);
 }
 
 Triangle Scene::triangle(uint32_t id) const {

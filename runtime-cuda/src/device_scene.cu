@@ -125,6 +125,8 @@ void DeviceScene::rebase_view(const SceneView& h, const uint8_t* host_base) {
   view_.wide_nodes = rebase(h.wide_nodes, host_base, device_base);
   view_.cluster_headers = rebase(h.cluster_headers, host_base, device_base);
   view_.cluster_data = rebase(h.cluster_data, host_base, device_base);
+  view_.material_ids = rebase(h.material_ids, host_base, device_base);
+  view_.cluster_materials = rebase(h.cluster_materials, host_base, device_base);
 }
 
 DeviceScene DeviceScene::upload(const Scene& scene) {

@@ -668,13 +668,13 @@ struct Checker {
           fail("section ClusterMaterials holds " + str(m->size) + " bytes, not a whole number of words from " +
                str(h.leaf_count) + " (one a cluster) to 2^31");
         else
-          out.cluster_materials = reinterpret_cast<const uint32_t*>(data + m->offset);
+          out.cluster_materials = v.cluster_materials = reinterpret_cast<const uint32_t*>(data + m->offset);
         cluster_material_words_ = m->size / 4;
       }
     } else {
       forbid(SectionType::ClusterMaterials, "quad-leaf (kFeatureClusters clear)");
       if (find(SectionType::MaterialIds))
-        out.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
+        out.material_ids = v.material_ids = require<uint32_t>(SectionType::MaterialIds, h.primitive_count);
     }
     if (find(SectionType::SourceTriangleIds)) {
       const uint64_t ids = (h.feature_flags & kFeatureQuantized) ? 2 * h.primitive_count : h.primitive_count;

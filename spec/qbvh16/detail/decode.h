@@ -324,4 +324,29 @@ QBVH16_HD void decode_quad_vertex(const SceneView& s, uint32_t leaf, uint32_t pr
                                   s.quads_high[high + (prim - s.leaf_begin[leaf])].v[k], out);
 }
 
+// The leaf holding primitive `prim` (< primitive_count): the last leaf whose first primitive is
+// at most prim, by binary search of LeafPrimitiveBegin (every leaf holds at least one).
+QBVH16_HD uint32_t leaf_of_primitive(const SceneView& s, uint32_t prim) {
+  uint32_t lo = 0, hi = s.leaf_count;  // leaf_begin[lo] <= prim < leaf_begin[hi]
+  while (hi - lo > 1) {
+    const uint32_t mid = lo + (hi - lo) / 2;
+    if (s.leaf_begin[mid] <= prim)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
+// The material of hit id `id` (< 2 * primitive_count quantized, < primitive_count float), for
+// shading on either side: from MaterialIds, or the cluster's entry or palette; 0 in a scene of
+// one material.
+QBVH16_HD uint32_t hit_material(const SceneView& s, uint32_t id) {
+  const uint32_t prim = s.quantized ? id / 2 : id;
+  if (s.material_ids) return s.material_ids[prim];
+  if (!s.cluster_materials) return 0;
+  const uint32_t leaf = leaf_of_primitive(s, prim);
+  return cluster_material(s.cluster_materials, leaf, prim - s.leaf_begin[leaf]);
+}
+
 }  // namespace qbvh16

@@ -32,6 +32,10 @@ struct SceneView {
   const NodePairF32* pairs_f32 = nullptr;     // float mode
   const TriangleF32* triangles = nullptr;      // float mode
   const uint32_t* leaf_begin = nullptr;        // both modes, leaf_count + 1 entries
+  // Materials, for shading (hit_material, decode.h), not read by the traversal: MaterialIds
+  // (per primitive) or, in a clustered file, ClusterMaterials; both null in a one-material scene.
+  const uint32_t* material_ids = nullptr;
+  const uint32_t* cluster_materials = nullptr;
   // Scene frame (kFeatureFrame): world = frame_origin + frame_to_world * local. Held by value,
   // so a device copy of the view needs no extra upload.
   bool framed = false;

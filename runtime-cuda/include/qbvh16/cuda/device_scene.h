@@ -7,6 +7,7 @@
 // Or, from an app's own kernel (see device_trace.cuh):
 //   __global__ void shade(qbvh16::SceneView scene, ...) { qbvh16::Hit h = qbvh16::trace(scene, ray, false); }
 //   shade<<<...>>>(device_scene.view(), ...);
+// where a kernel finds a hit's material with qbvh16::hit_material(scene, h.prim) (decode.h).
 #pragma once
 
 #include <cuda_runtime_api.h>

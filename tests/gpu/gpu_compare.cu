@@ -7,8 +7,10 @@
 // Prints every differing ray (up to 20) with both hits, then one line
 //   RESULT label=... rays=N differ=K gpu_mrays=... cpu_mrays=... device_bytes=... triangles=...
 // --golden traces each committed NAME.rays.npy of DIR on the GPU and compares the closest hits
-// with the committed NAME.hits.npy (and any-hit with the CPU's), byte for byte, one line each:
-//   GOLDEN NAME rays=N differ=K any_hit_differ=K
+// with the committed NAME.hits.npy (and any-hit with the CPU's), byte for byte, and every hit
+// id's material read on the GPU (hit_material, decode.h, through the device view's pointers)
+// with the CPU's, one line each:
+//   GOLDEN NAME rays=N differ=K any_hit_differ=K material_differ=K
 // Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error, 77 (the
 // CTest skip code) for --golden without a CUDA device.
 #include <algorithm>
@@ -23,6 +25,7 @@
 #include <vector>
 
 #include "qbvh16/cuda/device_scene.h"
+#include "qbvh16/detail/decode.h"
 #include "qbvh16/npy.h"
 #include "qbvh16/scene.h"
 
@@ -106,6 +109,26 @@ uint64_t count_differ(const std::vector<Hit>& a, const std::vector<Hit>& b, cons
   return differ;
 }
 
+__global__ void materials_kernel(SceneView scene, uint32_t ids, uint32_t* out) {
+  const uint32_t id = blockIdx.x * blockDim.x + threadIdx.x;
+  if (id < ids) out[id] = hit_material(scene, id);
+}
+
+// Every hit id's material on the GPU against the CPU runtime's: how many differ.
+uint64_t material_differ(const Scene& scene, const cuda::DeviceScene& device) {
+  const uint32_t ids = uint32_t(scene.id_count());
+  uint32_t* d = nullptr;
+  cuda::check(cudaMalloc(&d, ids * sizeof(uint32_t)), "cudaMalloc materials");
+  materials_kernel<<<(ids + 255) / 256, 256>>>(device.view(), ids, d);
+  std::vector<uint32_t> gpu(ids);
+  const cudaError_t status = cudaMemcpy(gpu.data(), d, ids * sizeof(uint32_t), cudaMemcpyDeviceToHost);
+  cudaFree(d);
+  cuda::check(status, "materials");
+  uint64_t differ = 0;
+  for (uint32_t id = 0; id < ids; ++id) differ += gpu[id] != scene.material(id);
+  return differ;
+}
+
 // The committed vectors of spec/vectors/ on the GPU (golden_vectors_test does it on the CPU).
 int golden(const std::string& dir) {
   int devices = 0;
@@ -134,9 +157,11 @@ int golden(const std::string& dir) {
     std::vector<Hit> cpu_any(rays.size());
     scene.trace(rays.data(), cpu_any.data(), rays.size(), true, 1);
     const uint64_t any_differ = count_differ(cpu_any, gpu_trace(device, rays, true), "any-hit, CPU expected");
-    std::printf("GOLDEN %s rays=%zu differ=%llu any_hit_differ=%llu\n", name.c_str(), rays.size(),
-                (unsigned long long)differ, (unsigned long long)any_differ);
-    failed += differ + any_differ != 0;
+    const uint64_t materials_differ = material_differ(scene, device);
+    std::printf("GOLDEN %s rays=%zu differ=%llu any_hit_differ=%llu material_differ=%llu\n", name.c_str(),
+                rays.size(), (unsigned long long)differ, (unsigned long long)any_differ,
+                (unsigned long long)materials_differ);
+    failed += differ + any_differ + materials_differ != 0;
   }
   std::printf("GOLDEN files=%zu failed=%llu\n", names.size(), (unsigned long long)failed);
   return failed ? 1 : 0;

@@ -110,20 +110,6 @@ QBVH16_HD float random01(uint32_t pixel, uint32_t pass, uint32_t depth, uint32_t
 
 // --- geometry ---------------------------------------------------------------------------------
 
-// The leaf holding primitive `prim`: the last leaf whose first primitive is <= prim. The leaf
-// table is sorted and starts at 0 (check_file() guarantees it), so the search always lands.
-QBVH16_HD uint32_t leaf_of(const SceneView& s, uint32_t prim) {
-  uint32_t lo = 0, hi = s.leaf_count;  // leaf_begin[lo] <= prim < leaf_begin[hi]
-  while (hi - lo > 1) {
-    const uint32_t mid = lo + (hi - lo) / 2;
-    if (s.leaf_begin[mid] <= prim)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  return lo;
-}
-
 // The triangle of hit id `id` as the traversal intersected it, in local space: the GPU-side
 // equivalent of Scene::triangle (same decode functions, so the same bits).
 QBVH16_HD void hit_triangle(const SceneView& s, uint32_t id, V3 p[3]) {
@@ -132,7 +118,7 @@ QBVH16_HD void hit_triangle(const SceneView& s, uint32_t id, V3 p[3]) {
     return;
   }
   const uint32_t q = id / 2;
-  const uint32_t leaf = leaf_of(s, q);
+  const uint32_t leaf = leaf_of_primitive(s, q);  // decode.h
   const int second = (id & 1) ? 2 : 1;  // triangle 1 of a quad is (v0, v2, v3)
   float c[3][3];
   decode_quad_vertex(s, leaf, q, 0, c[0]);

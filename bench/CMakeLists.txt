@@ -35,6 +35,11 @@ if(meshoptimizer_FOUND)
   target_include_directories(qbvh16_meshlet_compare PRIVATE ${CMAKE_SOURCE_DIR}/compiler)
   target_link_libraries(qbvh16_meshlet_compare PRIVATE qbvh16_compiler qbvh16_import qbvh16_runtime_cpu
                         meshoptimizer::meshoptimizer CLI11::CLI11 nlohmann_json::nlohmann_json)
+  if(QBVH16_BUILD_TESTS)  # the tool on one mesh, so that it cannot rot
+    add_test(NAME meshlet_compare_quick
+             COMMAND ${QBVH16_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/check_meshlet_compare.py
+                     $<TARGET_FILE:qbvh16_meshlet_compare> ${CMAKE_BINARY_DIR}/cgal-data/data/meshes/fandisk.off)
+  endif()
 else()
   message(STATUS "qbvh16: meshoptimizer not found (libmeshoptimizer-dev): qbvh16_meshlet_compare is not built")
 endif()

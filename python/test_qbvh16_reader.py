@@ -900,7 +900,8 @@ class TestClusters(unittest.TestCase):
                        "strip.clusters": "strip.wide-nodes",
                        "lone.clusters": "lone.wide-nodes",
                        "grid2x2.clusters-w2": "grid2x2.wide-nodes-w2",
-                       "strip.clusters-w2": "strip.wide-nodes-w2"}
+                       "strip.clusters-w2": "strip.wide-nodes-w2",
+                       "grid2x2-materials.clusters": "grid2x2-materials.wide-nodes"}
 
     def assertTwins(self, clustered, quads):
         """The clustered file decodes bit for bit to the vertices, triangles and tree of the

@@ -48,8 +48,6 @@ struct Box {
   }
 };
 
-uint32_t bit_length(uint32_t x) { return x == 0 ? 0 : 32 - uint32_t(__builtin_clz(x)); }
-
 struct Summary {
   uint64_t clusters = 0, triangles = 0, vertices = 0;
   double index_bits = 0, box_area = 0;
@@ -120,7 +118,7 @@ Summary meshlets(const qbvh16::compiler::SourceMesh& mesh, size_t max_vertices, 
     s.triangles += m.triangle_count;
     s.vertices += m.vertex_count;
     // three local indices a triangle, each of the bits that name its vertices
-    s.index_bits += 3.0 * m.triangle_count * std::max<uint32_t>(1, bit_length(m.vertex_count - 1));
+    s.index_bits += 3.0 * m.triangle_count * qbvh16::cluster_index_width_for(m.vertex_count);
     Box box;
     for (uint32_t k = 0; k < m.vertex_count; ++k) box.add(mesh.positions[vertices[m.vertex_offset + k]].data());
     s.box_area += box.area();
@@ -178,9 +176,9 @@ nlohmann::json merged(const qbvh16::Scene& scene, uint64_t limit) {
     for (int a = 0; a < 3; ++a) {
       int32_t lo = points[0][a], hi = lo;
       for (const auto& p : points) lo = std::min(lo, p[a]), hi = std::max(hi, p[a]);
-      stride += bit_length(uint32_t(hi - lo) >> shift);
+      stride += bit_length(uint32_t(hi - lo) >> shift);  // decode.h
     }
-    const uint32_t index_width = std::max<uint32_t>(1, bit_length(uint32_t(points.size() - 1)));
+    const uint32_t index_width = cluster_index_width_for(uint32_t(points.size()));
     // Today's layout (limit 0) needs no references: its clusters are the groups.
     const double references = limit == 0 ? 0.0 : 8 * 8.0 * double(members.size());
     bits += double(points.size()) * stride + 4.0 * double(quads) * index_width + 8 * 16.0 + references;

@@ -34,8 +34,6 @@ Point lattice_point(const EncodedScene& s, uint32_t l, uint32_t q, int k) {
   return n;
 }
 
-uint32_t bit_length(uint32_t x) { return x == 0 ? 0 : 32 - uint32_t(__builtin_clz(x)); }
-
 // One leaf as a cluster: its distinct points in first-seen order, each corner's index into
 // them, and the header's fields.
 struct Cluster {
@@ -94,7 +92,7 @@ void gather(const EncodedScene& s, uint32_t l, PointTable& table, Cluster& c) {
     c.base[a] = uint32_t(lo);
     c.width[a] = bit_length(uint32_t(hi - lo) >> c.shift);
   }
-  c.index_width = std::max<uint32_t>(1, bit_length(uint32_t(c.points.size() - 1)));
+  c.index_width = cluster_index_width_for(uint32_t(c.points.size()));
   if (c.index_width > kMaxClusterIndexWidth)
     throw WriteError("leaf " + std::to_string(l) + " has " + std::to_string(c.points.size()) +
                      " distinct vertices, more than a cluster's indices reach");

@@ -225,6 +225,8 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   }
   EncodedScene scene;
   ClusterReport cluster_report;
+  if (options.leaves == LeafLayout::Clusters && options.mode != Mode::Watertight)
+    throw WriteError("clustered leaves need --mode watertight");
   if (options.leaves == LeafLayout::Clusters && !options.wide_nodes())
     throw WriteError("clustered leaves need wide nodes (--nodes wide, the default in watertight mode)");
   auto quantize_bar = std::make_unique<Progress>("quantize", pairing.primitives.size(), options.progress, "prim");
@@ -233,10 +235,7 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
     if (!memory.chunk_primitives) wide = collapse_wide(std::move(bvh), collapse);  // frees the binary tree
     scene = quantize_wide(mesh, pairing, wide, quantize_options, &report);
     wide = WideTree{};
-    if (options.leaves == LeafLayout::Clusters) {
-      if (options.mode != Mode::Watertight) throw WriteError("clustered leaves need --mode watertight");
-      encode_clusters(scene, options.threads, &cluster_report);
-    }
+    if (options.leaves == LeafLayout::Clusters) encode_clusters(scene, options.threads, &cluster_report);
   } else {
     scene = quantize(mesh, pairing, bvh, quantize_options, &report);
   }

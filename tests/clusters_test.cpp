@@ -19,11 +19,12 @@ namespace {
 
 std::vector<uint8_t> compile_leaves(const compiler::SourceMesh& mesh, compiler::LeafLayout leaves,
                                     double max_error_relative = 0, unsigned threads = 2,
-                                    compiler::CompileStats* stats = nullptr) {
+                                    compiler::CompileStats* stats = nullptr, bool keep_ids = false) {
   compiler::CompileOptions o;
   o.leaves = leaves;
   o.max_error_relative = max_error_relative;
   o.threads = threads;
+  o.keep_ids = keep_ids;
   o.source_name = "test";
   return compiler::compile_mesh(mesh, o, stats);
 }
@@ -293,13 +294,10 @@ const compiler::SourceMesh& multi_material_fandisk() {
   return m;
 }
 
+// With SourceTriangleIds, to map hit ids back to the source's triangles and materials.
 std::vector<uint8_t> compile_with_ids(const compiler::SourceMesh& mesh, compiler::LeafLayout leaves,
                                       compiler::CompileStats* stats = nullptr, unsigned threads = 2) {
-  compiler::CompileOptions o;
-  o.leaves = leaves;
-  o.keep_ids = true;
-  o.threads = threads;
-  return compiler::compile_mesh(mesh, o, stats);
+  return compile_leaves(mesh, leaves, 0, threads, stats, true);
 }
 
 // Every hit id's material is its source triangle's, in the clustered file as in the quad-leaf

@@ -544,7 +544,7 @@ struct Checker {
   // inside the section, every quad's index inside its palette, and the last palette at the end.
   void check_cluster_materials() {
     const SceneView& v = out.view;
-    const uint32_t* m = out.cluster_materials;
+    const uint32_t* m = v.cluster_materials;
     const uint64_t words = cluster_material_words_;
     uint64_t next = v.leaf_count;
     for (uint32_t l = 0; l < v.leaf_count; ++l) {
@@ -557,10 +557,8 @@ struct Checker {
       if (count < 2 || count > quads || p + cluster_palette_words(count, quads) > words)
         return fail(where + " has " + str(count) + " materials for " + str(quads) +
                     " quads (2 to one a quad) or runs past the section");
-      const uint32_t width = cluster_palette_index_width(uint32_t(count));
       for (uint32_t j = 0; j < quads; ++j) {
-        const uint64_t bit = uint64_t(j) * width;
-        const uint32_t index = (m[p + 1 + count + (bit >> 5)] >> (bit & 31)) & ((1u << width) - 1u);
+        const uint32_t index = cluster_palette_index(m + p, j);
         if (index >= count) return fail(where + ": quad " + str(j) + " names entry " + str(index) + " of " + str(count));
       }
       next = p + cluster_palette_words(count, quads);
@@ -668,7 +666,7 @@ struct Checker {
           fail("section ClusterMaterials holds " + str(m->size) + " bytes, not a whole number of words from " +
                str(h.leaf_count) + " (one a cluster) to 2^31");
         else
-          out.cluster_materials = v.cluster_materials = reinterpret_cast<const uint32_t*>(data + m->offset);
+          v.cluster_materials = reinterpret_cast<const uint32_t*>(data + m->offset);
         cluster_material_words_ = m->size / 4;
       }
     } else {
@@ -690,7 +688,7 @@ struct Checker {
     if (v.leaf_high_begin) check_precise_leaves();
     if (v.cluster_headers && out.problems.empty()) {
       check_clusters();
-      if (out.cluster_materials) check_cluster_materials();
+      if (v.cluster_materials) check_cluster_materials();
     }
     else if (v.quantized && out.problems.empty())
       check_quads();

@@ -255,13 +255,9 @@ struct ClusterLayout {
     if (l.cluster.stride <= 57) {  // each vertex from one window, as cluster_lattice_point reads it
       uint32_t local[kLanes];
       for (int j = 0; j < kLanes; ++j) local[j] = index[j < count ? j : count - 1] - l.begin;
-      const ClusterCorners8 corners = cluster_corners8(l.cluster, local, count);
-      auto coordinate = [&](int k, int a) {
-        return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), L(_mm256_cvtepi32_ps(corners.n[k][a])));
-      };
-      ShearedT<L> p[4];
-      for (int k = 0; k < 4; ++k) p[k] = shear_permuted<L>(r, coordinate(k, r.kx), coordinate(k, r.ky), coordinate(k, r.kz));
-      return intersect_sheared_quads<L>(p, index, count, [&](int j) { return ((corners.lone >> j) & 1u) != 0; }, r, rec);
+      const ClusterCorners8 corners = cluster_corners8(l.cluster, local);
+      return intersect_lattice_lanes(s, [&](int k, int a) { return L(_mm256_cvtepi32_ps(corners.n[k][a])); },
+                                     corners.lone, index, count, r, rec);
     }
 #endif
     alignas(32) int32_t column[4][3][kLanes];
@@ -272,8 +268,19 @@ struct ClusterLayout {
       for (int k = 0; k < 4; ++k)
         for (int a = 0; a < 3; ++a) column[k][a][j] = n[k][a];
     }
+    return intersect_lattice_lanes(s, [&](int k, int a) { return L::from_i32(column[k][a]); }, lone, index, count, r,
+                                   rec);
+  }
+
+ private:
+  // The quads whose corners' lattice points lanes(k, a) gives (corner k, axis a, as floats, one
+  // quad a lane; bit j of lone: quad j is a lone triangle), decoded and sheared in lanes.
+  template <class Lattice>
+  static bool intersect_lattice_lanes(const SceneView& s, const Lattice& lanes, uint32_t lone, const uint32_t* index,
+                                      int count, const RayPrecomp& r, HitRecorder& rec) {
+    using L = QuadLanes;
     auto coordinate = [&](int k, int a) {
-      return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), L::from_i32(column[k][a]));
+      return decode_lattice_value<L>(L(s.lattice->origin[a]), L(s.lattice->step), lanes(k, a));
     };
     ShearedT<L> p[4];
     for (int k = 0; k < 4; ++k) p[k] = shear_permuted<L>(r, coordinate(k, r.kx), coordinate(k, r.ky), coordinate(k, r.kz));

@@ -153,6 +153,17 @@ QBVH16_HD constexpr ClusterHeader make_cluster_header(const uint32_t base[3], co
   h.data_begin = data_begin;
   return h;
 }
+// The bits that hold x (0 for 0): a cluster field's width is that of its largest value, a
+// cluster's index width that of its vertex count - 1, at least 1 (the reference writer's rule).
+QBVH16_HD constexpr uint32_t bit_length(uint32_t x) {
+  uint32_t bits = 0;
+  for (; x != 0; x >>= 1) ++bits;
+  return bits;
+}
+QBVH16_HD constexpr uint32_t cluster_index_width_for(uint32_t vertices) {
+  return vertices > 2 ? bit_length(vertices - 1) : 1u;
+}
+
 // Words of a cluster's index stream: 4 indices of index_width bits per quad, whole words.
 QBVH16_HD constexpr uint64_t cluster_index_words(uint64_t quads, uint32_t index_width) {
   return (4 * quads * index_width + 31) / 32;
@@ -231,17 +242,21 @@ QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint64_t quad
   return 1 + count + (quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
 }
 
+// Quad j's index into the palette at `palette` (its size word; format.h, ClusterMaterials).
+QBVH16_HD uint32_t cluster_palette_index(const uint32_t* palette, uint32_t j) {
+  const uint32_t count = palette[0];
+  const uint32_t width = cluster_palette_index_width(count);
+  const uint32_t bit = j * width;
+  return (palette[1 + count + (bit >> 5)] >> (bit & 31u)) & ((1u << width) - 1u);
+}
+
 // The material of quad j of cluster `leaf`, from the ClusterMaterials words (checked by the
 // reader: every entry, size and index in range).
 QBVH16_HD uint32_t cluster_material(const uint32_t* materials, uint32_t leaf, uint32_t j) {
   const uint32_t entry = materials[leaf];
   if ((entry & kClusterPaletteFlag) == 0) return entry;
   const uint32_t* palette = materials + (entry & ~kClusterPaletteFlag);
-  const uint32_t count = palette[0];
-  const uint32_t width = cluster_palette_index_width(count);
-  const uint32_t bit = j * width;
-  const uint32_t index = (palette[1 + count + (bit >> 5)] >> (bit & 31u)) & ((1u << width) - 1u);
-  return palette[1 + index];
+  return palette[1 + cluster_palette_index(palette, j)];
 }
 
 // A quad whose index 3 repeats index 2 is a lone triangle.

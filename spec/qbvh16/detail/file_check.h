@@ -36,8 +36,6 @@ struct FileCheck {
   const uint8_t* metadata = nullptr;  // optional Metadata section, else null
   uint64_t metadata_size = 0;
   const uint32_t* material_ids = nullptr;  // optional MaterialIds section, else null
-  // Optional ClusterMaterials section of a clustered file (cluster_material(), decode.h), else null.
-  const uint32_t* cluster_materials = nullptr;
   // Optional SourceTriangleIds: per hit id, the index of the source triangle it came from
   // (kInvalidId for the absent second triangle of a lone quad), else null.
   const uint32_t* source_triangle_ids = nullptr;

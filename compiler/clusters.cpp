@@ -98,11 +98,12 @@ void gather(const EncodedScene& s, uint32_t l, PointTable& table, Cluster& c) {
                      " distinct vertices, more than a cluster's indices reach");
 }
 
-// ORs `value` (< 2^width, width <= 24) into the zeroed stream at bit `bit`.
+// ORs `value` (< 2^width, width <= 32) into the zeroed stream at bit `bit`, touching the next
+// word only when the field straddles into it (so a stream's last field stays inside it).
 void put_bits(uint32_t* words, uint64_t bit, uint32_t value) {
   const uint64_t shifted = uint64_t(value) << (bit & 31);
   words[bit >> 5] |= uint32_t(shifted);
-  words[(bit >> 5) + 1] |= uint32_t(shifted >> 32);
+  if (shifted >> 32) words[(bit >> 5) + 1] |= uint32_t(shifted >> 32);
 }
 
 // ClusterMaterials (format.h): a cluster of one material stores it in its entry; one of
@@ -127,18 +128,22 @@ std::vector<uint32_t> encode_materials(const EncodedScene& s, uint64_t& palettes
       continue;
     }
     ++palettes;
+    const uint32_t count = uint32_t(palette.size());
+    // The fewest bits of the largest material (at least 1: of two distinct materials one is).
+    const uint32_t entry_width = bit_length(*std::max_element(palette.begin(), palette.end()));
+    const uint32_t index_width = cluster_palette_index_width(count);
     const uint64_t p = out.size();
-    if (p + cluster_palette_words(palette.size(), quads) > kClusterPaletteFlag)
+    if (p + cluster_palette_words(count, entry_width, quads) > kClusterPaletteFlag)
       throw WriteError("format limit exceeded: more than 2^31 words of cluster materials");
     out[l] = kClusterPaletteFlag | uint32_t(p);
-    out.push_back(uint32_t(palette.size()));
-    out.insert(out.end(), palette.begin(), palette.end());
-    const uint32_t width = cluster_palette_index_width(uint32_t(palette.size()));
-    const uint64_t stream = out.size();
-    out.resize(stream + (uint64_t(quads) * width + 31) / 32, 0);
+    out.resize(p + cluster_palette_words(count, entry_width, quads), 0);
+    out[p] = make_cluster_palette_word(count, entry_width);
+    uint32_t* entries = out.data() + p + 1;
+    for (uint32_t i = 0; i < count; ++i) put_bits(entries, uint64_t(i) * entry_width, palette[i]);
+    uint32_t* indices = entries + cluster_palette_entry_words(count, entry_width);
     for (uint32_t j = 0; j < quads; ++j) {
       const uint32_t index = uint32_t(std::find(palette.begin(), palette.end(), s.material_ids[first + j]) - palette.begin());
-      out[stream + (uint64_t(j) * width >> 5)] |= index << (j * width & 31);
+      indices[uint64_t(j) * index_width >> 5] |= index << (j * index_width & 31);
     }
   }
   return out;

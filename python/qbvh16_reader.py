@@ -153,10 +153,33 @@ def cluster_palette_index_width(count):
     return 1 if count <= 2 else 2 if count <= 4 else 4 if count <= 16 else 8
 
 
-def cluster_palette_words(count, quads):
-    """§6.12 words of a palette of `count` materials for `quads` quads: its size, its
-    materials, then the quads' indices in whole words (decode.h cluster_palette_words)."""
-    return 1 + count + (quads * cluster_palette_index_width(count) + 31) // 32
+def cluster_palette_head(word):
+    """§6.12 a palette's first word: (its size c, bits 0..7; its materials' width e, bits
+    8..12; the reserved bits 13..31) (decode.h cluster_palette_count and the others)."""
+    return word & 0xFF, (word >> 8) & 0x1F, word >> 13
+
+
+def cluster_palette_words(count, entry_width, quads):
+    """§6.12 words of a palette of `count` materials `entry_width` bits wide for `quads` quads:
+    its first word, its materials, then the quads' indices, each in whole words (decode.h
+    cluster_palette_words)."""
+    return 1 + (count * entry_width + 31) // 32 + (quads * cluster_palette_index_width(count) + 31) // 32
+
+
+def _palette_fields(m: np.ndarray, p: int, count: int, entry_width: int, quads: int):
+    """§6.12 the palette at word p: its materials (int64, count) and its quads' indices (int64,
+    quads). Fields are little-endian bit streams (bit b is bit b % 32 of word b // 32); a
+    material may straddle two words, an index never does."""
+    words = np.append(m.astype(np.uint64), np.uint64(0))
+    bit = np.arange(count, dtype=np.int64) * entry_width
+    w = p + 1 + (bit >> 5)
+    window = words[w] | (words[w + 1] << np.uint64(32))
+    entries = ((window >> (bit & 31).astype(np.uint64)) & np.uint64((1 << entry_width) - 1)).astype(np.int64)
+    width = cluster_palette_index_width(count)
+    bit = np.arange(quads, dtype=np.int64) * width
+    stream = p + 1 + (count * entry_width + 31) // 32
+    index = (m[stream + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
+    return entries, index
 
 
 def cluster_index_words(quads, index_width):
@@ -379,11 +402,9 @@ class QbvhFile:
                 out[first:last] = entry
                 continue
             p = entry & ~CLUSTER_PALETTE_FLAG
-            count = int(m[p])
-            width = cluster_palette_index_width(count)
-            bit = np.arange(last - first, dtype=np.int64) * width
-            index = (m[p + 1 + count + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
-            out[first:last] = m[p + 1 + index]
+            count, entry_width, _ = cluster_palette_head(int(m[p]))
+            entries, index = _palette_fields(m, p, count, entry_width, last - first)
+            out[first:last] = entries[index]
         return out
 
     # -- §6.11, §7.7 clustered leaves (1.4) ------------------------------------------------
@@ -1123,7 +1144,7 @@ def _check_clusters(f: QbvhFile):
 def _check_cluster_materials(f: QbvhFile):
     """R33h (1.4, §6.12), after R34 (as check_cluster_materials of spec/src/file_check.cpp):
     each palette right after the one before (the first after the entries), of 2..quads
-    materials, inside the section; every quad's index inside its palette; the last palette
+    materials 1..31 bits wide, no reserved bit set, inside the section; every quad's index inside its palette; the last palette
     ends at the section's end."""
     m = f.cluster_materials
     if m is None:
@@ -1136,17 +1157,17 @@ def _check_cluster_materials(f: QbvhFile):
         where = f"R33h: cluster {l}'s material palette"
         if p != nxt or p >= words:
             f.fail(f"{where} at word {p} is out of order or past the section (expected {nxt})")
-        count = int(m[p])
-        if count < 2 or count > quads or p + cluster_palette_words(count, quads) > words:
+        count, entry_width, reserved = cluster_palette_head(int(m[p]))
+        if entry_width == 0 or reserved:
+            f.fail(f"{where} has materials {entry_width} bits wide (1 to 31) or reserved bits set")
+        if count < 2 or count > quads or p + cluster_palette_words(count, entry_width, quads) > words:
             f.fail(f"{where} has {count} materials for {quads} quads (2 to one a quad) or runs "
                    f"past the section")
-        width = cluster_palette_index_width(count)
-        bit = np.arange(quads, dtype=np.int64) * width
-        index = (m[p + 1 + count + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
+        _, index = _palette_fields(m, p, count, entry_width, quads)
         if (index >= count).any():
             j = int(np.argmax(index >= count))
             f.fail(f"{where}: quad {j} names entry {int(index[j])} of {count}")
-        nxt = p + cluster_palette_words(count, quads)
+        nxt = p + cluster_palette_words(count, entry_width, quads)
     if nxt != words:
         f.fail(f"R33h: section ClusterMaterials holds {words} words, its entries and palettes {nxt}")
 

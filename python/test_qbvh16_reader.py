@@ -1076,8 +1076,8 @@ class TestClusters(unittest.TestCase):
         self.assertNotIn(q.MATERIAL_IDS, f.known)
         self.assertEqual(f.leaf_count, 1)
         self.assertEqual(int(m[0]), q.CLUSTER_PALETTE_FLAG | 1)  # the palette after the entry
-        self.assertEqual(int(m[1]), 3)
-        self.assertEqual(len(m), 1 + q.cluster_palette_words(3, 4))
+        self.assertEqual(q.cluster_palette_head(int(m[1])), (3, 2, 0))  # 3 materials, 2 bits each
+        self.assertEqual(len(m), 1 + q.cluster_palette_words(3, 2, 4))
         # each quad's material against the source's usemtl groups (red 0, green 1, blue 2 in
         # order of first use): decoded quad centres say which quad of the grid it is
         tri, _ = f.decoded_triangles()
@@ -1096,10 +1096,13 @@ class TestClusters(unittest.TestCase):
 
         cases = [
             (with_words(w0=q.CLUSTER_PALETTE_FLAG | 2), ("R33h", "out of order")),
-            (with_words(w1=1), ("R33h", "1 materials for 4 quads")),
-            (with_words(w1=5), ("R33h", "5 materials for 4 quads")),
-            (with_words(w5=int(words[5]) | 0xC0), ("R33h", "quad 3 names entry 3 of 3")),
-            (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes() + bytes(4)), ("R33h", "holds 7 words")),
+            (with_words(w1=1 | 2 << 8), ("R33h", "1 materials for 4 quads")),
+            (with_words(w1=5 | 2 << 8), ("R33h", "5 materials for 4 quads")),
+            (with_words(w1=3), ("R33h", "0 bits wide")),
+            (with_words(w1=3 | 2 << 8 | 1 << 13), ("R33h", "reserved bits")),
+            (with_words(w1=3 | 31 << 8), ("R33h", "runs past the section")),
+            (with_words(w3=int(words[3]) | 0xC0), ("R33h", "quad 3 names entry 3 of 3")),
+            (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes() + bytes(4)), ("R33h", "holds 5 words")),
             (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes()[:-1]), ("R33h", "whole number")),
             (rebuild(f, [(q.MATERIAL_IDS if t == q.CLUSTER_MATERIALS else t, fl, d) for t, fl, d in base]),
              ("R33h", "MaterialIds")),

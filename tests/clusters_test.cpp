@@ -367,14 +367,22 @@ TEST(Clusters, ReaderRefusesDamagedMaterialPalettes) {
   const uint32_t p = word(good, first) & ~kClusterPaletteFlag;
   EXPECT_EQ(p, leaves) << "the first palette follows the entries";
   expect_refused(with_word(first, kClusterPaletteFlag | (p + 1)), "out of order");
-  expect_refused(with_word(p, 1), "materials for");
-  expect_refused(with_word(p, 200), "materials for");
+  const uint32_t head = word(good, p);
+  const uint32_t count = cluster_palette_count(head), entry_width = cluster_palette_entry_width(head);
+  EXPECT_LE(entry_width, 3u) << "six materials take at most 3 bits each";
+  expect_refused(with_word(p, make_cluster_palette_word(1, entry_width)), "materials for");
+  expect_refused(with_word(p, make_cluster_palette_word(200, entry_width)), "materials for");
+  expect_refused(with_word(p, make_cluster_palette_word(count, 0)), "bits wide");
+  expect_refused(with_word(p, head | 1u << 13), "reserved bits");
+  // A palette's materials widened to 31 bits: it runs past its place (the next palette's or
+  // the section's end), refused.
+  EXPECT_NE(load_error(with_word(p, make_cluster_palette_word(count, 31))), "");
   // Every index of the palette's quads set to the top of its field: past a palette of fewer
   // materials than the field holds, or (a full field) a palette entry, so still loadable.
   {
-    const uint32_t count = word(good, p);
     const uint32_t width = cluster_palette_index_width(count);
-    std::vector<uint8_t> b = with_word(p + 1 + count, word(good, p + 1 + count) | ((1u << width) - 1u));
+    const uint64_t indices = p + 1 + cluster_palette_entry_words(count, entry_width);
+    std::vector<uint8_t> b = with_word(indices, word(good, indices) | ((1u << width) - 1u));
     if (count < (1u << width))
       expect_refused(b, "names entry");
     else
@@ -406,6 +414,34 @@ TEST(Clusters, ReaderRefusesDamagedMaterialPalettes) {
     refresh_checksums(b);
     EXPECT_NE(load_error(b), "");
   }
+}
+
+// Large, sparse material ids (up to 2^31 - 1): a palette's materials then take up to 31 bits
+// each and straddle words (cluster_palette_entry reads the second word), and each still decodes
+// to its source triangle's.
+TEST(Clusters, WideSparseMaterialIdsDecodeAcrossWords) {
+  compiler::SourceMesh mesh = multi_material_fandisk();
+  const uint32_t ids[6] = {0x7FFFFFFFu, 5u, 1000003u, 0x40000001u, 77u, 0x12345678u};
+  for (uint32_t& m : mesh.triangle_material) m = ids[m];
+  mesh.material_count = 0x80000000u;
+  const std::vector<uint8_t> cb = compile_with_ids(mesh, compiler::LeafLayout::Clusters);
+  const Scene clusters = Scene::from_bytes(cb.data(), cb.size(), "clusters");
+  const uint32_t* source = clusters.source_triangle_ids();
+  ASSERT_NE(source, nullptr);
+  for (uint32_t id = 0; id < clusters.id_count(); ++id) {
+    if (source[id] == kInvalidId) continue;
+    ASSERT_EQ(clusters.material(id), mesh.triangle_material[source[id]]) << "hit id " << id;
+  }
+  // Some palette holds 0x7FFFFFFF, so its materials are 31 bits wide.
+  const SceneView& v = clusters.view();
+  bool widest = false;
+  for (uint32_t l = 0; l < v.leaf_count; ++l)
+    if (v.cluster_materials[l] & kClusterPaletteFlag)
+      widest |= cluster_palette_entry_width(v.cluster_materials[v.cluster_materials[l] & ~kClusterPaletteFlag]) == 31;
+  EXPECT_TRUE(widest);
+  // A material at the top of the range is refused, with its reason.
+  mesh.triangle_material[0] = kClusterPaletteFlag;
+  EXPECT_THROW(compile_with_ids(mesh, compiler::LeafLayout::Clusters), compiler::WriteError);
 }
 
 // Every truncation of a clustered file, and every single-byte change of its cluster headers,

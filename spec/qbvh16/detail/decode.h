@@ -237,17 +237,43 @@ QBVH16_HD void cluster_corner_indices(const ClusterDecode& c, uint32_t j, uint32
 QBVH16_HD constexpr uint32_t cluster_palette_index_width(uint32_t count) {
   return count <= 2 ? 1u : count <= 4 ? 2u : count <= 16 ? 4u : 8u;
 }
-// Words of a palette of `count` materials for `quads` quads: its size, its materials, indices.
-QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint64_t quads) {
-  return 1 + count + (quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
+// A palette's first word: its size (bits 0..7) and its materials' width (bits 8..12).
+QBVH16_HD constexpr uint32_t make_cluster_palette_word(uint32_t count, uint32_t entry_width) {
+  return count | entry_width << 8;
+}
+QBVH16_HD constexpr uint32_t cluster_palette_count(uint32_t word) { return word & 0xFFu; }
+QBVH16_HD constexpr uint32_t cluster_palette_entry_width(uint32_t word) { return word >> 8 & 0x1Fu; }
+QBVH16_HD constexpr uint32_t cluster_palette_reserved(uint32_t word) { return word >> 13; }
+// Words of a palette's materials, `count` fields of `entry_width` bits.
+QBVH16_HD constexpr uint64_t cluster_palette_entry_words(uint64_t count, uint32_t entry_width) {
+  return (count * entry_width + 31) / 32;
+}
+// Words of a palette for `quads` quads: its first word, its materials, the quads' indices.
+QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint32_t entry_width, uint64_t quads) {
+  return 1 + cluster_palette_entry_words(count, entry_width) +
+         (quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
 }
 
-// Quad j's index into the palette at `palette` (its size word; format.h, ClusterMaterials).
+// Quad j's index into the palette at `palette` (its first word; format.h, ClusterMaterials).
+// An index is a power-of-two width, so it never straddles two words.
 QBVH16_HD uint32_t cluster_palette_index(const uint32_t* palette, uint32_t j) {
-  const uint32_t count = palette[0];
+  const uint32_t count = cluster_palette_count(palette[0]);
   const uint32_t width = cluster_palette_index_width(count);
+  const uint32_t* indices = palette + 1 + cluster_palette_entry_words(count, cluster_palette_entry_width(palette[0]));
   const uint32_t bit = j * width;
-  return (palette[1 + count + (bit >> 5)] >> (bit & 31u)) & ((1u << width) - 1u);
+  return (indices[bit >> 5] >> (bit & 31u)) & ((1u << width) - 1u);
+}
+
+// Material i of the palette at `palette`: an entry_width-bit field at bit i * entry_width of
+// the words after the first, which may straddle two of them; the second word is read only when
+// it does, so no read passes the palette's last word.
+QBVH16_HD uint32_t cluster_palette_entry(const uint32_t* palette, uint32_t i) {
+  const uint32_t width = cluster_palette_entry_width(palette[0]);
+  const uint32_t* entries = palette + 1;
+  const uint32_t bit = i * width, word = bit >> 5, low = bit & 31u;
+  uint32_t value = entries[word] >> low;
+  if (low + width > 32) value |= entries[word + 1] << (32 - low);
+  return value & ((1u << width) - 1u);  // width <= 31
 }
 
 // The material of quad j of cluster `leaf`, from the ClusterMaterials words (checked by the
@@ -256,7 +282,7 @@ QBVH16_HD uint32_t cluster_material(const uint32_t* materials, uint32_t leaf, ui
   const uint32_t entry = materials[leaf];
   if ((entry & kClusterPaletteFlag) == 0) return entry;
   const uint32_t* palette = materials + (entry & ~kClusterPaletteFlag);
-  return palette[1 + cluster_palette_index(palette, j)];
+  return cluster_palette_entry(palette, cluster_palette_index(palette, j));
 }
 
 // A quad whose index 3 repeats index 2 is a lone triangle.

@@ -317,15 +317,19 @@ constexpr uint32_t kClusterPadWords = 2;         // ClusterData's words after th
 // material costs about a word per cluster instead of one per primitive. ClusterMaterials is a
 // uint32_t word array; word l (l < leaf_count) is cluster l's entry:
 //   bit 31 clear: every quad of the cluster has material `entry` (so such ids are < 2^31);
-//   bit 31 set:   bits 0..30 are p, the word where the cluster's palette starts:
-//                 word p the palette's size c (2..the cluster's quads), words p + 1 .. p + c
-//                 its materials, then from word p + 1 + c each quad's palette index, quad j's at
-//                 bit j * w of that stream (little-endian words, as ClusterData's), w the
-//                 power of two cluster_palette_index_width(c) (1, 2, 4 or 8), so that no index
-//                 straddles two words.
+//   bit 31 set:   bits 0..30 are p, the word where the cluster's palette starts. Word p holds
+//                 the palette's size c (bits 0..7, 2..the cluster's quads) and the width e of
+//                 its materials (bits 8..12, 1..31; bits 13..31 zero); from word p + 1 its c
+//                 materials, material i the e-bit field at bit i * e (a field may straddle two
+//                 words), in ceil(c * e / 32) words; then, from the next whole word, each quad's
+//                 palette index, quad j's at bit j * w of that stream, w the power of two
+//                 cluster_palette_index_width(c) (1, 2, 4 or 8), so that no index straddles two
+//                 words. Bit b of a stream is bit (b mod 32) of its word b / 32, as in ClusterData.
 // The palettes follow the entries in cluster order, each right after the one before, and the
-// last ends at the section's end.
+// last ends at the section's end. The writer gives e the fewest bits of the palette's largest
+// material, so 16 CAD face materials take 4 bits each, not a word.
 constexpr uint32_t kClusterPaletteFlag = 1u << 31;
+static_assert(kMaxWideGroupPrimitives <= 0xFF, "a palette's size (at most a cluster's quads) fits its 8 bits");
 
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.

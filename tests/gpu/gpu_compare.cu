@@ -5,7 +5,8 @@
 //   qbvh16_gpu_compare --golden DIR         (DIR: spec/vectors)
 //
 // Prints every differing ray (up to 20) with both hits, then one line
-//   RESULT label=... rays=N differ=K gpu_mrays=... cpu_mrays=... device_bytes=... triangles=...
+//   RESULT label=... rays=N differ=K material_differ=K gpu_mrays=... cpu_mrays=... device_bytes=...
+// (material_differ: hit ids whose material, read on the GPU by hit_material, is not the CPU's).
 // --golden traces each committed NAME.rays.npy of DIR on the GPU and compares the closest hits
 // with the committed NAME.hits.npy (and any-hit with the CPU's), byte for byte, and every hit
 // id's material read on the GPU (hit_material, decode.h, through the device view's pointers)
@@ -216,15 +217,17 @@ int main(int argc, char** argv) {
         print_hit("gpu", gpu[i]);
       }
     }
+    const uint64_t materials_differ = material_differ(scene, device);
     cudaDeviceProp prop{};
     cuda::check(cudaGetDeviceProperties(&prop, 0), "device properties");
-    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
+    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu material_differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
                 "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f\n",
-                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ, median_ms,
+                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ,
+                (unsigned long long)materials_differ, median_ms,
                 rays.size() / (median_ms * 1e3), rays.size() / cpu_s * 1e-6, std::thread::hardware_concurrency(),
                 (unsigned long long)device.device_bytes(), (unsigned long long)scene.header().triangle_count,
                 double(device.device_bytes()) / double(scene.header().triangle_count));
-    return differ ? 1 : 0;
+    return differ + materials_differ ? 1 : 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qbvh16_gpu_compare: error: %s\n", e.what());
     return 2;

@@ -16,4 +16,9 @@ ldd build/cli/qbvh16 | awk '/=> \// {print $3}' | while read -r lib; do
   esac
 done
 for m in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do cp "build/cgal-data/data/meshes/$m.off" gpu-tools/data/; done
+# A multi-material glTF for the GPU's material reads (hit_material through ClusterMaterials):
+# blobby-shuffled cut into faces, nearly every cluster a palette; 24 materials, so a palette's
+# materials are 5 bits wide and some straddle two words.
+/usr/bin/python3 bench/multi_material_gltf.py build/cgal-data/data/meshes/blobby-shuffled.off \
+  gpu-tools/data/blobby-shuffled-m24.gltf --materials 24
 du -sh gpu-tools

@@ -37,7 +37,8 @@ for entry in "${scenes[@]}"; do
   # mesh may name several models joined by '+': one side-by-side scene ("all together").
   inputs=()
   IFS='+' read -r -a models <<<"$mesh"
-  for m in "${models[@]}"; do inputs+=("gpu-tools/data/$m.off"); done
+  # A model with an extension (a glTF that package_tools.sh made) is taken as it is.
+  for m in "${models[@]}"; do [[ $m == *.* ]] && inputs+=("gpu-tools/data/$m") || inputs+=("gpu-tools/data/$m.off"); done
   [ "${#models[@]}" -gt 1 ] && scene="all${#models[@]}-s$levels${tag:+-$tag}"
   for mode in ${QBVH16_GPU_MODES:-paper watertight float}; do
     name="$scene-$mode"

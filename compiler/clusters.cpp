@@ -107,17 +107,20 @@ void put_bits(uint32_t* words, uint64_t bit, uint32_t value) {
 }
 
 // ClusterMaterials (format.h): a cluster of one material stores it in its entry; one of
-// several, a palette of its distinct materials in first-seen order and a small index a quad.
-std::vector<uint32_t> encode_materials(const EncodedScene& s, uint64_t& palettes) {
+// several, a palette of its distinct materials in first-seen order and a small index a
+// triangle (two a quad: its quad may join two materials; a lone triangle's second repeats its
+// first). `materials`: 2 a primitive (EncodedScene::triangle_materials).
+std::vector<uint32_t> encode_materials(const EncodedScene& s, const std::vector<uint32_t>& materials, uint64_t& palettes) {
   const uint32_t leaves = uint32_t(s.leaf_count());
   std::vector<uint32_t> out(leaves, 0);
   std::vector<uint32_t> palette;
   palettes = 0;
   for (uint32_t l = 0; l < leaves; ++l) {
     const uint32_t first = s.leaf_begin[l], quads = s.leaf_begin[l + 1] - first;
+    const uint32_t* material = materials.data() + 2 * uint64_t(first);
     palette.clear();
-    for (uint32_t j = 0; j < quads; ++j) {
-      const uint32_t m = s.material_ids[first + j];
+    for (uint32_t t = 0; t < 2 * quads; ++t) {
+      const uint32_t m = material[t];
       if (m >= kClusterPaletteFlag)
         throw WriteError("format limit exceeded: material " + std::to_string(m) + ", at most " +
                          std::to_string(kClusterPaletteFlag - 1));
@@ -132,18 +135,24 @@ std::vector<uint32_t> encode_materials(const EncodedScene& s, uint64_t& palettes
     // The fewest bits of the largest material (at least 1: of two distinct materials one is).
     const uint32_t entry_width = bit_length(*std::max_element(palette.begin(), palette.end()));
     const uint32_t index_width = cluster_palette_index_width(count);
+    // An index a triangle only where some quad joins two materials; else one a quad.
+    bool per_triangle = false;
+    for (uint32_t j = 0; j < quads; ++j) per_triangle |= material[2 * j] != material[2 * j + 1];
     const uint64_t p = out.size();
-    if (p + cluster_palette_words(count, entry_width, quads) > kClusterPaletteFlag)
+    const uint64_t words = cluster_palette_words(count, entry_width, quads, per_triangle);
+    if (p + words > kClusterPaletteFlag)
       throw WriteError("format limit exceeded: more than 2^31 words of cluster materials");
     out[l] = kClusterPaletteFlag | uint32_t(p);
-    out.resize(p + cluster_palette_words(count, entry_width, quads), 0);
-    out[p] = make_cluster_palette_word(count, entry_width);
+    out.resize(p + words, 0);
+    out[p] = make_cluster_palette_word(count, entry_width, per_triangle);
     uint32_t* entries = out.data() + p + 1;
     for (uint32_t i = 0; i < count; ++i) put_bits(entries, uint64_t(i) * entry_width, palette[i]);
     uint32_t* indices = entries + cluster_palette_entry_words(count, entry_width);
-    for (uint32_t j = 0; j < quads; ++j) {
-      const uint32_t index = uint32_t(std::find(palette.begin(), palette.end(), s.material_ids[first + j]) - palette.begin());
-      indices[uint64_t(j) * index_width >> 5] |= index << (j * index_width & 31);
+    const uint32_t step = per_triangle ? 1 : 2;  // the triangles that name an index
+    for (uint32_t t = 0; t < 2 * quads; t += step) {
+      const uint32_t index = uint32_t(std::find(palette.begin(), palette.end(), material[t]) - palette.begin());
+      const uint64_t bit = uint64_t(t / step) * index_width;
+      indices[bit >> 5] |= index << (bit & 31);
     }
   }
   return out;
@@ -194,9 +203,10 @@ void encode_clusters(EncodedScene& s, unsigned threads, ClusterReport* report) {
     }
   });
   uint64_t palettes = 0;
-  if (!s.material_ids.empty()) {
-    s.cluster_materials = encode_materials(s, palettes);
-    std::vector<uint32_t>().swap(s.material_ids);
+  if (!s.material_ids.empty()) throw std::logic_error("encode_clusters: materials per primitive, not per triangle");
+  if (!s.triangle_materials.empty()) {
+    s.cluster_materials = encode_materials(s, s.triangle_materials, palettes);
+    std::vector<uint32_t>().swap(s.triangle_materials);
   }
   if (report) {
     *report = ClusterReport{};

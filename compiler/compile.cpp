@@ -159,7 +159,11 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   QuadPairing pairing;
   {
     Progress bar("quads", mesh.triangles.size(), options.progress && is_quantized(options.mode), "tri");
-    pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads, &bar) : lone_triangles(mesh);
+    // Clustered leaves keep a material for each triangle (ClusterMaterials), so their quads
+    // may join two materials, and a border between materials leaves no triangle lone.
+    const bool across_materials = options.leaves == LeafLayout::Clusters;
+    pairing = is_quantized(options.mode) ? pair_triangles(mesh, options.threads, &bar, across_materials)
+                                         : lone_triangles(mesh);
   }
   timer.end();
 
@@ -167,9 +171,10 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   MemoryPlan memory;
   if (options.memory_limit)
     memory = plan_memory(mesh, holding, pairing.primitives.size(), options);
-  if (consumable) {  // paired: only the positions are read from here on
+  if (consumable) {  // paired: only the positions are read from here on (and, for clusters'
+                     // materials a triangle, the materials of quads' second triangles)
     std::vector<std::array<uint32_t, 3>>().swap(consumable->triangles);
-    std::vector<uint32_t>().swap(consumable->triangle_material);
+    if (options.leaves != LeafLayout::Clusters) std::vector<uint32_t>().swap(consumable->triangle_material);
   }
   if (options.build_chunk && options.wide_nodes()) memory.chunk_primitives = options.build_chunk;
 
@@ -208,6 +213,7 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   quantize_options.mode = options.mode;
   quantize_options.threads = options.threads;
   quantize_options.keep_ids = options.keep_ids;
+  quantize_options.triangle_materials = options.leaves == LeafLayout::Clusters;
   double budget = options.max_error;
   if (options.max_error_relative > 0) {
     const double relative = options.max_error_relative * box.diagonal();

@@ -44,6 +44,7 @@ struct EncodedScene {
   std::vector<TriangleF32> triangles;         // float mode
   std::vector<uint32_t> leaf_begin;           // leaf_count + 1 entries
   std::vector<uint32_t> material_ids;         // per primitive; empty for a one-material scene
+  std::vector<uint32_t> triangle_materials;   // instead, for clusters: 2 a primitive (encode_clusters)
   std::vector<uint32_t> source_triangle_ids;  // per hit id; empty unless asked for (--keep-ids)
   std::string metadata;                       // JSON; empty for none
 

@@ -77,7 +77,8 @@ StagePeaks stage_peaks(const SourceMesh& mesh, MeshHolding holding, uint64_t p, 
   s.pairing = mesh_bytes(mesh, holding, false) + (is_quantized(options.mode) ? pairing_bytes(mesh) : prims);
   const uint64_t lattice = watertight ? 40 * v : 0;  // exact cells, snapped point, step a vertex
   const uint64_t points = watertight ? 12 * v : 0;   // the snapped points, kept to encode
-  const uint64_t materials = mesh.material_count > 1 ? 4 * p : 0;
+  // A word a primitive, or two (a triangle's each) for clustered leaves.
+  const uint64_t materials = mesh.material_count > 1 ? (options.leaves == LeafLayout::Clusters ? 8 : 4) * p : 0;
   if (wide) {
     const uint64_t nodes = p / kPrimitivesPerWideNode + 1, leaves = p / kPrimitivesPerLeaf + 1;
     const uint64_t wide_tree = sizeof(WideBuildNode) * nodes + 4 * p;

@@ -35,13 +35,13 @@ QuadPairing lone_triangles(const SourceMesh& mesh) {
   return out;
 }
 
-QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads, Progress* progress) {
+QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads, Progress* progress, bool across_materials) {
   const uint32_t n = uint32_t(mesh.triangles.size());
   // The passes' shares of the stage, as measured at 13.3M triangles on 2 threads.
   auto reached = [&](double share) {
     if (progress) progress->reach(share);
   };
-  TriangleAdjacency adjacency = triangle_adjacency(mesh, threads);
+  TriangleAdjacency adjacency = triangle_adjacency(mesh, threads, across_materials);
   reached(0.4);
   std::vector<uint32_t> partner = greedy_matching(adjacency, threads);
   reached(0.5);

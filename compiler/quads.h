@@ -1,6 +1,7 @@
 // quads.h - pairing triangles into quads (the paper's first step).
 //
-// Two triangles that share an edge and a material become one quad; candidates are taken
+// Two triangles that share an edge and a material (or any two, for clustered leaves, whose
+// materials are per triangle) become one quad; candidates are taken
 // greedily, smallest quad perimeter first, so that quads stay compact and their leaves small;
 // augmenting paths then pair most triangles the greedy order left alone (matching.h, on the
 // graph of triangle_adjacency.h). Triangles still without a partner are stored alone.
@@ -21,7 +22,7 @@ namespace qbvh16::compiler {
 struct SourcePrimitive {
   std::array<uint32_t, 4> vertex;          // indices into SourceMesh::positions
   std::array<uint32_t, 2> source_triangle;  // [1] is kNoTriangle for a lone triangle
-  uint32_t material;
+  uint32_t material;  // source_triangle[0]'s (the pairing may join two materials: across_materials)
 
   bool lone() const { return source_triangle[1] == kNoTriangle; }
 };
@@ -37,8 +38,10 @@ struct QuadPairing {
 };
 
 // Pairs the mesh's triangles on `threads` threads; the result is the same for every count.
-// progress, if given, is advanced to its total (the triangles) pass by pass.
-QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads = 1, Progress* progress = nullptr);
+// progress, if given, is advanced to its total (the triangles) pass by pass. across_materials:
+// two triangles of different materials may pair (triangle_adjacency.h).
+QuadPairing pair_triangles(const SourceMesh& mesh, unsigned threads = 1, Progress* progress = nullptr,
+                           bool across_materials = false);
 
 // One primitive per triangle, no pairing: the layout of float mode.
 QuadPairing lone_triangles(const SourceMesh& mesh);

@@ -281,14 +281,25 @@ struct Quantizer {
     }
   }
 
-  // Per primitive, in file order; only a scene with several materials stores them.
+  // Per primitive (or, with triangle_materials, per triangle of each: 2 a primitive, a lone
+  // triangle's second its first), in file order; only a scene with several materials stores them.
   void store_material_ids() {
     if (mesh.material_count <= 1) return;
-    out.material_ids.resize(prims.size());
+    const bool per_triangle = options.triangle_materials;
+    std::vector<uint32_t>& ids = per_triangle ? out.triangle_materials : out.material_ids;
+    ids.resize(prims.size() * (per_triangle ? 2 : 1));
     for (uint64_t l = 0; l < leaf_count(); ++l) {
       const BuildNode& node = leaf_node(l);
-      for (uint32_t i = 0; i < node.count; ++i)
-        out.material_ids[out.leaf_begin[l] + i] = prims[bvh.order[node.first + i]].material;
+      for (uint32_t i = 0; i < node.count; ++i) {
+        const SourcePrimitive& p = prims[bvh.order[node.first + i]];
+        const uint64_t at = out.leaf_begin[l] + i;
+        if (!per_triangle) {
+          ids[at] = p.material;
+          continue;
+        }
+        ids[2 * at] = p.material;
+        ids[2 * at + 1] = p.lone() ? p.material : mesh.triangle_material[p.source_triangle[1]];
+      }
     }
   }
 

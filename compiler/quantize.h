@@ -20,6 +20,9 @@ struct QuantizeOptions {
   Mode mode = Mode::Paper;
   unsigned threads = 1;
   bool keep_ids = false;                       // also fill EncodedScene::source_triangle_ids
+  // Materials per triangle (EncodedScene::triangle_materials), not per primitive: for clustered
+  // leaves, whose quads may join two materials.
+  bool triangle_materials = false;
   uint32_t max_lattice_shift = kMaxLatticeShift;  // watertight: coarser leaves go precise
   // Watertight: the finest step a leaf takes (2^min_lattice_shift cells), even where 16-bit
   // offsets could hold a finer one. Clustered leaves under an error budget take the budget's

@@ -47,7 +47,7 @@ double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) 
 
 }  // namespace
 
-TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
+TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads, bool across_materials) {
   const uint64_t n = mesh.triangles.size();
   TriangleAdjacency out;
   out.neighbour.assign(n, {kNoTriangle, kNoTriangle, kNoTriangle});
@@ -73,9 +73,11 @@ TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads) {
             ++uses_of_edge;
             if (other != t) u = other;
           });
-          // Two uses by two triangles, of one material; then opposite directions (t runs the
-          // edge from s0 to s1, u from s1 to s0) and distinct corners off the edge.
-          if (uses_of_edge != 2 || u == kNoTriangle || mesh.triangle_material[t] != mesh.triangle_material[u]) continue;
+          // Two uses by two triangles, of one material (unless across_materials); then opposite
+          // directions (t runs the edge from s0 to s1, u from s1 to s0) and distinct corners off
+          // the edge.
+          if (uses_of_edge != 2 || u == kNoTriangle) continue;
+          if (!across_materials && mesh.triangle_material[t] != mesh.triangle_material[u]) continue;
           const EdgePair e = edge_pair(mesh, t, kt, u);
           if (mesh.triangles[u][e.ku] != s1 || e.o0 == e.o1) continue;
           out.neighbour[t][kt] = u;

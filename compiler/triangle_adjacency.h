@@ -7,7 +7,8 @@
 //   both windings: the rule the half-edge structure used here before enforced, without its
 //   demand that every vertex be manifold, which pairing does not need);
 // - their corners off the edge differ (else the two are one triangle seen from both sides);
-// - they have the same material.
+// - they have the same material, unless materials are per triangle (clustered leaves, whose
+//   palettes name a material for each triangle of a quad: across_materials).
 // Such a pair shares exactly one edge. Built in parallel; the result does not depend on the
 // thread count (each edge's two uses are found by sorting, not by arrival order).
 #pragma once
@@ -37,6 +38,6 @@ struct TriangleAdjacency {
   }
 };
 
-TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads);
+TriangleAdjacency triangle_adjacency(const SourceMesh& mesh, unsigned threads, bool across_materials = false);
 
 }  // namespace qbvh16::compiler

@@ -43,6 +43,8 @@ void check_limits(const EncodedScene& s) {
                      std::to_string(kMaxTreeDepth));
   if (!s.material_ids.empty() && s.material_ids.size() != s.primitive_count())
     throw WriteError("material ids do not match the primitives");
+  if (!s.triangle_materials.empty())
+    throw WriteError("internal error: materials per triangle are stored only in clusters");
   const uint64_t ids = is_quantized(s.mode) ? 2 * s.primitive_count() : s.primitive_count();
   if (!s.source_triangle_ids.empty() && s.source_triangle_ids.size() != ids)
     throw WriteError("source triangle ids do not match the hit ids");

@@ -154,21 +154,23 @@ def cluster_palette_index_width(count):
 
 
 def cluster_palette_head(word):
-    """§6.12 a palette's first word: (its size c, bits 0..7; its materials' width e, bits
-    8..12; the reserved bits 13..31) (decode.h cluster_palette_count and the others)."""
-    return word & 0xFF, (word >> 8) & 0x1F, word >> 13
+    """§6.12 a palette's first word: (its size c, bits 0..8; its materials' width e, bits
+    9..13; T, bit 14: an index a triangle, else one a quad; the reserved bits 15..31)
+    (decode.h cluster_palette_count and the others)."""
+    return word & 0x1FF, (word >> 9) & 0x1F, (word >> 14) & 1, word >> 15
 
 
-def cluster_palette_words(count, entry_width, quads):
+def cluster_palette_words(count, entry_width, quads, per_triangle):
     """§6.12 words of a palette of `count` materials `entry_width` bits wide for `quads` quads:
-    its first word, its materials, then the quads' indices, each in whole words (decode.h
-    cluster_palette_words)."""
-    return 1 + (count * entry_width + 31) // 32 + (quads * cluster_palette_index_width(count) + 31) // 32
+    its first word, its materials, then its indices (one a triangle, two a quad, with T; else
+    one a quad), each part in whole words (decode.h cluster_palette_words)."""
+    indices = (2 if per_triangle else 1) * quads
+    return 1 + (count * entry_width + 31) // 32 + (indices * cluster_palette_index_width(count) + 31) // 32
 
 
-def _palette_fields(m: np.ndarray, p: int, count: int, entry_width: int, quads: int):
-    """§6.12 the palette at word p: its materials (int64, count) and its quads' indices (int64,
-    quads). Fields are little-endian bit streams (bit b is bit b % 32 of word b // 32); a
+def _palette_fields(m: np.ndarray, p: int, count: int, entry_width: int, per_triangle: int, quads: int):
+    """§6.12 the palette at word p: its materials (int64, count) and the indices of its quads'
+    triangles (int64, 2 quads: triangle k of quad j at 2 j + k; without T both a quad's one). Fields are little-endian bit streams (bit b is bit b % 32 of word b // 32); a
     material may straddle two words, an index never does."""
     words = np.append(m.astype(np.uint64), np.uint64(0))
     bit = np.arange(count, dtype=np.int64) * entry_width
@@ -176,7 +178,7 @@ def _palette_fields(m: np.ndarray, p: int, count: int, entry_width: int, quads: 
     window = words[w] | (words[w + 1] << np.uint64(32))
     entries = ((window >> (bit & 31).astype(np.uint64)) & np.uint64((1 << entry_width) - 1)).astype(np.int64)
     width = cluster_palette_index_width(count)
-    bit = np.arange(quads, dtype=np.int64) * width
+    bit = (np.arange(2 * quads, dtype=np.int64) >> (1 - per_triangle)) * width
     stream = p + 1 + (count * entry_width + 31) // 32
     index = (m[stream + (bit >> 5)].astype(np.int64) >> (bit & 31)) & ((1 << width) - 1)
     return entries, index
@@ -385,26 +387,27 @@ class QbvhFile:
         return np.repeat(np.arange(self.leaf_count, dtype=np.int64), counts)
 
     def materials(self) -> np.ndarray:
-        """uint32 (primitive_count,): each primitive's material, from MaterialIds (§6.8) or, in
-        a clustered file, ClusterMaterials (§6.12; decode.h cluster_material); 0 everywhere in a
-        scene of one material."""
+        """uint32 (hit_id_count,): the material of each hit id (decode.h hit_material), from
+        MaterialIds (§6.8: a primitive's, so both triangles of a quad share it) or, in a
+        clustered file, ClusterMaterials (§6.12: a triangle's, hit id 2 q + k); 0 everywhere in
+        a scene of one material."""
         ids = self.array(MATERIAL_IDS, "<u4")
         if ids is not None:
-            return ids.copy()
+            return np.repeat(ids, 2) if self.quantized else ids.copy()
         m = self.cluster_materials
-        out = np.zeros(self.primitive_count, np.uint32)
+        out = np.zeros(self.hit_id_count, np.uint32)
         if m is None:
             return out
         for l in range(self.leaf_count):
             first, last = int(self.begin[l]), int(self.begin[l + 1])
             entry = int(m[l])
             if not entry & CLUSTER_PALETTE_FLAG:
-                out[first:last] = entry
+                out[2 * first:2 * last] = entry  # a clustered file is quantized: 2 ids a quad
                 continue
             p = entry & ~CLUSTER_PALETTE_FLAG
-            count, entry_width, _ = cluster_palette_head(int(m[p]))
-            entries, index = _palette_fields(m, p, count, entry_width, last - first)
-            out[first:last] = entries[index]
+            count, entry_width, per_triangle, _ = cluster_palette_head(int(m[p]))
+            entries, index = _palette_fields(m, p, count, entry_width, per_triangle, last - first)
+            out[2 * first:2 * last] = entries[index]
         return out
 
     # -- §6.11, §7.7 clustered leaves (1.4) ------------------------------------------------
@@ -1143,8 +1146,9 @@ def _check_clusters(f: QbvhFile):
 
 def _check_cluster_materials(f: QbvhFile):
     """R33h (1.4, §6.12), after R34 (as check_cluster_materials of spec/src/file_check.cpp):
-    each palette right after the one before (the first after the entries), of 2..quads
-    materials 1..31 bits wide, no reserved bit set, inside the section; every quad's index inside its palette; the last palette
+    each palette right after the one before (the first after the entries), of 2..(2 quads)
+    materials 1..31 bits wide, no reserved bit set, inside the section; every triangle's index
+    inside its palette; the last palette
     ends at the section's end."""
     m = f.cluster_materials
     if m is None:
@@ -1157,17 +1161,18 @@ def _check_cluster_materials(f: QbvhFile):
         where = f"R33h: cluster {l}'s material palette"
         if p != nxt or p >= words:
             f.fail(f"{where} at word {p} is out of order or past the section (expected {nxt})")
-        count, entry_width, reserved = cluster_palette_head(int(m[p]))
+        count, entry_width, per_triangle, reserved = cluster_palette_head(int(m[p]))
         if entry_width == 0 or reserved:
             f.fail(f"{where} has materials {entry_width} bits wide (1 to 31) or reserved bits set")
-        if count < 2 or count > quads or p + cluster_palette_words(count, entry_width, quads) > words:
-            f.fail(f"{where} has {count} materials for {quads} quads (2 to one a quad) or runs "
+        size = cluster_palette_words(count, entry_width, quads, per_triangle)
+        if count < 2 or count > 2 * quads or p + size > words:
+            f.fail(f"{where} has {count} materials for {quads} quads (2 to one a triangle) or runs "
                    f"past the section")
-        _, index = _palette_fields(m, p, count, entry_width, quads)
+        _, index = _palette_fields(m, p, count, entry_width, per_triangle, quads)
         if (index >= count).any():
-            j = int(np.argmax(index >= count))
-            f.fail(f"{where}: quad {j} names entry {int(index[j])} of {count}")
-        nxt = p + cluster_palette_words(count, entry_width, quads)
+            t = int(np.argmax(index >= count))
+            f.fail(f"{where}: triangle {t % 2} of quad {t // 2} names entry {int(index[t])} of {count}")
+        nxt = p + size
     if nxt != words:
         f.fail(f"R33h: section ClusterMaterials holds {words} words, its entries and palettes {nxt}")
 

@@ -1076,15 +1076,16 @@ class TestClusters(unittest.TestCase):
         self.assertNotIn(q.MATERIAL_IDS, f.known)
         self.assertEqual(f.leaf_count, 1)
         self.assertEqual(int(m[0]), q.CLUSTER_PALETTE_FLAG | 1)  # the palette after the entry
-        self.assertEqual(q.cluster_palette_head(int(m[1])), (3, 2, 0))  # 3 materials, 2 bits each
-        self.assertEqual(len(m), 1 + q.cluster_palette_words(3, 2, 4))
+        # 3 materials, 2 bits each, an index a quad (no quad joins two materials)
+        self.assertEqual(q.cluster_palette_head(int(m[1])), (3, 2, 0, 0))
+        self.assertEqual(len(m), 1 + q.cluster_palette_words(3, 2, 4, 0))
         # each quad's material against the source's usemtl groups (red 0, green 1, blue 2 in
         # order of first use): decoded quad centres say which quad of the grid it is
         tri, _ = f.decoded_triangles()
         centre = tri[0::2].mean(axis=1)  # the quad's first triangle
         source = {(0, 0): 0, (1, 0): 1, (0, 1): 0, (1, 1): 2}
         expected = [source[(int(c[0] >= 1), int(c[1] >= 1))] for c in f.world_points(centre)]
-        self.assertEqual(f.materials().tolist(), expected)
+        self.assertEqual(f.materials().tolist(), np.repeat(expected, 2).tolist())  # two hit ids a quad
         base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
         words = m.copy()
 
@@ -1096,11 +1097,11 @@ class TestClusters(unittest.TestCase):
 
         cases = [
             (with_words(w0=q.CLUSTER_PALETTE_FLAG | 2), ("R33h", "out of order")),
-            (with_words(w1=1 | 2 << 8), ("R33h", "1 materials for 4 quads")),
-            (with_words(w1=5 | 2 << 8), ("R33h", "5 materials for 4 quads")),
+            (with_words(w1=1 | 2 << 9), ("R33h", "1 materials for 4 quads")),
+            (with_words(w1=9 | 2 << 9), ("R33h", "9 materials for 4 quads")),
             (with_words(w1=3), ("R33h", "0 bits wide")),
-            (with_words(w1=3 | 2 << 8 | 1 << 13), ("R33h", "reserved bits")),
-            (with_words(w1=3 | 31 << 8), ("R33h", "runs past the section")),
+            (with_words(w1=3 | 2 << 9 | 1 << 15), ("R33h", "reserved bits")),
+            (with_words(w1=3 | 31 << 9), ("R33h", "runs past the section")),
             (with_words(w3=int(words[3]) | 0xC0), ("R33h", "quad 3 names entry 3 of 3")),
             (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes() + bytes(4)), ("R33h", "holds 5 words")),
             (with_payload(f, q.CLUSTER_MATERIALS, m.tobytes()[:-1]), ("R33h", "whole number")),
@@ -1118,7 +1119,7 @@ class TestClusters(unittest.TestCase):
         # material itself (bit 31 clear, no palette) is a file this reader reads
         single = np.array([2], np.uint32)
         self.assertEqual(q.read(with_payload(f, q.CLUSTER_MATERIALS, single.tobytes())).materials().tolist(),
-                         [2, 2, 2, 2])
+                         [2] * 8)
 
     def test_sections_and_feature_bits(self):
         """R33f: bit 4 with bit 3; ClusterHeaders of 16 bytes a leaf and ClusterData of whole

@@ -300,46 +300,66 @@ std::vector<uint8_t> compile_with_ids(const compiler::SourceMesh& mesh, compiler
   return compile_leaves(mesh, leaves, 0, threads, stats, true);
 }
 
-// Every hit id's material is its source triangle's, in the clustered file as in the quad-leaf
-// one, from about a word a cluster instead of one a primitive.
+// Every hit id's material is its source triangle's, from about a word a cluster instead of one
+// a primitive. Clustered leaves keep a material a triangle, so their quads join triangles of
+// different materials: the clustered file pairs as if the scene had one material (the same
+// quads, corners and hits as that file), and leaves fewer triangles lone than quad leaves.
 TEST(Clusters, MaterialsPerClusterAreTheSourceTrianglesInFewBytes) {
   const compiler::SourceMesh& mesh = multi_material_fandisk();
-  compiler::CompileStats quad_stats, cluster_stats;
+  compiler::SourceMesh one_material = mesh;
+  one_material.material_count = 1;
+  std::fill(one_material.triangle_material.begin(), one_material.triangle_material.end(), 0u);
+  compiler::CompileStats quad_stats, cluster_stats, one_stats;
   const std::vector<uint8_t> qb = compile_with_ids(mesh, compiler::LeafLayout::Quads, &quad_stats);
   const std::vector<uint8_t> cb = compile_with_ids(mesh, compiler::LeafLayout::Clusters, &cluster_stats);
-  const Scene quads = Scene::from_bytes(qb.data(), qb.size(), "quads");
+  const std::vector<uint8_t> ob = compile_with_ids(one_material, compiler::LeafLayout::Clusters, &one_stats);
   const Scene clusters = Scene::from_bytes(cb.data(), cb.size(), "clusters");
-  ASSERT_NE(quads.material_ids(), nullptr);
+  const Scene one = Scene::from_bytes(ob.data(), ob.size(), "one material");
   EXPECT_EQ(clusters.material_ids(), nullptr) << "a clustered file has no MaterialIds";
   EXPECT_EQ(section_entry(cb, SectionType::MaterialIds).size, 0u);
+  EXPECT_EQ(section_entry(ob, SectionType::ClusterMaterials).size, 0u) << "one material: no section";
   const uint32_t* ids = clusters.source_triangle_ids();
   ASSERT_NE(ids, nullptr);
   std::vector<uint64_t> seen(mesh.material_count, 0);
+  uint64_t mixed = 0;  // quads whose two triangles differ in material
   for (uint32_t id = 0; id < clusters.id_count(); ++id) {
-    ASSERT_EQ(clusters.material(id), quads.material(id)) << "hit id " << id;
     if (ids[id] == kInvalidId) continue;
     ASSERT_EQ(clusters.material(id), mesh.triangle_material[ids[id]]) << "hit id " << id;
     ++seen[clusters.material(id)];
+    mixed += id % 2 == 1 && clusters.material(id) != clusters.material(id - 1);
   }
   for (uint32_t m = 0; m < mesh.material_count; ++m) EXPECT_GT(seen[m], 0u) << "material " << m;
+  EXPECT_GT(mixed, 0u) << "some quads join two materials";
+  // The pairing does not look at materials: the same quads, corners and hits as one material.
+  EXPECT_EQ(cluster_stats.quads, one_stats.quads);
+  EXPECT_LT(cluster_stats.lone_triangles, quad_stats.lone_triangles);
+  expect_same_geometry(one, clusters, "multi-material fandisk");
+  expect_same_hits(one, clusters, "multi-material fandisk");
   // The leaf search behind it (decode.h, for both runtimes): each primitive inside its leaf.
   const SceneView& v = clusters.view();
   for (uint32_t p = 0; p < v.primitive_count; ++p) {
     const uint32_t l = leaf_of_primitive(v, p);
     ASSERT_TRUE(l < v.leaf_count && v.leaf_begin[l] <= p && p < v.leaf_begin[l + 1]) << "primitive " << p;
   }
-  EXPECT_EQ(hit_material(v, 0), clusters.material(0));
-  // Some clusters straddle a border (palettes), most do not.
+  EXPECT_EQ(hit_material(v, 1), clusters.material(1));
+  // Some clusters straddle a border (palettes), most do not; of the palettes, those with a quad
+  // of two materials hold an index a triangle, the others one a quad.
   const uint32_t leaves = clusters.header().leaf_count;
   EXPECT_GT(cluster_stats.cluster_palettes, 0u);
+  uint64_t per_triangle = 0, per_quad = 0;
+  for (uint32_t l = 0; l < leaves; ++l) {
+    if ((v.cluster_materials[l] & kClusterPaletteFlag) == 0) continue;
+    const uint32_t head = v.cluster_materials[v.cluster_materials[l] & ~kClusterPaletteFlag];
+    (cluster_palette_per_triangle(head) ? per_triangle : per_quad) += 1;
+  }
+  EXPECT_GT(per_triangle, 0u);
+  EXPECT_GT(per_quad, 0u);
   EXPECT_LT(cluster_stats.cluster_palettes, leaves / 2);
   const uint64_t material_bytes = section_entry(cb, SectionType::ClusterMaterials).size;
   EXPECT_GE(material_bytes, 4u * leaves);
   EXPECT_LT(material_bytes * 4, section_entry(qb, SectionType::MaterialIds).size)
       << "a word a cluster and small palettes, against a word a primitive";
-  // The hits do not depend on the materials' storage, and the bytes not on the threads.
-  expect_same_geometry(quads, clusters, "multi-material fandisk");
-  expect_same_hits(quads, clusters, "multi-material fandisk");
+  // The bytes do not depend on the threads.
   for (const unsigned threads : {1u, 5u})
     EXPECT_TRUE(cb == compile_with_ids(mesh, compiler::LeafLayout::Clusters, nullptr, threads)) << threads << " threads";
 }
@@ -369,16 +389,30 @@ TEST(Clusters, ReaderRefusesDamagedMaterialPalettes) {
   expect_refused(with_word(first, kClusterPaletteFlag | (p + 1)), "out of order");
   const uint32_t head = word(good, p);
   const uint32_t count = cluster_palette_count(head), entry_width = cluster_palette_entry_width(head);
+  const bool per_triangle = cluster_palette_per_triangle(head) != 0;
   EXPECT_LE(entry_width, 3u) << "six materials take at most 3 bits each";
-  expect_refused(with_word(p, make_cluster_palette_word(1, entry_width)), "materials for");
-  expect_refused(with_word(p, make_cluster_palette_word(200, entry_width)), "materials for");
-  expect_refused(with_word(p, make_cluster_palette_word(count, 0)), "bits wide");
-  expect_refused(with_word(p, head | 1u << 13), "reserved bits");
+  expect_refused(with_word(p, make_cluster_palette_word(1, entry_width, per_triangle)), "materials for");
+  expect_refused(with_word(p, make_cluster_palette_word(300, entry_width, per_triangle)), "materials for");
+  expect_refused(with_word(p, make_cluster_palette_word(count, 0, per_triangle)), "bits wide");
+  expect_refused(with_word(p, head | 1u << 15), "reserved bits");
+  // The other index layout (one a triangle for one a quad, or the reverse): where it moves the
+  // palette's end, the next palette is out of place (or the section's end), refused; where the
+  // indices fill the same words, a file of other materials, which loads.
+  {
+    const Scene scene = Scene::from_bytes(good.data(), good.size(), "good");
+    const uint32_t quads = scene.view().leaf_begin[first + 1] - scene.view().leaf_begin[first];
+    const uint32_t flipped = make_cluster_palette_word(count, entry_width, !per_triangle);
+    const std::string error = load_error(with_word(p, flipped));
+    if (cluster_palette_words(flipped, quads) != cluster_palette_words(head, quads))
+      EXPECT_NE(error, "");
+    else
+      EXPECT_EQ(error, "");
+  }
   // A palette's materials widened to 31 bits: it runs past its place (the next palette's or
   // the section's end), refused.
-  EXPECT_NE(load_error(with_word(p, make_cluster_palette_word(count, 31))), "");
-  // Every index of the palette's quads set to the top of its field: past a palette of fewer
-  // materials than the field holds, or (a full field) a palette entry, so still loadable.
+  EXPECT_NE(load_error(with_word(p, make_cluster_palette_word(count, 31, per_triangle))), "");
+  // Every index of the palette's triangles set to the top of its field: past a palette of
+  // fewer materials than the field holds, or (a full field) a palette entry, so still loadable.
   {
     const uint32_t width = cluster_palette_index_width(count);
     const uint64_t indices = p + 1 + cluster_palette_entry_words(count, entry_width);

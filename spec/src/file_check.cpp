@@ -540,9 +540,9 @@ struct Checker {
   uint64_t cluster_words_ = 0;
   uint64_t next_cluster_word_ = 0;
 
-  // ClusterMaterials (format.h): each palette where the one before ends, of 2..quads materials
-  // 1..31 bits wide, inside the section, every quad's index inside its palette, and the last
-  // palette at the end.
+  // ClusterMaterials (format.h): each palette where the one before ends, of 2..(2 quads)
+  // materials 1..31 bits wide, inside the section, every triangle's index inside its palette,
+  // and the last palette at the end.
   void check_cluster_materials() {
     const SceneView& v = out.view;
     const uint32_t* m = v.cluster_materials;
@@ -557,14 +557,16 @@ struct Checker {
       const uint32_t count = cluster_palette_count(m[p]), entry_width = cluster_palette_entry_width(m[p]);
       if (entry_width == 0 || cluster_palette_reserved(m[p]) != 0)
         return fail(where + " has materials " + str(entry_width) + " bits wide (1 to 31) or reserved bits set");
-      if (count < 2 || count > quads || p + cluster_palette_words(count, entry_width, quads) > words)
+      if (count < 2 || count > 2 * quads || p + cluster_palette_words(m[p], quads) > words)
         return fail(where + " has " + str(count) + " materials for " + str(quads) +
-                    " quads (2 to one a quad) or runs past the section");
-      for (uint32_t j = 0; j < quads; ++j) {
-        const uint32_t index = cluster_palette_index(m + p, j);
-        if (index >= count) return fail(where + ": quad " + str(j) + " names entry " + str(index) + " of " + str(count));
+                    " quads (2 to one a triangle) or runs past the section");
+      for (uint32_t t = 0; t < 2 * quads; ++t) {
+        const uint32_t index = cluster_palette_index(m + p, t);
+        if (index >= count)
+          return fail(where + ": triangle " + str(t % 2) + " of quad " + str(t / 2) + " names entry " + str(index) +
+                      " of " + str(count));
       }
-      next = p + cluster_palette_words(count, entry_width, quads);
+      next = p + cluster_palette_words(m[p], quads);
     }
     if (next != words)
       fail("section ClusterMaterials holds " + str(words) + " words, its entries and palettes " + str(next));

@@ -237,30 +237,39 @@ QBVH16_HD void cluster_corner_indices(const ClusterDecode& c, uint32_t j, uint32
 QBVH16_HD constexpr uint32_t cluster_palette_index_width(uint32_t count) {
   return count <= 2 ? 1u : count <= 4 ? 2u : count <= 16 ? 4u : 8u;
 }
-// A palette's first word: its size (bits 0..7) and its materials' width (bits 8..12).
-QBVH16_HD constexpr uint32_t make_cluster_palette_word(uint32_t count, uint32_t entry_width) {
-  return count | entry_width << 8;
+// A palette's first word: its size (bits 0..8), its materials' width (bits 9..13), and bit 14
+// set where it holds an index a triangle (some quad joins two materials), clear for one a quad.
+QBVH16_HD constexpr uint32_t make_cluster_palette_word(uint32_t count, uint32_t entry_width, bool per_triangle) {
+  return count | entry_width << 9 | uint32_t(per_triangle) << 14;
 }
-QBVH16_HD constexpr uint32_t cluster_palette_count(uint32_t word) { return word & 0xFFu; }
-QBVH16_HD constexpr uint32_t cluster_palette_entry_width(uint32_t word) { return word >> 8 & 0x1Fu; }
-QBVH16_HD constexpr uint32_t cluster_palette_reserved(uint32_t word) { return word >> 13; }
+QBVH16_HD constexpr uint32_t cluster_palette_count(uint32_t word) { return word & 0x1FFu; }
+QBVH16_HD constexpr uint32_t cluster_palette_entry_width(uint32_t word) { return word >> 9 & 0x1Fu; }
+QBVH16_HD constexpr uint32_t cluster_palette_per_triangle(uint32_t word) { return word >> 14 & 1u; }
+QBVH16_HD constexpr uint32_t cluster_palette_reserved(uint32_t word) { return word >> 15; }
 // Words of a palette's materials, `count` fields of `entry_width` bits.
 QBVH16_HD constexpr uint64_t cluster_palette_entry_words(uint64_t count, uint32_t entry_width) {
   return (count * entry_width + 31) / 32;
 }
-// Words of a palette for `quads` quads: its first word, its materials, the quads' indices.
-QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint32_t entry_width, uint64_t quads) {
+// Words of a palette for `quads` quads: its first word, its materials, the indices (one a
+// triangle, or one a quad).
+QBVH16_HD constexpr uint64_t cluster_palette_words(uint64_t count, uint32_t entry_width, uint64_t quads,
+                                                   bool per_triangle) {
   return 1 + cluster_palette_entry_words(count, entry_width) +
-         (quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
+         ((per_triangle ? 2 : 1) * quads * cluster_palette_index_width(uint32_t(count)) + 31) / 32;
+}
+QBVH16_HD constexpr uint64_t cluster_palette_words(uint32_t head, uint64_t quads) {
+  return cluster_palette_words(cluster_palette_count(head), cluster_palette_entry_width(head), quads,
+                               cluster_palette_per_triangle(head) != 0);
 }
 
-// Quad j's index into the palette at `palette` (its first word; format.h, ClusterMaterials).
-// An index is a power-of-two width, so it never straddles two words.
-QBVH16_HD uint32_t cluster_palette_index(const uint32_t* palette, uint32_t j) {
+// Triangle t's index into the palette at `palette` (its first word; format.h,
+// ClusterMaterials): t = 2 j + k for triangle k of the cluster's quad j; a palette of an index a
+// quad holds quad j's at j. An index is a power-of-two width, so it never straddles two words.
+QBVH16_HD uint32_t cluster_palette_index(const uint32_t* palette, uint32_t t) {
   const uint32_t count = cluster_palette_count(palette[0]);
   const uint32_t width = cluster_palette_index_width(count);
   const uint32_t* indices = palette + 1 + cluster_palette_entry_words(count, cluster_palette_entry_width(palette[0]));
-  const uint32_t bit = j * width;
+  const uint32_t bit = (t >> (1u - cluster_palette_per_triangle(palette[0]))) * width;
   return (indices[bit >> 5] >> (bit & 31u)) & ((1u << width) - 1u);
 }
 
@@ -276,13 +285,13 @@ QBVH16_HD uint32_t cluster_palette_entry(const uint32_t* palette, uint32_t i) {
   return value & ((1u << width) - 1u);  // width <= 31
 }
 
-// The material of quad j of cluster `leaf`, from the ClusterMaterials words (checked by the
-// reader: every entry, size and index in range).
-QBVH16_HD uint32_t cluster_material(const uint32_t* materials, uint32_t leaf, uint32_t j) {
+// The material of triangle t (= 2 j + k, triangle k of quad j) of cluster `leaf`, from the
+// ClusterMaterials words (checked by the reader: every entry, size and index in range).
+QBVH16_HD uint32_t cluster_material(const uint32_t* materials, uint32_t leaf, uint32_t t) {
   const uint32_t entry = materials[leaf];
   if ((entry & kClusterPaletteFlag) == 0) return entry;
   const uint32_t* palette = materials + (entry & ~kClusterPaletteFlag);
-  return cluster_palette_entry(palette, cluster_palette_index(palette, j));
+  return cluster_palette_entry(palette, cluster_palette_index(palette, t));
 }
 
 // A quad whose index 3 repeats index 2 is a lone triangle.
@@ -386,8 +395,8 @@ QBVH16_HD uint32_t hit_material(const SceneView& s, uint32_t id) {
   const uint32_t prim = s.quantized ? id / 2 : id;
   if (s.material_ids) return s.material_ids[prim];
   if (!s.cluster_materials) return 0;
-  const uint32_t leaf = leaf_of_primitive(s, prim);
-  return cluster_material(s.cluster_materials, leaf, prim - s.leaf_begin[leaf]);
+  const uint32_t leaf = leaf_of_primitive(s, prim);  // clustered files are quantized: id = 2 prim + k
+  return cluster_material(s.cluster_materials, leaf, 2 * (prim - s.leaf_begin[leaf]) + (id & 1u));
 }
 
 }  // namespace qbvh16

@@ -318,18 +318,24 @@ constexpr uint32_t kClusterPadWords = 2;         // ClusterData's words after th
 // uint32_t word array; word l (l < leaf_count) is cluster l's entry:
 //   bit 31 clear: every quad of the cluster has material `entry` (so such ids are < 2^31);
 //   bit 31 set:   bits 0..30 are p, the word where the cluster's palette starts. Word p holds
-//                 the palette's size c (bits 0..7, 2..the cluster's quads) and the width e of
-//                 its materials (bits 8..12, 1..31; bits 13..31 zero); from word p + 1 its c
-//                 materials, material i the e-bit field at bit i * e (a field may straddle two
-//                 words), in ceil(c * e / 32) words; then, from the next whole word, each quad's
-//                 palette index, quad j's at bit j * w of that stream, w the power of two
-//                 cluster_palette_index_width(c) (1, 2, 4 or 8), so that no index straddles two
-//                 words. Bit b of a stream is bit (b mod 32) of its word b / 32, as in ClusterData.
+//                 the palette's size c (bits 0..8, 2..twice the cluster's quads), the width e of
+//                 its materials (bits 9..13, 1..31), and a flag T (bit 14); bits 15..31 zero.
+//                 From word p + 1 its c materials, material i the e-bit field at bit i * e (a
+//                 field may straddle two words), in ceil(c * e / 32) words; then, from the next
+//                 whole word, the palette indices: with T, one for each triangle of each quad,
+//                 triangle k of quad j (hit id 2 q + k) at bit (2 j + k) * w (a lone triangle's
+//                 second repeats its first); without T, one a quad, quad j's at bit j * w, for
+//                 both its triangles. w is the power of two cluster_palette_index_width(c) (1, 2,
+//                 4 or 8), so that no index straddles two words. Bit b of a stream is
+//                 bit (b mod 32) of its word b / 32, as in ClusterData. Materials are per
+//                 triangle so that a quad may join two triangles of different materials: a
+//                 border between materials then leaves no triangle lone.
 // The palettes follow the entries in cluster order, each right after the one before, and the
 // last ends at the section's end. The writer gives e the fewest bits of the palette's largest
-// material, so 16 CAD face materials take 4 bits each, not a word.
+// material, so 16 CAD face materials take 4 bits each, not a word, and sets T only in a
+// cluster with a quad of two materials.
 constexpr uint32_t kClusterPaletteFlag = 1u << 31;
-static_assert(kMaxWideGroupPrimitives <= 0xFF, "a palette's size (at most a cluster's quads) fits its 8 bits");
+static_assert(2 * kMaxWideGroupPrimitives <= 0x1FF, "a palette's size (at most a cluster's triangles) fits its 9 bits");
 
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.

@@ -43,8 +43,10 @@ inline __m256i gather_windows(const uint32_t* words, __m256i bit) {
 inline __m256i field_mask(uint32_t width) { return _mm256_set1_epi64x(int64_t((uint64_t(1) << width) - 1)); }
 
 // Quads local[0..8) (positions in the cluster's leaf) of cluster c, whose vertices are at most
-// 57 bits (c.stride <= 57: each from one window, as cluster_lattice_point reads them).
-inline ClusterCorners8 cluster_corners8(const ClusterDecode& c, const uint32_t local[8]) {
+// 57 bits (c.stride <= 57: each from one window, as cluster_lattice_point reads them). With
+// `count` <= 4 only lanes 0..3 are gathered, and lanes 4..7 repeat them (the caller ignores the
+// lanes past count): half the gathers for the many batches of a few quads.
+inline ClusterCorners8 cluster_corners8(const ClusterDecode& c, const uint32_t local[8], int count) {
   ClusterCorners8 out;
   const __m256i quad_bits = _mm256_set1_epi64x(4 * int64_t(c.index_width));
   const __m256i index_mask = field_mask(c.index_width);
@@ -55,7 +57,8 @@ inline ClusterCorners8 cluster_corners8(const ClusterDecode& c, const uint32_t l
   const __m128i shift = _mm_cvtsi32_si128(int(c.shift));
   __m256i point[2][4][3];  // half h (lanes 4h..4h+3), corner k, axis a: 64-bit lanes
   __m256i index[2][4];
-  for (int h = 0; h < 2; ++h) {
+  const int halves = count > 4 ? 2 : 1;
+  for (int h = 0; h < halves; ++h) {
     const __m256i j = _mm256_cvtepu32_epi64(_mm_loadu_si128(reinterpret_cast<const __m128i*>(local + 4 * h)));
     const __m256i indices = gather_windows(c.indices, _mm256_mul_epu32(j, quad_bits));
     for (int k = 0; k < 4; ++k) {
@@ -64,6 +67,11 @@ inline ClusterCorners8 cluster_corners8(const ClusterDecode& c, const uint32_t l
       for (int a = 0; a < 3; ++a) point[h][k][a] = _mm256_and_si256(_mm256_srl_epi64(vertex, skip[a]), mask[a]);
     }
   }
+  if (halves == 1)
+    for (int k = 0; k < 4; ++k) {
+      index[1][k] = index[0][k];
+      for (int a = 0; a < 3; ++a) point[1][k][a] = point[0][k][a];
+    }
   for (int k = 0; k < 4; ++k)
     for (int a = 0; a < 3; ++a) {
       const __m256i field = low_halves(point[0][k][a], point[1][k][a]);

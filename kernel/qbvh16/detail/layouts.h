@@ -255,7 +255,7 @@ struct ClusterLayout {
     if (l.cluster.stride <= 57) {  // each vertex from one window, as cluster_lattice_point reads it
       uint32_t local[kLanes];
       for (int j = 0; j < kLanes; ++j) local[j] = index[j < count ? j : count - 1] - l.begin;
-      const ClusterCorners8 corners = cluster_corners8(l.cluster, local);
+      const ClusterCorners8 corners = cluster_corners8(l.cluster, local, count);
       return intersect_lattice_lanes(s, [&](int k, int a) { return L(_mm256_cvtepi32_ps(corners.n[k][a])); },
                                      corners.lone, index, count, r, rec);
     }

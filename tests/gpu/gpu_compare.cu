@@ -5,8 +5,9 @@
 //   qbvh16_gpu_compare --golden DIR         (DIR: spec/vectors)
 //
 // Prints every differing ray (up to 20) with both hits, then one line
-//   RESULT label=... rays=N differ=K material_differ=K gpu_mrays=... cpu_mrays=... device_bytes=...
-// (material_differ: hit ids whose material, read on the GPU by hit_material, is not the CPU's).
+//   RESULT label=... rays=N differ=K gpu_mrays=... cpu_mrays=... device_bytes=... material_differ=K
+// (material_differ, last so that the fields before keep their places for the scripts that read
+// them: hit ids whose material, read on the GPU by hit_material, is not the CPU's).
 // --golden traces each committed NAME.rays.npy of DIR on the GPU and compares the closest hits
 // with the committed NAME.hits.npy (and any-hit with the CPU's), byte for byte, and every hit
 // id's material read on the GPU (hit_material, decode.h, through the device view's pointers)
@@ -220,13 +221,13 @@ int main(int argc, char** argv) {
     const uint64_t materials_differ = material_differ(scene, device);
     cudaDeviceProp prop{};
     cuda::check(cudaGetDeviceProperties(&prop, 0), "device properties");
-    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu material_differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
-                "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f\n",
-                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ,
-                (unsigned long long)materials_differ, median_ms,
+    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
+                "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f material_differ=%llu\n",
+                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ, median_ms,
                 rays.size() / (median_ms * 1e3), rays.size() / cpu_s * 1e-6, std::thread::hardware_concurrency(),
                 (unsigned long long)device.device_bytes(), (unsigned long long)scene.header().triangle_count,
-                double(device.device_bytes()) / double(scene.header().triangle_count));
+                double(device.device_bytes()) / double(scene.header().triangle_count),
+                (unsigned long long)materials_differ);
     return differ + materials_differ ? 1 : 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qbvh16_gpu_compare: error: %s\n", e.what());

@@ -151,8 +151,7 @@ std::vector<uint32_t> encode_materials(const EncodedScene& s, const std::vector<
     const uint32_t step = per_triangle ? 1 : 2;  // the triangles that name an index
     for (uint32_t t = 0; t < 2 * quads; t += step) {
       const uint32_t index = uint32_t(std::find(palette.begin(), palette.end(), material[t]) - palette.begin());
-      const uint64_t bit = uint64_t(t / step) * index_width;
-      indices[bit >> 5] |= index << (bit & 31);
+      put_bits(indices, uint64_t(t / step) * index_width, index);
     }
   }
   return out;

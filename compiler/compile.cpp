@@ -171,10 +171,10 @@ std::vector<uint8_t> compile(const SourceMesh& world_mesh, SourceMesh* owned, co
   MemoryPlan memory;
   if (options.memory_limit)
     memory = plan_memory(mesh, holding, pairing.primitives.size(), options);
-  if (consumable) {  // paired: only the positions are read from here on (and, for clusters'
-                     // materials a triangle, the materials of quads' second triangles)
+  if (consumable) {  // paired: only the positions are read from here on (and, for clusters of
+                     // several materials, the materials of the quads' second triangles)
     std::vector<std::array<uint32_t, 3>>().swap(consumable->triangles);
-    if (options.leaves != LeafLayout::Clusters) std::vector<uint32_t>().swap(consumable->triangle_material);
+    if (!keeps_triangle_materials(mesh, options)) std::vector<uint32_t>().swap(consumable->triangle_material);
   }
   if (options.build_chunk && options.wide_nodes()) memory.chunk_primitives = options.build_chunk;
 

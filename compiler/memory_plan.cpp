@@ -77,8 +77,11 @@ StagePeaks stage_peaks(const SourceMesh& mesh, MeshHolding holding, uint64_t p, 
   s.pairing = mesh_bytes(mesh, holding, false) + (is_quantized(options.mode) ? pairing_bytes(mesh) : prims);
   const uint64_t lattice = watertight ? 40 * v : 0;  // exact cells, snapped point, step a vertex
   const uint64_t points = watertight ? 12 * v : 0;   // the snapped points, kept to encode
-  // A word a primitive, or two (a triangle's each) for clustered leaves.
-  const uint64_t materials = mesh.material_count > 1 ? (options.leaves == LeafLayout::Clusters ? 8 : 4) * p : 0;
+  // A word a primitive; for clustered leaves two (a triangle's each), and, where the pairing
+  // strips the mesh, the source's word a triangle that it then keeps (keeps_triangle_materials).
+  const bool stripped = holding.framed || holding.owned;
+  const uint64_t kept = stripped ? 4 * mesh.triangles.size() : 0;
+  const uint64_t materials = mesh.material_count <= 1 ? 0 : keeps_triangle_materials(mesh, options) ? 8 * p + kept : 4 * p;
   if (wide) {
     const uint64_t nodes = p / kPrimitivesPerWideNode + 1, leaves = p / kPrimitivesPerLeaf + 1;
     const uint64_t wide_tree = sizeof(WideBuildNode) * nodes + 4 * p;

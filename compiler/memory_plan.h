@@ -39,6 +39,13 @@ void check_pairing_memory(const SourceMesh& mesh, MeshHolding holding, const Com
 // what the scene needs at least.
 MemoryPlan plan_memory(const SourceMesh& mesh, MeshHolding holding, uint64_t primitives, const CompileOptions& options);
 
+// Whether the compile keeps the source's material a triangle past the pairing (which frees the
+// rest of the triangles): clustered leaves of several materials read the materials of the
+// quads' second triangles when they store a material a triangle.
+inline bool keeps_triangle_materials(const SourceMesh& mesh, const CompileOptions& options) {
+  return options.leaves == LeafLayout::Clusters && mesh.material_count > 1;
+}
+
 // Gives the pages of freed memory back to the system, between stages: the C library keeps
 // freed blocks below its mapping threshold (the chunks' wide trees, the workers' arenas) for
 // reuse, and at 13.3M triangles that was 117 MiB held into the next stage.

@@ -560,7 +560,9 @@ struct Checker {
       if (count < 2 || count > 2 * quads || p + cluster_palette_words(m[p], quads) > words)
         return fail(where + " has " + str(count) + " materials for " + str(quads) +
                     " quads (2 to one a triangle) or runs past the section");
-      for (uint32_t t = 0; t < 2 * quads; ++t) {
+      // Each stored index once: one a triangle (flag T), else one a quad (its first triangle's).
+      const uint32_t step = cluster_palette_per_triangle(m[p]) ? 1 : 2;
+      for (uint32_t t = 0; t < 2 * quads; t += step) {
         const uint32_t index = cluster_palette_index(m + p, t);
         if (index >= count)
           return fail(where + ": triangle " + str(t % 2) + " of quad " + str(t / 2) + " names entry " + str(index) +

@@ -12,6 +12,7 @@ endif()
 
 option(QBVH16_BUILD_COMPILER "Build the compiler, validator and qbvh16 program" ON)
 option(QBVH16_BUILD_TESTS "Build the test suite" ON)
+option(QBVH16_PYTHON_MODULE "Build the Python module qbvh16._core (python/; needs nanobind)" OFF)
 set(QBVH16_CUDA AUTO CACHE STRING "Build runtime-cuda: AUTO (when nvcc is found), ON (required), OFF")
 set_property(CACHE QBVH16_CUDA PROPERTY STRINGS AUTO ON OFF)
 
@@ -41,6 +42,9 @@ if(QBVH16_SANITIZE)
 endif()
 
 include(GNUInstallDirs)
+if(QBVH16_PYTHON_MODULE)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the static libraries go into the Python module
+endif()
 
 # The layers, bottom up: the format library (spec/), the kernel both runtimes compile (kernel/),
 # then the runtimes, then the tools.
@@ -86,6 +90,14 @@ if(QBVH16_BUILD_COMPILER)
   add_subdirectory(validate)
 endif()
 add_subdirectory(cli)  # without the compiler: the tools' helpers (qbvh16_tool_base) only
+
+# The Python package's module (python/; pyproject.toml builds it for pip).
+if(QBVH16_PYTHON_MODULE)
+  if(NOT QBVH16_BUILD_COMPILER)
+    message(FATAL_ERROR "QBVH16_PYTHON_MODULE=ON needs QBVH16_BUILD_COMPILER=ON")
+  endif()
+  add_subdirectory(python)
+endif()
 
 option(QBVH16_BUILD_EXAMPLES "Build the example apps" ON)
 if(QBVH16_BUILD_EXAMPLES)

@@ -1,6 +1,5 @@
 // cmd_compile.cpp - `qbvh16 compile INPUT -o OUT.qbvh16`.
 #include <unistd.h>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +12,7 @@
 
 #include "commands.h"
 #include "compile.h"
+#include "option_names.h"
 #include "qbvh16/atomic_file.h"
 
 namespace qbvh16::cli {
@@ -26,31 +26,6 @@ uint64_t peak_resident_bytes() {
   for (std::string line; std::getline(status, line);)
     if (line.rfind("VmHWM:", 0) == 0) return std::strtoull(line.c_str() + 6, nullptr, 10) * 1024;
   return 0;
-}
-
-// "12G", "1.5G", "800M", "4096": bytes, the suffixes K, M, G and T powers of 1024.
-uint64_t parse_size(const std::string& text, const char* option) {
-  size_t used = 0;
-  double value = -1;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  std::string suffix = text.substr(used);
-  if (!suffix.empty() && (suffix.back() == 'B' || suffix.back() == 'b')) suffix.pop_back();
-  if (suffix.size() > 1 && (suffix.back() == 'i')) suffix.pop_back();
-  const std::string units = "KMGT";
-  double scale = 1;
-  if (suffix.size() == 1 && units.find(char(std::toupper(suffix[0]))) != std::string::npos)
-    scale = std::ldexp(1.0, 10 * int(1 + units.find(char(std::toupper(suffix[0])))));
-  else if (!suffix.empty())
-    used = 0;
-  const double bytes = value * scale;
-  if (used == 0 || !(bytes >= 1) || bytes > 1e18)
-    throw std::runtime_error(std::string(option) + " '" + text +
-                             "' is not a size: a positive number of bytes, or one with K, M, G or T (e.g. 12G)");
-  return uint64_t(bytes);
 }
 
 void print_stats(const compiler::CompileStats& s, const std::string& output, compiler::Mode mode) {
@@ -162,26 +137,20 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     const bool to_stdout = args->output == "-";
     if (to_stdout && args->json) throw std::runtime_error("--json and -o - would both write to stdout; choose one");
     compiler::CompileOptions o;
-    o.mode = args->mode == "float"        ? compiler::Mode::Float
-             : args->mode == "watertight" ? compiler::Mode::Watertight
-                                          : compiler::Mode::Paper;
+    o.mode = compiler::parse_mode(args->mode);
     o.leaf_size = args->leaf_size;
-    o.nodes = args->nodes == "wide"    ? compiler::NodeLayout::Wide
-              : args->nodes == "pairs" ? compiler::NodeLayout::Pairs
-                                       : compiler::NodeLayout::Auto;
+    o.nodes = compiler::parse_node_layout(args->nodes);
     o.node_width = args->node_width;
-    o.leaves = args->leaves == "clusters" ? compiler::LeafLayout::Clusters : compiler::LeafLayout::Quads;
+    o.leaves = compiler::parse_leaf_layout(args->leaves);
     o.sah_bins = args->sah_bins;
     o.subdivide = args->subdivide;
     o.keep_ids = args->keep_ids;
-    o.frame = args->frame == "always"  ? compiler::FramePolicy::Always
-              : args->frame == "never" ? compiler::FramePolicy::Never
-                                       : compiler::FramePolicy::Auto;
+    o.frame = compiler::parse_frame_policy(args->frame);
     o.max_error = args->max_error;
     o.max_error_relative = args->max_error_relative;
     o.resource_roots = args->resource_roots;
     o.build_chunk = args->build_chunk;
-    if (!args->memory_limit.empty()) o.memory_limit = parse_size(args->memory_limit, "--memory-limit");
+    if (!args->memory_limit.empty()) o.memory_limit = compiler::parse_size(args->memory_limit, "--memory-limit");
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);
     compiler::CompileStats stats;
@@ -190,12 +159,10 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     write_file(bytes, args->output);
     stats.seconds.emplace_back("write", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (args->json) {
-      nlohmann::json j = stats.to_json();
+      nlohmann::json j = compiler::compile_report(stats, o);
       j["input"] = args->inputs.size() == 1 ? nlohmann::json(args->inputs[0]) : nlohmann::json(args->inputs);
       j["output"] = args->output;
       if (const uint64_t peak = peak_resident_bytes()) j["peak_resident_bytes"] = peak;
-      j["mode"] = compiler::mode_name(o.mode);
-      j["leaf_size"] = o.effective_leaf_size();
       std::cout << j.dump(2) << std::endl;
     } else if (!global.quiet && !to_stdout) {
       print_stats(stats, args->output, o.mode);

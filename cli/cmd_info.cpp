@@ -10,38 +10,9 @@
 #include "io.h"
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/scene.h"
+#include "scene_info.h"
 
 namespace qbvh16::cli {
-
-// A clustered file's bytes by what they hold: the vertex and index streams (their bits, as
-// bytes), the per-cluster headers and leaf ranges, the nodes, and the materials if several. A cluster's vertex count is
-// not stored: it is one more than the largest index its quads name.
-nlohmann::json cluster_parts(const Scene& scene) {
-  const SceneView& v = scene.view();
-  uint64_t vertices = 0, vertex_bits = 0, index_bits = 0;
-  for (uint32_t l = 0; l < v.leaf_count; ++l) {
-    const ClusterDecode c = open_cluster(v, l);
-    const uint32_t quads = v.leaf_begin[l + 1] - v.leaf_begin[l];
-    uint32_t count = 0;
-    for (uint32_t q = 0; q < quads; ++q)
-      for (uint32_t k = 0; k < 4; ++k) count = std::max(count, cluster_corner_index(c, q, k) + 1);
-    vertices += count;
-    vertex_bits += uint64_t(count) * c.stride;
-    index_bits += 4 * uint64_t(quads) * c.index_width;
-  }
-  const double triangles = double(std::max<uint64_t>(1, scene.header().triangle_count));
-  uint64_t material_bytes = 0;
-  for (const SectionInfo& s : scene.sections())
-    if (s.entry.type == uint32_t(SectionType::ClusterMaterials)) material_bytes = s.entry.size;
-  return {{"clusters", v.leaf_count},
-          {"vertices", vertices},
-          {"vertices_per_triangle", double(vertices) / triangles},
-          {"vertex_bytes", double(vertex_bits) / 8},
-          {"index_bytes", double(index_bits) / 8},
-          {"header_bytes", double(v.leaf_count) * (sizeof(ClusterHeader) + sizeof(uint32_t))},
-          {"node_bytes", double(v.node_pair_count) * sizeof(WideNodeQ8)},
-          {"material_bytes", double(material_bytes)}};
-}
 
 Command add_info(CLI::App& app, const GlobalOptions&) {
   struct Args {
@@ -53,43 +24,12 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
   app.add_flag("--json", args->json, "One JSON object on stdout");
   return [args] {
     const Scene scene = load_scene(args->file);
+    const nlohmann::json j = tools::scene_info(scene, args->file);
     const FileHeader& h = scene.header();
-    nlohmann::json j;
-    j["file"] = args->file;
-    j["version"] = std::to_string(h.version_major) + "." + std::to_string(h.version_minor);
-    j["mode"] = (h.feature_flags & kFeatureWatertight) ? "watertight"
-                : (h.feature_flags & kFeatureQuantized) ? "paper" : "float";
-    j["bytes_total"] = scene.file_size();
-    j["triangles"] = h.triangle_count;
-    j["bytes_per_triangle"] = h.triangle_count ? double(scene.file_size()) / double(h.triangle_count) : 0.0;
-    j["primitives"] = h.primitive_count;
-    const bool wide = (h.feature_flags & kFeatureWideNodes) != 0;
-    j["tree"] = wide ? "wide" : "pairs";
-    j[wide ? "wide_nodes" : "node_pairs"] = h.node_pair_count;
-    j["leaves"] = h.leaf_count;
-    j["max_leaf_primitives"] = h.max_leaf_primitives;
-    j["tree_depth"] = h.tree_depth;
-    j["scene_min"] = {h.scene_min[0], h.scene_min[1], h.scene_min[2]};
-    j["scene_max"] = {h.scene_max[0], h.scene_max[1], h.scene_max[2]};
-    if (h.feature_flags & kFeatureQuantized) {
-      j["box_grid_origin"] = {h.box_grid_origin[0], h.box_grid_origin[1], h.box_grid_origin[2]};
-      j["box_grid_step"] = h.box_grid_step;
-    }
     const SceneView& v = scene.view();
+    const bool wide = (h.feature_flags & kFeatureWideNodes) != 0;
     const int frame_exponent = v.framed ? std::ilogb(v.frame_to_world) : 0;
-    if (v.framed)
-      j["frame"] = {{"origin", {v.frame_origin[0], v.frame_origin[1], v.frame_origin[2]}}, {"exponent", frame_exponent}};
-    nlohmann::json sections = nlohmann::json::array();
-    for (const SectionInfo& s : scene.sections())
-      sections.push_back({{"type", section_type_name(s.entry.type)},
-                          {"required", bool(s.entry.flags & kSectionRequired)},
-                          {"offset", s.entry.offset},
-                          {"size", s.entry.size},
-                          {"purpose", section_purpose(s.entry.type)}});
-    j["sections"] = sections;
-    if (v.cluster_headers) j["clusters"] = cluster_parts(scene);
     const std::string meta = scene.metadata();
-    if (!meta.empty()) j["metadata"] = nlohmann::json::parse(meta, nullptr, false);
     if (args->json) {
       std::cout << j.dump(2) << std::endl;
       return 0;

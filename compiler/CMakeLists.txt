@@ -18,6 +18,7 @@ add_library(qbvh16_compiler STATIC
   wide_collapse.cpp
   clusters.cpp
   memory_plan.cpp
+  option_names.cpp
 )
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_compiler

@@ -1,6 +1,6 @@
 """Tests of python/qbvh16_reader.py against the shared vectors of spec/vectors/.
 
-Run from the repository root:  /usr/bin/python3 -m unittest discover -s python -v
+Run from python/:  /usr/bin/python3 -m unittest -v test_qbvh16_reader
 
 Also a helper for spec/vectors/regenerate.sh:
     python3 python/test_qbvh16_reader.py --make-rays FILE.qbvh16 OUT.rays.npy

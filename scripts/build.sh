@@ -9,3 +9,8 @@ if ! command -v nvcc >/dev/null && [ -z "${CUDACXX:-}" ] && [ -x /usr/local/cuda
 fi
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release ${QBVH16_CMAKE_ARGS:-} >/dev/null
 cmake --build build -j "$(nproc)"
+# The Python package (pyproject.toml), installed into the set-up's environment: `pip install .`,
+# its own build kept in build/python-wheel/ so that a second run rebuilds only what changed.
+if [ -x build/venv/bin/python ]; then
+  build/venv/bin/python -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps .
+fi

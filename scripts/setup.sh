@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config python3 python3-numpy
+  build-essential cmake ninja-build pkg-config python3 python3-numpy python3-venv
   libopenmesh-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libdraco-dev draco libtinygltf-dev libstb-dev nlohmann-json3-dev
   libopenexr-dev libimath-dev libcli11-dev
@@ -28,3 +28,4 @@ if ((${#missing[@]})); then
 fi
 test -f /usr/share/doc/libcgal-dev/data.tar.gz || { echo "setup: CGAL data set missing after install" >&2; exit 1; }
 echo "setup: all dependencies present"
+"$(dirname "$0")/setup_python.sh"   # build/venv: the Python package's build and test tools (PyPI)

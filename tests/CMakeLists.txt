@@ -120,10 +120,26 @@ if(NOT QBVH16_PYTHON)
   find_program(QBVH16_PYTHON NAMES python3 REQUIRED)
 endif()
 add_test(NAME python_reader
-         COMMAND ${QBVH16_PYTHON} -m unittest discover -s ${CMAKE_SOURCE_DIR}/python -v
-         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+         COMMAND ${QBVH16_PYTHON} -m unittest -v test_qbvh16_reader
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}/python)  # not `discover`: python/qbvh16 is the package
 # The program it compiles the clustered vectors' quad-leaf twins with, and checks rejections by.
 set_tests_properties(python_reader PROPERTIES ENVIRONMENT QBVH16_CLI=$<TARGET_FILE:qbvh16>)
+
+# --- the Python package (pyproject.toml), installed by scripts/build.sh into the set-up's venv ---
+# Not in the sanitized build: the package is built once, without sanitizers, by pip.
+if(NOT QBVH16_SANITIZE)
+  set(QBVH16_PACKAGE_PYTHON ${CMAKE_SOURCE_DIR}/build/venv/bin/python CACHE FILEPATH
+      "The Python that has the qbvh16 package installed (scripts/setup_python.sh, scripts/build.sh)")
+  # A missing environment fails the tests (with the reason) rather than skipping them.
+  add_test(NAME python_package
+           COMMAND sh -c "test -x '${QBVH16_PACKAGE_PYTHON}' || { echo 'no ${QBVH16_PACKAGE_PYTHON}: run scripts/setup.sh and scripts/build.sh' >&2; exit 1; }; exec '${QBVH16_PACKAGE_PYTHON}' -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python")
+  set_tests_properties(python_package PROPERTIES
+    ENVIRONMENT "QBVH16_CLI=$<TARGET_FILE:qbvh16>;QBVH16_CGAL_DATA=${QBVH16_CGAL_DATA}" TIMEOUT 600)
+  add_test(NAME python_wheel
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/wheel_test.sh ${QBVH16_PACKAGE_PYTHON}
+                   ${QBVH16_CGAL_DATA}/bunny00.off ${CMAKE_CURRENT_BINARY_DIR}/tmp/wheel)
+  set_tests_properties(python_wheel PROPERTIES TIMEOUT 900)
+endif()
 
 # --- the C API's shared library, loaded by Python's ctypes as another language's FFI would ------
 add_test(NAME c_shared_ctypes

@@ -4,6 +4,7 @@
 
 add_library(qbvh16_import STATIC
   import.cpp
+  import_arrays.cpp
   weld.cpp
   import_openmesh.cpp
   import_obj.cpp

@@ -39,6 +39,27 @@ std::vector<char> read_file_bytes(const std::string& path) {
   return bytes;
 }
 
+void check_imported(const std::string& path, const SourceMesh& mesh) {
+  if (mesh.triangles.empty()) fail(path, "no triangles in the file");
+  if (mesh.triangle_material.size() != mesh.triangles.size() || mesh.material_count == 0) {
+    fail(path, "internal error: material ids do not match the triangles");
+  }
+  for (uint32_t m : mesh.triangle_material) {
+    if (m >= mesh.material_count) fail(path, "internal error: material id out of range");
+  }
+  // After welding only vertices some triangle uses remain, so an unused garbage vertex is
+  // ignored but any used non-finite one is reported.
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    const auto& p = mesh.positions[i];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+      std::ostringstream msg;
+      msg << "a vertex used by the triangles has a non-finite coordinate (" << p[0] << ", "
+          << p[1] << ", " << p[2] << ")";
+      fail(path, msg.str());
+    }
+  }
+}
+
 }  // namespace detail
 
 namespace {
@@ -51,27 +72,6 @@ std::string lowercase_extension(const std::string& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
-}
-
-void check_result(const std::string& path, const SourceMesh& mesh) {
-  if (mesh.triangles.empty()) detail::fail(path, "no triangles in the file");
-  if (mesh.triangle_material.size() != mesh.triangles.size() || mesh.material_count == 0) {
-    detail::fail(path, "internal error: material ids do not match the triangles");
-  }
-  for (uint32_t m : mesh.triangle_material) {
-    if (m >= mesh.material_count) detail::fail(path, "internal error: material id out of range");
-  }
-  // After welding only vertices some triangle uses remain, so an unused garbage vertex is
-  // ignored but any used non-finite one is reported.
-  for (size_t i = 0; i < mesh.positions.size(); ++i) {
-    const auto& p = mesh.positions[i];
-    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
-      std::ostringstream msg;
-      msg << "a vertex used by the triangles has a non-finite coordinate (" << p[0] << ", "
-          << p[1] << ", " << p[2] << ")";
-      detail::fail(path, msg.str());
-    }
-  }
 }
 
 }  // namespace
@@ -93,7 +93,7 @@ SourceMesh import_mesh(const std::string& path, const ImportOptions& options) {
   }
   if (mesh.triangles.empty()) detail::fail(path, "no triangles in the file");
   weld_positions(mesh);
-  check_result(path, mesh);
+  detail::check_imported(path, mesh);
   return mesh;
 }
 

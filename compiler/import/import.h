@@ -26,6 +26,24 @@ struct ImportOptions {
 // a file with no triangles. OBJ `usemtl` groups become material ids; `mtllib` is never opened.
 SourceMesh import_mesh(const std::string& path, const ImportOptions& options = {});
 
+// A mesh handed over in memory (the Python package's compile from NumPy arrays), checked and
+// welded as a file's would be. Faces are polygons: face f has face_sizes[f] corners (3 where
+// face_sizes is null), read in order from face_indices; polygons of more corners are split as a
+// file's are (polygon_triangulation.h). materials, where not null, gives each face's material
+// id (kept as given: hits report these ids). Indices are signed so that a negative one is
+// reported rather than wrapped. Throws ImportError("<name>: <problem>"): a corner out of range,
+// a face of fewer than 3 corners, a non-finite vertex used by a face, no faces.
+struct MeshArrays {
+  const double* positions = nullptr;  // vertex_count rows of x, y, z
+  uint64_t vertex_count = 0;
+  const int64_t* face_indices = nullptr;  // the corners of every face, one after another
+  uint64_t face_index_count = 0;
+  const int64_t* face_sizes = nullptr;  // corners per face, or null: triangles
+  uint64_t face_count = 0;
+  const int64_t* materials = nullptr;  // one per face, or null: one material
+};
+SourceMesh mesh_from_arrays(const MeshArrays& arrays, const std::string& name);
+
 // Welds bit-identical positions (after transforms) and drops the vertices no triangle uses.
 // The vertex order is the order of first use by the triangles, so the result does not depend
 // on how the file ordered its vertex table. Used by every importer; exposed for tests.

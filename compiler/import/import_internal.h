@@ -39,6 +39,10 @@ DeclaredCounts check_mesh_file(const std::string& path, const std::string& ext,
 enum class StlKind { kAscii, kBinary };
 StlKind classify_stl(const std::string& path, const std::vector<char>& bytes);
 
+// The checks every import ends with, after welding: triangles to compile, one material id per
+// triangle below material_count, no non-finite vertex that a triangle uses.
+void check_imported(const std::string& path, const SourceMesh& mesh);
+
 // Per-format readers. They fill positions, triangles, triangle_material and material_count;
 // the caller (import_mesh) checks for finiteness and emptiness and welds afterwards.
 SourceMesh import_openmesh(const std::string& path, const std::string& ext);  // ply off stl

@@ -21,4 +21,27 @@ for m in armadillo bunny00 refined_elephant fandisk_large ChineseDragon-10kv; do
 # materials are 5 bits wide and some straddle two words.
 /usr/bin/python3 bench/multi_material_gltf.py build/cgal-data/data/meshes/blobby-shuffled.off \
   gpu-tools/data/blobby-shuffled-m24.gltf --materials 24
+# The Python package built with the CUDA runtime, for the GPU machine's Python (3.12; its ABI
+# must match): a wheel that run_gpu_checks.sh installs there (its Debian libraries are those of
+# the program, in gpu-tools/lib). QBVH16_GPU_PYTHON names a Python 3.12 with nanobind and
+# scikit-build-core (default: one made here in build/venv-gpu from pyenv's or the PATH's 3.12).
+gpu_python=${QBVH16_GPU_PYTHON:-}
+if [ -z "$gpu_python" ]; then
+  base=
+  for candidate in python3.12 /root/.pyenv/versions/3.12*/bin/python3.12; do
+    if "$candidate" -c 'import sys; assert sys.version_info[:2] == (3, 12)' 2>/dev/null; then base=$candidate; break; fi
+  done
+  if [ -n "$base" ]; then
+    [ -x build/venv-gpu/bin/python ] || "$base" -m venv build/venv-gpu
+    build/venv-gpu/bin/python -m pip install -q --disable-pip-version-check "scikit-build-core>=0.10" "nanobind>=2.0"
+    gpu_python=build/venv-gpu/bin/python
+  fi
+fi
+if [ -n "$gpu_python" ]; then
+  mkdir -p gpu-tools/python
+  "$gpu_python" -m pip wheel -q --disable-pip-version-check --no-build-isolation --no-deps . \
+    -C cmake.define.QBVH16_CUDA=ON -C cmake.define.CMAKE_CUDA_ARCHITECTURES=90 -w gpu-tools/python
+else
+  echo "package_tools: no Python 3.12 here: the GPU check of the Python package is left out" >&2
+fi
 du -sh gpu-tools

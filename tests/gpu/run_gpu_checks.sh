@@ -75,6 +75,17 @@ if [ "${QBVH16_GPU_BOUND:-1}" != 0 ]; then
       >"$out/logs/bound.log" 2>&1; then failed=1; fi
   grep BOUND "$out/logs/bound.log" | tee -a "$out/results.txt" || echo "NO BOUND RESULT: $(tail -1 "$out/logs/bound.log")"
 fi
+# The Python package's CUDA runtime (qbvh16.cuda) against its CPU runtime, where package_tools.sh
+# carried a wheel: NumPy, CuPy, PyTorch and DLPack arrays in and out. QBVH16_GPU_PYTHON=0 skips it.
+if [ "${QBVH16_GPU_PYTHON:-1}" != 0 ] && compgen -G "gpu-tools/python/qbvh16-*.whl" >/dev/null; then
+  site=work-gpu/python-site
+  rm -rf "$site"
+  python3 -m pip install -q --no-index --no-deps --no-compile --target "$site" gpu-tools/python/qbvh16-*.whl
+  if ! PYTHONPATH="$PWD/$site" python3 tests/gpu/python_cuda_check.py "$q" gpu-tools/data/bunny00.off \
+      gpu-tools/data/armadillo.off --work work-gpu/python >"$out/logs/python.log" 2>&1; then failed=1; fi
+  grep "RESULT\|python_cuda_check" "$out/logs/python.log" | sed 's/^/PYTHON /' | tee -a "$out/results.txt" ||
+    echo "NO PYTHON RESULT: $(tail -3 "$out/logs/python.log")"
+fi
 # Few files come back from a remote run: the summary (results.txt, gpu.txt) and one archive.
 tar czf "$out/logs.tgz" -C "$out" logs && rm -rf "$out/logs"
 [ "$failed" = 0 ] && echo "gpu checks: all hits identical" || echo "gpu checks: DIFFERENCES (see $out/logs.tgz)"

@@ -275,13 +275,13 @@ void trace_host(const cuda::DeviceScene& scene, RayRows rays, HitRows hits, bool
 
 // A device array of n hits, (n, 4) float32 as DLPack sees it (the fourth column holds prim's
 // bits), freed when its last user lets go.
-nb::ndarray<float, nb::shape<-1, 4>, nb::device::cuda> device_hits(uint64_t n) {
+nb::ndarray<nb::array_api, float, nb::shape<-1, 4>, nb::device::cuda> device_hits(uint64_t n) {
   void* memory = nullptr;
   cuda::check(cudaMalloc(&memory, std::max<uint64_t>(1, n) * sizeof(Hit)), "cudaMalloc (hits)");
   nb::capsule owner(memory, [](void* p) noexcept { cudaFree(p); });
   int device = 0;
   cuda::check(cudaGetDevice(&device), "cudaGetDevice");
-  return nb::ndarray<float, nb::shape<-1, 4>, nb::device::cuda>(static_cast<float*>(memory), {size_t(n), 4}, owner,
+  return nb::ndarray<nb::array_api, float, nb::shape<-1, 4>, nb::device::cuda>(static_cast<float*>(memory), {size_t(n), 4}, owner,
                                                                   {}, nb::dtype<float>(), nb::device::cuda::value,
                                                                   device);
 }

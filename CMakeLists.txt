@@ -43,7 +43,12 @@ endif()
 
 include(GNUInstallDirs)
 if(QBVH16_PYTHON_MODULE)
-  set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the static libraries go into the Python module
+  # The static libraries go into the Python module: position-independent, and hidden, so that
+  # calls between them bind inside the module rather than through its PLT (interposable
+  # symbols cost the traversal's calls; the module exports only its init function).
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+  set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 endif()
 
 # The layers, bottom up: the format library (spec/), the kernel both runtimes compile (kernel/),

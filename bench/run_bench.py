@@ -301,6 +301,18 @@ def gpu_section():
     return out
 
 
+def python_section():
+    """The Python package against its peers: the newest committed run of bench/python/peers.py
+    (it needs the peers installed, so run_bench.py reads its record instead of running it)."""
+    runs = sorted(glob.glob(os.path.join(HERE, "python", "peers-*.md")))
+    out = ["## Python: the package, the C++ runtime and the peers", ""]
+    if not runs:
+        return out + ["No run is committed (bench/python/peers-*.md): `bench/python/setup_peers.sh`, then",
+                      "`build/venv/bin/python bench/python/peers.py`.", ""]
+    text = open(runs[-1]).read().strip().replace("### ", "#### ", 1)
+    return out + [f"From `{os.path.relpath(runs[-1], ROOT)}`, written by `bench/python/peers.py`:", "", text, ""]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
@@ -335,6 +347,7 @@ def main():
     if not a.quick:
         lines += sah_section(a)
         lines += cracks_section(a)
+    lines += python_section()
     lines += gpu_section()
     with open(out_path, "w") as f:
         f.write("\n".join(lines).rstrip() + "\n")

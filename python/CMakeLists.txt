@@ -14,7 +14,7 @@ find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(qbvh16_core NB_STATIC src/module.cpp)
 set_target_properties(qbvh16_core PROPERTIES OUTPUT_NAME _core)
-target_link_libraries(qbvh16_core PRIVATE qbvh16_compiler qbvh16_validate qbvh16_scene_info qbvh16_tool_base
+target_link_libraries(qbvh16_core PRIVATE qbvh16_compiler qbvh16_validate qbvh16_scene_tools qbvh16_tool_base
                                           qbvh16_runtime_cpu)
 if(QBVH16_HAVE_CUDA)
   target_link_libraries(qbvh16_core PRIVATE qbvh16_runtime_cuda)

@@ -69,7 +69,7 @@ if(NOT "qbvh16_kernel" IN_LIST targets)
 elseif(NOT direct_qbvh16_kernel STREQUAL "qbvh16_format")
   fail("target qbvh16_kernel links ${direct_qbvh16_kernel}: it may use the format library only")
 endif()
-set(tools qbvh16_import qbvh16_compiler qbvh16_validate qbvh16_tool_base qbvh16_tools qbvh16_scene_info)
+set(tools qbvh16_import qbvh16_compiler qbvh16_validate qbvh16_tool_base qbvh16_tools qbvh16_scene_tools)
 forbid(FROM qbvh16_runtime_cpu NOT qbvh16_runtime_cuda ${tools})
 forbid(FROM qbvh16_runtime_cuda NOT ${tools})
 forbid(FROM qbvh16_import NOT qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_compiler qbvh16_validate qbvh16_tools)
@@ -77,7 +77,7 @@ forbid(FROM qbvh16_compiler NOT qbvh16_runtime_cpu qbvh16_runtime_cuda qbvh16_va
 forbid(FROM qbvh16_validate NOT qbvh16_import qbvh16_compiler qbvh16_tools)
 forbid(FROM qbvh16_tool_base NOT qbvh16_runtime_cpu qbvh16_runtime_cuda ${tools})
 forbid(FROM qbvh16_tools NOT qbvh16_import qbvh16_compiler qbvh16_validate)
-forbid(FROM qbvh16_scene_info NOT qbvh16_import qbvh16_compiler qbvh16_validate)
+forbid(FROM qbvh16_scene_tools NOT qbvh16_import qbvh16_compiler qbvh16_validate)
 
 # --- the include lines ---------------------------------------------------------------------
 # check_includes(DIR folder ALLOW dir...): every quoted include of the folder's sources must be

@@ -142,7 +142,10 @@ def worker(args):
     out["build_seconds"] = time.perf_counter() - t0
     out["memory_bytes"] = resident_bytes() - before
     for kind in kinds:
-        r = rays[kind][: args.count]
+        # A subset spread over the whole set (the first rays of a camera are one image row).
+        every = rays[kind]
+        pick = np.arange(len(every)) if args.count >= len(every) else np.linspace(0, len(every) - 1, args.count).astype(np.int64)
+        r = np.ascontiguousarray(every[pick])
         shadow = kind == "shadow"
         query = r if native else segment_rays(r, shadow)
         entry = {"count": len(r)}
@@ -151,6 +154,7 @@ def worker(args):
             entry["closest_mrays"] = len(r) / s * 1e-6
             entry["closest_hits"] = int(hit.sum())
             np.save(os.path.join(args.work, f"hit-{args.tracer}-{kind}.npy"), hit)
+            np.save(os.path.join(args.work, f"pick-{args.tracer}-{kind}.npy"), pick)
         if any_hit is not None and kind != "camera":
             s, hit = median_seconds(lambda: any_hit(query, shadow), args.runs)
             entry["any_mrays"] = len(r) / s * 1e-6
@@ -166,8 +170,10 @@ def run_worker(a, tracer, threads, count=None, runs=None):
            "--mesh", a.mesh_npz, "--file", a.file, "--kinds", "camera,diffuse,shadow",
            "--count", str(count or a.rays), "--runs", str(runs or a.runs)]
     p = subprocess.run(cmd, capture_output=True, text=True)
-    if p.returncode != 0:
-        raise SystemExit(f"peers: {tracer} failed:\n{p.stderr}")
+    if p.returncode != 0:  # recorded, not fatal: a peer that cannot run this scene is a result
+        why = "killed (out of memory)" if p.returncode == -9 else (p.stderr.strip().splitlines() or ["?"])[-1]
+        print(f"peers: {tracer} failed: {why}", file=sys.stderr)
+        return {"tracer": tracer, "threads": threads, "error": why, "count": count or a.rays}
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -179,9 +185,14 @@ def cli_mrays(a, kind, threads):
 
 
 def package_mrays(a, kind, threads):
+    """One trace in a new process, as `qbvh16 trace` does: the hits' memory allocated and written
+    with zeros before the clock starts (the program's std::vector<Hit> is), so that both time the
+    trace alone. (np.zeros would not do: calloc's fresh pages are mapped at their first write,
+    inside the trace: 4M hits are 16,000 page faults.)"""
     code = (f"import numpy as np, qbvh16, time\ns = qbvh16.Scene({a.file!r})\n"
             f"r = np.load({os.path.join(a.work, f'rays-{kind}.npy')!r})\n"
-            f"t0 = time.perf_counter(); s.trace(r, any_hit={kind == 'shadow'}, threads={threads})\n"
+            f"out = np.empty(len(r), dtype=qbvh16.HIT_DTYPE)\nout.view(np.uint8)[:] = 0\n"
+            f"t0 = time.perf_counter(); s.trace(r, any_hit={kind == 'shadow'}, threads={threads}, out=out)\n"
             f"print(len(r) / (time.perf_counter() - t0) * 1e-6)")
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
@@ -194,7 +205,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2, help="threads where a tracer takes a count (default 2)")
     ap.add_argument("--levels", type=int, default=3, help="subdivision levels of armadillo (3: 3.3M triangles)")
     ap.add_argument("--rays", type=int, default=1000000)
-    ap.add_argument("--trimesh-rays", type=int, default=20000, help="rays for trimesh's own ray_triangle")
+    ap.add_argument("--trimesh-rays", type=int, default=200,
+                    help="rays for trimesh's own ray_triangle (2,000 diffuse rays took 23 GB at 3.3M triangles)")
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--out", default=None)
@@ -222,15 +234,22 @@ def main():
         extra = ["--width", "1000", "--height", "1000"] if kind == "camera" else ["--count", str(a.rays)]
         subprocess.run([a.cli, "rays", a.file, "-o", os.path.join(a.work, f"rays-{kind}.npy"), "--kind", kind, "-q",
                         *extra], check=True)
+    # Against the C++ runtime, camera rays at 2000x2000: a trace of 1M camera rays takes about
+    # 60 ms here, short enough for the machine's noise to swamp a 5% difference.
+    subprocess.run([a.cli, "rays", a.file, "-o", os.path.join(a.work, "rays-camera4m.npy"), "--kind", "camera", "-q",
+                    "--width", "2000", "--height", "2000"], check=True)
 
     # The package against the C++ runtime: alternating runs, medians.
     versus = {}
-    for kind in ("camera", "diffuse", "shadow"):
+    for kind in ("camera4m", "diffuse", "shadow"):
         cli, pkg = [], []
         for _ in range(a.runs):
             cli.append(cli_mrays(a, kind, a.threads))
             pkg.append(package_mrays(a, kind, a.threads))
-        versus[kind] = (statistics.median(cli), statistics.median(pkg))
+        # The median of each pair's ratio: a pair's two runs are seconds apart, so the machine's
+        # slower and faster spells (minutes long here) cancel in it.
+        versus[kind] = (statistics.median(cli), statistics.median(pkg),
+                        statistics.median(p / c for p, c in zip(pkg, cli)))
 
     results = [run_worker(a, "qbvh16", a.threads), run_worker(a, "qbvh16", 1), run_worker(a, "embreex", 1),
                run_worker(a, "open3d", a.threads), run_worker(a, "trimesh-embree", 1),
@@ -238,11 +257,12 @@ def main():
     ours = results[0]
     # Hit or miss agreement with qbvh16, per ray (closest hits), where both traced the same rays.
     for r in results[1:]:
-        for kind, e in r["rays"].items():
+        for kind, e in r.get("rays", {}).items():
             mine = os.path.join(a.work, f"hit-{r['tracer']}-{kind}.npy")
             if "closest_hits" in e and os.path.exists(mine):
                 theirs = np.load(mine)
-                base = np.load(os.path.join(a.work, f"hit-qbvh16-{kind}.npy"))[: len(theirs)]
+                pick = np.load(os.path.join(a.work, f"pick-{r['tracer']}-{kind}.npy"))
+                base = np.load(os.path.join(a.work, f"hit-qbvh16-{kind}.npy"))[pick]
                 e["agree"] = float((theirs == base).mean())
 
     today = datetime.date.today().isoformat()
@@ -255,10 +275,12 @@ def main():
              f"{a.rays:,}; Mrays/s are medians of {a.runs} calls from Python; memory = growth of the process while "
              "the tracer builds or loads its structure.", "",
              "**The package against the C++ runtime** (`qbvh16 trace`, its own trace time; the same rays and "
-             f"{a.threads} threads, alternating runs):", "",
-             "| rays | C++ runtime | package | package / C++ |", "|---|---|---|---|"]
-    for kind, (c, p) in versus.items():
-        lines.append(f"| {kind}{' (any hit)' if kind == 'shadow' else ''} | {c:.2f} | {p:.2f} | {p / c:.3f} |")
+             f"{a.threads} threads, alternating runs, one trace a process, each into hits allocated and zeroed "
+             "before the clock starts):", "",
+             "| rays | C++ runtime | package | package / C++ (median of the pairs' ratios) |", "|---|---|---|---|"]
+    labels = {"camera4m": "camera (2000x2000)", "diffuse": f"diffuse ({a.rays:,})", "shadow": f"shadow, any hit ({a.rays:,})"}
+    for kind, (c, p, ratio) in versus.items():
+        lines.append(f"| {labels[kind]} | {c:.2f} | {p:.2f} | {ratio:.3f} |")
     lines += ["", "**Against the peers** (closest hit on camera and diffuse rays, any hit on diffuse and shadow rays; "
               "`agree` = share of rays whose hit or miss matches qbvh16's):", "",
               "| tracer | threads | memory MB | build s | camera | diffuse | diffuse any | shadow any | agree (diffuse) |",
@@ -270,6 +292,10 @@ def main():
         return f"{e[key]:.3f}" if key in e else "n/a"
 
     for r in results:
+        if "error" in r:
+            lines.append(f"| {names[r['tracer']]} ({r['count']:,} rays) | {r['threads']} | failed: {r['error']} "
+                         "| | | | | | |")
+            continue
         rr = r["rays"]
         note = f" ({rr['camera']['count']:,} rays)" if rr["camera"]["count"] != a.rays and r["tracer"] != "qbvh16" else ""
         lines.append(f"| {names[r['tracer']]}{note} | {r['threads']} | {r['memory_bytes'] / 1e6:.0f} | "

@@ -350,6 +350,21 @@ class Scene:
         """:meth:`trace` of the rays :func:`make_rays` builds from origins and directions."""
         return self.trace(make_rays(origins, directions, tmin, tmax), any_hit=any_hit, threads=threads)
 
+    def rays(self, kind: str = "camera", *, width: int = 1024, height: int = 768, count: int = 1000000,
+             seed: int = 1) -> np.ndarray:
+        """The ray sets of ``qbvh16 rays`` for this scene, (N, 8) float32, the same to the bit:
+        ``camera`` (width x height, one a pixel, rows from the top), ``random`` (count rays
+        through the scene's box), ``diffuse`` and ``shadow`` (count bounce or light rays from
+        the camera rays' hits), ``edges`` (count rays aimed at vertices and edge midpoints).
+        The same seed gives the same rays on every machine."""
+        for name, value, high in (("width", width, 1 << 15), ("height", height, 1 << 15)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= high:
+                raise ValueError(f"{name} must be an integer in 1..{high}, not {value!r}")
+        for name, value in (("count", count), ("seed", seed)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ValueError(f"{name} must be a non-negative integer, not {value!r}")
+        return self._scene.rays(kind, int(width), int(height), int(count), int(seed))
+
     def triangles(self, ids: Any) -> np.ndarray:
         """The world-space corners (N, 3, 3) float64 of each hit id's triangle, as the traversal
         intersected it (the decoded vertices); NaN for a miss or an absent triangle."""

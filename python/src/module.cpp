@@ -27,6 +27,7 @@
 #include "option_names.h"
 #include "qbvh16/atomic_file.h"
 #include "qbvh16/scene.h"
+#include "rays.h"
 #include "scene_info.h"
 #include "validate.h"
 #include "writer.h"
@@ -217,6 +218,32 @@ nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>> per_id(const Scene& scene, Ids ids
   return nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>>(out, {n}, owner);
 }
 
+// The ray sets of `qbvh16 rays`, as (N, 8) float32 rows (rays.h).
+nb::ndarray<nb::numpy, float, nb::shape<-1, 8>> make_ray_set(const Scene& scene, const std::string& kind, int width,
+                                                            int height, uint64_t count, uint64_t seed) {
+  std::vector<Ray> rays;
+  {
+    nb::gil_scoped_release release;
+    const FileHeader& h = scene.header();
+    if (kind == "camera")
+      rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), width, height);
+    else if (kind == "random")
+      rays = tools::random_rays(h.scene_min, h.scene_max, count, seed);
+    else if (kind == "diffuse")
+      rays = tools::diffuse_rays(scene, width, height, count, seed);
+    else if (kind == "shadow")
+      rays = tools::shadow_rays(scene, width, height, count, seed);
+    else if (kind == "edges")
+      rays = tools::feature_rays(scene, count, seed);
+    else
+      throw compiler::OptionError("kind '" + kind + "' is not one of camera, random, diffuse, shadow, edges");
+  }
+  auto* owned = new std::vector<Ray>(std::move(rays));
+  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<Ray>*>(p); });
+  return nb::ndarray<nb::numpy, float, nb::shape<-1, 8>>(reinterpret_cast<float*>(owned->data()),
+                                                          {owned->size(), 8}, owner);
+}
+
 std::string validate_file(const std::string& path, const std::optional<std::string>& source, uint64_t leak_rays,
                           const std::vector<std::string>& resource_roots) {
   nb::gil_scoped_release release;
@@ -341,6 +368,7 @@ NB_MODULE(_core, m) {
            "file"_a)
       .def("trace", &trace, "rays"_a, "hits"_a, "any_hit"_a, "threads"_a)
       .def("triangles", &triangles, "ids"_a)
+      .def("rays", &make_ray_set, "kind"_a, "width"_a, "height"_a, "count"_a, "seed"_a)
       .def("materials", [](const Scene& s, Ids ids) { return per_id(s, ids, false); }, "ids"_a)
       .def("source_triangles", [](const Scene& s, Ids ids) { return per_id(s, ids, true); }, "ids"_a)
       .def_prop_ro("id_count", &Scene::id_count)

@@ -125,16 +125,9 @@ def test_the_thread_count_changes_nothing(work):
         assert scene.trace(rays, threads=threads).tobytes() == one.tobytes()
 
 
-def test_trace_releases_the_gil(work):
-    """While one thread traces, another runs Python code: it could not if the GIL were held."""
-    f = work / "armadillo.qbvh16"
-    qbvh16.compile(MESHES / "armadillo.off", f)
-    scene = qbvh16.Scene(f)
-    lo, hi = (np.array(b, dtype=np.float32) for b in scene.bounds)
-    n = 1_500_000
-    rng = np.random.default_rng(1)
-    origins = lo + (hi - lo) * rng.random((n, 3), dtype=np.float32)
-    rays = qbvh16.make_rays(origins, rng.standard_normal((n, 3)).astype(np.float32))
+def python_steps_during(call):
+    """How many times another Python thread ran during the middle half of call(): none can while
+    the GIL is held. Also returns the call's duration, which must be long enough to tell."""
     ticks = []
     stop = threading.Event()
 
@@ -147,14 +140,33 @@ def test_trace_releases_the_gil(work):
     try:
         time.sleep(0.05)
         start = time.perf_counter()
-        scene.trace(rays, threads=1)
+        call()
         end = time.perf_counter()
     finally:
         stop.set()
         ticker.join()
-    inside = [t for t in ticks if start + 0.25 * (end - start) < t < end - 0.25 * (end - start)]
-    assert end - start > 0.05, "the trace was too short to tell"
-    assert len(inside) > 100, f"{len(inside)} Python steps ran during the middle half of a {end - start:.2f} s trace"
+    quarter = 0.25 * (end - start)
+    return sum(start + quarter < t < end - quarter for t in ticks), end - start
+
+
+def test_trace_compile_and_validate_release_the_gil(work):
+    """While one thread traces (compiles, validates), another runs Python code."""
+    f = work / "armadillo.qbvh16"
+    steps, seconds = python_steps_during(lambda: qbvh16.compile(MESHES / "armadillo.off", f, subdivide=1, threads=1))
+    assert seconds > 0.05 and steps > 100, f"compile: {steps} Python steps in the middle half of {seconds:.2f} s"
+    scene = qbvh16.Scene(f)
+    lo, hi = (np.array(b, dtype=np.float32) for b in scene.bounds)
+    n = 1_500_000
+    rng = np.random.default_rng(1)
+    origins = lo + (hi - lo) * rng.random((n, 3), dtype=np.float32)
+    rays = qbvh16.make_rays(origins, rng.standard_normal((n, 3)).astype(np.float32))
+    steps, seconds = python_steps_during(lambda: scene.trace(rays, threads=1))
+    assert seconds > 0.05 and steps > 100, f"trace: {steps} Python steps in the middle half of {seconds:.2f} s"
+    plain = work / "armadillo-plain.qbvh16"
+    qbvh16.compile(MESHES / "armadillo.off", plain)
+    steps, seconds = python_steps_during(
+        lambda: qbvh16.validate(plain, source=MESHES / "armadillo.off", leak_rays=400000))
+    assert seconds > 0.05 and steps > 100, f"validate: {steps} Python steps in the middle half of {seconds:.2f} s"
 
 
 def test_arrays_compile_to_the_files_bytes():
@@ -328,3 +340,21 @@ def test_the_example_renders_a_gltf_by_its_materials(work):
     pixels = image[covered].astype(int)
     hues = {tuple(np.argsort(p)) for p in pixels[pixels.max(axis=1) > 60]}
     assert len(hues) >= 4
+
+
+def test_ray_sets_are_the_programs(compiled, work):
+    _, _, f, rays = compiled
+    scene = qbvh16.Scene(f)
+    for kind in ("camera", "diffuse", "shadow", "edges"):
+        ours = scene.rays(kind, width=160, height=120, count=20000)
+        assert ours.dtype == np.float32 and ours.shape[1] == 8
+        assert ours.tobytes() == np.load(rays[kind]).tobytes(), kind
+    random = scene.rays("random", count=5000, seed=7)
+    out = work / "random.npy"
+    run("rays", f, "-o", out, "--kind", "random", "--count", "5000", "--seed", "7", "-q")
+    assert random.tobytes() == np.load(out).tobytes()
+    assert scene.rays("random", count=5000, seed=8).tobytes() != random.tobytes()
+    with pytest.raises(ValueError, match="kind 'sideways' is not one of"):
+        scene.rays("sideways")
+    with pytest.raises(ValueError, match="width"):
+        scene.rays("camera", width=0)

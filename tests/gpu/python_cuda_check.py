@@ -41,6 +41,9 @@ def main():
     ap.add_argument("program")
     ap.add_argument("meshes", nargs="+")
     ap.add_argument("--work", default="/tmp/python-cuda-check")
+    ap.add_argument("--time", nargs=3, action="append", default=[], metavar=("FILE", "RAYS", "LABEL"),
+                    help="also time DeviceScene.trace from Python on these rays (CuPy arrays in and out), as "
+                         "qbvh16_gpu_compare times the C++ call: one warm-up, then the median of 10, by CUDA events")
     a = ap.parse_args()
     os.makedirs(a.work, exist_ok=True)
     import cupy
@@ -102,6 +105,26 @@ def main():
                 failures += 1
             except ValueError as e:
                 print(f"RESULT refusal ok: {e}", flush=True)
+    # The package's own speed on the GPU, for comparison with qbvh16_gpu_compare's gpu_mrays on the
+    # same file and rays: the events enclose the Python call, so its overhead is counted.
+    for file, rays_path, label in a.time:
+        gpu = qbvh16.cuda.DeviceScene(file)
+        rays = np.load(rays_path)
+        any_hit = "shadow" in label
+        d_rays = cupy.asarray(rays)
+        d_out = cupy.empty((len(rays), 4), dtype=cupy.float32)
+        gpu.trace(d_rays, any_hit=any_hit, out=d_out)  # warm-up
+        start, stop = cupy.cuda.Event(), cupy.cuda.Event()
+        ms = []
+        for _ in range(10):
+            start.record()
+            gpu.trace(d_rays, any_hit=any_hit, out=d_out)
+            stop.record()
+            stop.synchronize()
+            ms.append(cupy.cuda.get_elapsed_time(start, stop))
+        median = sorted(ms)[len(ms) // 2]
+        print(f"TIMING label={label} rays={len(rays)} python_gpu_ms={median:.3f} python_gpu_mrays={len(rays) / (median * 1e3):.1f}",
+              flush=True)
     print(f"python_cuda_check: {'all hits identical' if failures == 0 else f'{failures} cases differ'}")
     return 1 if failures else 0
 

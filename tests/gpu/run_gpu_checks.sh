@@ -81,9 +81,18 @@ if [ "${QBVH16_GPU_PYTHON:-1}" != 0 ] && compgen -G "gpu-tools/python/qbvh16-*.w
   site=work-gpu/python-site
   rm -rf "$site"
   python3 -m pip install -q --no-index --no-deps --no-compile --target "$site" gpu-tools/python/qbvh16-*.whl
+  # And its speed on the watertight scenes above, beside their RESULT lines' gpu_mrays.
+  timing=()
+  for f in work-gpu/*-watertight.qbvh16; do
+    [ -f "$f" ] || continue
+    scene=$(basename "$f" -watertight.qbvh16)
+    for kind in camera diffuse shadow; do
+      [ -f "work-gpu/$scene-$kind.npy" ] && timing+=(--time "$f" "work-gpu/$scene-$kind.npy" "$scene-watertight-$kind")
+    done
+  done
   if ! PYTHONPATH="$PWD/$site" python3 tests/gpu/python_cuda_check.py "$q" gpu-tools/data/bunny00.off \
-      gpu-tools/data/armadillo.off --work work-gpu/python >"$out/logs/python.log" 2>&1; then failed=1; fi
-  grep "RESULT\|python_cuda_check" "$out/logs/python.log" | sed 's/^/PYTHON /' | tee -a "$out/results.txt" ||
+      gpu-tools/data/armadillo.off --work work-gpu/python "${timing[@]}" >"$out/logs/python.log" 2>&1; then failed=1; fi
+  grep "RESULT\|TIMING\|python_cuda_check" "$out/logs/python.log" | sed 's/^/PYTHON /' | tee -a "$out/results.txt" ||
     echo "NO PYTHON RESULT: $(tail -3 "$out/logs/python.log")"
 fi
 # Few files come back from a remote run: the summary (results.txt, gpu.txt) and one archive.

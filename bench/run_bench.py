@@ -304,13 +304,18 @@ def gpu_section():
 def python_section():
     """The Python package against its peers: the newest committed run of bench/python/peers.py
     (it needs the peers installed, so run_bench.py reads its record instead of running it)."""
-    runs = sorted(glob.glob(os.path.join(HERE, "python", "peers-*.md")))
+    runs = sorted(p for p in glob.glob(os.path.join(HERE, "python", "peers-*.md"))
+                  if re.fullmatch(r"peers-\d{4}-\d\d-\d\d\.md", os.path.basename(p)))
     out = ["## Python: the package, the C++ runtime and the peers", ""]
     if not runs:
         return out + ["No run is committed (bench/python/peers-*.md): `bench/python/setup_peers.sh`, then",
                       "`build/venv/bin/python bench/python/peers.py`.", ""]
     text = open(runs[-1]).read().strip().replace("### ", "#### ", 1)
-    return out + [f"From `{os.path.relpath(runs[-1], ROOT)}`, written by `bench/python/peers.py`:", "", text, ""]
+    out += [f"From `{os.path.relpath(runs[-1], ROOT)}`, written by `bench/python/peers.py`:", "", text, ""]
+    # Checks of the same day beside it (peers-DATE-*.md), verbatim.
+    for extra in sorted(glob.glob(runs[-1][:-3] + "-*.md")):
+        out += [f"From `{os.path.relpath(extra, ROOT)}`:", "", open(extra).read().strip().replace("### ", "#### ", 1), ""]
+    return out
 
 
 def main():

@@ -73,6 +73,7 @@ def worker(args):
     kinds = args.kinds.split(",")
     rays = {k: np.load(os.path.join(args.work, f"rays-{k}.npy")) for k in kinds}
     out = {"tracer": args.tracer, "threads": args.threads, "rays": {}}
+    infinite_only = False  # a tracer whose queries take no ray length (trimesh)
     before = resident_bytes()
     t0 = time.perf_counter()
     if args.tracer.startswith("qbvh16"):
@@ -135,8 +136,13 @@ def worker(args):
             tri = scene.intersects_first(o, d)
             return tri >= 0, None
 
-        any_hit = None  # trimesh's intersects_any takes no ray length: not the same query
+        def any_hit(seg, shadow):
+            # No ray length either: the query of infinite rays, the same as the diffuse rays'
+            # (tmax = inf) but not the shadow rays' (which end at the light).
+            o, d, _far = seg
+            return np.asarray(scene.intersects_any(o, d), dtype=bool)
         native = False
+        infinite_only = True
     else:
         raise SystemExit(f"unknown tracer {args.tracer}")
     out["build_seconds"] = time.perf_counter() - t0
@@ -155,7 +161,7 @@ def worker(args):
             entry["closest_hits"] = int(hit.sum())
             np.save(os.path.join(args.work, f"hit-{args.tracer}-{kind}.npy"), hit)
             np.save(os.path.join(args.work, f"pick-{args.tracer}-{kind}.npy"), pick)
-        if any_hit is not None and kind != "camera":
+        if kind != "camera" and not (shadow and infinite_only):
             s, hit = median_seconds(lambda: any_hit(query, shadow), args.runs)
             entry["any_mrays"] = len(r) / s * 1e-6
             entry["any_hits"] = int(hit.sum())
@@ -175,6 +181,22 @@ def run_worker(a, tracer, threads, count=None, runs=None):
         print(f"peers: {tracer} failed: {why}", file=sys.stderr)
         return {"tracer": tracer, "threads": threads, "error": why, "count": count or a.rays}
     return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def merge_rounds(runs):
+    """One tracer's rounds as one result: each figure the median over the rounds."""
+    ok = [r for r in runs if "error" not in r]
+    if not ok:
+        return runs[0]
+    merged = dict(ok[0])
+    merged["build_seconds"] = statistics.median(r["build_seconds"] for r in ok)
+    merged["memory_bytes"] = statistics.median(r["memory_bytes"] for r in ok)
+    merged["rounds"] = len(ok)
+    merged["rays"] = {}
+    for kind, entry in ok[0]["rays"].items():
+        merged["rays"][kind] = {key: (statistics.median(r["rays"][kind][key] for r in ok) if key.endswith("mrays")
+                                      else value) for key, value in entry.items()}
+    return merged
 
 
 def cli_mrays(a, kind, threads):
@@ -207,7 +229,9 @@ def main():
     ap.add_argument("--rays", type=int, default=1000000)
     ap.add_argument("--trimesh-rays", type=int, default=200,
                     help="rays for trimesh's own ray_triangle (2,000 diffuse rays took 23 GB at 3.3M triangles)")
-    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=5, help="calls a tracer makes per query, the median taken")
+    ap.add_argument("--pairs", type=int, default=21, help="alternating pairs of the package and the program")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds over the tracers, the median taken")
     ap.add_argument("--build", default=os.path.join(ROOT, "build"))
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
@@ -243,17 +267,34 @@ def main():
     versus = {}
     for kind in ("camera4m", "diffuse", "shadow"):
         cli, pkg = [], []
-        for _ in range(a.runs):
-            cli.append(cli_mrays(a, kind, a.threads))
-            pkg.append(package_mrays(a, kind, a.threads))
+        for i in range(a.pairs):
+            # Which runs first alternates: the first of a pair was measured faster or slower
+            # here depending on the spell, and the same order every time bent the ratio by up to 10%.
+            if i % 2 == 0:
+                cli.append(cli_mrays(a, kind, a.threads))
+                pkg.append(package_mrays(a, kind, a.threads))
+            else:
+                pkg.append(package_mrays(a, kind, a.threads))
+                cli.append(cli_mrays(a, kind, a.threads))
         # The median of each pair's ratio: a pair's two runs are seconds apart, so the machine's
         # slower and faster spells (minutes long here) cancel in it.
         versus[kind] = (statistics.median(cli), statistics.median(pkg),
                         statistics.median(p / c for p, c in zip(pkg, cli)))
 
-    results = [run_worker(a, "qbvh16", a.threads), run_worker(a, "qbvh16", 1), run_worker(a, "embreex", 1),
-               run_worker(a, "open3d", a.threads), run_worker(a, "trimesh-embree", 1),
-               run_worker(a, "trimesh-triangle", 1, count=a.trimesh_rays, runs=1)]
+    # Every tracer in its own process, in rounds whose order reverses each time; each figure is
+    # the median over the rounds, so that no tracer is measured only in a slow spell of the machine.
+    tracers = [("qbvh16", a.threads, None, None), ("qbvh16", 1, None, None), ("embreex", 1, None, None),
+               ("open3d", a.threads, None, None), ("trimesh-embree", 1, None, None),
+               ("trimesh-triangle", 1, a.trimesh_rays, 1)]
+    rounds = {i: [] for i in range(len(tracers))}
+    for r in range(a.rounds):
+        order = list(range(len(tracers)))[:: 1 if r % 2 == 0 else -1]
+        for i in order:
+            name, threads, count, runs = tracers[i]
+            if name == "trimesh-triangle" and r > 0:
+                continue  # minutes a round for 200 rays: once is enough to place it
+            rounds[i].append(run_worker(a, name, threads, count, runs))
+    results = [merge_rounds(rounds[i]) for i in range(len(tracers))]
     ours = results[0]
     # Hit or miss agreement with qbvh16, per ray (closest hits), where both traced the same rays.
     for r in results[1:]:
@@ -268,15 +309,17 @@ def main():
     today = datetime.date.today().isoformat()
     cpu = next((l.split(":", 1)[1].strip() for l in open("/proc/cpuinfo") if l.startswith("model name")), "?")
     lines = [f"### Python: the package against its peers ({today})", "",
-             f"`build/venv/bin/python bench/python/peers.py --levels {a.levels} --rays {a.rays} --runs {a.runs}`, "
+             f"`build/venv/bin/python bench/python/peers.py --levels {a.levels} --rays {a.rays} --runs {a.runs} --pairs {a.pairs} "
+             f"--rounds {a.rounds}`, "
              f"one run on {os.cpu_count()} cores of {cpu}, Python {platform.python_version()}, NumPy {np.__version__}. "
              f"Scene: armadillo subdivided {a.levels} times, {stats['triangles']:,} triangles; qbvh16 file "
              f"{stats['bytes_per_triangle']:.2f} B/tri (default mode). Rays: camera 1000x1000, diffuse and shadow "
-             f"{a.rays:,}; Mrays/s are medians of {a.runs} calls from Python; memory = growth of the process while "
-             "the tracer builds or loads its structure.", "",
+             f"{a.rays:,}; Mrays/s are medians of {a.runs} calls from Python in each of {a.rounds} rounds over the "
+             "tracers (each tracer in a process of its own, the order reversed each round), then the median over the "
+             "rounds; memory = growth of the process while the tracer builds or loads its structure.", "",
              "**The package against the C++ runtime** (`qbvh16 trace`, its own trace time; the same rays and "
-             f"{a.threads} threads, alternating runs, one trace a process, each into hits allocated and zeroed "
-             "before the clock starts):", "",
+             f"{a.threads} threads, {a.pairs} pairs of runs, which of a pair goes first alternating; one trace a process, "
+             "each into hits allocated and written with zeros before the clock starts, as the program's are):", "",
              "| rays | C++ runtime | package | package / C++ (median of the pairs' ratios) |", "|---|---|---|---|"]
     labels = {"camera4m": "camera (2000x2000)", "diffuse": f"diffuse ({a.rays:,})", "shadow": f"shadow, any hit ({a.rays:,})"}
     for kind, (c, p, ratio) in versus.items():
@@ -302,8 +345,9 @@ def main():
                      f"{r['build_seconds']:.2f} | {cell(rr['camera'], 'closest_mrays')} | "
                      f"{cell(rr['diffuse'], 'closest_mrays')} | {cell(rr['diffuse'], 'any_mrays')} | "
                      f"{cell(rr['shadow'], 'any_mrays')} | {rr['diffuse'].get('agree', 1.0) if r is not ours else 1:.4f} |")
-    lines += ["", "embreex traces on one thread (its `run` calls rtcIntersect1 ray by ray); trimesh's queries take "
-              "no ray length, so it has no any-hit column (its `intersects_any` asks about the infinite ray).", ""]
+    lines += ["", "embreex traces on one thread (its `run` calls rtcIntersect1 ray by ray). trimesh's queries take "
+              "no ray length: its any-hit query is timed on the diffuse rays, which are infinite, and not on the "
+              "shadow rays, which end at the light.", ""]
     text = "\n".join(lines) + "\n"
     out = a.out or os.path.join(HERE, f"peers-{today}.md")
     with open(out, "w") as f:

@@ -89,18 +89,8 @@ Command add_rays(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--seed", args->seed, "Seed of the random rays (random, diffuse, shadow, edges)")->capture_default_str();
   return [args, &global] {
     const Scene scene = load_scene(args->file);
-    const FileHeader& h = scene.header();
-    std::vector<Ray> rays;
-    if (args->kind == "camera")
-      rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), args->width, args->height);
-    else if (args->kind == "random")
-      rays = tools::random_rays(h.scene_min, h.scene_max, args->count, args->seed);
-    else if (args->kind == "diffuse")
-      rays = tools::diffuse_rays(scene, args->width, args->height, args->count, args->seed);
-    else if (args->kind == "shadow")
-      rays = tools::shadow_rays(scene, args->width, args->height, args->count, args->seed);
-    else
-      rays = tools::feature_rays(scene, args->count, args->seed);
+    const std::vector<Ray> rays =
+        tools::ray_set(scene, args->kind, args->width, args->height, args->count, args->seed);
     write_file(rays_npy_bytes(rays), args->out);
     if (!global.quiet) std::fprintf(stderr, "%s: %zu %s rays\n", args->out.c_str(), rays.size(), args->kind.c_str());
     return 0;

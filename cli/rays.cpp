@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/splitmix64.h"
@@ -199,6 +200,17 @@ std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed)
     for (int a = 0; a < 3; ++a) rays[i].dir[a] = float(world[a] - double(rays[i].org[a]));
   }
   return rays;
+}
+
+std::vector<Ray> ray_set(const Scene& scene, const std::string& kind, int width, int height, uint64_t count,
+                         uint64_t seed) {
+  const FileHeader& h = scene.header();
+  if (kind == "camera") return camera_rays(auto_camera(h.scene_min, h.scene_max), width, height);
+  if (kind == "random") return random_rays(h.scene_min, h.scene_max, count, seed);
+  if (kind == "diffuse") return diffuse_rays(scene, width, height, count, seed);
+  if (kind == "shadow") return shadow_rays(scene, width, height, count, seed);
+  if (kind == "edges") return feature_rays(scene, count, seed);
+  throw std::invalid_argument("kind '" + kind + "' is not one of camera, random, diffuse, shadow, edges");
 }
 
 }  // namespace qbvh16::tools

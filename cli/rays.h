@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "qbvh16/ray.h"
@@ -37,5 +38,11 @@ std::vector<Ray> shadow_rays(const Scene& scene, int width, int height, uint64_t
 // Rays from random origins aimed exactly at decoded vertices and edge midpoints of the file's
 // triangles, where cracks and rounding show; tmax = +inf.
 std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed);
+
+// The ray set named `kind` (camera, random, diffuse, shadow, edges) for a scene, as `qbvh16 rays`
+// and the Python package's Scene.rays make it: camera rays from auto_camera, width x height;
+// the others `count` of them from `seed`. Throws std::invalid_argument for another kind.
+std::vector<Ray> ray_set(const Scene& scene, const std::string& kind, int width, int height, uint64_t count,
+                         uint64_t seed);
 
 }  // namespace qbvh16::tools

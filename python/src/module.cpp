@@ -18,6 +18,7 @@
 #include <cstring>
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -60,7 +61,7 @@ void translate(const std::exception_ptr& p, void*) {
     PyErr_SetString(g_compile_error, e.what());
   } catch (const WriteFileError& e) {
     PyErr_SetString(g_write_error, e.what());
-  } catch (const compiler::OptionError& e) {
+  } catch (const std::invalid_argument& e) {  // compiler::OptionError, tools::ray_set's kind
     PyErr_SetString(PyExc_ValueError, e.what());
 #if QBVH16_WITH_CUDA
   } catch (const cuda::CudaError& e) {
@@ -224,19 +225,7 @@ nb::ndarray<nb::numpy, float, nb::shape<-1, 8>> make_ray_set(const Scene& scene,
   std::vector<Ray> rays;
   {
     nb::gil_scoped_release release;
-    const FileHeader& h = scene.header();
-    if (kind == "camera")
-      rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), width, height);
-    else if (kind == "random")
-      rays = tools::random_rays(h.scene_min, h.scene_max, count, seed);
-    else if (kind == "diffuse")
-      rays = tools::diffuse_rays(scene, width, height, count, seed);
-    else if (kind == "shadow")
-      rays = tools::shadow_rays(scene, width, height, count, seed);
-    else if (kind == "edges")
-      rays = tools::feature_rays(scene, count, seed);
-    else
-      throw compiler::OptionError("kind '" + kind + "' is not one of camera, random, diffuse, shadow, edges");
+    rays = tools::ray_set(scene, kind, width, height, count, seed);
   }
   auto* owned = new std::vector<Ray>(std::move(rays));
   nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<Ray>*>(p); });

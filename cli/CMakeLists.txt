@@ -21,7 +21,7 @@ add_library(qbvh16_tools STATIC image.cpp)
 target_include_directories(qbvh16_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_tools PUBLIC qbvh16_scene_tools PRIVATE OpenEXR::OpenEXR PkgConfig::STB)
 
-add_executable(qbvh16 main.cpp huge_pages.cpp io.cpp cmd_compile.cpp cmd_trace.cpp cmd_render.cpp cmd_info.cpp cmd_validate.cpp)
+add_executable(qbvh16 main.cpp huge_pages.cpp io.cpp cmd_compile.cpp cmd_link.cpp cmd_trace.cpp cmd_render.cpp cmd_info.cpp cmd_validate.cpp)
 target_link_libraries(qbvh16 PRIVATE qbvh16_tools qbvh16_compiler qbvh16_validate CLI11::CLI11)
 target_compile_definitions(qbvh16 PRIVATE QBVH16_VERSION="${PROJECT_VERSION}")
 if(QBVH16_HAVE_CUDA)

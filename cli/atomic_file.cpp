@@ -38,4 +38,54 @@ void write_file(const std::vector<uint8_t>& bytes, const std::string& path) {
   }
 }
 
+struct AtomicFile::State {
+  std::string path;
+  std::filesystem::path temp;
+  std::ofstream out;
+  bool committed = false;
+};
+
+AtomicFile::AtomicFile(const std::string& path) : state_(new State) {
+  state_->path = path;
+  state_->temp = std::filesystem::path(path);
+  state_->temp += ".tmp-qbvh16";
+  state_->out.open(state_->temp, std::ios::binary | std::ios::trunc);
+  if (!state_->out) {
+    const std::string temp = state_->temp.string();
+    delete state_;
+    throw WriteFileError(path + ": cannot create " + temp);
+  }
+}
+
+AtomicFile::~AtomicFile() {
+  if (!state_->committed) {
+    state_->out.close();
+    std::error_code ignored;
+    std::filesystem::remove(state_->temp, ignored);
+  }
+  delete state_;
+}
+
+void AtomicFile::append(const uint8_t* data, uint64_t size) {
+  state_->out.write(reinterpret_cast<const char*>(data), std::streamsize(size));
+  if (!state_->out) throw WriteFileError(state_->path + ": write failed (disk full?)");
+}
+
+void AtomicFile::patch(uint64_t offset, const uint8_t* data, uint64_t size) {
+  const auto end = state_->out.tellp();
+  state_->out.seekp(std::streamoff(offset));
+  append(data, size);
+  state_->out.seekp(end);
+}
+
+void AtomicFile::commit() {
+  state_->out.flush();
+  if (!state_->out) throw WriteFileError(state_->path + ": write failed (disk full?)");
+  state_->out.close();
+  std::error_code ec;
+  std::filesystem::rename(state_->temp, state_->path, ec);
+  if (ec) throw WriteFileError(state_->path + ": cannot rename the finished file into place: " + ec.message());
+  state_->committed = true;
+}
+
 }  // namespace qbvh16

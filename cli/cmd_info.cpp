@@ -36,9 +36,23 @@ Command add_info(CLI::App& app, const GlobalOptions&) {
     }
     std::printf("%s: qbvh16 %s, %s mode\n", args->file.c_str(), j["version"].get<std::string>().c_str(),
                 j["mode"].get<std::string>().c_str());
+    if (scene.instanced()) {
+      std::printf("  instances %u of %u objects, drawing %llu triangles; tree of %u node pairs, depth %u\n",
+                  scene.instance_count(), scene.object_count(), (unsigned long long)h.triangle_count, h.node_pair_count,
+                  h.tree_depth);
+      for (uint32_t k = 0; k < scene.object_count(); ++k) {
+        const nlohmann::json& o = j["objects"][k];
+        std::printf("    object %u: %s mode (%s), %llu triangles, %llu bytes (%.2f bytes/triangle), %llu instances\n", k,
+                    o["mode"].get<std::string>().c_str(), o["tree"].get<std::string>().c_str(),
+                    (unsigned long long)o["triangles"].get<uint64_t>(), (unsigned long long)o["bytes"].get<uint64_t>(),
+                    o["bytes_per_triangle"].get<double>(), (unsigned long long)o["instances"].get<uint64_t>());
+      }
+      std::printf("  beyond the objects: %.1f bytes an instance\n", j["bytes_per_instance"].get<double>());
+    } else {
     std::printf("  triangles %llu in %llu primitives, %u leaves (at most %u primitives), %u %s, depth %u\n",
                 (unsigned long long)h.triangle_count, (unsigned long long)h.primitive_count, h.leaf_count,
                 h.max_leaf_primitives, h.node_pair_count, wide ? "wide nodes" : "node pairs", h.tree_depth);
+    }
     std::printf("  bounds    [%g %g %g] - [%g %g %g]\n", h.scene_min[0], h.scene_min[1], h.scene_min[2], h.scene_max[0],
                 h.scene_max[1], h.scene_max[2]);
     if (v.framed)

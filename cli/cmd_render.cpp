@@ -27,7 +27,7 @@ Command add_render(CLI::App& app, const GlobalOptions& global) {
     const Scene scene = load_scene(args->file);
     const FileHeader& h = scene.header();
     const std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), args->width, args->height);
-    std::vector<Hit> hits(rays.size());
+    std::vector<InstanceHit> hits(rays.size());
     const auto t0 = std::chrono::steady_clock::now();
     scene.trace(rays.data(), hits.data(), rays.size(), false, args->threads);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -40,7 +40,7 @@ Command add_render(CLI::App& app, const GlobalOptions& global) {
         continue;
       }
       // Headlight shading of the geometric normal: the decoded triangle, as it was hit.
-      const Triangle t = scene.triangle(hits[i].prim);
+      const Triangle t = tools::normal_triangle(scene, hits[i]);
       float e1[3], e2[3], n[3];
       for (int a = 0; a < 3; ++a) {
         e1[a] = t.p[1][a] - t.p[0][a];

@@ -29,7 +29,7 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
   app.add_option("--device", args->device, "cpu (default) or cuda (GPU 0; identical hits)")
       ->check(CLI::IsMember({"cpu", "cuda"}));
   app.add_option("--rays", args->rays, "Rays: float32 .npy of shape (N, 8): ox oy oz tmin dx dy dz tmax (- for stdin)")->required();
-  app.add_option("--out", args->out, "Hits: .npy records (t f4, u f4, v f4, prim u4) (- for stdout)")->required();
+  app.add_option("--out", args->out, "Hits: .npy records (t f4, u f4, v f4, prim u4; and instance u4 for an instanced scene) (- for stdout)")->required();
   app.add_flag("--any-hit", args->any_hit, "Stop at the first hit found (shadow rays)");
   app.add_option("--threads", args->threads, "Worker threads (default: all cores)");
   return [args, &global] {
@@ -40,25 +40,41 @@ Command add_trace(CLI::App& app, const GlobalOptions& global) {
     std::optional<Scene> scene;
     if (!cuda_from_file) scene.emplace(load_scene(args->file));
     const std::vector<Ray> rays = parse_rays_npy(read_input(args->rays), display_name(args->rays));
-    std::vector<Hit> hits(rays.size());
+    // An instanced scene's hits say whose they are (InstanceHit); a one-level file's are Hit
+    // records, as they always were.
+    std::vector<Hit> hits;
+    std::vector<InstanceHit> instance_hits;
+    bool instanced = false;
     auto t0 = std::chrono::steady_clock::now();
     if (args->device == "cuda") {
 #if QBVH16_WITH_CUDA
       const cuda::DeviceScene device =
           cuda_from_file ? cuda::DeviceScene::load(args->file) : cuda::DeviceScene::upload(*scene);
+      instanced = device.instanced();
       t0 = std::chrono::steady_clock::now();  // the time of copies in and out and the trace
-      hits = device.trace(rays, args->any_hit);
+      if (instanced)
+        instance_hits = device.trace_instances(rays, args->any_hit);
+      else
+        hits = device.trace(rays, args->any_hit);
 #else
       throw std::runtime_error("this qbvh16 was built without the CUDA runtime (configure with -DQBVH16_CUDA=ON)");
 #endif
     } else {
-      scene->trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
+      instanced = scene->instanced();
+      if (instanced) {
+        instance_hits.resize(rays.size());
+        scene->trace(rays.data(), instance_hits.data(), rays.size(), args->any_hit, args->threads);
+      } else {
+        hits.resize(rays.size());
+        scene->trace(rays.data(), hits.data(), rays.size(), args->any_hit, args->threads);
+      }
     }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    write_file(hits_npy_bytes(hits), args->out);
+    write_file(instanced ? instance_hits_npy_bytes(instance_hits) : hits_npy_bytes(hits), args->out);
     if (!global.quiet) {
       uint64_t hit_count = 0;
       for (const Hit& h : hits) hit_count += h.prim != kInvalidId;
+      for (const InstanceHit& h : instance_hits) hit_count += h.prim != kInvalidId;
       std::fprintf(stderr, "%s: %zu rays, %llu hits, %.3f s, %.2f Mrays/s\n", args->out.c_str(), rays.size(),
                    (unsigned long long)hit_count, seconds, seconds > 0 ? rays.size() / seconds * 1e-6 : 0.0);
     }

@@ -16,6 +16,7 @@ struct GlobalOptions {
 using Command = std::function<int()>;
 
 Command add_compile(CLI::App& app, const GlobalOptions& global);
+Command add_link(CLI::App& app, const GlobalOptions& global);
 Command add_trace(CLI::App& app, const GlobalOptions& global);
 Command add_rays(CLI::App& app, const GlobalOptions& global);
 Command add_render(CLI::App& app, const GlobalOptions& global);

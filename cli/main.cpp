@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
     commands.emplace_back(sub, make(*sub, global));
   };
   add("compile", "Compile a mesh (OBJ, PLY, OFF, STL, glTF, GLB, DRC) into a .qbvh16 file", add_compile);
+  add("link", "Place compiled .qbvh16 objects as instances in one two-level scene, without recompiling", add_link);
   add("validate", "Check a .qbvh16 file: integrity and box conservativeness", add_validate);
   add("info", "Describe a .qbvh16 file: header, sections, sizes", add_info);
   add("trace", "Trace rays from a .npy file, write hits to a .npy file", add_trace);

@@ -10,6 +10,7 @@ namespace {
 
 const char kMagic[] = "\x93NUMPY";
 const char kHitDescr[] = "[('t', '<f4'), ('u', '<f4'), ('v', '<f4'), ('prim', '<u4')]";
+const char kInstanceHitDescr[] = "[('t', '<f4'), ('u', '<f4'), ('v', '<f4'), ('prim', '<u4'), ('instance', '<u4')]";
 
 std::vector<uint8_t> npy_bytes(const std::string& descr, const std::string& shape, const void* data, size_t size) {
   std::string dict = "{'descr': " + descr + ", 'fortran_order': False, 'shape': " + shape + ", }";
@@ -99,15 +100,35 @@ std::vector<uint8_t> hits_npy_bytes(const std::vector<Hit>& hits) {
   return npy_bytes(kHitDescr, "(" + std::to_string(hits.size()) + ",)", hits.data(), hits.size() * sizeof(Hit));
 }
 
-std::vector<Hit> parse_hits_npy(const std::vector<uint8_t>& b, const std::string& name) {
+namespace {
+
+// A one-dimensional array of records T whose descr is exactly `descr`.
+template <class T>
+std::vector<T> parse_records(const std::vector<uint8_t>& b, const std::string& name, const char* descr,
+                             const char* what) {
   const Parsed p = parse_header(b, name);
-  if (p.descr != kHitDescr) throw NpyError(name + ": not a hits file (descr " + p.descr + ")");
+  if (p.descr != descr) throw NpyError(name + ": not " + what + " (descr " + p.descr + ")");
   if (p.shape.size() != 1) throw NpyError(name + ": hits must be one-dimensional");
   const uint64_t n = p.shape[0];
-  if (b.size() - p.data_offset != n * sizeof(Hit)) throw NpyError(name + ": data size does not match the shape");
-  std::vector<Hit> hits(n);
-  if (n) std::memcpy(hits.data(), b.data() + p.data_offset, n * sizeof(Hit));
-  return hits;
+  if (b.size() - p.data_offset != n * sizeof(T)) throw NpyError(name + ": data size does not match the shape");
+  std::vector<T> records(n);
+  if (n) std::memcpy(records.data(), b.data() + p.data_offset, n * sizeof(T));
+  return records;
+}
+
+}  // namespace
+
+std::vector<Hit> parse_hits_npy(const std::vector<uint8_t>& b, const std::string& name) {
+  return parse_records<Hit>(b, name, kHitDescr, "a hits file");
+}
+
+std::vector<uint8_t> instance_hits_npy_bytes(const std::vector<InstanceHit>& hits) {
+  return npy_bytes(kInstanceHitDescr, "(" + std::to_string(hits.size()) + ",)", hits.data(),
+                   hits.size() * sizeof(InstanceHit));
+}
+
+std::vector<InstanceHit> parse_instance_hits_npy(const std::vector<uint8_t>& b, const std::string& name) {
+  return parse_records<InstanceHit>(b, name, kInstanceHitDescr, "an instanced scene's hits file");
 }
 
 }  // namespace qbvh16

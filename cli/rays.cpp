@@ -38,12 +38,12 @@ struct SurfacePoint {
 std::vector<SurfacePoint> camera_hits(const Scene& scene, int width, int height) {
   const FileHeader& h = scene.header();
   const std::vector<Ray> rays = camera_rays(auto_camera(h.scene_min, h.scene_max), width, height);
-  std::vector<Hit> hits(rays.size());
+  std::vector<InstanceHit> hits(rays.size());
   scene.trace(rays.data(), hits.data(), rays.size(), false, 0);
   std::vector<SurfacePoint> out;
   for (size_t i = 0; i < rays.size(); ++i) {
     if (hits[i].prim == kInvalidId) continue;
-    const Triangle t = scene.triangle(hits[i].prim);
+    const Triangle t = normal_triangle(scene, hits[i]);
     float e1[3], e2[3];
     SurfacePoint s;
     for (int a = 0; a < 3; ++a) {
@@ -62,6 +62,15 @@ std::vector<SurfacePoint> camera_hits(const Scene& scene, int width, int height)
 }
 
 }  // namespace
+
+Triangle normal_triangle(const Scene& scene, const InstanceHit& hit) {
+  if (!scene.instanced()) return scene.triangle(hit.prim);
+  const auto w = scene.world_triangle(hit.instance, hit.prim);
+  Triangle t;
+  for (int k = 0; k < 3; ++k)
+    for (int a = 0; a < 3; ++a) t.p[k][a] = float(w[k][a] - w[0][a]);
+  return t;
+}
 
 Camera auto_camera(const double lo[3], const double hi[3], float fov_y_degrees) {
   Camera c{};
@@ -184,6 +193,7 @@ std::vector<Ray> shadow_rays(const Scene& scene, int width, int height, uint64_t
 }
 
 std::vector<Ray> feature_rays(const Scene& scene, uint64_t count, uint64_t seed) {
+  if (scene.instanced()) throw std::invalid_argument("edge rays are made for one-level files, not instanced scenes");
   const FileHeader& h = scene.header();
   std::vector<Ray> rays = random_rays(h.scene_min, h.scene_max, count, seed);
   SplitMix64 rng{seed ^ 0x5EEDull};

@@ -20,6 +20,11 @@ struct Camera {
 // bounding sphere fits the vertical field of view.
 Camera auto_camera(const double lo[3], const double hi[3], float fov_y_degrees = 40.0f);
 
+// A triangle whose geometric normal is the hit's, for shading and bounce rays: the decoded
+// triangle of a one-level file (as stored: a frame only scales and shifts it), or an instance's
+// triangle in world space relative to its first corner.
+Triangle normal_triangle(const Scene& scene, const InstanceHit& hit);
+
 // One ray per pixel centre, rows from the top: ray i is pixel (i % width, i / width).
 std::vector<Ray> camera_rays(const Camera& camera, int width, int height);
 

@@ -36,13 +36,47 @@ nlohmann::json cluster_parts(const Scene& scene) {
           {"material_bytes", double(material_bytes)}};
 }
 
+namespace {
+
+const char* mode_name(const FileHeader& h) {
+  return (h.feature_flags & kFeatureInstances)    ? "instanced"
+         : (h.feature_flags & kFeatureWatertight) ? "watertight"
+         : (h.feature_flags & kFeatureQuantized)  ? "paper"
+                                                  : "float";
+}
+
+// An instanced scene's objects and what its instances cost beyond them.
+void instanced_parts(const Scene& scene, nlohmann::json& j) {
+  std::vector<uint64_t> uses(scene.object_count(), 0);
+  for (uint32_t i = 0; i < scene.instance_count(); ++i) ++uses[scene.instance(i).object];
+  nlohmann::json objects = nlohmann::json::array();
+  uint64_t object_bytes = 0;
+  for (uint32_t k = 0; k < scene.object_count(); ++k) {
+    const FileHeader& o = scene.object(k).header;
+    object_bytes += o.file_size;
+    objects.push_back({{"version", std::to_string(o.version_major) + "." + std::to_string(o.version_minor)},
+                       {"mode", mode_name(o)},
+                       {"tree", (o.feature_flags & kFeatureWideNodes) ? "wide" : "pairs"},
+                       {"triangles", o.triangle_count},
+                       {"bytes", o.file_size},
+                       {"bytes_per_triangle", o.triangle_count ? double(o.file_size) / double(o.triangle_count) : 0.0},
+                       {"instances", uses[k]}});
+  }
+  j["instances"] = scene.instance_count();
+  j["objects"] = objects;
+  j["object_bytes"] = object_bytes;
+  // Everything but the objects themselves: records, tree, table, header, metadata and padding.
+  j["bytes_per_instance"] = double(scene.file_size() - object_bytes) / double(scene.instance_count());
+}
+
+}  // namespace
+
 nlohmann::json scene_info(const Scene& scene, const std::string& file) {
     const FileHeader& h = scene.header();
     nlohmann::json j;
     j["file"] = file;
     j["version"] = std::to_string(h.version_major) + "." + std::to_string(h.version_minor);
-    j["mode"] = (h.feature_flags & kFeatureWatertight) ? "watertight"
-                : (h.feature_flags & kFeatureQuantized) ? "paper" : "float";
+    j["mode"] = mode_name(h);
     j["bytes_total"] = scene.file_size();
     j["triangles"] = h.triangle_count;
     j["bytes_per_triangle"] = h.triangle_count ? double(scene.file_size()) / double(h.triangle_count) : 0.0;
@@ -72,6 +106,7 @@ nlohmann::json scene_info(const Scene& scene, const std::string& file) {
                           {"purpose", section_purpose(s.entry.type)}});
     j["sections"] = sections;
     if (v.cluster_headers) j["clusters"] = cluster_parts(scene);
+    if (scene.instanced()) instanced_parts(scene, j);
     const std::string meta = scene.metadata();
     if (!meta.empty()) j["metadata"] = nlohmann::json::parse(meta, nullptr, false);
   return j;

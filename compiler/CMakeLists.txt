@@ -19,6 +19,7 @@ add_library(qbvh16_compiler STATIC
   clusters.cpp
   memory_plan.cpp
   option_names.cpp
+  link.cpp
 )
 target_include_directories(qbvh16_compiler PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qbvh16_compiler

@@ -44,6 +44,9 @@ set_tests_properties(cpu_isa_objects_define_only_their_entry PROPERTIES LABELS f
 qbvh16_add_test(compile_test compile_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(format_test format_test.cpp LIBS ${QBVH16_CORE_LIBS})
 qbvh16_add_test(clusters_test clusters_test.cpp LIBS ${QBVH16_CORE_LIBS})
+# Instanced scenes (format 1.5): link, checks, the two-level traversal, validator, program.
+qbvh16_add_test(instances_test instances_test.cpp LIBS ${QBVH16_CORE_LIBS})
+add_dependencies(instances_test qbvh16)
 # The committed vectors of spec/vectors/ (also read by python_reader), through the C++ runtime.
 qbvh16_add_test(golden_vectors_test golden_vectors_test.cpp
   LIBS qbvh16_runtime_cpu qbvh16_tool_base nlohmann_json::nlohmann_json)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # check_isa_object.sh OBJECT...: each object of the CPU runtime's per-instruction-set ray loop
-# (runtime-cpu/src/trace_batch.cpp) defines exactly one function that others can link to, its
-# entry point, and no weak (inline or template) function: a weak copy built for AVX2 could be
+# (runtime-cpu/src/trace_batch.cpp) defines exactly its two entry points (one-level and
+# instanced scenes) as functions others can link to, and no weak (inline or template) function: a weak copy built for AVX2 could be
 # the one the linker keeps for every object's call, and fault on a processor without AVX2.
 # Weak data is harmless and allowed: it holds no instructions. Builds with position-independent
 # unwind tables (the sanitizer build among them) emit DW.ref.__gxx_personality_v0, a weak
@@ -18,11 +18,12 @@ for object in "$@"; do
     echo "$weak" | head -20
     status=1
   fi
-  if [ "$(wc -l <<<"$global")" != 1 ] || ! grep -q "qbvh16::cpu::trace_batch_" <<<"$global"; then
-    echo "$object: expected one global function, trace_batch_<isa>; found:"
+  if [ "$(wc -l <<<"$global")" != 2 ] || ! grep -q "qbvh16::cpu::trace_batch_" <<<"$global" ||
+     ! grep -q "qbvh16::cpu::trace_instances_batch_" <<<"$global"; then
+    echo "$object: expected two global functions, trace_batch_<isa> and trace_instances_batch_<isa>; found:"
     echo "$global"
     status=1
   fi
 done
-[ "$status" = 0 ] && echo "check_isa_object: $# objects define only their entry point"
+[ "$status" = 0 ] && echo "check_isa_object: $# objects define only their entry points"
 exit "$status"

@@ -2,6 +2,7 @@
 #include "validate.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 
@@ -9,6 +10,7 @@
 #include "qbvh16/detail/file_buffer.h"
 #include "qbvh16/detail/file_check.h"
 #include "qbvh16/detail/format.h"
+#include "qbvh16/detail/scene_frame.h"
 #include "qbvh16/detail/traverse.h"
 #include "qbvh16/scene.h"
 
@@ -60,6 +62,9 @@ class Checker {
     for (uint8_t n : reached_) unreached += n == 0;
     if (unreached) fail(str(unreached) + " primitives are not reachable from the root");
   }
+
+  // The box of every decoded vertex run() visited, in the file's local space.
+  const Box& vertex_bounds() const { return vertices_; }
 
  private:
   void fail(std::string s) {
@@ -140,6 +145,8 @@ class Checker {
       for (int a = 0; a < 3; ++a) {
         held.lo[a] = std::min(held.lo[a], p[a]);
         held.hi[a] = std::max(held.hi[a], p[a]);
+        vertices_.lo[a] = std::min(vertices_.lo[a], p[a]);
+        vertices_.hi[a] = std::max(vertices_.hi[a], p[a]);
       }
     };
     uint64_t outside = 0;
@@ -170,6 +177,113 @@ class Checker {
   const FileCheck& c_;
   const SceneView& v_;
   Report& r_;
+  std::vector<uint8_t> reached_;
+  Box vertices_{{kInfinity, kInfinity, kInfinity}, {-kInfinity, -kInfinity, -kInfinity}};
+};
+
+// An instanced scene (1.5): each object checked as a file of its own (its failures prefixed
+// with its name), then the instance tree: every box inside its parent's, and each instance's
+// box holding its object's decoded vertices where to_world puts them. Those are bounded by the
+// eight corners of the object's vertex box moved by to_world (an affine map keeps a point of a
+// box inside the hull of the box's moved corners), computed in double and compared exactly.
+// to_object, which the traversal applies to rays, must be to_world's inverse up to float
+// rounding.
+class InstancedChecker {
+ public:
+  InstancedChecker(const FileCheck& check, Report& report) : c_(check), r_(report) {}
+
+  void run() {
+    for (size_t k = 0; k < c_.objects.size(); ++k) {
+      Report object;
+      Checker checker(c_.objects[k], object);
+      checker.run();
+      Box b = checker.vertex_bounds();
+      double lo[3], hi[3];
+      point_to_world(c_.objects[k].view, b.lo, lo);
+      point_to_world(c_.objects[k].view, b.hi, hi);
+      object_bounds_.push_back({{lo[0], lo[1], lo[2]}, {hi[0], hi[1], hi[2]}});
+      for (const std::string& f : object.failures) fail("object " + str(k) + ": " + f);
+      r_.boxes_checked += object.boxes_checked;
+      r_.vertices_checked += object.vertices_checked;
+      r_.primitives_reached += object.primitives_reached;
+    }
+    reached_.assign(c_.header.leaf_count, 0);
+    const Box everything{{-kInfinity, -kInfinity, -kInfinity}, {kInfinity, kInfinity, kInfinity}};
+    walk(0, everything, 1);
+    uint64_t unreached = 0;
+    for (uint8_t n : reached_) unreached += n == 0;
+    if (unreached) fail(str(unreached) + " instances are not reachable from the root");
+    for (uint32_t i = 0; i < c_.header.leaf_count; ++i) check_inverse(i);
+  }
+
+ private:
+  struct DoubleBox {
+    double lo[3], hi[3];
+  };
+
+  void fail(std::string s) {
+    if (r_.failures.size() < 100) r_.failures.push_back(std::move(s));
+  }
+
+  void walk(uint32_t pair, const Box& parent, uint32_t depth) {
+    const NodePairF32& p = c_.view.pairs_f32[pair];
+    for (int c = 0; c < 2; ++c) {
+      if (p.info[c] == kEmptyNode) continue;
+      Box box{};
+      std::memcpy(box.lo, p.box[c].lo, sizeof box.lo);
+      std::memcpy(box.hi, p.box[c].hi, sizeof box.hi);
+      ++r_.boxes_checked;
+      const std::string where = "instance tree pair " + str(pair) + " child " + str(c);
+      if (!contains(parent, box)) fail(where + ": box is not inside its parent's box");
+      if (p.info[c] & kLeafBit)
+        check_instance(p.info[c] & kNodeIndexMask, box, where);
+      else if (depth < kMaxTreeDepth)
+        walk(p.info[c], box, depth + 1);
+    }
+  }
+
+  void check_instance(uint32_t i, const Box& box, const std::string& where) {
+    if (reached_[i]++) fail("instance " + str(i) + " is reached more than once");
+    ++r_.primitives_reached;
+    const InstanceRecord& inst = c_.instances[i];
+    const DoubleBox& ob = object_bounds_[inst.object];
+    for (int corner = 0; corner < 8; ++corner) {
+      const double p[3] = {(corner & 1) ? ob.hi[0] : ob.lo[0], (corner & 2) ? ob.hi[1] : ob.lo[1],
+                           (corner & 4) ? ob.hi[2] : ob.lo[2]};
+      for (int a = 0; a < 3; ++a) {
+        const double w = double(inst.to_world[a][0]) * p[0] + double(inst.to_world[a][1]) * p[1] +
+                         double(inst.to_world[a][2]) * p[2] + double(inst.to_world[a][3]);
+        if (!(double(box.lo[a]) <= w && w <= double(box.hi[a]))) {
+          fail(where + " (instance " + str(i) + "): its box does not hold its object where to_world puts it");
+          return;
+        }
+      }
+    }
+  }
+
+  // to_object * to_world, in double, is the identity to within float rounding: each entry
+  // within 2^-16 of the identity's, relative to the magnitudes multiplied and added.
+  void check_inverse(uint32_t i) {
+    const InstanceRecord& inst = c_.instances[i];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) {
+        double sum = c == 3 ? double(inst.to_object[r][3]) : 0.0;
+        double scale = c == 3 ? std::abs(double(inst.to_object[r][3])) : 0.0;
+        for (int k = 0; k < 3; ++k) {
+          sum += double(inst.to_object[r][k]) * double(inst.to_world[k][c]);
+          scale += std::abs(double(inst.to_object[r][k]) * double(inst.to_world[k][c]));
+        }
+        const double expected = (c == r) ? 1.0 : 0.0;
+        if (!(std::abs(sum - expected) <= 0x1p-16 * std::max(scale, 1.0))) {
+          fail("instance " + str(i) + ": to_object is not the inverse of to_world");
+          return;
+        }
+      }
+  }
+
+  const FileCheck& c_;
+  Report& r_;
+  std::vector<DoubleBox> object_bounds_;
   std::vector<uint8_t> reached_;
 };
 
@@ -230,7 +344,10 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
   r.primitives = check.header.primitive_count;
   r.triangles = check.header.triangle_count;
   r.watertight_claimed = (check.header.feature_flags & kFeatureWatertight) != 0;
-  Checker(check, r).run();
+  if (check.view.instanced)
+    InstancedChecker(check, r).run();
+  else
+    Checker(check, r).run();
   return r;
 }
 
@@ -265,6 +382,11 @@ Report validate_bytes(const uint8_t* data, uint64_t size, const std::string& nam
   Report r = validate_bytes(data, size, name);
   // Decoding a damaged file says nothing about cracks; its failures are the report.
   if (!r.valid()) return r;
+  if (r.primitives && Scene::from_bytes(data, size, name).instanced()) {
+    r.failures.push_back("cracks are measured against a source mesh for one-level files; validate each object "
+                         "with the mesh it was compiled from");
+    return r;
+  }
   r.cracks = measure_cracks(Scene::from_bytes(data, size, name), source, options);
   apply_watertight_claim(r);
   return r;

@@ -8,10 +8,10 @@ namespace qbvh16::cpu {
 
 int available_instruction_sets(InstructionSet out[2]) {
   int n = 0;
-  out[n++] = InstructionSet{"sse2", trace_batch_sse2};
+  out[n++] = InstructionSet{"sse2", trace_batch_sse2, trace_instances_batch_sse2};
 #if defined(QBVH16_HAVE_AVX2_BATCH)
   // libgcc's check covers the operating system's support of the 256-bit registers (XGETBV).
-  if (__builtin_cpu_supports("avx2")) out[n++] = InstructionSet{"avx2", trace_batch_avx2};
+  if (__builtin_cpu_supports("avx2")) out[n++] = InstructionSet{"avx2", trace_batch_avx2, trace_instances_batch_avx2};
 #endif
   return n;
 }

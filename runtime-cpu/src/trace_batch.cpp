@@ -2,6 +2,7 @@
 // QBVH16_CPU_ISA=sse2 for baseline x86-64, and with QBVH16_CPU_ISA=avx2 and -mavx2.
 #include "trace_batch.h"
 
+#include "qbvh16/detail/instance_traversal.h"
 #include "qbvh16/detail/traverse.h"
 
 #if !defined(QBVH16_CPU_ISA)
@@ -9,6 +10,8 @@
 #endif
 #define QBVH16_BATCH_NAME(isa) QBVH16_BATCH_NAME_(isa)
 #define QBVH16_BATCH_NAME_(isa) trace_batch_##isa
+#define QBVH16_INSTANCES_BATCH_NAME(isa) QBVH16_INSTANCES_BATCH_NAME_(isa)
+#define QBVH16_INSTANCES_BATCH_NAME_(isa) trace_instances_batch_##isa
 
 namespace qbvh16::cpu {
 
@@ -20,6 +23,12 @@ namespace qbvh16::cpu {
 __attribute__((flatten)) void QBVH16_BATCH_NAME(QBVH16_CPU_ISA)(const SceneView& scene, const Ray* rays, Hit* hits,
                                                                  uint64_t begin, uint64_t end, bool any_hit) {
   for (uint64_t i = begin; i < end; ++i) hits[i] = trace(scene, rays[i], any_hit);
+}
+
+__attribute__((flatten)) void QBVH16_INSTANCES_BATCH_NAME(QBVH16_CPU_ISA)(const InstancedView& scene, const Ray* rays,
+                                                                           InstanceHit* hits, uint64_t begin,
+                                                                           uint64_t end, bool any_hit) {
+  for (uint64_t i = begin; i < end; ++i) hits[i] = trace_instances(scene, rays[i], any_hit);
 }
 
 }  // namespace qbvh16::cpu

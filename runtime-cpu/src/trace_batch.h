@@ -17,14 +17,23 @@ namespace qbvh16::cpu {
 using TraceBatch = void (*)(const SceneView& scene, const Ray* rays, Hit* hits, uint64_t begin, uint64_t end,
                             bool any_hit);
 
+// The same for an instanced scene (format 1.5): the two-level traversal.
+using TraceInstancesBatch = void (*)(const InstancedView& scene, const Ray* rays, InstanceHit* hits, uint64_t begin,
+                                     uint64_t end, bool any_hit);
+
 void trace_batch_sse2(const SceneView& scene, const Ray* rays, Hit* hits, uint64_t begin, uint64_t end, bool any_hit);
+void trace_instances_batch_sse2(const InstancedView& scene, const Ray* rays, InstanceHit* hits, uint64_t begin,
+                                uint64_t end, bool any_hit);
 #if defined(QBVH16_HAVE_AVX2_BATCH)
 void trace_batch_avx2(const SceneView& scene, const Ray* rays, Hit* hits, uint64_t begin, uint64_t end, bool any_hit);
+void trace_instances_batch_avx2(const InstancedView& scene, const Ray* rays, InstanceHit* hits, uint64_t begin,
+                                uint64_t end, bool any_hit);
 #endif
 
 struct InstructionSet {
   const char* name;  // "sse2", "avx2"
   TraceBatch trace;
+  TraceInstancesBatch trace_instances;
 };
 
 // The instruction sets built into this runtime that this processor runs, baseline first.

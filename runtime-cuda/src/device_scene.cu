@@ -6,6 +6,7 @@
 #include "mapped_file.h"
 #include "qbvh16/cuda/device_scene.h"
 #include "qbvh16/cuda/device_trace.cuh"
+#include "qbvh16/detail/instance_traversal.h"
 
 namespace qbvh16::cuda {
 namespace {
@@ -77,6 +78,18 @@ __global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, c
   }
 }
 
+// An instanced scene's rays, one a thread, over a grid-stride loop: each ray's two levels run
+// in its thread (instance_traversal.h), so a warp's threads wait for its slowest ray. (The
+// one-level kernel's round-by-round scheduling would have to step the object's traversal inside
+// the instance tree's; not done yet.)
+__global__ void __launch_bounds__(kBlockSize) trace_instances_kernel(InstancedView scene, const Ray* __restrict__ rays,
+                                                                     InstanceHit* __restrict__ hits, uint64_t count,
+                                                                     bool any_hit) {
+  const uint64_t stride = uint64_t(gridDim.x) * blockDim.x;
+  for (uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x; i < count; i += stride)
+    hits[i] = trace_instances(scene, rays[i], any_hit);
+}
+
 // Enough blocks to fill every multiprocessor once (the kernel's occupancy), or fewer for few rays.
 template <class T>
 unsigned persistent_blocks(uint64_t count) {
@@ -109,24 +122,45 @@ void check(cudaError_t status, const char* what) {
   if (status != cudaSuccess) throw CudaError(std::string(what) + ": " + cudaGetErrorString(status));
 }
 
-void DeviceScene::rebase_view(const SceneView& h, const uint8_t* host_base) {
+namespace {
+
+// A host view of a file image at host_base, moved to its device copy at device_base.
+SceneView rebased(const SceneView& h, const uint8_t* host_base, const uint8_t* device_base) {
+  SceneView v = h;
+  v.pairs_q16 = rebase(h.pairs_q16, host_base, device_base);
+  v.leaf_decode = rebase(h.leaf_decode, host_base, device_base);
+  v.quads = rebase(h.quads, host_base, device_base);
+  v.pairs_f32 = rebase(h.pairs_f32, host_base, device_base);
+  v.triangles = rebase(h.triangles, host_base, device_base);
+  v.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
+  v.lattice = rebase(h.lattice, host_base, device_base);
+  v.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
+  v.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
+  v.quads_high = rebase(h.quads_high, host_base, device_base);
+  v.wide_nodes = rebase(h.wide_nodes, host_base, device_base);
+  v.cluster_headers = rebase(h.cluster_headers, host_base, device_base);
+  v.cluster_data = rebase(h.cluster_data, host_base, device_base);
+  v.material_ids = rebase(h.material_ids, host_base, device_base);
+  v.cluster_materials = rebase(h.cluster_materials, host_base, device_base);
+  return v;
+}
+
+}  // namespace
+
+void DeviceScene::rebase_view(const FileCheck& h, const uint8_t* host_base) {
   const auto* device_base = static_cast<const uint8_t*>(memory_);
-  view_ = h;
-  view_.pairs_q16 = rebase(h.pairs_q16, host_base, device_base);
-  view_.leaf_decode = rebase(h.leaf_decode, host_base, device_base);
-  view_.quads = rebase(h.quads, host_base, device_base);
-  view_.pairs_f32 = rebase(h.pairs_f32, host_base, device_base);
-  view_.triangles = rebase(h.triangles, host_base, device_base);
-  view_.leaf_begin = rebase(h.leaf_begin, host_base, device_base);
-  view_.lattice = rebase(h.lattice, host_base, device_base);
-  view_.leaf_lattice = rebase(h.leaf_lattice, host_base, device_base);
-  view_.leaf_high_begin = rebase(h.leaf_high_begin, host_base, device_base);
-  view_.quads_high = rebase(h.quads_high, host_base, device_base);
-  view_.wide_nodes = rebase(h.wide_nodes, host_base, device_base);
-  view_.cluster_headers = rebase(h.cluster_headers, host_base, device_base);
-  view_.cluster_data = rebase(h.cluster_data, host_base, device_base);
-  view_.material_ids = rebase(h.material_ids, host_base, device_base);
-  view_.cluster_materials = rebase(h.cluster_materials, host_base, device_base);
+  view_ = rebased(h.view, host_base, device_base);
+  instanced_ = h.view.instanced;
+  if (!instanced_) return;
+  // The objects' views point into the same one upload: the objects are inside the file.
+  std::vector<SceneView> objects;
+  for (const FileCheck& o : h.objects) objects.push_back(rebased(o.view, host_base, device_base));
+  check(cudaMalloc(&object_views_, objects.size() * sizeof(SceneView)), "cudaMalloc (object views)");
+  check(cudaMemcpy(object_views_, objects.data(), objects.size() * sizeof(SceneView), cudaMemcpyHostToDevice),
+        "cudaMemcpy (object views)");
+  instanced_view_ = qbvh16::instanced_view(h, static_cast<const SceneView*>(object_views_));
+  instanced_view_.pairs = rebase(h.view.pairs_f32, host_base, device_base);
+  instanced_view_.instances = rebase(h.instances, host_base, device_base);
 }
 
 DeviceScene DeviceScene::upload(const Scene& scene) {
@@ -134,7 +168,7 @@ DeviceScene DeviceScene::upload(const Scene& scene) {
   d.bytes_ = scene.file_size();
   check(cudaMalloc(&d.memory_, d.bytes_), "cudaMalloc (scene)");
   check(cudaMemcpy(d.memory_, scene.file_bytes(), d.bytes_, cudaMemcpyHostToDevice), "cudaMemcpy (scene)");
-  d.rebase_view(scene.view(), scene.file_bytes());
+  d.rebase_view(scene.file_check(), scene.file_bytes());
   d.create_counter_pool();
   return d;
 }
@@ -212,20 +246,26 @@ DeviceScene DeviceScene::load(const std::string& path, const DeviceLoadOptions& 
     staging.pending[k] = true;
   }
   check(cudaStreamSynchronize(staging.stream), "cudaStreamSynchronize (upload)");
-  d.rebase_view(checked.view, file.data());
+  d.rebase_view(checked, file.data());
   d.create_counter_pool();
   return d;
 }
 
 DeviceScene::DeviceScene(DeviceScene&& o) noexcept
     : memory_(std::exchange(o.memory_, nullptr)), counter_pool_(std::exchange(o.counter_pool_, nullptr)),
-      bytes_(std::exchange(o.bytes_, 0)), staging_bytes_(std::exchange(o.staging_bytes_, 0)), view_(o.view_) {}
+      bytes_(std::exchange(o.bytes_, 0)), staging_bytes_(std::exchange(o.staging_bytes_, 0)), view_(o.view_),
+      instanced_(o.instanced_), object_views_(std::exchange(o.object_views_, nullptr)),
+      instanced_view_(o.instanced_view_) {}
 
 DeviceScene& DeviceScene::operator=(DeviceScene&& o) noexcept {
   if (this != &o) {
     if (memory_) cudaFree(memory_);
+    if (object_views_) cudaFree(object_views_);
     if (counter_pool_) cudaMemPoolDestroy(counter_pool_);
     memory_ = std::exchange(o.memory_, nullptr);
+    object_views_ = std::exchange(o.object_views_, nullptr);
+    instanced_ = o.instanced_;
+    instanced_view_ = o.instanced_view_;
     counter_pool_ = std::exchange(o.counter_pool_, nullptr);
     bytes_ = std::exchange(o.bytes_, 0);
     staging_bytes_ = std::exchange(o.staging_bytes_, 0);
@@ -236,6 +276,7 @@ DeviceScene& DeviceScene::operator=(DeviceScene&& o) noexcept {
 
 DeviceScene::~DeviceScene() {
   if (memory_) cudaFree(memory_);
+  if (object_views_) cudaFree(object_views_);
   // Counters still in use by launches in flight are released when those finish.
   if (counter_pool_) cudaMemPoolDestroy(counter_pool_);
 }
@@ -243,6 +284,10 @@ DeviceScene::~DeviceScene() {
 void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
                         cudaStream_t stream) const {
   if (count == 0) return;
+  if (instanced_) {
+    trace_instances_as_hits(device_rays, device_hits, count, any_hit, stream);
+    return;
+  }
   // The launch's ray counter, in stream order: allocated (from the scene's pool), zeroed, used
   // and freed on `stream`.
   unsigned long long* next_ray = nullptr;
@@ -270,6 +315,96 @@ std::vector<Hit> DeviceScene::trace(const std::vector<Ray>& rays, bool any_hit) 
     check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "cudaMemcpy (rays)");
     trace(d_rays, d_hits, rays.size(), any_hit, nullptr);
     check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "cudaMemcpy (hits)");
+  } catch (...) {
+    cudaFree(d_rays);
+    cudaFree(d_hits);
+    throw;
+  }
+  cudaFree(d_rays);
+  cudaFree(d_hits);
+  return hits;
+}
+
+namespace {
+
+// An instanced scene's hits as plain Hit records, in place: the InstanceHit array is written
+// first, into scratch memory, and copied down without its instance field.
+__global__ void drop_instances_kernel(const InstanceHit* __restrict__ in, Hit* __restrict__ out, uint64_t count) {
+  const uint64_t stride = uint64_t(gridDim.x) * blockDim.x;
+  for (uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x; i < count; i += stride)
+    out[i] = Hit{in[i].t, in[i].u, in[i].v, in[i].prim};
+}
+
+// Blocks enough to fill the GPU with the grid-stride kernels, or fewer for few rays.
+unsigned grid_stride_blocks(uint64_t count) {
+  int device = 0, multiprocessors = 0;
+  check(cudaGetDevice(&device), "cudaGetDevice");
+  check(cudaDeviceGetAttribute(&multiprocessors, cudaDevAttrMultiProcessorCount, device), "cudaDeviceGetAttribute");
+  const uint64_t needed = (count + kBlockSize - 1) / kBlockSize;
+  const uint64_t full = uint64_t(multiprocessors) * 16;
+  return unsigned(needed < full ? needed : full);
+}
+
+// One-level hits as instance 0's (a one-level file traced by trace_instances).
+__global__ void add_instance_kernel(const Hit* __restrict__ in, InstanceHit* __restrict__ out, uint64_t count) {
+  const uint64_t stride = uint64_t(gridDim.x) * blockDim.x;
+  for (uint64_t i = uint64_t(blockIdx.x) * blockDim.x + threadIdx.x; i < count; i += stride) {
+    const Hit h = in[i];
+    out[i] = InstanceHit{h.t, h.u, h.v, h.prim, h.prim == kInvalidId ? kInvalidId : 0u};
+  }
+}
+
+}  // namespace
+
+void DeviceScene::trace_instances_as_hits(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
+                                          cudaStream_t stream) const {
+  InstanceHit* scratch = nullptr;
+  check(cudaMallocFromPoolAsync(reinterpret_cast<void**>(&scratch), count * sizeof(InstanceHit), counter_pool_, stream),
+        "cudaMallocFromPoolAsync (instance hits)");
+  trace_instances_kernel<<<grid_stride_blocks(count), kBlockSize, 0, stream>>>(instanced_view_, device_rays, scratch,
+                                                                               count, any_hit);
+  drop_instances_kernel<<<grid_stride_blocks(count), kBlockSize, 0, stream>>>(scratch, device_hits, count);
+  const cudaError_t status = cudaGetLastError();
+  cudaFreeAsync(scratch, stream);
+  check(status, "trace kernel launch (instanced)");
+}
+
+void DeviceScene::trace_instances(const Ray* device_rays, InstanceHit* device_hits, uint64_t count, bool any_hit,
+                                  cudaStream_t stream) const {
+  if (count == 0) return;
+  if (instanced_) {
+    trace_instances_kernel<<<grid_stride_blocks(count), kBlockSize, 0, stream>>>(instanced_view_, device_rays,
+                                                                                 device_hits, count, any_hit);
+    check(cudaGetLastError(), "trace kernel launch (instanced)");
+    return;
+  }
+  Hit* scratch = nullptr;
+  check(cudaMallocFromPoolAsync(reinterpret_cast<void**>(&scratch), count * sizeof(Hit), counter_pool_, stream),
+        "cudaMallocFromPoolAsync (hits)");
+  try {
+    trace(device_rays, scratch, count, any_hit, stream);
+  } catch (...) {
+    cudaFreeAsync(scratch, stream);
+    throw;
+  }
+  add_instance_kernel<<<grid_stride_blocks(count), kBlockSize, 0, stream>>>(scratch, device_hits, count);
+  const cudaError_t status = cudaGetLastError();
+  cudaFreeAsync(scratch, stream);
+  check(status, "instance id kernel launch");
+}
+
+std::vector<InstanceHit> DeviceScene::trace_instances(const std::vector<Ray>& rays, bool any_hit) const {
+  std::vector<InstanceHit> hits(rays.size());
+  if (rays.empty()) return hits;
+  Ray* d_rays = nullptr;
+  InstanceHit* d_hits = nullptr;
+  try {
+    check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc (rays)");
+    check(cudaMalloc(&d_hits, hits.size() * sizeof(InstanceHit)), "cudaMalloc (hits)");
+    check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "cudaMemcpy (rays)");
+    trace_instances(d_rays, d_hits, rays.size(), any_hit, nullptr);
+    check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(InstanceHit), cudaMemcpyDeviceToHost),
+          "cudaMemcpy (hits)");
   } catch (...) {
     cudaFree(d_rays);
     cudaFree(d_hits);

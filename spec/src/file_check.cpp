@@ -631,10 +631,15 @@ struct Checker {
         break;
       }
     }
-    for (uint32_t i = 0; i < h.node_pair_count; ++i)
+    check_float_boxes(v.pairs_f32);
+  }
+
+  // Every box of a float tree but the empty child's is finite and not inverted.
+  void check_float_boxes(const NodePairF32* pairs) {
+    for (uint32_t i = 0; i < out.header.node_pair_count; ++i)
       for (int c = 0; c < 2; ++c) {
-        if (v.pairs_f32[i].info[c] == kEmptyNode) continue;
-        const BoxF32& b = v.pairs_f32[i].box[c];
+        if (pairs[i].info[c] == kEmptyNode) continue;
+        const BoxF32& b = pairs[i].box[c];
         bool ok = true;
         for (int a = 0; a < 3; ++a) ok = ok && std::isfinite(b.lo[a]) && std::isfinite(b.hi[a]) && b.lo[a] <= b.hi[a];
         if (!ok) {
@@ -642,6 +647,105 @@ struct Checker {
           return;
         }
       }
+  }
+
+  bool allow_instances = true;  // false for an instanced scene's objects: two levels at most
+
+  // An instanced scene (1.5): its tree over the instances, the instances, and each object, a
+  // whole one-level file inside ObjectFiles, checked as a file of its own.
+  void check_instanced() {
+    const FileHeader& h = out.header;
+    SceneView& v = out.view;
+    if (!allow_instances) {
+      fail("an instanced scene cannot be an object of another (two levels at most)");
+      return;
+    }
+    if (h.feature_flags & kRequiredFeatureMask & ~uint32_t{kFeatureInstances})
+      fail("the instances feature stands alone: no other required feature may join it");
+    for (uint32_t type = uint32_t(SectionType::NodePairsQ16); type <= kLastKnownSection; ++type) {
+      const SectionType t = SectionType(type);
+      if (t != SectionType::NodePairsF32 && t != SectionType::ObjectTable && t != SectionType::ObjectFiles &&
+          t != SectionType::Instances && t != SectionType::Metadata)
+        forbid(t, "instanced (its geometry is in its objects)");
+    }
+    if (h.primitive_count != h.leaf_count)
+      fail("instanced scene: primitive_count " + str(h.primitive_count) + " differs from leaf_count " +
+           str(h.leaf_count) + " (both count the instances)");
+    if (h.max_leaf_primitives != 1) fail("instanced scene: max_leaf_primitives is not 1 (a leaf is one instance)");
+    if (h.box_grid_step != 0.0f || h.box_grid_origin[0] != 0.0f || h.box_grid_origin[1] != 0.0f ||
+        h.box_grid_origin[2] != 0.0f)
+      fail("instanced scene: the box grid is not zero");
+    v.instanced = true;
+    v.pairs_f32 = require<NodePairF32>(SectionType::NodePairsF32, h.node_pair_count);
+    out.instances = require<InstanceRecord>(SectionType::Instances, h.leaf_count);
+    const SectionEntry* table = find(SectionType::ObjectTable);
+    const SectionEntry* files = find(SectionType::ObjectFiles);
+    if (!table) fail("missing required section ObjectTable");
+    if (!files) fail("missing required section ObjectFiles");
+    if (table && (table->size == 0 || table->size % sizeof(ObjectEntry) != 0 ||
+                  table->size / sizeof(ObjectEntry) > kMaxObjects))
+      fail("section ObjectTable holds " + str(table->size) + " bytes, not 1.." + str(kMaxObjects) + " x " +
+           str(sizeof(ObjectEntry)));
+    if (const SectionEntry* m = find(SectionType::Metadata)) {
+      out.metadata = data + m->offset;
+      out.metadata_size = m->size;
+    }
+    if (!out.problems.empty()) return;
+    check_float_boxes(v.pairs_f32);
+    check_tree(v.pairs_f32);
+    const uint64_t object_count = table->size / sizeof(ObjectEntry);
+    for (uint32_t i = 0; i < h.leaf_count; ++i) {
+      const InstanceRecord& inst = out.instances[i];
+      bool finite = true;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) finite = finite && std::isfinite(inst.to_world[r][c]) && std::isfinite(inst.to_object[r][c]);
+      if (inst.object >= object_count) {
+        fail("instance " + str(i) + " names object " + str(inst.object) + " of " + str(object_count));
+        return;
+      }
+      if (!finite) {
+        fail("instance " + str(i) + " has a non-finite transform");
+        return;
+      }
+    }
+    if (!out.problems.empty()) return;
+    check_objects(reinterpret_cast<const ObjectEntry*>(data + table->offset), object_count, *files);
+    if (!out.problems.empty()) return;
+    uint64_t triangles = 0;  // no overflow: at most 2^31 instances of objects of at most 2^33 triangles
+    for (uint32_t i = 0; i < h.leaf_count; ++i) triangles += out.objects[out.instances[i].object].header.triangle_count;
+    if (triangles != h.triangle_count)
+      fail("instanced scene: triangle_count " + str(h.triangle_count) + ", its instances draw " + str(triangles));
+  }
+
+  // The objects, in ObjectTable's order: inside ObjectFiles, each after the one before, each a
+  // valid one-level file. ObjectFiles' checksum, when verified, covered their bytes already.
+  void check_objects(const ObjectEntry* table, uint64_t count, const SectionEntry& files) {
+    uint64_t previous_end = files.offset;
+    const uint64_t files_end = files.offset + files.size;
+    out.objects.reserve(size_t(count));
+    for (uint64_t k = 0; k < count; ++k) {
+      ObjectEntry e;
+      std::memcpy(&e, &table[k], sizeof e);
+      const std::string name = "object " + str(k);
+      if (e.offset % kSectionAlignment != 0 || e.offset < previous_end || e.offset > files_end ||
+          e.size > files_end - e.offset) {
+        fail(name + " [" + str(e.offset) + ", +" + str(e.size) +
+             ") is not a 64-byte aligned range of ObjectFiles after the object before it");
+        return;
+      }
+      previous_end = e.offset + e.size;
+      FileCheck object;
+      Checker checker{data + e.offset, e.size, object};
+      checker.options_verify = false;
+      checker.allow_instances = false;
+      checker.run();
+      if (!object.ok()) {
+        fail(name + ": " + object.problems.front() +
+             (object.problems.size() > 1 ? " (and " + str(object.problems.size() - 1) + " more problems)" : ""));
+        return;
+      }
+      out.objects.push_back(std::move(object));
+    }
   }
 
   void run() {
@@ -660,6 +764,13 @@ struct Checker {
     v.primitive_count = h.primitive_count;
     for (int a = 0; a < 3; ++a) v.grid_origin[a] = h.box_grid_origin[a];
     v.grid_step = h.box_grid_step;
+    if (h.feature_flags & kFeatureInstances) {
+      check_instanced();
+      return;
+    }
+    forbid(SectionType::ObjectTable, "one-level (kFeatureInstances clear)");
+    forbid(SectionType::ObjectFiles, "one-level (kFeatureInstances clear)");
+    forbid(SectionType::Instances, "one-level (kFeatureInstances clear)");
     v.leaf_begin = require<uint32_t>(SectionType::LeafPrimitiveBegin, uint64_t(h.leaf_count) + 1);
     if (h.feature_flags & kFeatureQuantized)
       check_quantized();
@@ -737,6 +848,9 @@ const char* section_type_name(uint32_t type) {
     case SectionType::ClusterHeaders: return "ClusterHeaders";
     case SectionType::ClusterData: return "ClusterData";
     case SectionType::ClusterMaterials: return "ClusterMaterials";
+    case SectionType::ObjectTable: return "ObjectTable";
+    case SectionType::ObjectFiles: return "ObjectFiles";
+    case SectionType::Instances: return "Instances";
   }
   return "unknown";
 }
@@ -761,6 +875,9 @@ const char* section_purpose(uint32_t type) {
     case SectionType::ClusterHeaders: return "per-cluster lattice base, step and bit widths (clustered leaves)";
     case SectionType::ClusterData: return "the geometry: clusters' quad indices and bit-packed vertices";
     case SectionType::ClusterMaterials: return "material per cluster, or a small palette: the scene has several";
+    case SectionType::ObjectTable: return "where each object's file is (instanced scene)";
+    case SectionType::ObjectFiles: return "the objects: whole one-level files (instanced scene)";
+    case SectionType::Instances: return "each instance's object, transform and user id";
   }
   return "unknown to this reader: skipped";
 }
@@ -770,8 +887,23 @@ FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& opt
   Checker checker{data, size, out};
   checker.options_verify = options.verify_checksums;
   checker.run();
-  if (!out.ok()) out.view = SceneView{};
+  if (!out.ok()) {
+    out.view = SceneView{};
+    out.instances = nullptr;
+    out.objects.clear();
+  }
   return out;
+}
+
+InstancedView instanced_view(const FileCheck& check, const SceneView* object_views) {
+  InstancedView v;
+  v.node_pair_count = check.header.node_pair_count;
+  v.instance_count = check.header.leaf_count;
+  v.object_count = uint32_t(check.objects.size());
+  v.pairs = check.view.pairs_f32;
+  v.instances = check.instances;
+  v.objects = object_views;
+  return v;
 }
 
 std::string check_failure_message(const std::string& name, const FileCheck& check) {

@@ -45,6 +45,29 @@ class Scene {
   // does not depend on the thread count.
   void trace(const Ray* rays, Hit* hits, uint64_t count, bool any_hit, unsigned threads) const;
 
+  // The same queries with the instance of each hit (format 1.5). Every file answers them: a
+  // one-level file is its own instance 0. On an instanced scene the Hit forms above give the
+  // same hits without saying whose, so they fit code that needs only distances.
+  InstanceHit intersect_instance(const Ray& ray) const;
+  InstanceHit occluded_instance(const Ray& ray) const;
+  void trace(const Ray* rays, InstanceHit* hits, uint64_t count, bool any_hit, unsigned threads) const;
+
+  // An instanced scene (kFeatureInstances): objects (one-level files inside this one) placed by
+  // instances. The accessors below that take a bare hit id (triangle, material, is_absent,
+  // id_count, leaf_of, to_world) are for one-level files and throw std::logic_error on an
+  // instanced one; the two that take an instance serve both.
+  bool instanced() const { return check_.view.instanced; }
+  uint32_t instance_count() const { return instanced() ? check_.header.leaf_count : 1; }
+  uint32_t object_count() const { return instanced() ? uint32_t(check_.objects.size()) : 1; }
+  const InstanceRecord& instance(uint32_t i) const;    // instanced scenes only
+  const FileCheck& object(uint32_t k) const;           // object k's header, sections and view
+  // The triangle of hit id `id` of instance `instance` in world coordinates, in double: its
+  // decoded corners moved by the object's frame and the instance's transform.
+  std::array<std::array<double, 3>, 3> world_triangle(uint32_t instance, uint32_t id) const;
+  uint32_t material(uint32_t instance, uint32_t id) const;
+  // What the two-level traversal reads (instanced scenes): valid while the Scene lives.
+  InstancedView instanced_view() const;
+
   // The decoded triangle of a hit id, as the traversal intersected it: in the file's local
   // space, which is world space unless the file has a scene frame (kFeatureFrame).
   Triangle triangle(uint32_t id) const;
@@ -56,6 +79,8 @@ class Scene {
   uint64_t id_count() const;
 
   const FileHeader& header() const { return check_.header; }
+  // The checks' result: views of the file (and of an instanced scene's objects) into it.
+  const FileCheck& file_check() const { return check_; }
   const SceneView& view() const { return check_.view; }
   const std::vector<SectionInfo>& sections() const { return check_.sections; }
   std::string metadata() const;  // the Metadata section's JSON, empty if absent
@@ -77,8 +102,13 @@ class Scene {
  private:
   static Scene adopt(FileBuffer bytes, const std::string& name, const CheckOptions& options);
 
+  // The one-level view of instance `instance`'s object (of the file itself if one-level).
+  const SceneView& object_view_of(uint32_t instance) const;
+  void require_one_level(const char* what) const;
+
   FileBuffer bytes_;
   FileCheck check_;
+  std::vector<SceneView> object_views_;  // instanced scenes: check_.objects' views, in order
 };
 
 }  // namespace qbvh16

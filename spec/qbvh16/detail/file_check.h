@@ -39,6 +39,12 @@ struct FileCheck {
   // Optional SourceTriangleIds: per hit id, the index of the source triangle it came from
   // (kInvalidId for the absent second triangle of a lone quad), else null.
   const uint32_t* source_triangle_ids = nullptr;
+  // An instanced scene (kFeatureInstances): its instances, and each object's own check, whose
+  // views point into this file's ObjectFiles section. view then holds the instances' tree only
+  // (pairs_f32, node_pair_count, leaf_count = primitive_count = the instances); its `instanced`
+  // is set, and the one-level traversal must not be given it (instanced_view, below).
+  const InstanceRecord* instances = nullptr;
+  std::vector<FileCheck> objects;
 
   bool ok() const { return problems.empty(); }
 };
@@ -47,6 +53,10 @@ struct FileCheck {
 // section alignment to mean anything to a GPU upload). Collects every problem it can find;
 // stops early only where going on would mean reading outside the file.
 FileCheck check_file(const uint8_t* data, uint64_t size, const CheckOptions& options = {});
+
+// The two-level traversal's view of a checked instanced scene: its tree and instances, and
+// `object_views`, which the caller keeps alive (the objects' views, in order).
+InstancedView instanced_view(const FileCheck& check, const SceneView* object_views);
 
 // What a reader reports for a file that failed its checks: "NAME: first problem (and N more
 // problems)". The CPU and CUDA loaders throw it, so both name a bad file alike.

@@ -1,4 +1,4 @@
-// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.4.
+// qbvh16/format.h - the on-disk layout of a .qbvh16 file, version 1.5.
 //
 // This header is the single source of truth for the bytes of the format; spec/qbvh16.md is
 // the normative prose around it and names these structures. Every part of the project
@@ -20,11 +20,12 @@ namespace qbvh16 {
 // "QBVH16", then 0x1A and '\n' so that text-mode transfers and `type`/`cat` are caught early.
 constexpr uint8_t kMagic[8] = {'Q', 'B', 'V', 'H', '1', '6', 0x1A, '\n'};
 constexpr uint16_t kVersionMajor = 1;  // a reader rejects any other major version
-constexpr uint16_t kVersionMinor = 4;  // a reader accepts any minor version of its major
+constexpr uint16_t kVersionMinor = 5;  // a reader accepts any minor version of its major
                                        // 1.1 adds watertight mode (kFeatureWatertight),
                                        // 1.2 the scene frame (kFeatureFrame),
                                        // 1.3 wide nodes (kFeatureWideNodes),
-                                       // 1.4 clustered leaves (kFeatureClusters)
+                                       // 1.4 clustered leaves (kFeatureClusters),
+                                       // 1.5 instanced scenes (kFeatureInstances)
 
 // Every section starts at a multiple of this, so the file can be memory-mapped and uploaded
 // to a GPU as one block with every section naturally aligned.
@@ -64,10 +65,13 @@ enum FeatureFlag : uint32_t {
   kFeatureClusters = 1u << 4,   // (1.4) with kFeatureWideNodes: each leaf is a cluster, its
                                 // vertices stored once at the fewest bits (ClusterHeaders,
                                 // ClusterData) instead of QuadsQ16 and LeafDecodeLattice
+  kFeatureInstances = 1u << 5,  // (1.5) a two-level scene: no geometry of its own, but objects
+                                // (whole one-level files, ObjectFiles) placed by instances
+                                // (Instances), under a float tree over the instances' boxes
 };
 constexpr uint32_t kRequiredFeatureMask = 0x0000FFFFu;
 constexpr uint32_t kKnownRequiredFeatures =
-    kFeatureQuantized | kFeatureWatertight | kFeatureFrame | kFeatureWideNodes | kFeatureClusters;
+    kFeatureQuantized | kFeatureWatertight | kFeatureFrame | kFeatureWideNodes | kFeatureClusters | kFeatureInstances;
 
 // ---------------------------------------------------------------------------------------------
 // Sections. Values are never reused; new sections get new numbers.
@@ -91,8 +95,11 @@ enum class SectionType : uint32_t {
   ClusterHeaders = 16,      // ClusterHeader[leaf_count]             (with kFeatureClusters)
   ClusterData = 17,         // uint32_t words: indices and vertices  (with kFeatureClusters)
   ClusterMaterials = 18,    // uint32_t words: materials per cluster (kFeatureClusters, optional)
+  ObjectTable = 19,         // ObjectEntry[object_count]             (with kFeatureInstances)
+  ObjectFiles = 20,         // the objects' files, 64-byte aligned   (with kFeatureInstances)
+  Instances = 21,           // InstanceRecord[leaf_count]            (with kFeatureInstances)
 };
-constexpr uint32_t kLastKnownSection = uint32_t(SectionType::ClusterMaterials);
+constexpr uint32_t kLastKnownSection = uint32_t(SectionType::Instances);
 
 enum SectionFlag : uint32_t {
   kSectionRequired = 1u << 0,  // a reader that does not know the type must reject the file
@@ -337,6 +344,36 @@ constexpr uint32_t kClusterPadWords = 2;         // ClusterData's words after th
 constexpr uint32_t kClusterPaletteFlag = 1u << 31;
 static_assert(2 * kMaxWideGroupPrimitives <= 0x1FF, "a palette's size (at most a cluster's triangles) fits its 9 bits");
 
+// Instanced scenes (1.5, with kFeatureInstances, which no other feature bit may join). The file
+// holds no geometry of its own. Its objects are whole one-level .qbvh16 files of any mode (an
+// object may not be instanced itself), stored one after another in ObjectFiles, each at a
+// multiple of kSectionAlignment from the start of the file, so that each one's own sections keep
+// their alignment; ObjectTable gives each one's place. Its instances place objects in the world:
+//   world point = to_world * (object point, 1)     (3x4, row-major)
+// and to_object is that map's inverse, computed by the writer in double and rounded to float.
+// A reader moves a world ray into an instance's object by to_object (instance_ray, instances.h),
+// in float, in one fixed order, leaving tmin and tmax as they are: an affine map keeps the ray's
+// parameter, so the object's hit distance is the world hit's.
+// The tree is NodePairsF32 over the instances: a leaf child's index is an instance index (leaf i
+// is instance i, so the header's leaf_count and primitive_count count the instances and
+// max_leaf_primitives is 1), and its box holds the instance's object in world space, rounded
+// outward and padded (spec/qbvh16.md 10.4). The header's triangle_count counts the triangles
+// the instances draw; its bounds are the instances' boxes'. A hit names its instance.
+constexpr uint32_t kMaxObjects = 1u << 24;       // entries of ObjectTable
+
+struct ObjectEntry {  // 16 bytes
+  uint64_t offset;    // of the object's file, from the start of this file, inside ObjectFiles
+  uint64_t size;      // the object's file_size
+};
+
+struct InstanceRecord {  // 104 bytes
+  float to_world[3][4];   // object to world; finite
+  float to_object[3][4];  // world to object, the inverse; finite
+  uint32_t object;        // index into ObjectTable
+  uint32_t user_id;       // the application's own name for the instance (the writer's default:
+                          // its index)
+};
+
 // Hit ids. In quantized mode the id of triangle k (0 or 1) of quad q is 2*q + k; in float mode
 // it is the triangle's index. kInvalidId marks a miss.
 constexpr uint32_t kInvalidId = 0xFFFFFFFFu;
@@ -391,6 +428,10 @@ static_assert(offsetof(WideNodeQ8, group) == 20, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, leaf_meta) == 24, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, lo) == 32, "WideNodeQ8 layout");
 static_assert(offsetof(WideNodeQ8, hi) == 56, "WideNodeQ8 layout");
+static_assert(sizeof(ObjectEntry) == 16, "ObjectEntry size");
+static_assert(sizeof(InstanceRecord) == 104, "InstanceRecord size");
+static_assert(offsetof(InstanceRecord, to_object) == 48, "InstanceRecord layout");
+static_assert(offsetof(InstanceRecord, object) == 96, "InstanceRecord layout");
 static_assert(sizeof(ClusterHeader) == 16, "ClusterHeader size");
 static_assert(offsetof(ClusterHeader, data_begin) == 12, "ClusterHeader layout");
 // A read of 57 bits (cluster_window) holds any field, and a quad's four indices.

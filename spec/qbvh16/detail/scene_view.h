@@ -12,6 +12,8 @@
 namespace qbvh16 {
 
 struct SceneView {
+  bool instanced = false;                     // an instanced scene (1.5): only pairs_f32 is set,
+                                              // the tree over its instances (InstancedView)
   bool quantized = false;
   bool watertight = false;                    // with quantized: lattice decode
   uint32_t node_pair_count = 0;
@@ -42,6 +44,19 @@ struct SceneView {
   double frame_origin[3] = {0, 0, 0};
   double frame_to_local = 1.0;  // 2^-exponent
   double frame_to_world = 1.0;  // 2^exponent
+};
+
+// An instanced scene (format 1.5), as the two-level traversal reads it: the float tree over the
+// instances (NodePairsF32, leaf i = instance i), the instances, and one SceneView for each
+// object, in ObjectTable's order. Plain data like SceneView: the CPU runtime points it into its
+// file buffer and its own array of object views, the CUDA runtime into device memory.
+struct InstancedView {
+  uint32_t node_pair_count = 0;
+  uint32_t instance_count = 0;
+  uint32_t object_count = 0;
+  const NodePairF32* pairs = nullptr;
+  const InstanceRecord* instances = nullptr;
+  const SceneView* objects = nullptr;
 };
 
 }  // namespace qbvh16

@@ -61,16 +61,31 @@ class DeviceScene {
   // The pinned staging memory load() used (0 after upload()).
   uint64_t staging_bytes() const { return staging_bytes_; }
 
-  // Traces device_rays[0..count) into device_hits on `stream` (asynchronous).
+  // Traces device_rays[0..count) into device_hits on `stream` (asynchronous). On an instanced
+  // scene, the hits without their instances (trace_instances gives them).
   void trace(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
              cudaStream_t stream = nullptr) const;
   // Convenience for host data: copies in, traces, copies out (synchronous).
   std::vector<Hit> trace(const std::vector<Ray>& rays, bool any_hit) const;
 
+  // An instanced scene (format 1.5): the two-level traversal (instance_traversal.h), the CPU
+  // runtime's code. A one-level file answers as its own instance 0.
+  bool instanced() const { return instanced_; }
+  // Pointers into device memory (instanced scenes): pass it to a kernel and call
+  // qbvh16::trace_instances().
+  const InstancedView& instanced_view() const { return instanced_view_; }
+  void trace_instances(const Ray* device_rays, InstanceHit* device_hits, uint64_t count, bool any_hit,
+                       cudaStream_t stream = nullptr) const;
+  std::vector<InstanceHit> trace_instances(const std::vector<Ray>& rays, bool any_hit) const;
+
  private:
   DeviceScene() = default;
-  // Points view_ at the device copy of the file whose host image started at host_base.
-  void rebase_view(const SceneView& host, const uint8_t* host_base);
+  // Points view_ (and, for an instanced scene, instanced_view_ and the device's object views)
+  // at the device copy of the file whose host image started at host_base.
+  void rebase_view(const FileCheck& host, const uint8_t* host_base);
+  // trace() of an instanced scene: its instance hits, then copied down to Hit records.
+  void trace_instances_as_hits(const Ray* device_rays, Hit* device_hits, uint64_t count, bool any_hit,
+                               cudaStream_t stream) const;
   // Creates counter_pool_ on the current device.
   void create_counter_pool();
 
@@ -84,6 +99,9 @@ class DeviceScene {
   uint64_t bytes_ = 0;
   uint64_t staging_bytes_ = 0;
   SceneView view_;
+  bool instanced_ = false;
+  void* object_views_ = nullptr;  // device SceneView[object_count] (instanced scenes)
+  InstancedView instanced_view_;
 };
 
 // Throws CudaError for anything but cudaSuccess.

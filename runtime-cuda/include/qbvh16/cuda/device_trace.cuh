@@ -5,6 +5,10 @@
 // the hits agree to the bit. Compile the kernel with -fmad=false and without --use_fast_math
 // (the qbvh16::runtime_cuda target carries these flags): a fused multiply-add rounds
 // differently from the CPU's separate multiply and add.
+//
+// An instanced scene (format 1.5): qbvh16::trace_instances(device_scene.instanced_view(), ray,
+// any_hit), the CPU runtime's two-level traversal, returns an InstanceHit.
 #pragma once
 
+#include "qbvh16/detail/instance_traversal.h"
 #include "qbvh16/detail/traverse.h"

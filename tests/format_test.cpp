@@ -134,7 +134,7 @@ TEST(Reader, VersionPolicy) {
   refresh_checksums(b);
   EXPECT_EQ(load_error(b), "");
   // Unknown required features are refused, unknown optional ones ignored.
-  for (uint32_t bit : {1u << 5, 1u << 20}) {  // 1 << 5: the first required bit no version defines
+  for (uint32_t bit : {1u << 6, 1u << 20}) {  // 1 << 6: the first required bit no version defines
     b = fandisk(compiler::Mode::Paper);
     h = header_of(b);
     h.feature_flags |= bit;

@@ -13,6 +13,7 @@
 // id's material read on the GPU (hit_material, decode.h, through the device view's pointers)
 // with the CPU's, one line each:
 //   GOLDEN NAME rays=N differ=K any_hit_differ=K material_differ=K
+// An instanced scene (format 1.5) is compared on its InstanceHit records (instance included).
 // Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error, 77 (the
 // CTest skip code) for --golden without a CUDA device.
 #include <algorithm>
@@ -65,17 +66,31 @@ Args parse(int argc, char** argv) {
 void print_hit(const char* who, const Hit& h) {
   std::printf("    %s t=%a u=%a v=%a prim=%u\n", who, double(h.t), double(h.u), double(h.v), h.prim);
 }
+void print_hit(const char* who, const InstanceHit& h) {
+  std::printf("    %s t=%a u=%a v=%a prim=%u instance=%u\n", who, double(h.t), double(h.u), double(h.v), h.prim,
+              h.instance);
+}
 
-// Rays and hits in device memory, the hits poisoned so that a hit the kernel never writes shows.
+// The GPU's trace into device hits of either kind: an instanced scene's hits say whose they are.
+void launch(const cuda::DeviceScene& device, const Ray* rays, Hit* hits, size_t count, bool any_hit) {
+  device.trace(rays, hits, count, any_hit);
+}
+void launch(const cuda::DeviceScene& device, const Ray* rays, InstanceHit* hits, size_t count, bool any_hit) {
+  device.trace_instances(rays, hits, count, any_hit);
+}
+
+// Rays and hits (H: Hit or InstanceHit) in device memory, the hits poisoned so that a hit the
+// kernel never writes shows.
+template <class H = Hit>
 struct DeviceRays {
   Ray* rays = nullptr;
-  Hit* hits = nullptr;
+  H* hits = nullptr;
   size_t count = 0;
   explicit DeviceRays(const std::vector<Ray>& host) : count(host.size()) {
     cuda::check(cudaMalloc(&rays, count * sizeof(Ray)), "cudaMalloc rays");
-    cuda::check(cudaMalloc(&hits, count * sizeof(Hit)), "cudaMalloc hits");
+    cuda::check(cudaMalloc(&hits, count * sizeof(H)), "cudaMalloc hits");
     cuda::check(cudaMemcpy(rays, host.data(), count * sizeof(Ray), cudaMemcpyHostToDevice), "copy rays");
-    cuda::check(cudaMemset(hits, 0xA5, count * sizeof(Hit)), "poison hits");
+    cuda::check(cudaMemset(hits, 0xA5, count * sizeof(H)), "poison hits");
   }
   ~DeviceRays() {
     cudaFree(rays);
@@ -83,16 +98,16 @@ struct DeviceRays {
   }
   DeviceRays(const DeviceRays&) = delete;
   DeviceRays& operator=(const DeviceRays&) = delete;
-  std::vector<Hit> download() const {
-    std::vector<Hit> out(count);
-    cuda::check(cudaMemcpy(out.data(), hits, count * sizeof(Hit), cudaMemcpyDeviceToHost), "copy hits");
+  std::vector<H> download() const {
+    std::vector<H> out(count);
+    cuda::check(cudaMemcpy(out.data(), hits, count * sizeof(H), cudaMemcpyDeviceToHost), "copy hits");
     return out;
   }
 };
 
 // Traces `rays` on the GPU into host hits.
 std::vector<Hit> gpu_trace(const cuda::DeviceScene& device, const std::vector<Ray>& rays, bool any_hit) {
-  const DeviceRays d(rays);
+  const DeviceRays<> d(rays);
   device.trace(d.rays, d.hits, d.count, any_hit);
   cuda::check(cudaDeviceSynchronize(), "trace");
   return d.download();
@@ -169,6 +184,63 @@ int golden(const std::string& dir) {
   return failed ? 1 : 0;
 }
 
+// Both runtimes on one ray file, hits H (Hit, or InstanceHit for an instanced scene): prints
+// the RESULT line; returns the exit status.
+template <class H>
+int compare(const Args& a, const Scene& scene, const std::vector<Ray>& rays, const cuda::DeviceScene& device) {
+  // CPU reference, all cores.
+  std::vector<H> cpu(rays.size());
+  const auto c0 = std::chrono::steady_clock::now();
+  scene.trace(rays.data(), cpu.data(), rays.size(), a.any_hit, 0);
+  const double cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+
+  // GPU: one warm-up, then the median of `repeat` timed launches.
+  const DeviceRays<H> d(rays);
+  launch(device, d.rays, d.hits, d.count, a.any_hit);
+  cuda::check(cudaDeviceSynchronize(), "warm-up trace");
+  const std::vector<H> gpu = d.download();
+  cudaEvent_t start, stop;
+  cuda::check(cudaEventCreate(&start), "event");
+  cuda::check(cudaEventCreate(&stop), "event");
+  std::vector<float> ms;
+  for (int r = 0; r < a.repeat; ++r) {
+    cuda::check(cudaEventRecord(start), "record");
+    launch(device, d.rays, d.hits, d.count, a.any_hit);
+    cuda::check(cudaEventRecord(stop), "record");
+    cuda::check(cudaEventSynchronize(stop), "trace");
+    float t = 0;
+    cuda::check(cudaEventElapsedTime(&t, start, stop), "elapsed");
+    ms.push_back(t);
+  }
+  std::sort(ms.begin(), ms.end());
+  const double median_ms = ms[ms.size() / 2];
+
+  uint64_t differ = 0, hits = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    hits += cpu[i].prim != kInvalidId;
+    if (std::memcmp(&cpu[i], &gpu[i], sizeof(H)) == 0) continue;
+    if (++differ <= 20) {
+      const Ray& r = rays[i];
+      std::printf("  ray %zu: org (%a %a %a) dir (%a %a %a) tmin %a tmax %a\n", i, double(r.org[0]), double(r.org[1]),
+                  double(r.org[2]), double(r.dir[0]), double(r.dir[1]), double(r.dir[2]), double(r.tmin), double(r.tmax));
+      print_hit("cpu", cpu[i]);
+      print_hit("gpu", gpu[i]);
+    }
+  }
+  // An instanced scene's objects are one-level files whose materials the golden vectors cover.
+  const uint64_t materials_differ = scene.instanced() ? 0 : material_differ(scene, device);
+  cudaDeviceProp prop{};
+  cuda::check(cudaGetDeviceProperties(&prop, 0), "device properties");
+  std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
+              "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f material_differ=%llu\n",
+              a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ, median_ms,
+              rays.size() / (median_ms * 1e3), rays.size() / cpu_s * 1e-6, std::thread::hardware_concurrency(),
+              (unsigned long long)device.device_bytes(), (unsigned long long)scene.header().triangle_count,
+              double(device.device_bytes()) / double(scene.header().triangle_count),
+              (unsigned long long)materials_differ);
+  return differ + materials_differ ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -178,57 +250,7 @@ int main(int argc, char** argv) {
     const Scene scene = Scene::load(a.file);
     const std::vector<Ray> rays = read_rays_npy(a.rays);
     const cuda::DeviceScene device = cuda::DeviceScene::load(a.file);  // from the file's map, as apps load
-
-    // CPU reference, all cores.
-    std::vector<Hit> cpu(rays.size());
-    const auto c0 = std::chrono::steady_clock::now();
-    scene.trace(rays.data(), cpu.data(), rays.size(), a.any_hit, 0);
-    const double cpu_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
-
-    // GPU: one warm-up, then the median of `repeat` timed launches.
-    const DeviceRays d(rays);
-    device.trace(d.rays, d.hits, d.count, a.any_hit);
-    cuda::check(cudaDeviceSynchronize(), "warm-up trace");
-    const std::vector<Hit> gpu = d.download();
-    cudaEvent_t start, stop;
-    cuda::check(cudaEventCreate(&start), "event");
-    cuda::check(cudaEventCreate(&stop), "event");
-    std::vector<float> ms;
-    for (int r = 0; r < a.repeat; ++r) {
-      cuda::check(cudaEventRecord(start), "record");
-      device.trace(d.rays, d.hits, d.count, a.any_hit);
-      cuda::check(cudaEventRecord(stop), "record");
-      cuda::check(cudaEventSynchronize(stop), "trace");
-      float t = 0;
-      cuda::check(cudaEventElapsedTime(&t, start, stop), "elapsed");
-      ms.push_back(t);
-    }
-    std::sort(ms.begin(), ms.end());
-    const double median_ms = ms[ms.size() / 2];
-
-    uint64_t differ = 0, hits = 0;
-    for (size_t i = 0; i < rays.size(); ++i) {
-      hits += cpu[i].prim != kInvalidId;
-      if (std::memcmp(&cpu[i], &gpu[i], sizeof(Hit)) == 0) continue;
-      if (++differ <= 20) {
-        const Ray& r = rays[i];
-        std::printf("  ray %zu: org (%a %a %a) dir (%a %a %a) tmin %a tmax %a\n", i, double(r.org[0]), double(r.org[1]),
-                    double(r.org[2]), double(r.dir[0]), double(r.dir[1]), double(r.dir[2]), double(r.tmin), double(r.tmax));
-        print_hit("cpu", cpu[i]);
-        print_hit("gpu", gpu[i]);
-      }
-    }
-    const uint64_t materials_differ = material_differ(scene, device);
-    cudaDeviceProp prop{};
-    cuda::check(cudaGetDeviceProperties(&prop, 0), "device properties");
-    std::printf("RESULT label=%s gpu=\"%s\" rays=%zu hits=%llu differ=%llu gpu_ms=%.3f gpu_mrays=%.1f cpu_mrays=%.2f "
-                "cpu_threads=%u device_bytes=%llu triangles=%llu bytes_per_triangle=%.2f material_differ=%llu\n",
-                a.label.c_str(), prop.name, rays.size(), (unsigned long long)hits, (unsigned long long)differ, median_ms,
-                rays.size() / (median_ms * 1e3), rays.size() / cpu_s * 1e-6, std::thread::hardware_concurrency(),
-                (unsigned long long)device.device_bytes(), (unsigned long long)scene.header().triangle_count,
-                double(device.device_bytes()) / double(scene.header().triangle_count),
-                (unsigned long long)materials_differ);
-    return differ + materials_differ ? 1 : 0;
+    return scene.instanced() ? compare<InstanceHit>(a, scene, rays, device) : compare<Hit>(a, scene, rays, device);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "qbvh16_gpu_compare: error: %s\n", e.what());
     return 2;

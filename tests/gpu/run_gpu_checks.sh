@@ -75,6 +75,46 @@ if [ "${QBVH16_GPU_BOUND:-1}" != 0 ]; then
       >"$out/logs/bound.log" 2>&1; then failed=1; fi
   grep BOUND "$out/logs/bound.log" | tee -a "$out/results.txt" || echo "NO BOUND RESULT: $(tail -1 "$out/logs/bound.log")"
 fi
+# Instanced scenes (format 1.5): objects of every kind of file (watertight wide quads, clusters,
+# float pairs, a framed paper file) placed QBVH16_GPU_INSTANCES times (default 1000) on a grid by
+# bench/instances/instance_grid.py and linked; then QBVH16_GPU_MANY (default 10000) instances of
+# bunny00 subdivided to 1.2M triangles (12 billion instanced triangles). Camera, diffuse and
+# shadow rays, InstanceHit records compared byte for byte. QBVH16_GPU_INSTANCED=0 skips both.
+if [ "${QBVH16_GPU_INSTANCED:-1}" != 0 ]; then
+  objects=()
+  i=0
+  for spec in "armadillo 0" "bunny00 0 --leaves clusters" "fandisk_large 0 --mode float" \
+              "refined_elephant 0 --mode paper --frame always"; do
+    read -r mesh levels extra <<<"$spec"
+    o="work-gpu/object$i.qbvh16"
+    # shellcheck disable=SC2086
+    $q compile "gpu-tools/data/$mesh.off" -o "$o" --subdivide "$levels" ${extra:-} -q
+    objects+=("$o")
+    i=$((i + 1))
+  done
+  $q compile gpu-tools/data/bunny00.off -o work-gpu/bunny-s2.qbvh16 --subdivide 2 -q
+  for scene in "mixed ${QBVH16_GPU_INSTANCES:-1000} ${objects[*]}" "bunny-s2-x ${QBVH16_GPU_MANY:-10000} work-gpu/bunny-s2.qbvh16"; do
+    read -r tag count members <<<"$scene"
+    name="instanced-$tag$count"
+    # shellcheck disable=SC2086
+    python3 bench/instances/instance_grid.py $members --count "$count" -o "work-gpu/$name.json"
+    t0=$(date +%s.%N)
+    $q link "work-gpu/$name.json" -o "work-gpu/$name.qbvh16" -q
+    echo "LINK $name $(python3 -c "print(round($(date +%s.%N) - $t0, 2))") s" | tee -a "$out/results.txt"
+    $q validate "work-gpu/$name.qbvh16" -q
+    $q info "work-gpu/$name.qbvh16" --json >"$out/logs/$name.info.json"
+    for kind in camera diffuse shadow; do
+      rays="work-gpu/$name-$kind.npy"
+      case $kind in
+        camera) $q rays "work-gpu/$name.qbvh16" --kind camera --width 1000 --height 1000 -o "$rays" -q ;;
+        *) $q rays "work-gpu/$name.qbvh16" --kind "$kind" --count 1000000 --width 1000 --height 1000 -o "$rays" -q ;;
+      esac
+      any=(); [ "$kind" = shadow ] && any=(--any-hit)
+      if ! $compare "work-gpu/$name.qbvh16" "$rays" "${any[@]}" --label "$name-$kind" >"$out/logs/$name-$kind.log" 2>&1; then failed=1; fi
+      grep RESULT "$out/logs/$name-$kind.log" | tee -a "$out/results.txt" || echo "NO RESULT for $name-$kind: $(tail -1 "$out/logs/$name-$kind.log")"
+    done
+  done
+fi
 # The Python package's CUDA runtime (qbvh16.cuda) against its CPU runtime, where package_tools.sh
 # carried a wheel: NumPy, CuPy, PyTorch and DLPack arrays in and out. QBVH16_GPU_PYTHON=0 skips it.
 if [ "${QBVH16_GPU_PYTHON:-1}" != 0 ] && compgen -G "gpu-tools/python/qbvh16-*.whl" >/dev/null; then

@@ -15,6 +15,10 @@ numbers (Rn) refer to spec/qbvh16.md.
     c = qbvh16_reader.read("clusters.qbvh16")   # format 1.4, clustered leaves (feature bit 4)
     n = c.lattice_points()                       # (quads, 4, 3) int64 lattice points, §6.11/§7.7
     tris, present = c.decoded_triangles()        # the same API as any quantized file
+
+    s = qbvh16_reader.read("scene.qbvh16")      # format 1.5, an instanced scene (feature bit 5)
+    s.objects[s.instances["object"][0]]          # instance 0's object: a QbvhFile of its own, §6.13
+    rays0 = s.rays_to_instance(0, rays)          # world rays in instance 0's object, §7.8
 """
 
 from __future__ import annotations
@@ -52,9 +56,10 @@ FEATURE_WATERTIGHT = 1 << 1
 FEATURE_FRAME = 1 << 2
 FEATURE_WIDE_NODES = 1 << 3  # (1.3) the tree is WideNodesQ8, §6.10
 FEATURE_CLUSTERS = 1 << 4    # (1.4) leaves are clusters: ClusterHeaders, ClusterData
+FEATURE_INSTANCES = 1 << 5   # (1.5) an instanced scene: objects placed by instances, §5, §6.13
 REQUIRED_FEATURE_MASK = 0x0000FFFF
 KNOWN_REQUIRED_FEATURES = (FEATURE_QUANTIZED | FEATURE_WATERTIGHT | FEATURE_FRAME |
-                           FEATURE_WIDE_NODES | FEATURE_CLUSTERS)
+                           FEATURE_WIDE_NODES | FEATURE_CLUSTERS | FEATURE_INSTANCES)  # R6: 0x3F
 MAX_FRAME_EXPONENT = 160
 SCENE_FRAME_STRUCT = struct.Struct("<3diI")  # §3.3 type 14
 
@@ -80,13 +85,20 @@ WIDE_NODES_Q8 = 15
 CLUSTER_HEADERS = 16  # (1.4) ClusterHeader[leaf_count]
 CLUSTER_DATA = 17     # (1.4) u32 words: each cluster's index stream, then its vertex stream
 CLUSTER_MATERIALS = 18  # (1.4) u32 words: a material or a palette a cluster (optional)
+OBJECT_TABLE = 19     # (1.5) ObjectEntry[object_count]: where each object's file is
+OBJECT_FILES = 20     # (1.5) the objects' whole files, each 64-byte aligned
+INSTANCES = 21        # (1.5) InstanceRecord[leaf_count]
+LAST_KNOWN_SECTION = INSTANCES  # R14: types 0 and above 21 are unknown in 1.5
 SECTION_NAMES = {
     1: "NodePairsQ16", 2: "NodePairsF32", 3: "LeafDecodeQ16", 4: "LeafPrimitiveBegin",
     5: "QuadsQ16", 6: "TrianglesF32", 7: "MaterialIds", 8: "Metadata", 9: "VertexLattice",
     10: "LeafDecodeLattice", 11: "SourceTriangleIds", 12: "LeafWideBegin", 13: "QuadsHigh16",
     14: "SceneFrame", 15: "WideNodesQ8", 16: "ClusterHeaders", 17: "ClusterData",
-    18: "ClusterMaterials",
+    18: "ClusterMaterials", 19: "ObjectTable", 20: "ObjectFiles", 21: "Instances",
 }
+assert sorted(SECTION_NAMES) == list(range(1, LAST_KNOWN_SECTION + 1))
+# §6.13 (1.5): the sections an instanced scene may hold; R36a refuses every other known one
+INSTANCED_SECTIONS = (NODE_PAIRS_F32, OBJECT_TABLE, OBJECT_FILES, INSTANCES, METADATA)
 
 # §6.10 wide nodes (1.3)
 WIDE_NODE_WIDTH = 8
@@ -101,6 +113,9 @@ MAX_CLUSTER_WIDTH = 24        # bits of a vertex field
 MAX_CLUSTER_INDEX_WIDTH = 9   # a group holds up to 128 quads, 512 corners
 CLUSTER_PAD_WORDS = 2         # ClusterData's padding words after the last cluster's
 CLUSTER_PALETTE_FLAG = 1 << 31  # §6.12: a ClusterMaterials entry naming a palette
+
+# §6.13 instanced scenes (1.5)
+MAX_OBJECTS = 1 << 24         # kMaxObjects: entries of ObjectTable
 
 # --------------------------------------------------------------------------------------------
 # Layouts (§3.1, §3.2, §6), all little-endian
@@ -125,7 +140,12 @@ WIDE_NODE_Q8_DT = np.dtype([("origin", "<f4", 3), ("exponent", "i1", 3), ("inner
                             ("lo", "u1", (3, WIDE_NODE_WIDTH)),
                             ("hi", "u1", (3, WIDE_NODE_WIDTH))])  # §6.10
 CLUSTER_HEADER_DT = np.dtype([("axis", "<u4", 3), ("data_begin", "<u4")])  # §6.11
+OBJECT_ENTRY_DT = np.dtype([("offset", "<u8"), ("size", "<u8")])  # §6.13: offset from the file's start
+INSTANCE_RECORD_DT = np.dtype([("to_world", "<f4", (3, 4)), ("to_object", "<f4", (3, 4)),
+                               ("object", "<u4"), ("user_id", "<u4")])  # §6.13, row-major 3x4 maps
 assert CLUSTER_HEADER_DT.itemsize == 16
+assert OBJECT_ENTRY_DT.itemsize == 16 and INSTANCE_RECORD_DT.itemsize == 104
+assert INSTANCE_RECORD_DT.fields["to_object"][1] == 48 and INSTANCE_RECORD_DT.fields["object"][1] == 96
 assert NODE_PAIR_Q16.itemsize == 32 and NODE_PAIR_F32.itemsize == 64
 assert WIDE_NODE_Q8_DT.itemsize == 80 and WIDE_NODE_Q8_DT.fields["hi"][1] == 56
 assert QUAD_Q16_DT.itemsize == 24 and TRIANGLE_F32_DT.itemsize == 36

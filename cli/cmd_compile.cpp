@@ -30,6 +30,10 @@ uint64_t peak_resident_bytes() {
 
 void print_stats(const compiler::CompileStats& s, const std::string& output, compiler::Mode mode) {
   std::printf("%s: %s mode\n", output.c_str(), compiler::mode_name(mode));
+  if (s.instances)
+    std::printf("  instanced scene  %llu objects drawn %llu times: %llu triangles drawn (--flatten: one mesh)\n",
+                (unsigned long long)s.objects, (unsigned long long)s.instances,
+                (unsigned long long)s.instanced_triangles);
   std::printf("  triangles        %llu (%.1f%% in %llu quads, %llu lone)\n", (unsigned long long)s.triangles,
               100.0 * s.quad_share(), (unsigned long long)s.quads, (unsigned long long)s.lone_triangles);
   std::printf("  nodes / leaves   %llu / %llu, depth %u, SAH cost %.2f\n", (unsigned long long)s.nodes,
@@ -71,6 +75,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     std::vector<std::string> resource_roots;
     std::string memory_limit;
     uint32_t build_chunk = 0;
+    bool flatten = false;
   };
   auto args = std::make_shared<Args>();
   app.add_option("input", args->inputs,
@@ -132,6 +137,9 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
                  "With wide nodes: build the SAH tree in chunks of at most this many primitives, whatever "
                  "--memory-limit says (for measurements)")
       ->group("");
+  app.add_flag("--flatten", args->flatten,
+               "A glTF that draws a mesh more than once: flatten every draw into one mesh (as before format 1.5) "
+               "instead of an instanced scene (each mesh compiled once, its draws instances)");
   app.add_flag("--json", args->json, "Print the statistics as one JSON object on stdout");
   return [args, &global] {
     const bool to_stdout = args->output == "-";
@@ -150,6 +158,7 @@ Command add_compile(CLI::App& app, const GlobalOptions& global) {
     o.max_error_relative = args->max_error_relative;
     o.resource_roots = args->resource_roots;
     o.build_chunk = args->build_chunk;
+    o.flatten = args->flatten;
     if (!args->memory_limit.empty()) o.memory_limit = compiler::parse_size(args->memory_limit, "--memory-limit");
     o.threads = args->threads ? args->threads : std::max(1u, std::thread::hardware_concurrency());
     o.progress = !global.quiet && isatty(STDERR_FILENO);

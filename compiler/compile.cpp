@@ -11,6 +11,7 @@
 #include "clusters.h"
 #include "import/import.h"
 #include "lattice.h"
+#include "link.h"
 #include "memory_plan.h"
 #include "progress.h"
 #include "qbvh16/detail/file_check.h"
@@ -95,6 +96,11 @@ nlohmann::json CompileStats::to_json() const {
                      {"vertex_bytes", cluster_vertex_bits / 8},
                      {"index_bytes", cluster_index_bits / 8},
                      {"palettes", cluster_palettes}};
+  }
+  if (instances) {
+    j["objects"] = objects;
+    j["instances"] = instances;
+    j["instanced_triangles"] = instanced_triangles;
   }
   j["build_chunks"] = build_chunks;
   if (estimated_peak_bytes) j["estimated_peak_bytes"] = estimated_peak_bytes;
@@ -319,6 +325,93 @@ std::vector<uint8_t> compile_mesh(SourceMesh&& mesh, const CompileOptions& optio
   return compile(mesh, &mesh, options, stats);
 }
 
+void CompileStats::add_object(const CompileStats& o) {
+  triangles += o.triangles;
+  stored_triangles += o.stored_triangles;
+  quads += o.quads;
+  lone_triangles += o.lone_triangles;
+  unpairable_triangles += o.unpairable_triangles;
+  primitives += o.primitives;
+  nodes += o.nodes;
+  leaves += o.leaves;
+  depth = std::max(depth, o.depth);
+  max_vertex_error = std::max(max_vertex_error, o.max_vertex_error);
+  max_vertex_error_relative = std::max(max_vertex_error_relative, o.max_vertex_error_relative);
+  scene_diagonal = std::max(scene_diagonal, o.scene_diagonal);
+  precise_leaves += o.precise_leaves;
+  precise_bytes += o.precise_bytes;
+  clustered = clustered || o.clustered;
+  cluster_vertices += o.cluster_vertices;
+  cluster_vertex_bits += o.cluster_vertex_bits;
+  cluster_index_bits += o.cluster_index_bits;
+  cluster_palettes += o.cluster_palettes;
+  framed = framed || o.framed;
+  for (const auto& [stage, t] : o.seconds) {
+    auto it = std::find_if(seconds.begin(), seconds.end(), [&](const auto& e) { return e.first == stage; });
+    if (it == seconds.end())
+      seconds.emplace_back(stage, t);
+    else
+      it->second += t;
+  }
+}
+
+namespace {
+
+// A glTF that reuses meshes: each mesh subdivided and compiled on its own, then linked with its
+// draws as instances (link.h). The objects' compiles use every option of the scene's.
+std::vector<uint8_t> compile_instances(SourceScene scene, const std::string& input, const CompileOptions& options,
+                                       CompileStats& stats) {
+  const std::string file = std::filesystem::path(input).filename().string();
+  std::vector<std::vector<uint8_t>> objects;
+  for (size_t k = 0; k < scene.meshes.size(); ++k) {
+    const std::string name = input + " (" + scene.mesh_names[k] + ")";
+    try {
+      for (unsigned level = 0; level < options.subdivide; ++level) subdivide(scene.meshes[k], 1, options.threads);
+    } catch (const std::invalid_argument& e) {
+      throw WriteError(name + ": " + e.what());
+    }
+    CompileOptions named = options;
+    named.source_name = file + " (" + scene.mesh_names[k] + ")";
+    CompileStats object;
+    try {
+      objects.push_back(compile_mesh(std::move(scene.meshes[k]), named, &object));
+    } catch (const WriteError& e) {
+      throw WriteError(name + ": " + e.what());
+    }
+    stats.add_object(object);
+  }
+  std::vector<LinkInstance> instances;
+  for (const MeshInstance& m : scene.instances) {
+    LinkInstance inst;
+    inst.object = m.mesh;
+    inst.user_id = uint32_t(instances.size());
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) inst.to_world[r][c] = m.to_world[size_t(4 * r + c)];
+    instances.push_back(inst);
+  }
+  StageTimer timer(&stats, options.progress);
+  timer.begin("link");
+  LinkOptions link_options;
+  link_options.threads = options.threads;
+  std::vector<uint8_t> bytes;
+  try {
+    bytes = link_scene_bytes(objects, instances, link_options);
+  } catch (const LinkError& e) {
+    throw WriteError(input + ": " + e.what());
+  }
+  timer.end();
+  stats.objects = objects.size();
+  stats.instances = instances.size();
+  const FileCheck check = check_file(bytes.data(), bytes.size());
+  if (!check.ok()) throw WriteError("internal error: the linked file fails the reader's checks: " + check.problems.front());
+  stats.instanced_triangles = check.header.triangle_count;
+  stats.bytes_total = bytes.size();
+  for (const SectionInfo& s : check.sections) stats.bytes_by_section[section_type_name(s.entry.type)] += s.entry.size;
+  return bytes;
+}
+
+}  // namespace
+
 std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const CompileOptions& options,
                                    CompileStats* stats_out) {
   if (inputs.empty()) throw WriteError("no input mesh");
@@ -328,6 +421,15 @@ std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const
   std::vector<SourceMesh> models;
   ImportOptions import_options;
   import_options.resource_roots = options.resource_roots;
+  if (inputs.size() == 1 && !options.flatten) {
+    std::optional<SourceScene> scene = import_instances(inputs[0], import_options);
+    if (scene) {
+      timer.end();
+      std::vector<uint8_t> bytes = compile_instances(std::move(*scene), inputs[0], options, stats);
+      if (stats_out) *stats_out = std::move(stats);
+      return bytes;
+    }
+  }
   for (const std::string& input : inputs) models.push_back(import_mesh(input, import_options));
   timer.end();
   if (options.subdivide) {

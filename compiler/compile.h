@@ -48,6 +48,10 @@ struct CompileOptions {
   std::string source_name; // recorded in the metadata (a file name, never a full path)
   std::vector<std::string> resource_roots;  // compile_files: where else an asset may read its
                                             // buffers (ImportOptions, external_resource.h)
+  // compile_files: a glTF that draws a mesh more than once becomes an instanced scene (format
+  // 1.5: each mesh compiled once, its draws instances, link.h) unless this is set; then every
+  // draw is flattened into one mesh, as before 1.5.
+  bool flatten = false;
 
   // Whether the file gets wide nodes: Wide, or Auto in watertight mode.
   bool wide_nodes() const {
@@ -86,6 +90,15 @@ struct CompileStats {
   uint32_t build_chunks = 1;         // pieces of the SAH build (more than 1 under a memory limit)
   uint64_t estimated_peak_bytes = 0;  // with a memory limit: memory_plan.h's estimate
   std::vector<std::pair<std::string, double>> seconds;  // by stage, in pipeline order
+  // An instanced scene (format 1.5; else all 0): its objects and instances, and the triangles
+  // the instances draw. The figures above then sum (or, for errors and depth, take the largest
+  // of) the objects' own: triangles counts each object's once.
+  uint64_t objects = 0;
+  uint64_t instances = 0;
+  uint64_t instanced_triangles = 0;
+
+  // Adds an object's figures to an instanced scene's (all but the file's bytes and sections).
+  void add_object(const CompileStats& object);
 
   double quad_share() const { return triangles ? double(2 * quads) / double(triangles) : 0.0; }
   double bytes_per_triangle() const { return triangles ? double(bytes_total) / double(triangles) : 0.0; }
@@ -100,7 +113,9 @@ std::vector<uint8_t> compile_mesh(SourceMesh&& mesh, const CompileOptions& optio
 
 // import_mesh for each input (then subdivided), placed side by side in one scene when there are
 // several (side_by_side.h), then compile_mesh: the file's bytes, which the caller writes (the
-// program with write_file, atomic_file.h). Throws ImportError or WriteError naming the input.
+// program with write_file, atomic_file.h). One glTF that draws a mesh more than once gives an
+// instanced scene instead (CompileOptions::flatten). Throws ImportError or WriteError naming the
+// input.
 std::vector<uint8_t> compile_files(const std::vector<std::string>& inputs, const CompileOptions& options,
                                    CompileStats* stats);
 

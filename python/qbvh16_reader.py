@@ -155,6 +155,18 @@ class QbvhFormatError(ValueError):
     """A file failed one of the reader checks of spec §11."""
 
 
+class OneLevelOnlyError(ValueError, AttributeError):
+    """What a one-level file has and an instanced scene (1.5, §5) does not: its geometry, leaves
+    and materials are its objects'. A ValueError; an AttributeError too, so hasattr() says
+    False."""
+
+
+# Attributes that read() sets on one-level files only (§5: an instanced scene has no
+# LeafPrimitiveBegin, quads, triangles or decode sections of its own).
+_ONE_LEVEL_ATTRIBUTES = frozenset({"begin", "quads", "triangles", "leaf_decode", "lattice",
+                                   "leaf_lattice"})
+
+
 @dataclass(frozen=True)
 class ClusterFields:
     """The fields of every ClusterHeader (§6.11), int64 arrays: base, width (leaves, 3); shift,
@@ -251,10 +263,30 @@ class QbvhFile:
         self.cluster_headers = self.cluster_data = None  # (1.4, feature bit 4)
         self.cluster_materials = None  # ClusterMaterials words (1.4, optional)
         self.frame_origin, self.frame_exponent = (0.0, 0.0, 0.0), None  # §7.6, None: no frame
+        # (1.5, §6.13) an instanced scene's ObjectTable entries, objects (each a QbvhFile, in
+        # ObjectTable order) and InstanceRecords; None in a one-level file
+        self.object_table = self.objects = self.instances = None
+
+    def __getattr__(self, name):  # only for attributes not set: see _ONE_LEVEL_ATTRIBUTES
+        if name in _ONE_LEVEL_ATTRIBUTES and self.__dict__.get("feature_flags", 0) & FEATURE_INSTANCES:
+            self._require_one_level()
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # -- helpers --------------------------------------------------------------------------
     def fail(self, message: str):
         raise QbvhFormatError(f"{self.name}: {message}" if self.name else message)
+
+    @property
+    def instanced(self) -> bool:
+        """Format 1.5 instanced scene (feature bit 5, §5, §6.13): a float tree over instances
+        of objects, each a whole one-level file (`objects`), placed by `instances`."""
+        return bool(self.feature_flags & FEATURE_INSTANCES)
+
+    def _require_one_level(self):
+        if self.instanced:
+            raise OneLevelOnlyError(
+                "an instanced scene (feature bit 5) holds no geometry, leaves or materials of its "
+                "own: its objects do (QbvhFile.objects, placed by QbvhFile.instances, §6.13)")
 
     @property
     def quantized(self) -> bool:
@@ -277,11 +309,15 @@ class QbvhFile:
 
     @property
     def mode(self) -> str:
+        if self.instanced:
+            return "instanced"
         return "watertight" if self.watertight else "paper" if self.quantized else "float"
 
     @property
     def hit_id_count(self) -> int:
-        """§8.1 hit ids: 2*quad + k in the quantized modes, the triangle index in float mode."""
+        """§8.1 hit ids: 2*quad + k in the quantized modes, the triangle index in float mode. (An
+        instanced scene's hits name an instance and a hit id of its object, §8.9.)"""
+        self._require_one_level()
         return 2 * self.primitive_count if self.quantized else self.primitive_count
 
     def payload(self, section_type: int) -> bytes | None:
@@ -298,9 +334,10 @@ class QbvhFile:
 
         Quantized modes (§7.1): coord(q) = box_grid_origin[a] + float(q) * box_grid_step,
         the product rounded to float32, then the sum rounded to float32. Float mode (§6.2): the
-        stored values. The empty child of a one-leaf scene (§6.3 rule 6) is decoded like any
-        other box; callers skip it by its NodeInfo (see node_info()). Pair trees only: a
-        wide-node file has wide_child_boxes()."""
+        stored values, as in an instanced scene's tree over its instances (1.5, §6.13). The empty
+        child of a one-leaf scene (§6.3 rule 6) is decoded like any other box; callers skip it by
+        its NodeInfo (see node_info()). Pair trees only: a wide-node file has
+        wide_child_boxes()."""
         self._require_pairs()
         if self.quantized:
             p = self.node_pairs
@@ -388,6 +425,7 @@ class QbvhFile:
 
         For a precise leaf (§7.5) the offset is i32(u16(high) << 16 | u16(low)); elsewhere it is
         the i16 value of QuadsQ16. A clustered file stores no offsets: see lattice_points()."""
+        self._require_one_level()
         if self.clustered:
             raise ValueError("a clustered file (feature bit 4) has no QuadsQ16: use "
                              "lattice_points() or cluster_corners()")
@@ -403,6 +441,7 @@ class QbvhFile:
 
     def primitive_leaf(self) -> np.ndarray:
         """Leaf index of every primitive (§6.5)."""
+        self._require_one_level()
         counts = np.diff(self.begin.astype(np.int64))
         return np.repeat(np.arange(self.leaf_count, dtype=np.int64), counts)
 
@@ -411,6 +450,7 @@ class QbvhFile:
         MaterialIds (§6.8: a primitive's, so both triangles of a quad share it) or, in a
         clustered file, ClusterMaterials (§6.12: a triangle's, hit id 2 q + k); 0 everywhere in
         a scene of one material."""
+        self._require_one_level()
         ids = self.array(MATERIAL_IDS, "<u4")
         if ids is not None:
             return np.repeat(ids, 2) if self.quantized else ids.copy()
@@ -432,6 +472,7 @@ class QbvhFile:
 
     # -- §6.11, §7.7 clustered leaves (1.4) ------------------------------------------------
     def _require_clusters(self):
+        self._require_one_level()
         if not self.clustered:
             raise ValueError("not a clustered file (feature bit 4 clear)")
 
@@ -492,6 +533,7 @@ class QbvhFile:
         corner. Quad leaves (§7.5): n = base + q * 2^shift. Clusters (§7.7): the corner's vertex
         in its leaf's cluster, n = base + (field << shift). Both decode as origin + float(n) *
         step, so a clustered file and the quad-leaf file it was made from have the same n."""
+        self._require_one_level()
         if not self.watertight:
             raise ValueError(f"a {self.mode}-mode file has no vertex lattice")
         leaf = self.primitive_leaf()
@@ -504,6 +546,7 @@ class QbvhFile:
 
     def decoded_vertices(self) -> np.ndarray:
         """Quantized modes: float32 (primitive_count, 4, 3), the four decoded quad vertices."""
+        self._require_one_level()
         leaf = self.primitive_leaf()
         if self.watertight:
             # §7.5: n = base + q * 2^shift in int32 (exact within the checked limits), or a
@@ -523,6 +566,7 @@ class QbvhFile:
 
     def lone(self) -> np.ndarray:
         """Quantized modes: bool per quad, True for a lone triangle (v3 = v2, §6.6, §7.5)."""
+        self._require_one_level()
         if self.clustered:  # §6.11: index 3 repeats index 2
             corner = self.cluster_corners()
             return corner[:, 3] == corner[:, 2]
@@ -534,7 +578,9 @@ class QbvhFile:
 
         Returns (tris, present): tris float32 (hit_id_count, 3, 3) as (p0, p1, p2) with the
         barycentric convention of §8.1; present bool (hit_id_count,), False for the absent
-        second triangle of a lone quad (whose rows are NaN)."""
+        second triangle of a lone quad (whose rows are NaN). One-level files only: an instanced
+        scene's triangles are its objects'."""
+        self._require_one_level()
         if not self.quantized:
             tris = np.array(self.triangles, dtype=np.float32)
             return tris, np.ones(len(tris), dtype=bool)
@@ -576,6 +622,29 @@ class QbvhFile:
         rays = np.asarray(rays, dtype=np.float32)
         return np.minimum(np.maximum(w, rays[:, 3]), rays[:, 7])
 
+    # -- §7.8 instance transform (1.5) --------------------------------------------------------
+    def rays_to_instance(self, i: int, rays) -> np.ndarray:
+        """float32 (N, 8) world rays moved into instance i's object as §7.8 prescribes, with
+        M = its to_object: org'[a] = ((M[a][0]*org[0] + M[a][1]*org[1]) + M[a][2]*org[2]) +
+        M[a][3] and dir'[a] = (M[a][0]*dir[0] + M[a][1]*dir[1]) + M[a][2]*dir[2] (no
+        translation term, so a -0 stays -0), each product and each sum rounded to float32 in
+        this order (NumPy never fuses them); tmin and tmax are kept. The object's own frame
+        (its rays_to_local, §7.6) applies after this. A non-finite result is returned as it is:
+        §7.8 makes such a ray miss the object."""
+        if not self.instanced:
+            raise ValueError("not an instanced scene (feature bit 5 clear): no instances")
+        rays = np.asarray(rays, dtype=np.float32)
+        m = np.asarray(self.instances["to_object"][i], dtype=np.float32)  # (3, 4)
+        org, d = rays[:, 0:3], rays[:, 4:7]
+        out = rays.copy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            for a in range(3):
+                r = m[a]  # np.float32 scalars: float32 products and sums
+                out[:, a] = ((r[0] * org[:, 0] + r[1] * org[:, 1]) + r[2] * org[:, 2]) + r[3]
+                out[:, 4 + a] = (r[0] * d[:, 0] + r[1] * d[:, 1]) + r[2] * d[:, 2]
+        assert out.dtype == np.float32
+        return out
+
     def metadata(self):
         """§6.9: the Metadata JSON object, or None."""
         import json
@@ -583,10 +652,11 @@ class QbvhFile:
         return None if p is None else json.loads(p.decode("utf-8"))
 
     def check_tree(self) -> int:
-        """§6.3 structural rules as checked by R35 (R35w for wide nodes, §6.10); returns the
-        largest depth."""
+        """§6.3 structural rules as checked by R35 (R35w for wide nodes, §6.10; R36b in an
+        instanced scene, 1.5, whose leaf indices are instances); returns the largest depth."""
         if self.wide:
             return self.check_wide_tree()
+        rule = "R36b" if self.instanced else "R35"
         info = self.node_info().tolist()
         n, leaves = self.node_pair_count, self.leaf_count
         depth = [0] * n
@@ -595,35 +665,35 @@ class QbvhFile:
         leaf_referenced = [False] * leaves
         for i in range(n):
             if i > 0 and not pair_referenced[i]:
-                self.fail(f"R35: pair {i} is not referenced by an earlier pair")
+                self.fail(f"{rule}: pair {i} is not referenced by an earlier pair")
             for slot in (0, 1):
                 word = info[i][slot]
                 where = f"pair {i} slot {slot}"
                 if word == EMPTY_NODE:
                     if not (i == 0 and slot == 1 and n == 1 and leaves == 1):
-                        self.fail(f"R35: empty node at {where} (only pair 0 slot 1 of a "
+                        self.fail(f"{rule}: empty node at {where} (only pair 0 slot 1 of a "
                                   f"one-leaf scene may be empty)")
                     continue
                 index = word & NODE_INDEX_MASK
                 if word & LEAF_BIT:
                     if index >= leaves:
-                        self.fail(f"R35: {where} names leaf {index} >= leaf_count {leaves}")
+                        self.fail(f"{rule}: {where} names leaf {index} >= leaf_count {leaves}")
                     if leaf_referenced[index]:
-                        self.fail(f"R35: leaf {index} referenced twice ({where})")
+                        self.fail(f"{rule}: leaf {index} referenced twice ({where})")
                     leaf_referenced[index] = True
                 else:
                     if not i < index < n:
-                        self.fail(f"R35: {where} names pair {index}, not in ({i}, {n})")
+                        self.fail(f"{rule}: {where} names pair {index}, not in ({i}, {n})")
                     if pair_referenced[index]:
-                        self.fail(f"R35: pair {index} referenced twice ({where})")
+                        self.fail(f"{rule}: pair {index} referenced twice ({where})")
                     if depth[i] >= MAX_TREE_DEPTH:
-                        self.fail(f"R35: tree deeper than {MAX_TREE_DEPTH} at {where}")
+                        self.fail(f"{rule}: tree deeper than {MAX_TREE_DEPTH} at {where}")
                     pair_referenced[index] = True
                     depth[index] = depth[i] + 1
         missing = [l for l in range(leaves) if not leaf_referenced[l]]
         if missing:
-            self.fail(f"R35: leaf {missing[0]} is not referenced ({len(missing)} leaves unreferenced)")
-        return self._check_tree_depth(depth, "R35")
+            self.fail(f"{rule}: leaf {missing[0]} is not referenced ({len(missing)} leaves unreferenced)")
+        return self._check_tree_depth(depth, rule)
 
     def _check_tree_depth(self, depth, rule: str) -> int:
         """The header's tree_depth against the largest depth the walk found; returns it."""
@@ -710,6 +780,7 @@ class QbvhFile:
     def primitive_bounds(self):
         """float32 (primitive_count, 3) lower and upper bounds of every primitive's decoded
         vertices: the four of a quad (v3 too, §13.4) or the three of a float triangle."""
+        self._require_one_level()
         v = np.asarray(self.triangles if not self.quantized else self.decoded_vertices(),
                        dtype=np.float32)
         return v.min(axis=1), v.max(axis=1)
@@ -720,7 +791,14 @@ class QbvhFile:
 
         Pair trees: §13.4 (quantized, §7.1 decode) and §13.5 (float). Wide nodes: §6.10, the boxes
         of wide_child_boxes(). §11 leaves this to writers (readers need not check it); it is what
-        makes any culling traversal, §8.6 or §8.6b, find the closest hit of §8.4."""
+        makes any culling traversal, §8.6 or §8.6b, find the closest hit of §8.4.
+
+        Instanced scenes (1.5): every object as above, then the tree over the instances (§6.13):
+        each leaf box holds its object's decoded vertices where to_world puts them, bounded (as
+        qbvh16 validate does) by the eight corners of the object's world vertex box moved by
+        to_world in double, compared exactly; each inner box holds those of its subtree."""
+        if self.instanced:
+            return self._check_conservative_instanced()
         pmin, pmax = self.primitive_bounds()
         if self.wide:
             return self._check_conservative_wide(pmin, pmax)
@@ -728,6 +806,11 @@ class QbvhFile:
         begin = self.begin.astype(np.int64)
         leaf_min = np.minimum.reduceat(pmin, begin[:-1], axis=0)  # R34: no leaf is empty
         leaf_max = np.maximum.reduceat(pmax, begin[:-1], axis=0)
+        self._check_conservative_pairs(rule, leaf_min, leaf_max, "leaf")
+
+    def _check_conservative_pairs(self, rule, leaf_min, leaf_max, leaf_name):
+        """Every non-empty child box of the pair tree holds the bounds below it: leaf_min/max[l]
+        for leaf child l, the union of its subtree's for an inner child."""
         lo, hi = self.node_boxes()
         info = self.node_info().tolist()
         below = [None] * self.node_pair_count  # per pair: bounds of everything under it
@@ -741,13 +824,31 @@ class QbvhFile:
                 index = word & NODE_INDEX_MASK
                 cmin, cmax = ((leaf_min[index], leaf_max[index]) if word & LEAF_BIT
                               else below[index])
-                what = f"leaf {index}" if word & LEAF_BIT else f"the subtree of pair {index}"
+                what = f"{leaf_name} {index}" if word & LEAF_BIT else f"the subtree of pair {index}"
                 if not (np.all(lo[i, slot] <= cmin) and np.all(cmax <= hi[i, slot])):
                     self.fail(f"{rule}: pair {i} slot {slot} box lo {lo[i, slot].tolist()} hi "
                               f"{hi[i, slot].tolist()} does not hold the decoded vertices of "
                               f"{what} (bounds {cmin.tolist()} {cmax.tolist()})")
                 bmin, bmax = np.minimum(bmin, cmin), np.maximum(bmax, cmax)
             below[i] = (bmin, bmax)
+
+    def _check_conservative_instanced(self):
+        corners = np.array([[(c >> a) & 1 for a in range(3)] for c in range(8)], bool)  # (8, 3)
+        world = []  # per object: the eight corners of its decoded vertices' box, in world space
+        for o in self.objects:
+            o.check_conservative()  # its errors name it: "FILE object k: ..."
+            pmin, pmax = o.primitive_bounds()
+            lo, hi = o.world_points(pmin.min(axis=0)), o.world_points(pmax.max(axis=0))
+            world.append(np.where(corners, hi, lo))
+        leaf_min = np.empty((self.leaf_count, 3))
+        leaf_max = np.empty((self.leaf_count, 3))
+        for i, inst in enumerate(self.instances):
+            m = inst["to_world"].astype(np.float64)
+            p = world[int(inst["object"])]
+            # ((m0 x + m1 y) + m2 z) + m3 in double, as qbvh16 validate
+            w = ((m[:, 0] * p[:, 0:1] + m[:, 1] * p[:, 1:2]) + m[:, 2] * p[:, 2:3]) + m[:, 3]
+            leaf_min[i], leaf_max[i] = w.min(axis=0), w.max(axis=0)
+        self._check_conservative_pairs("§6.13", leaf_min, leaf_max, "instance")
 
     def _check_conservative_wide(self, pmin, pmax):
         lo, hi = self.wide_child_boxes()
@@ -837,7 +938,7 @@ def _check_section_table(f: QbvhFile, verify_checksums: bool):
                    f"(which end at {prev_end}) or is out of order")
         prev_end = s.offset + s.size
         f.sections.append(s)
-        if s.type not in SECTION_NAMES:  # R14, §4.3
+        if s.type not in SECTION_NAMES:  # R14, §4.3: types 0 and above LAST_KNOWN_SECTION (21)
             if s.required:
                 f.fail(f"R14: {where} is of unknown type {s.type} and marked required")
             continue  # an unknown optional section is skipped (not checksummed)
@@ -895,8 +996,12 @@ def _forbid(f: QbvhFile, types, rule: str, kind: str | None = None):
 
 def _check_mode_sections(f: QbvhFile):
     """R20-R33, R33a-R33c, R33e, R33f: presence and sizes of the sections of each mode (§3.3,
-    §5)."""
+    §5); and (1.5) none of an instanced scene's sections in a one-level file."""
     L, P = f.leaf_count, f.primitive_count
+    # §3.3: sections 19-21 exactly when feature bit 5 is set (as check_file of
+    # spec/src/file_check.cpp, before the modes' sections; §11 names no rule for a one-level
+    # file's side of it: R36a, which lists them, is this reader's name for it)
+    _forbid(f, (OBJECT_TABLE, OBJECT_FILES, INSTANCES), "R36a", "a one-level file (feature bit 5 clear)")
     if f.feature_flags & FEATURE_WATERTIGHT and not f.quantized:  # R33a, §4.2
         f.fail("R33a: feature bit 1 (watertight) set without bit 0 (quantized)")
     if f.wide and not f.feature_flags & FEATURE_WATERTIGHT:  # R33e, §4.2
@@ -1251,13 +1356,114 @@ def _check_boxes_and_triangles(f: QbvhFile):
                f"{hi[i, slot].tolist()} is not valid (lo <= hi on every axis)")
 
 
+def _check_instanced(f: QbvhFile, allow_instances: bool):
+    """R36a-R36e (1.5, §5, §6.13), which an instanced scene takes instead of R20-R35, in the
+    order of check_instanced and check_objects of spec/src/file_check.cpp. Each object is read
+    by the same checks as a file of its own (R36d), without R16: ObjectFiles' checksum covered
+    its bytes (or the caller asked to skip R16), as §11 allows and the C++ reader does."""
+    if not allow_instances:  # (an object with bit 5 is refused before it is read: _check_objects)
+        f.fail("R36d: an instanced scene cannot be an object of another (two levels at most)")
+    other = f.feature_flags & REQUIRED_FEATURE_MASK & ~FEATURE_INSTANCES
+    if other:  # R36a, §4.2
+        f.fail(f"R36a: feature bit 5 (instances) stands alone, but required feature bits "
+               f"0x{other:04x} are set too")
+    _forbid(f, [t for t in sorted(SECTION_NAMES) if t not in INSTANCED_SECTIONS], "R36a",
+            "an instanced scene (its geometry is in its objects)")
+    if f.primitive_count != f.leaf_count:
+        f.fail(f"R36a: primitive_count {f.primitive_count} differs from leaf_count {f.leaf_count} "
+               f"(both count the instances)")
+    if f.max_leaf_primitives != 1:
+        f.fail(f"R36a: max_leaf_primitives {f.max_leaf_primitives}, not 1 (a leaf is one instance)")
+    if f.box_grid_step != 0 or any(c != 0 for c in f.box_grid_origin):  # NaN is not 0
+        f.fail(f"R36a: box grid origin {list(f.box_grid_origin)} step {f.box_grid_step}, not 0 "
+               f"(an instanced scene has no box grid)")
+    _section_of_size(f, NODE_PAIRS_F32, NODE_PAIR_F32.itemsize * f.node_pair_count, "R36a")
+    _section_of_size(f, INSTANCES, INSTANCE_RECORD_DT.itemsize * f.leaf_count, "R36a")
+    for t in (OBJECT_TABLE, OBJECT_FILES):
+        if t not in f.known:
+            f.fail(f"R36a: required section {SECTION_NAMES[t]} is missing (instanced scene)")
+    table = f.known[OBJECT_TABLE]
+    if table.size == 0 or table.size % OBJECT_ENTRY_DT.itemsize or \
+            table.size // OBJECT_ENTRY_DT.itemsize > MAX_OBJECTS:
+        f.fail(f"R36a: section ObjectTable is {table.size} bytes, not 1..{MAX_OBJECTS} entries of "
+               f"{OBJECT_ENTRY_DT.itemsize} bytes")
+    f.node_pairs = f.array(NODE_PAIRS_F32, NODE_PAIR_F32)
+    f.instances = f.array(INSTANCES, INSTANCE_RECORD_DT)
+    f.object_table = f.array(OBJECT_TABLE, OBJECT_ENTRY_DT)
+    # R36b: the tree as R32 and R35, its leaf indices instances
+    p = f.node_pairs
+    lo = np.stack([p["lo0"], p["lo1"]], axis=1)
+    hi = np.stack([p["hi0"], p["hi1"]], axis=1)
+    ok = np.all(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi), axis=2)
+    bad = (f.node_info() != EMPTY_NODE) & ~ok
+    if bad.any():
+        i, slot = (int(x) for x in np.argwhere(bad)[0])
+        f.fail(f"R36b: pair {i} slot {slot} box lo {lo[i, slot].tolist()} hi {hi[i, slot].tolist()} "
+               f"is not valid (finite, lo <= hi on every axis)")
+    f.check_tree()
+    # R36c: every instance's object in the table, its transforms finite
+    count = len(f.object_table)
+    inst = f.instances
+    finite = np.all(np.isfinite(inst["to_world"]) & np.isfinite(inst["to_object"]), axis=(1, 2))
+    bad = (inst["object"] >= count) | ~finite
+    if bad.any():
+        i = int(np.argmax(bad))
+        if int(inst["object"][i]) >= count:
+            f.fail(f"R36c: instance {i} names object {int(inst['object'][i])}, ObjectTable holds {count}")
+        f.fail(f"R36c: instance {i} has a non-finite transform (to_world {inst['to_world'][i].tolist()}, "
+               f"to_object {inst['to_object'][i].tolist()})")
+    _check_objects(f)  # R36d
+    # R36e: the triangles the scene draws (Python integers: no overflow)
+    uses = np.bincount(inst["object"].astype(np.int64), minlength=count).tolist()
+    triangles = sum(n * o.triangle_count for n, o in zip(uses, f.objects))
+    if triangles != f.triangle_count:
+        f.fail(f"R36e: triangle_count {f.triangle_count}, the instances draw {triangles} (the sum of "
+               f"their objects' triangle_count)")
+
+
+def _check_objects(f: QbvhFile):
+    """R36d (§6.13), object by object in ObjectTable order: a 64-byte aligned range of
+    ObjectFiles starting at or after the end of the object before it (the first: at or after
+    ObjectFiles' start), holding a complete one-level file that passes §11 on its own. An object
+    with feature bit 5 set is refused from its header word before it is read, so no file nests
+    deeper than two levels. ObjectEntry offsets count from the start of the file."""
+    files = f.known[OBJECT_FILES]
+    files_end = files.offset + files.size
+    previous_end = files.offset
+    objects = []
+    for k, (offset, size) in enumerate(f.object_table.tolist()):
+        if offset % SECTION_ALIGNMENT or offset < previous_end or offset > files_end or \
+                size > files_end - offset:
+            f.fail(f"R36d: object {k} [{offset}, +{size}) is not a {SECTION_ALIGNMENT}-byte aligned "
+                   f"range of ObjectFiles [{files.offset}, {files_end}) at or after the end of the "
+                   f"object before it ({previous_end})")
+        previous_end = offset + size
+        data = f.data[offset:offset + size]
+        if len(data) >= 28 and data[:8] == MAGIC and \
+                struct.unpack_from("<I", data, 24)[0] & FEATURE_INSTANCES:
+            f.fail(f"R36d: object {k} has feature bit 5 set: an instanced scene cannot be an object "
+                   f"of another (two levels at most)")
+        problem = None
+        try:
+            o = _read(data, "", verify_checksums=False, allow_instances=False)
+        except QbvhFormatError as e:
+            problem = str(e)
+        if problem is not None:
+            f.fail(f"R36d: object {k}: {problem}")
+        o.name = f"{f.name} object {k}" if f.name else f"object {k}"
+        objects.append(o)
+    f.objects = objects
+
+
 def read(source, verify_checksums: bool = True) -> QbvhFile:
     """Read and check a .qbvh16 file (a path, or the file's bytes); raise QbvhFormatError.
 
     Performs every reader check of spec §11 (R1-R35, R35w for wide nodes) and the 1.1 checks
     of §7.5 (lattice, precise leaves) and §3.3 (SourceTriangleIds size); for clustered leaves
-    (1.4) R33f, R33g and R33h. R16 is skipped only if
-    verify_checksums is False. Box conservativeness is a writer rule that §11 does not ask of
+    (1.4) R33f, R33g and R33h; for an instanced scene (1.5) R36a-R36e instead of R20-R35, each
+    object read as a file of its own (QbvhFile.objects). R16 is skipped only if
+    verify_checksums is False (and for an instanced scene's objects, whose bytes ObjectFiles'
+    checksum covers, §11 R36d). Box conservativeness is a writer rule that §11 does not ask of
     readers: call QbvhFile.check_conservative() for it."""
     if isinstance(source, (bytes, bytearray, memoryview)):
         data, name = bytes(source), ""
@@ -1265,10 +1471,18 @@ def read(source, verify_checksums: bool = True) -> QbvhFile:
         name = os.fspath(source)
         with open(name, "rb") as fh:
             data = fh.read()
+    return _read(data, name, verify_checksums, allow_instances=True)
+
+
+def _read(data: bytes, name: str, verify_checksums: bool, allow_instances: bool) -> QbvhFile:
+    """read() of the bytes `data`; allow_instances False for an instanced scene's objects."""
     f = QbvhFile(data, name)
     _check_header(f)                         # R1-R10
     _check_section_table(f, verify_checksums)  # R11-R16
     _check_counts(f)                         # R17-R19
+    if f.instanced:
+        _check_instanced(f, allow_instances)  # R36a-R36e (1.5), instead of R20-R35
+        return f
     _check_mode_sections(f)                  # R20-R23, R28-R30, R33, R33a-R33c, R33e, R33f
     _check_frame(f)                          # R33d (1.2)
     _check_decode_parameters(f)              # R24, §7.5 lattice

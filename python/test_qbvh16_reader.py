@@ -28,6 +28,7 @@ WIDE_VECTOR_FILES = [p for p in VECTOR_FILES if ".wide-nodes" in os.path.basenam
 CLUSTER_VECTOR_FILES = [p for p in VECTOR_FILES if ".clusters" in os.path.basename(p)]
 REPOSITORY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])  # §14
+INSTANCE_HIT_DTYPE = np.dtype(HIT_DTYPE.descr + [("instance", "<u4")])  # §14, instanced (1.5)
 
 
 def read_bytes(path):
@@ -72,6 +73,15 @@ def reference_cli():
 def compile_vector(cli, source, options, out):
     subprocess.run([cli, "-q", "compile", os.path.join(VECTORS, "src", source), "-o", out, *options],
                    check=True, capture_output=True)
+
+
+def load_hits(path):
+    """A §14 hit file: one-level records (t, u, v, prim) or, from an instanced scene (1.5), the
+    same with the instance field; the dtype tells them apart, any other is refused."""
+    hits = np.load(path)
+    if hits.dtype not in (HIT_DTYPE, INSTANCE_HIT_DTYPE) or hits.ndim != 1:
+        raise ValueError(f"{path}: not a qbvh16 hit file (dtype {hits.dtype}, shape {hits.shape})")
+    return hits
 
 
 def cpp_accepts(cli, data):
@@ -165,6 +175,98 @@ def woop_intersect(rays, tris):
         return hit, t, V * inv_det, W * inv_det
 
 
+def watertight_intersect(rays, tris):
+    """§8.1-§8.3 exactly as intersect.h: ray i against triangle i in float32, every operation
+    rounded (numpy never fuses), with the defined misses of §8.1, the "separated" line and the
+    double fallback's own sign test (woop_intersect, which made the committed rays, has
+    neither). Returns (hit, t, u, v)."""
+    f32, f64 = np.float32, np.float64
+    rays = np.asarray(rays, f32)
+    tris = np.asarray(tris, f32)
+    rows = np.arange(len(rays))
+    org, d, tmin, tmax = rays[:, 0:3], rays[:, 4:7], rays[:, 3], rays[:, 7]
+    ad = np.abs(d)
+    kz = np.zeros(len(rays), np.int64)
+    kz = np.where(ad[rows, 1] > ad[rows, kz], 1, kz)
+    kz = np.where(ad[rows, 2] > ad[rows, kz], 2, kz)
+    miss = np.isnan(rays).any(axis=1) | ~(tmin <= tmax) | (ad[rows, kz] == 0)
+    kx = (kz + 1) % 3
+    ky = (kx + 1) % 3
+    neg = d[rows, kz] < 0
+    kx, ky = np.where(neg, ky, kx), np.where(neg, kx, ky)
+    with np.errstate(all="ignore"):  # defined misses and degenerate rows give inf and NaN
+        dz = d[rows, kz]
+        sx, sy, sz = d[rows, kx] / dz, d[rows, ky] / dz, f32(1) / dz
+        rel = tris - org[:, None, :]  # p - org per component, (rays, vertex, axis)
+        pick = lambda k: rel[rows[:, None], np.arange(3)[None, :], k[:, None]]  # noqa: E731
+        rz = pick(kz)
+        x = pick(kx) - sx[:, None] * rz  # sheared vertices a, b, c in columns 0, 1, 2
+        y = pick(ky) - sy[:, None] * rz
+        z = sz[:, None] * rz
+        separated = (np.all(x > 0, axis=1) | np.all(x < 0, axis=1) | np.all(y > 0, axis=1) |
+                     np.all(y < 0, axis=1))
+        (ax, bx, cx), (ay, by, cy) = x.T, y.T
+        U, V, W = cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax
+        zero = (U == 0) | (V == 0) | (W == 0)
+        Ud = f64(cx) * f64(by) - f64(cy) * f64(bx)
+        Vd = f64(ax) * f64(cy) - f64(ay) * f64(cx)
+        Wd = f64(bx) * f64(ay) - f64(by) * f64(ax)
+        mixed = np.where(zero, ((Ud < 0) | (Vd < 0) | (Wd < 0)) & ((Ud > 0) | (Vd > 0) | (Wd > 0)),
+                         ((U < 0) | (V < 0) | (W < 0)) & ((U > 0) | (V > 0) | (W > 0)))
+        U = np.where(zero, Ud.astype(f32), U)
+        V = np.where(zero, Vd.astype(f32), V)
+        W = np.where(zero, Wd.astype(f32), W)
+        det = (U + V) + W
+        T = (U * z[:, 0] + V * z[:, 1]) + W * z[:, 2]
+        inv_det = f32(1) / det
+        t = T * inv_det
+        hit = ~miss & ~separated & ~mixed & (det != 0) & (t >= tmin) & (t <= tmax)
+        return hit, t, V * inv_det, W * inv_det
+
+
+def closest_hits(f, rays):
+    """§8.4 closest hits of the one-level file f by brute force: every present triangle tested
+    (§8.3, in f's frame, §7.6), the smallest t and among equal t the smallest hit id. HIT_DTYPE
+    records, t back in the rays' units."""
+    rays = np.asarray(rays, np.float32)
+    tris, present = f.decoded_triangles()
+    ids = np.nonzero(present)[0]
+    n, m = len(rays), len(ids)
+    hit, t, u, v = watertight_intersect(np.repeat(f.rays_to_local(rays), m, axis=0),
+                                        np.tile(tris[ids], (n, 1, 1)))
+    hit, t, u, v = (a.reshape(n, m) for a in (hit, t, u, v))
+    t = np.where(hit, t, np.float32(np.inf))
+    j = np.argmin(t, axis=1)  # the first of equal t (+0 and -0 too): the smallest id
+    rows = np.arange(n)
+    found = hit[rows, j]
+    out = np.zeros(n, HIT_DTYPE)
+    out["t"] = np.where(found, f.t_to_world(t[rows, j], rays), np.float32(np.inf))
+    out["u"] = np.where(found, u[rows, j], 0)
+    out["v"] = np.where(found, v[rows, j], 0)
+    out["prim"] = np.where(found, ids[j], q.INVALID_ID)
+    return out
+
+
+def instanced_closest_hits(s, rays):
+    """§8.9 closest hits of the instanced scene s by brute force: for each instance, its
+    object's closest hit (§8.4) for the ray moved by §7.8 (s.rays_to_instance) with the ray's
+    own tmax, a non-finite moved ray missing; then the smallest t, and among equal t the
+    smallest instance index. INSTANCE_HIT_DTYPE records."""
+    rays = np.asarray(rays, np.float32)
+    best = np.zeros(len(rays), INSTANCE_HIT_DTYPE)
+    best["t"], best["prim"], best["instance"] = np.inf, q.INVALID_ID, q.INVALID_ID
+    defined_miss = np.isnan(rays).any(axis=1) | ~(rays[:, 3] <= rays[:, 7]) | np.all(rays[:, 4:7] == 0, axis=1)
+    for i, inst in enumerate(s.instances):
+        moved = s.rays_to_instance(i, rays)
+        h = closest_hits(s.objects[int(inst["object"])], moved)
+        finite = np.all(np.isfinite(moved[:, [0, 1, 2, 4, 5, 6]]), axis=1)
+        better = ~defined_miss & finite & (h["prim"] != q.INVALID_ID) & (h["t"] < best["t"])
+        for name in HIT_DTYPE.names:  # instances in increasing order: a tie keeps the first
+            best[name][better] = h[name][better]
+        best["instance"][better] = i
+    return best
+
+
 # ----------------------------------------------------------------------------------------------
 # A writer of the §3 layout (§13.2), to make damaged files whose CRCs are right
 
@@ -199,6 +301,37 @@ def rebuild(f, sections=None, **header_changes):
 def with_payload(f, stype, payload):
     return rebuild(f, [(s.type, s.flags, payload if s.type == stype
                         else f.data[s.offset:s.offset + s.size]) for s in f.sections])
+
+
+def sections_of(f):
+    """The (type, flags, payload) triples of f's sections, for rebuild()."""
+    return [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
+
+
+def with_objects(f, blobs, edit_entries=None, **header_changes):
+    """The instanced scene f re-laid out with ObjectFiles holding the files `blobs` (bytes), each
+    at the next multiple of 64 after the one before, and ObjectTable naming them; entries are
+    absolute file offsets (§6.13), so they are computed where rebuild() places ObjectFiles.
+    edit_entries(entries, files_offset) may change the (offset, size) pairs (not their number)."""
+    rel, files = [], bytearray()
+    for b in blobs:
+        files += bytes(-len(files) % 64)
+        rel.append((len(files), len(b)))
+        files += b
+
+    def laid_out(table):
+        return rebuild(f, [(t, fl, table if t == q.OBJECT_TABLE else bytes(files) if t == q.OBJECT_FILES
+                            else pl) for t, fl, pl in sections_of(f)], **header_changes)
+
+    first = laid_out(bytes(q.OBJECT_ENTRY_DT.itemsize * len(rel)))
+    count = struct.unpack_from("<I", first, 28)[0]
+    entries = [q.SECTION_STRUCT.unpack_from(first, q.HEADER_SIZE + q.SECTION_ENTRY_SIZE * i) for i in range(count)]
+    files_offset = next(e[2] for e in entries if e[0] == q.OBJECT_FILES)
+    table = [(files_offset + o, n) for o, n in rel]
+    if edit_entries is not None:
+        table = edit_entries(table, files_offset)
+    assert len(table) == len(rel)
+    return laid_out(np.array(table, q.OBJECT_ENTRY_DT).tobytes())
 
 
 def set_header(data, offset, fmt, value):
@@ -444,8 +577,10 @@ class TestDamage(unittest.TestCase):
             # bit 4 (1.4) needs bit 3 and the cluster sections in the place of the quads'; a
             # clustered file without it has sections of no place
             self.assertRejected(set_header(data, 24, "<I", flags ^ q.FEATURE_CLUSTERS), "R33f")
-            for bit in (5, 15):  # unassigned required bits in 1.4
+            for bit in (6, 15):  # unassigned required bits in 1.5
                 self.assertRejected(set_header(data, 24, "<I", flags | (1 << bit)), "R6")
+            # bit 5 (1.5) makes it an instanced scene, which holds none of these sections
+            self.assertRejected(set_header(data, 24, "<I", flags | q.FEATURE_INSTANCES), "R36a")
         # watertight without quantized
         data = vector_bytes("tetra.float.qbvh16")
         self.assertRejected(set_header(data, 24, "<I", q.FEATURE_WATERTIGHT))
@@ -454,7 +589,7 @@ class TestDamage(unittest.TestCase):
         for name in self.SAMPLE:
             f = q.read(vector_bytes(name))
             base = [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
-            for t in (0, 19, 99, 0xFFFFFFFF):  # 15 is known in 1.3, 16 to 18 in 1.4
+            for t in (0, 22, 99, 0xFFFFFFFF):  # 15 is known in 1.3, 16 to 18 in 1.4, 19 to 21 in 1.5
                 with self.subTest(name, type=t):
                     extra = (t, 0, b"opaque payload")
                     g = q.read(rebuild(f, base[:1] + [extra] + base[1:]))  # skipped

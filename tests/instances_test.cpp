@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "import_writers.h"
 #include "link.h"
 #include "qbvh16/detail/instance_traversal.h"
 #include "qbvh16/npy.h"
@@ -482,6 +483,102 @@ TEST(Instances, ProgramRefusesBadDescriptionsAndLeavesNoFile) {
     EXPECT_FALSE(std::filesystem::exists(out)) << json;
     EXPECT_FALSE(std::filesystem::exists(out + ".tmp-qbvh16")) << json;
   }
+}
+
+// A glTF that draws two meshes (bunny00 and fandisk) four times: by translation, by rotation and
+// scale, through a parent node, and by a matrix that mirrors. Positions are float, as glTF's.
+std::string reused_gltf(bool reuse) {
+  using namespace import_test;
+  Gltf g = new_gltf();
+  nlohmann::json meshes = nlohmann::json::array();
+  for (const char* name : {"bunny00.off", "fandisk.off"}) {
+    const compiler::SourceMesh m = compiler::import_mesh(cgal_mesh(name));
+    std::vector<char> pos, idx;
+    for (const auto& p : m.positions)
+      for (double c : p) {
+        const float f = float(c);
+        pos.insert(pos.end(), reinterpret_cast<const char*>(&f), reinterpret_cast<const char*>(&f) + 4);
+      }
+    for (const auto& t : m.triangles)
+      for (uint32_t v : t) idx.insert(idx.end(), reinterpret_cast<const char*>(&v), reinterpret_cast<const char*>(&v) + 4);
+    const int pa = add_accessor(g, {{"bufferView", add_view(g, pos)}, {"componentType", 5126},
+                                    {"count", m.positions.size()}, {"type", "VEC3"}});
+    const int ia = add_accessor(g, {{"bufferView", add_view(g, idx)}, {"componentType", 5125},
+                                    {"count", 3 * m.triangles.size()}, {"type", "SCALAR"}});
+    const nlohmann::json mesh = {{"primitives", {{{"attributes", {{"POSITION", pa}}}, {"indices", ia}}}}};
+    meshes.push_back(mesh);
+  }
+  g.doc["meshes"] = meshes;
+  g.doc["nodes"] = {
+      {{"mesh", 0}, {"translation", {0.3, 0, 0}}},
+      {{"mesh", 0}, {"rotation", {0, 0.3826834, 0, 0.9238795}}, {"scale", {0.5, 0.5, 0.5}}},
+      {{"translation", {0, 0.4, 0}}, {"children", {3}}},
+      {{"mesh", 1}, {"scale", {0.2, 0.2, 0.2}}},
+      {{"mesh", 1}, {"matrix", {-0.2, 0, 0, 0, 0, 0.2, 0, 0, 0, 0, 0.2, 0, -0.5, 0, 0.1, 1}}}};
+  if (!reuse) {  // each mesh drawn once
+    g.doc["nodes"][1].erase("mesh");
+    g.doc["nodes"][4].erase("mesh");
+  }
+  g.doc["scenes"] = {{{"nodes", {0, 1, 2, 4}}}};
+  g.doc["scene"] = 0;
+  const std::string path = tmp_path(reuse ? "reused.gltf" : "drawn_once.gltf");
+  write_gltf(path, g, reuse ? "reused.bin" : "drawn_once.bin");
+  return path;
+}
+
+TEST(Instances, GltfMeshReuseCompilesToInstancesAndFlattensOnRequest) {
+  const std::string path = reused_gltf(true);
+  compiler::CompileOptions o;
+  o.threads = 2;
+  compiler::CompileStats stats, flat_stats;
+  const std::vector<uint8_t> bytes = compiler::compile_files({path}, o, &stats);
+  o.flatten = true;
+  const std::vector<uint8_t> flat = compiler::compile_files({path}, o, &flat_stats);
+  const Scene s = Scene::from_bytes(bytes.data(), bytes.size(), "reused");
+  const Scene f = Scene::from_bytes(flat.data(), flat.size(), "flat");
+  ASSERT_TRUE(s.instanced());
+  ASSERT_FALSE(f.instanced());
+  EXPECT_EQ(s.object_count(), 2u);
+  EXPECT_EQ(s.instance_count(), 4u);
+  EXPECT_EQ(stats.objects, 2u);
+  EXPECT_EQ(stats.instances, 4u);
+  EXPECT_EQ(stats.instanced_triangles, s.header().triangle_count);
+  EXPECT_EQ(s.header().triangle_count, f.header().triangle_count);  // the same draws
+  EXPECT_LT(stats.triangles, flat_stats.triangles);                 // each mesh stored once
+  EXPECT_LT(bytes.size(), flat.size());
+  EXPECT_EQ(stats.to_json()["instances"], 4);
+  // Instance 3 draws through its parent: translation (0, 0.4, 0) then scale 0.2.
+  const InstanceRecord& through_parent = s.instance(2);
+  EXPECT_FLOAT_EQ(through_parent.to_world[1][3], 0.4f);
+  EXPECT_FLOAT_EQ(through_parent.to_world[0][0], 0.2f);
+  EXPECT_FLOAT_EQ(s.instance(3).to_world[0][0], -0.2f);  // the mirror
+  // The two files are the same scene up to each one's rounding: camera rays hit alike.
+  const std::vector<Ray> rays = tools::ray_set(f, "camera", 120, 90, 0, 1);
+  uint64_t both = 0, one = 0, far = 0;
+  for (const Ray& r : rays) {
+    const InstanceHit a = s.intersect_instance(r);
+    const Hit b = f.intersect(r);
+    if ((a.prim == kInvalidId) != (b.prim == kInvalidId)) {
+      ++one;
+      continue;
+    }
+    if (a.prim == kInvalidId) continue;
+    ++both;
+    far += std::abs(a.t - b.t) > 1e-3f * b.t;
+  }
+  EXPECT_GT(both, rays.size() / 10);
+  EXPECT_LT(one, rays.size() / 200);  // silhouettes may round either way
+  EXPECT_LT(far, both / 100);
+  const validate::Report r = validate::validate_bytes(FileBuffer::copy(bytes.data(), bytes.size()).data(), bytes.size(), "reused");
+  EXPECT_TRUE(r.valid()) << (r.failures.empty() ? "" : r.failures.front());
+}
+
+TEST(Instances, GltfThatDrawsEachMeshOnceStaysOneLevel) {
+  compiler::CompileOptions o;
+  o.threads = 2;
+  const std::vector<uint8_t> once = compiler::compile_files({reused_gltf(false)}, o, nullptr);
+  EXPECT_EQ(header_of(once).feature_flags & kFeatureInstances, 0u);
+  EXPECT_EQ(header_of(once).version_minor, 3);  // watertight wide nodes, as before 1.5
 }
 
 }  // namespace

@@ -97,4 +97,22 @@ SourceMesh import_mesh(const std::string& path, const ImportOptions& options) {
   return mesh;
 }
 
+std::optional<SourceScene> import_instances(const std::string& path, const ImportOptions& options) {
+  const std::string ext = lowercase_extension(path);
+  if (ext != "gltf" && ext != "glb") return std::nullopt;
+  std::optional<SourceScene> scene = detail::import_gltf_instances(path, options);
+  if (!scene) return scene;
+  for (size_t k = 0; k < scene->meshes.size(); ++k) {
+    SourceMesh& mesh = scene->meshes[k];
+    const std::string name = path + " (" + scene->mesh_names[k] + ")";
+    if (mesh.triangles.empty()) detail::fail(name, "no triangles in the mesh");
+    weld_positions(mesh);
+    detail::check_imported(name, mesh);
+  }
+  for (const MeshInstance& inst : scene->instances)
+    for (double v : inst.to_world)
+      if (!std::isfinite(v)) detail::fail(path, "a node that draws a mesh has a non-finite transform");
+  return scene;
+}
+
 }  // namespace qbvh16::compiler

@@ -1,6 +1,8 @@
 // import.h - read a scene file into a SourceMesh.
 #pragma once
 
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +27,26 @@ struct ImportOptions {
 // extension, a glTF 1.0 asset, an external file the asset may not read (external_resource.h),
 // a file with no triangles. OBJ `usemtl` groups become material ids; `mtllib` is never opened.
 SourceMesh import_mesh(const std::string& path, const ImportOptions& options = {});
+
+// A scene that draws some mesh more than once (a glTF whose nodes share a mesh): each drawn mesh
+// once, in its own space, and one instance for each draw. to_world is the draw's node transform
+// (object to world, 3x4 row-major, in double).
+struct MeshInstance {
+  uint32_t mesh = 0;
+  std::array<double, 12> to_world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
+};
+struct SourceScene {
+  std::vector<SourceMesh> meshes;       // checked and welded as import_mesh's
+  std::vector<std::string> mesh_names;  // "mesh K": the file's own index of each
+  std::vector<MeshInstance> instances;  // in the file's drawing order
+};
+
+// The scene's instances where the file reuses geometry: a glTF or GLB whose nodes draw a mesh
+// more than once. Every other file, and a glTF that draws each mesh once, gives nothing: its
+// import_mesh is the whole scene. Material ids are numbered over the whole file, as import_mesh
+// numbers them, and every mesh's material_count is the file's. Throws ImportError as
+// import_mesh does.
+std::optional<SourceScene> import_instances(const std::string& path, const ImportOptions& options = {});
 
 // A mesh handed over in memory (the Python package's compile from NumPy arrays), checked and
 // welded as a file's would be. Faces are polygons: face f has face_sizes[f] corners (3 where

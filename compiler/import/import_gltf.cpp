@@ -21,6 +21,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "external_resource.h"
@@ -372,11 +373,34 @@ double determinant3(const Mat4& m) {
          m[8] * (m[1] * m[6] - m[5] * m[2]);
 }
 
-// Flattens the scene graph into one SourceMesh.
+// Flattens the scene graph into one SourceMesh. Material ids are numbered in order of first
+// use in `material_ids`, which several flatteners may share (one per instanced mesh).
 class SceneFlattener {
  public:
-  SceneFlattener(const tinygltf::Model& model, const std::string& path)
-      : model_(model), path_(path) {}
+  SceneFlattener(const tinygltf::Model& model, const std::string& path, std::map<int, uint32_t>& material_ids)
+      : model_(model), path_(path), material_ids_(material_ids) {}
+
+  // The nodes that draw meshes, as visiting add_node would meet them: each one's mesh and its
+  // world transform. Checks the hierarchy as add_node does.
+  void collect_draws(int index, const Mat4& parent, int depth, std::vector<std::pair<int, Mat4>>& draws) const {
+    if (index < 0 || static_cast<size_t>(index) >= model_.nodes.size()) {
+      fail(path_, "node " + std::to_string(index) + " does not exist (the file has " +
+                      std::to_string(model_.nodes.size()) + ")");
+    }
+    if (static_cast<size_t>(depth) > model_.nodes.size()) {
+      fail(path_, "node " + std::to_string(index) + " is its own ancestor (cyclic hierarchy)");
+    }
+    const tinygltf::Node& node = model_.nodes[static_cast<size_t>(index)];
+    const Mat4 world = multiply(parent, local_transform(node, path_, index));
+    if (node.mesh >= 0) {
+      if (static_cast<size_t>(node.mesh) >= model_.meshes.size()) {
+        fail(path_, "mesh " + std::to_string(node.mesh) + " does not exist (the file has " +
+                        std::to_string(model_.meshes.size()) + ")");
+      }
+      draws.emplace_back(node.mesh, world);
+    }
+    for (int child : node.children) collect_draws(child, world, depth + 1, draws);
+  }
 
   void add_node(int index, const Mat4& parent, int depth) {
     if (index < 0 || static_cast<size_t>(index) >= model_.nodes.size()) {
@@ -411,6 +435,9 @@ class SceneFlattener {
     out_.material_count = std::max<uint32_t>(1, static_cast<uint32_t>(material_ids_.size()));
     return std::move(out_);
   }
+  // The mesh as made so far, without setting its material count (instanced meshes take the
+  // whole file's count once every mesh is read).
+  SourceMesh take_part() { return std::move(out_); }
 
  private:
   void add_primitive(const tinygltf::Primitive& primitive, const std::string& what,
@@ -572,27 +599,33 @@ class SceneFlattener {
   const tinygltf::Model& model_;
   const std::string& path_;
   SourceMesh out_;
-  std::map<int, uint32_t> material_ids_;
+  std::map<int, uint32_t>& material_ids_;
 };
+
+// The scenes to draw: the default scene if there is one, else every scene (a file without
+// `scene` leaves the choice to us and dropping geometry is the worse surprise); empty when the
+// file has no scenes at all (a mesh library).
+std::vector<int> scenes_to_draw(const tinygltf::Model& model, const std::string& path) {
+  std::vector<int> scenes;
+  if (model.defaultScene >= 0) {
+    if (static_cast<size_t>(model.defaultScene) >= model.scenes.size()) {
+      fail(path, "default scene " + std::to_string(model.defaultScene) + " does not exist");
+    }
+    scenes.push_back(model.defaultScene);
+  } else {
+    for (size_t s = 0; s < model.scenes.size(); ++s) scenes.push_back(static_cast<int>(s));
+  }
+  return scenes;
+}
 
 }  // namespace
 
 SourceMesh import_gltf(const std::string& path, const ImportOptions& options) {
   const tinygltf::Model model = load_model(path, options);
-  SceneFlattener flattener(model, path);
+  std::map<int, uint32_t> material_ids;
+  SceneFlattener flattener(model, path, material_ids);
   if (model.defaultScene >= 0 || !model.scenes.empty()) {
-    // The default scene if there is one, else every scene: a file without `scene` leaves the
-    // choice to us and dropping geometry is the worse surprise.
-    std::vector<int> scenes;
-    if (model.defaultScene >= 0) {
-      if (static_cast<size_t>(model.defaultScene) >= model.scenes.size()) {
-        fail(path, "default scene " + std::to_string(model.defaultScene) + " does not exist");
-      }
-      scenes.push_back(model.defaultScene);
-    } else {
-      for (size_t s = 0; s < model.scenes.size(); ++s) scenes.push_back(static_cast<int>(s));
-    }
-    for (int s : scenes) {
+    for (int s : scenes_to_draw(model, path)) {
       for (int root : model.scenes[static_cast<size_t>(s)].nodes) flattener.add_node(root, kIdentity, 0);
     }
   } else {
@@ -600,6 +633,41 @@ SourceMesh import_gltf(const std::string& path, const ImportOptions& options) {
     for (size_t m = 0; m < model.meshes.size(); ++m) flattener.add_mesh(static_cast<int>(m), kIdentity);
   }
   return flattener.take();
+}
+
+std::optional<SourceScene> import_gltf_instances(const std::string& path, const ImportOptions& options) {
+  const tinygltf::Model model = load_model(path, options);
+  std::map<int, uint32_t> material_ids;
+  SceneFlattener walker(model, path, material_ids);
+  std::vector<std::pair<int, Mat4>> draws;
+  if (model.defaultScene >= 0 || !model.scenes.empty())
+    for (int s : scenes_to_draw(model, path))
+      for (int root : model.scenes[static_cast<size_t>(s)].nodes) walker.collect_draws(root, kIdentity, 0, draws);
+  std::map<int, int> uses;
+  bool reused = false;
+  for (const auto& [mesh, world] : draws) reused = reused || ++uses[mesh] > 1;
+  if (!reused) return std::nullopt;
+  // Each drawn mesh once, in its own space, in order of first draw (so that material ids are
+  // numbered as a flattened import numbers them); each draw an instance of it.
+  SourceScene scene;
+  std::map<int, uint32_t> object_of;
+  for (const auto& [mesh, world] : draws) {
+    auto [it, inserted] = object_of.emplace(mesh, static_cast<uint32_t>(scene.meshes.size()));
+    if (inserted) {
+      SceneFlattener one(model, path, material_ids);
+      one.add_mesh(mesh, kIdentity);
+      scene.meshes.push_back(one.take_part());
+      scene.mesh_names.push_back("mesh " + std::to_string(mesh));
+    }
+    MeshInstance instance;
+    instance.mesh = it->second;
+    for (int row = 0; row < 3; ++row)
+      for (int col = 0; col < 4; ++col) instance.to_world[size_t(4 * row + col)] = world[size_t(4 * col + row)];
+    scene.instances.push_back(instance);
+  }
+  const uint32_t materials = std::max<uint32_t>(1, static_cast<uint32_t>(material_ids.size()));
+  for (SourceMesh& m : scene.meshes) m.material_count = materials;
+  return scene;
 }
 
 }  // namespace qbvh16::compiler::detail

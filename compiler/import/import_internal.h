@@ -47,6 +47,9 @@ void check_imported(const std::string& path, const SourceMesh& mesh);
 // the caller (import_mesh) checks for finiteness and emptiness and welds afterwards.
 SourceMesh import_openmesh(const std::string& path, const std::string& ext);  // ply off stl
 SourceMesh import_gltf(const std::string& path, const ImportOptions& options);  // .gltf .glb
+// The glTF's drawn meshes and the nodes that draw them, when some mesh is drawn more than once;
+// nothing otherwise (import_gltf's one mesh is then the whole scene).
+std::optional<SourceScene> import_gltf_instances(const std::string& path, const ImportOptions& options);
 SourceMesh import_obj(const std::string& path);       // .obj
 SourceMesh import_drc(const std::string& path);       // .drc
 SourceMesh import_binary_stl(const std::string& path);  // binary .stl, through Draco

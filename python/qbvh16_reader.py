@@ -162,9 +162,10 @@ class OneLevelOnlyError(ValueError, AttributeError):
 
 
 # Attributes that read() sets on one-level files only (§5: an instanced scene has no
-# LeafPrimitiveBegin, quads, triangles or decode sections of its own).
+# LeafPrimitiveBegin, quads, triangles or decode sections of its own), and the properties that
+# raise OneLevelOnlyError (an AttributeError raised by a property lands in __getattr__ too).
 _ONE_LEVEL_ATTRIBUTES = frozenset({"begin", "quads", "triangles", "leaf_decode", "lattice",
-                                   "leaf_lattice"})
+                                   "leaf_lattice", "hit_id_count"})
 
 
 @dataclass(frozen=True)
@@ -627,8 +628,8 @@ class QbvhFile:
         """float32 (N, 8) world rays moved into instance i's object as §7.8 prescribes, with
         M = its to_object: org'[a] = ((M[a][0]*org[0] + M[a][1]*org[1]) + M[a][2]*org[2]) +
         M[a][3] and dir'[a] = (M[a][0]*dir[0] + M[a][1]*dir[1]) + M[a][2]*dir[2] (no
-        translation term, so a -0 stays -0), each product and each sum rounded to float32 in
-        this order (NumPy never fuses them); tmin and tmax are kept. The object's own frame
+        translation term), each product and each sum rounded to float32 in this order (NumPy
+        never fuses them); tmin and tmax are kept. The object's own frame
         (its rays_to_local, §7.6) applies after this. A non-finite result is returned as it is:
         §7.8 makes such a ray miss the object."""
         if not self.instanced:

@@ -308,11 +308,12 @@ def sections_of(f):
     return [(s.type, s.flags, f.data[s.offset:s.offset + s.size]) for s in f.sections]
 
 
-def with_objects(f, blobs, edit_entries=None, **header_changes):
-    """The instanced scene f re-laid out with ObjectFiles holding the files `blobs` (bytes), each
-    at the next multiple of 64 after the one before, and ObjectTable naming them; entries are
-    absolute file offsets (§6.13), so they are computed where rebuild() places ObjectFiles.
-    edit_entries(entries, files_offset) may change the (offset, size) pairs (not their number)."""
+def with_objects(f, blobs, edit_entries=None, sections=None, **header_changes):
+    """The instanced scene f (its sections, or `sections`) re-laid out with ObjectFiles holding
+    the files `blobs` (bytes), each at the next multiple of 64 after the one before, and
+    ObjectTable naming them; entries are absolute file offsets (§6.13), so they are computed
+    where rebuild() places ObjectFiles. edit_entries(entries, files_offset) may change the
+    (offset, size) pairs (not their number)."""
     rel, files = [], bytearray()
     for b in blobs:
         files += bytes(-len(files) % 64)
@@ -321,7 +322,7 @@ def with_objects(f, blobs, edit_entries=None, **header_changes):
 
     def laid_out(table):
         return rebuild(f, [(t, fl, table if t == q.OBJECT_TABLE else bytes(files) if t == q.OBJECT_FILES
-                            else pl) for t, fl, pl in sections_of(f)], **header_changes)
+                            else pl) for t, fl, pl in sections or sections_of(f)], **header_changes)
 
     first = laid_out(bytes(q.OBJECT_ENTRY_DT.itemsize * len(rel)))
     count = struct.unpack_from("<I", first, 28)[0]
@@ -1298,6 +1299,436 @@ class TestClusters(unittest.TestCase):
         lat["step"][0] *= np.float32(1.5)
         self._rejected_by_both(with_payload(f, q.VERTEX_LATTICE, lat.tobytes()),
                                "R33a", "power of two")
+
+
+class TestInstances(unittest.TestCase):
+    """Format 1.5 instanced scenes (feature bit 5, ObjectTable, ObjectFiles, Instances, §5,
+    §6.13, §7.8, §8.9, R36a-R36e), made by `qbvh16 link` from objects compiled now."""
+
+    assertRejected = TestDamage.assertRejected
+    _rejected_by_both = TestClusters._rejected_by_both
+
+    # (name, source, compile options): objects of every mode and tree, one framed (§7.6)
+    OBJECTS = [
+        ("tetra.wide", "tetra.obj", "--mode watertight --nodes wide --leaf-size 1"),
+        ("strip.paper", "strip.off", "--mode paper --leaf-size 1"),
+        ("grid2x2.float", "grid2x2.obj", "--mode float --leaf-size 2"),
+        ("tetra.clusters-framed", "tetra.obj",
+         "--mode watertight --nodes wide --leaves clusters --leaf-size 1 --frame always"),
+        ("strip.precise", "strip.off",
+         "--mode watertight --nodes pairs --leaf-size 1 --max-error-relative 1e-6"),
+    ]
+    C30, S30 = 0.8660254037844387, 0.5  # a rotation whose entries round to float32
+    INSTANCES = [  # close together, so that rays pass through several instances' boxes
+        {"object": 0},
+        {"object": 1, "transform": [[0.75, 0, 0, -1], [0, 0.75, 0, -1], [0, 0, 0.75, 0.3]], "id": 7},
+        {"object": 2, "transform": [[C30, -S30, 0, -0.5], [S30, C30, 0, 0.1], [0, 0, 1, 0.3]]},
+        {"object": 3, "transform": [[0.5, 0.1, 0, 0.6], [0, 0.5, 0, 0.2], [0, 0, 0.25, 1], [0, 0, 0, 1]],
+         "id": 4000000000},
+        {"object": 0, "transform": [[-1, 0, 0, 2], [0, 1, 0, 1], [0, 0, 1, 0]]},  # a mirror
+        {"object": 4, "transform": [[1, 0, 0, -0.5], [0, 0, -1, 2.2], [0, 1, 0, -0.5]]},
+        # instance 1 again: every hit ties with instance 1's, which §8.9 keeps
+        {"object": 1, "transform": [[0.75, 0, 0, -1], [0, 0.75, 0, -1], [0, 0, 0.75, 0.3]], "id": 8},
+    ]
+
+    @classmethod
+    def setUpClass(cls):
+        cls.cli = reference_cli()
+        if cls.cli is None:
+            raise unittest.SkipTest("no qbvh16 tool (set QBVH16_CLI)")
+        cls._dir = tempfile.TemporaryDirectory()
+        d = cls.dir = cls._dir.name
+        cls.object_paths = []
+        for name, source, options in cls.OBJECTS:
+            path = os.path.join(d, name + ".qbvh16")
+            compile_vector(cls.cli, source, options.split(), path)
+            cls.object_paths.append(path)
+        scene = {"objects": [os.path.basename(p) for p in cls.object_paths], "instances": cls.INSTANCES}
+        with open(os.path.join(d, "scene.json"), "w", encoding="utf-8") as fh:
+            json.dump(scene, fh)
+        cls.scene_path = os.path.join(d, "scene.qbvh16")
+        cls.two_path = os.path.join(d, "two.qbvh16")
+        cls.run_cli("link", os.path.join(d, "scene.json"), "-o", cls.scene_path)
+        cls.run_cli("link", *cls.object_paths[:2], "-o", cls.two_path)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls._dir.cleanup()
+
+    @classmethod
+    def run_cli(cls, *args):
+        return subprocess.run([cls.cli, "-q", *args], check=True, capture_output=True, text=True).stdout
+
+    def info(self, path):
+        return json.loads(self.run_cli("info", path, "--json"))
+
+    def trace(self, path, rays, *options):
+        rays_path, hits_path = os.path.join(self.dir, "rays.npy"), os.path.join(self.dir, "hits.npy")
+        np.save(rays_path, np.asarray(rays, np.float32))
+        self.run_cli("trace", path, "--rays", rays_path, "--out", hits_path, *options)
+        return load_hits(hits_path)
+
+    def ray_set(self, path, kind, count=1000):
+        out = os.path.join(self.dir, f"{kind}.rays.npy")
+        self.run_cli("rays", path, "--kind", kind, "--count", str(count), "--width", "64", "--height", "48",
+                     "--seed", "5", "-o", out)
+        return np.load(out)
+
+    # -- reading ----------------------------------------------------------------------------
+    def test_reads_a_linked_scene(self):
+        s = q.read(self.scene_path)
+        self.assertTrue(s.instanced)
+        self.assertEqual((s.mode, s.version_major, s.version_minor), ("instanced", 1, 5))
+        self.assertEqual(s.feature_flags & q.REQUIRED_FEATURE_MASK, q.FEATURE_INSTANCES)
+        self.assertFalse(s.quantized or s.wide or s.clustered)
+        self.assertEqual(set(s.known), {q.NODE_PAIRS_F32, q.INSTANCES, q.OBJECT_TABLE, q.OBJECT_FILES,
+                                        q.METADATA})
+        self.assertEqual((s.leaf_count, s.primitive_count, s.max_leaf_primitives),
+                         (len(self.INSTANCES), len(self.INSTANCES), 1))
+        self.assertEqual((s.box_grid_origin, s.box_grid_step), ((0.0, 0.0, 0.0), 0.0))
+        # the objects: each the file compiled, byte for byte, where ObjectTable says (offsets from
+        # the start of the file, 64-byte aligned, in order inside ObjectFiles)
+        self.assertEqual(len(s.objects), len(self.OBJECTS))
+        files = s.known[q.OBJECT_FILES]
+        end = files.offset
+        for k, (o, path) in enumerate(zip(s.objects, self.object_paths)):
+            with self.subTest(object=k):
+                self.assertIsInstance(o, q.QbvhFile)
+                self.assertFalse(o.instanced)
+                self.assertEqual(o.data, read_bytes(path))
+                alone = q.read(path)
+                self.assertEqual((o.mode, o.wide, o.clustered, o.triangle_count),
+                                 (alone.mode, alone.wide, alone.clustered, alone.triangle_count))
+                offset, size = (int(x) for x in s.object_table[k])
+                self.assertEqual(s.data[offset:offset + size], o.data)
+                self.assertEqual((offset % 64, size), (0, o.file_size))
+                self.assertGreaterEqual(offset, end)
+                end = offset + size
+                self.assertEqual(o.name, f"{self.scene_path} object {k}")
+        self.assertLessEqual(end, files.offset + files.size)
+        self.assertIsNotNone(s.objects[3].frame_exponent)  # the framed one
+        # the instances as linked: object, user id (default: the index), to_world rounded to float32
+        inst = s.instances
+        self.assertEqual(inst.dtype, q.INSTANCE_RECORD_DT)
+        self.assertEqual(inst["object"].tolist(), [e["object"] for e in self.INSTANCES])
+        self.assertEqual(inst["user_id"].tolist(), [e.get("id", i) for i, e in enumerate(self.INSTANCES)])
+        for i, e in enumerate(self.INSTANCES):
+            with self.subTest(instance=i):
+                m = np.array(e.get("transform", np.eye(4)[:3]), np.float64)[:3]
+                self.assertEqual(inst["to_world"][i].tobytes(), m.astype("<f4").tobytes())
+                # to_object: the inverse of the stored to_world (in double, rounded to float)
+                w = np.vstack([inst["to_world"][i].astype(np.float64), [0, 0, 0, 1]])
+                o = np.vstack([inst["to_object"][i].astype(np.float64), [0, 0, 0, 1]])
+                np.testing.assert_allclose(o, np.linalg.inv(w), rtol=2**-22, atol=2**-22)
+        self.assertEqual(s.instances["to_object"][2].dtype, np.float32)
+        self.assertEqual(s.triangle_count, sum(s.objects[e["object"]].triangle_count for e in self.INSTANCES))
+        # the tree: a float pair tree over the instances, each reached once
+        self.assertEqual(s.check_tree(), s.tree_depth)
+        self.assertGreater(s.tree_depth, 1)
+        lo, hi = s.node_boxes()
+        self.assertEqual((lo.shape, lo.dtype), ((s.node_pair_count, 2, 3), np.float32))
+        info = s.node_info()
+        leaves = sorted(int(w) & q.NODE_INDEX_MASK for w in info.ravel() if w != q.EMPTY_NODE and w & q.LEAF_BIT)
+        self.assertEqual(leaves, list(range(s.leaf_count)))
+        s.check_conservative()  # every instance's box holds its object where to_world puts it
+        # identity placements: `link a b`
+        t = q.read(self.two_path)
+        self.assertEqual(t.instances["object"].tolist(), [0, 1])
+        self.assertEqual(t.instances["user_id"].tolist(), [0, 1])
+        for i in range(2):
+            self.assertEqual(t.instances["to_world"][i].tolist(), np.eye(4)[:3].tolist())
+            self.assertEqual(t.instances["to_object"][i].tolist(), np.eye(4)[:3].tolist())
+        self.assertEqual([o.data for o in t.objects], [read_bytes(p) for p in self.object_paths[:2]])
+
+    def test_counts_match_cpp_info(self):
+        for path in (self.scene_path, self.two_path):
+            with self.subTest(os.path.basename(path)):
+                s = q.read(path)
+                e = self.info(path)
+                self.assertEqual((e["mode"], e["version"], e["tree"]), ("instanced", "1.5", "pairs"))
+                self.assertEqual(e["instances"], len(s.instances))
+                self.assertEqual(e["leaves"], s.leaf_count)
+                self.assertEqual(e["primitives"], s.primitive_count)
+                self.assertEqual(e["node_pairs"], s.node_pair_count)
+                self.assertEqual(e["tree_depth"], s.tree_depth)
+                self.assertEqual(e["triangles"], s.triangle_count)
+                self.assertEqual(e["max_leaf_primitives"], s.max_leaf_primitives)
+                self.assertEqual(e["bytes_total"], s.file_size)
+                self.assertEqual((e["scene_min"], e["scene_max"]), (list(s.scene_min), list(s.scene_max)))
+                self.assertEqual(e["metadata"], s.metadata())
+                self.assertEqual([(x.name, x.offset, x.size, x.required) for x in s.sections],
+                                 [(x["type"], x["offset"], x["size"], x["required"]) for x in e["sections"]])
+                self.assertEqual(e["object_bytes"], sum(o.file_size for o in s.objects))
+                uses = np.bincount(s.instances["object"], minlength=len(s.objects)).tolist()
+                self.assertEqual(len(e["objects"]), len(s.objects))
+                for k, (o, eo) in enumerate(zip(s.objects, e["objects"])):
+                    self.assertEqual((eo["mode"], eo["triangles"], eo["bytes"], eo["instances"],
+                                      eo["version"], eo["tree"]),
+                                     (o.mode, o.triangle_count, o.file_size, uses[k],
+                                      f"{o.version_major}.{o.version_minor}", "wide" if o.wide else "pairs"), k)
+
+    def test_one_level_api_refuses_an_instanced_scene(self):
+        s = q.read(self.scene_path)
+        for call in (lambda: s.triangles, lambda: s.quads, lambda: s.begin, lambda: s.lattice,
+                     s.decoded_triangles, s.decoded_vertices, s.materials, s.quad_offsets, s.lone,
+                     s.primitive_leaf, s.lattice_points, s.cluster_fields, s.primitive_bounds,
+                     lambda: s.hit_id_count, s.wide_child_boxes):
+            with self.assertRaises(ValueError):
+                call()
+        self.assertFalse(hasattr(s, "triangles"))  # an AttributeError too
+        with self.assertRaises(AttributeError):
+            s.no_such_attribute  # noqa: B018
+        f = q.read(vector_bytes("tetra.float.qbvh16"))  # and one-level files keep their API
+        self.assertFalse(f.instanced)
+        self.assertEqual((f.objects, f.instances, f.object_table), (None, None, None))
+        self.assertFalse(hasattr(f, "quads"))
+        with self.assertRaises(ValueError):
+            f.rays_to_instance(0, np.zeros((1, 8), np.float32))
+
+    def test_conservativeness_of_the_instance_boxes(self):
+        """§6.13: a leaf box one float step in from its object's moved box no longer holds it;
+        the file still reads (§11 does not check it), check_conservative() says so."""
+        s = q.read(self.scene_path)
+        info = s.node_info()
+        pair, slot = (int(x) for x in np.argwhere((info != q.EMPTY_NODE) & (info >= q.LEAF_BIT))[0])
+        lo, hi = s.node_boxes()
+        # the instance's box exceeds its object's by the writer's pad: pull it in past that
+        pairs = s.node_pairs.copy()
+        key = f"hi{slot}"
+        pairs[key][pair, 0] = lo[pair, slot, 0] + np.float32(0.5) * (hi[pair, slot, 0] - lo[pair, slot, 0])
+        g = q.read(with_payload(s, q.NODE_PAIRS_F32, pairs.tobytes()))
+        with self.assertRaises(q.QbvhFormatError) as cm:
+            g.check_conservative()
+        self.assertIn("§6.13", str(cm.exception))
+        self.assertIn(f"instance {int(info[pair, slot]) & q.NODE_INDEX_MASK}", str(cm.exception))
+
+    # -- queries, §7.8 and §8.9 ---------------------------------------------------------------
+    def test_ray_transform_arithmetic(self):
+        """§7.8: float32 products and sums in the stated order, not fused, no translation on
+        directions; a -0 direction component stays -0."""
+        s = q.read(self.scene_path)
+        rays = np.array([[0.1, -0.7, 3.3, 0.0, -0.0, 1e-3, -2.5, np.inf],
+                         [1e30, 3.0, -1e-30, -1.0, 0.3, -0.0, 0.0, 7.0]], np.float32)
+        for i, inst in enumerate(s.instances):
+            m = inst["to_object"]
+            got = s.rays_to_instance(i, rays)
+            for r in range(len(rays)):
+                o, d = rays[r, 0:3], rays[r, 4:7]
+                for a in range(3):
+                    x = np.float32(np.float32(np.float32(m[a, 0] * o[0]) + np.float32(m[a, 1] * o[1])) +
+                                   np.float32(m[a, 2] * o[2])) + m[a, 3]
+                    y = np.float32(np.float32(m[a, 0] * d[0]) + np.float32(m[a, 1] * d[1])) + np.float32(m[a, 2] * d[2])
+                    self.assertEqual(np.float32(got[r, a]).tobytes(), np.float32(x).tobytes())
+                    self.assertEqual(np.float32(got[r, 4 + a]).tobytes(), np.float32(y).tobytes())
+                self.assertEqual(got[r, [3, 7]].tobytes(), rays[r, [3, 7]].tobytes())
+        # the identity keeps every ray without a zero coordinate (-0 + +0 makes a -0 +0)
+        t = q.read(self.two_path)
+        rays[:, 3] = 0.25
+        rays[rays == 0] = np.float32(0.125)
+        self.assertEqual(t.rays_to_instance(0, rays).tobytes(), rays.tobytes())
+
+    def test_closest_hits_match_cpp_bit_for_bit(self):
+        """The §8.9 closest hit by brute force (every instance, every triangle, §7.8 and §8.3 in
+        float32) against `qbvh16 trace`: t, u, v, prim and instance bit for bit, for camera,
+        diffuse, shadow and random rays; and any-hit (§8.9) hits exactly where closest hits are,
+        each the §8.3 hit of the triangle and instance it names."""
+        s = q.read(self.scene_path)
+        counts = {}
+        for kind in ("camera", "diffuse", "shadow", "random"):
+            with self.subTest(kind):
+                rays = self.ray_set(self.scene_path, kind)
+                hits = self.trace(self.scene_path, rays)
+                self.assertEqual(hits.dtype, INSTANCE_HIT_DTYPE)
+                mine = instanced_closest_hits(s, rays)
+                found = mine["prim"] != q.INVALID_ID
+                counts[kind] = (len(rays), int(found.sum()), sorted(set(mine["instance"][found].tolist())))
+                for name in INSTANCE_HIT_DTYPE.names:
+                    self.assertEqual(hits[name].tobytes(), mine[name].tobytes(), name)
+                self.assertEqual(hits.tobytes(), mine.tobytes())
+                any_hits = self.trace(self.scene_path, rays, "--any-hit")
+                self.assertEqual((any_hits["prim"] != q.INVALID_ID).tolist(), found.tolist())
+                for r in np.nonzero(found)[0]:
+                    h = any_hits[r]
+                    i = int(h["instance"])
+                    o = s.objects[int(s.instances["object"][i])]
+                    moved = o.rays_to_local(s.rays_to_instance(i, rays[r:r + 1]))
+                    tris, _ = o.decoded_triangles()
+                    hit, t, u, v = watertight_intersect(moved, tris[int(h["prim"])][None])
+                    self.assertTrue(hit[0])
+                    t = o.t_to_world(t, s.rays_to_instance(i, rays[r:r + 1]))
+                    self.assertEqual(np.array([t[0], u[0], v[0]], "<f4").tobytes(),
+                                     np.array([h["t"], h["u"], h["v"]], "<f4").tobytes())
+        # every instance answered some ray, the tie of instances 1 and 6 always went to 1
+        self.assertGreater(counts["camera"][1], 200, counts)
+        self.assertGreater(sum(c[1] for c in counts.values()) - counts["camera"][1], 50, counts)
+        seen = set().union(*(c[2] for c in counts.values()))
+        self.assertEqual(seen, set(range(len(self.INSTANCES))) - {6}, counts)
+
+    def test_one_level_hits_have_no_instance_field(self):
+        """§14: the hit file's dtype tells the two kinds apart."""
+        f = self.object_paths[0]
+        rays = self.ray_set(f, "camera")
+        hits = self.trace(f, rays)
+        self.assertEqual(hits.dtype, HIT_DTYPE)
+        self.assertEqual(hits.tobytes(), closest_hits(q.read(f), rays).tobytes())
+        bad = os.path.join(self.dir, "bad.hits.npy")
+        np.save(bad, np.zeros(3, [("t", "<f4"), ("prim", "<u4")]))
+        with self.assertRaises(ValueError):
+            load_hits(bad)
+
+    # -- damaged files -----------------------------------------------------------------------
+    def test_damaged_scenes_are_rejected(self):
+        """Each R36 check, faults planted with right CRCs, refused by this reader naming the rule
+        and (where the tool is here) by the C++ reader."""
+        s = q.read(self.scene_path)
+        base = sections_of(s)
+        blobs = [o.data for o in s.objects]
+        without = lambda t: rebuild(s, [x for x in base if x[0] != t])  # noqa: E731
+        pairs, inst, table = s.node_pairs.copy(), s.instances.copy(), s.object_table.copy()
+        flags = s.feature_flags
+        leaf = np.argwhere((s.node_info() != q.EMPTY_NODE) & (s.node_info() >= q.LEAF_BIT))[0]
+
+        def pairs_with(**at):
+            p = s.node_pairs.copy()
+            for field, (index, value) in at.items():
+                p[field][index] = value
+            return with_payload(s, q.NODE_PAIRS_F32, p.tobytes())
+
+        def instances_with(i, field, value):
+            x = s.instances.copy()
+            x[field][i] = value
+            return with_payload(s, q.INSTANCES, x.tobytes())
+
+        def entry(k, offset=0, size=0):  # object k's entry moved by offset bytes, resized by size
+            return lambda e, _: [(o + offset, n + size) if j == k else (o, n) for j, (o, n) in enumerate(e)]
+
+        last = len(blobs) - 1
+        cases = [
+            # R36a
+            (set_header(s.data, 24, "<I", flags | q.FEATURE_QUANTIZED), ("R36a", "stands alone")),
+            (set_header(s.data, 24, "<I", flags | q.FEATURE_FRAME), ("R36a", "0x0004")),
+            (rebuild(s, base + [(q.LEAF_PRIMITIVE_BEGIN, 1, bytes(4 * (s.leaf_count + 1)))]),
+             ("R36a", "LeafPrimitiveBegin", "instanced scene")),
+            (rebuild(s, base + [(q.TRIANGLES_F32, 1, bytes(36))]), ("R36a", "TrianglesF32")),
+            (rebuild(s, base + [(q.MATERIAL_IDS, 0, bytes(4 * s.leaf_count))]), ("R36a", "MaterialIds")),
+            (rebuild(s, primitive_count=s.primitive_count + 1), ("R36a", "primitive_count")),
+            (rebuild(s, max_leaf_primitives=2), ("R36a", "max_leaf_primitives")),
+            (rebuild(s, box_grid_step=1.0), ("R36a", "box grid")),
+            (rebuild(s, box_grid_origin=(0.0, float("nan"), 0.0)), ("R36a", "box grid")),
+            (with_payload(s, q.NODE_PAIRS_F32, s.payload(q.NODE_PAIRS_F32) + bytes(64)), ("R36a", "NodePairsF32")),
+            (with_payload(s, q.INSTANCES, s.payload(q.INSTANCES)[:-104]), ("R36a", "Instances")),
+            (without(q.NODE_PAIRS_F32), ("R36a", "NodePairsF32", "missing")),
+            (without(q.INSTANCES), ("R36a", "Instances", "missing")),
+            (without(q.OBJECT_TABLE), ("R36a", "ObjectTable", "missing")),
+            (without(q.OBJECT_FILES), ("R36a", "ObjectFiles", "missing")),
+            (with_payload(s, q.OBJECT_TABLE, b""), ("R36a", "ObjectTable is 0 bytes")),
+            (with_payload(s, q.OBJECT_TABLE, s.payload(q.OBJECT_TABLE) + bytes(8)), ("R36a", "ObjectTable")),
+            # R36b: the tree as R32 and R35
+            (pairs_with(**{f"lo{leaf[1]}": ((leaf[0], 0), np.inf)}), ("R36b", "not valid")),
+            (pairs_with(**{f"hi{leaf[1]}": ((leaf[0], 1), np.nan)}), ("R36b", "not valid")),
+            (pairs_with(**{f"lo{leaf[1]}": ((leaf[0], 2), pairs[f"hi{leaf[1]}"][leaf[0], 2] + 1)}),
+             ("R36b", "not valid")),
+            (pairs_with(info=((leaf[0], leaf[1]), q.LEAF_BIT | s.leaf_count)), ("R36b", "names leaf")),
+            (pairs_with(info=((0, 0), q.EMPTY_NODE)), ("R36b", "empty node")),
+            (rebuild(s, tree_depth=s.tree_depth + 1), ("R36b", "tree_depth")),
+            # R36c
+            (instances_with(3, "object", len(blobs)), ("R36c", "instance 3 names object 5")),
+            (instances_with(1, "to_world", np.where(np.eye(3, 4) > 0, np.nan, inst["to_world"][1])),
+             ("R36c", "instance 1", "non-finite")),
+            (instances_with(6, "to_object", np.full((3, 4), np.inf)), ("R36c", "instance 6", "non-finite")),
+            # R36d: the objects' ranges
+            (with_objects(s, blobs, entry(1, offset=8)), ("R36d", "object 1", "aligned")),
+            (with_objects(s, blobs, lambda e, _: [e[0], e[0]] + e[2:]), ("R36d", "object 1", "after the end")),
+            (with_objects(s, blobs, entry(0, offset=-64)), ("R36d", "object 0", "ObjectFiles")),
+            (with_objects(s, blobs, entry(last, size=1)), ("R36d", f"object {last}", "ObjectFiles")),
+            (with_objects(s, blobs, entry(last, offset=1 << 40)), ("R36d", f"object {last}")),
+            # R36d: each object a file passing §11 on its own
+            (with_objects(s, blobs, entry(2, size=-1)), ("R36d", "object 2: R5")),
+            (with_objects(s, blobs[:1] + [b"\0" * 64] + blobs[2:]), ("R36d", "object 1: R1")),
+            (with_objects(s, blobs[:1] + [b"\0" * 256] + blobs[2:]), ("R36d", "object 1: R2")),
+            (with_objects(s, blobs[:2] + [set_header(blobs[2], 88, "<Q", 9)] + blobs[3:], triangle_count=s.triangle_count + 1),
+             ("R36d", "object 2: R30")),
+            (with_objects(s, [set_header(blobs[0], 136, "<I", 1)] + blobs[1:]), ("R36d", "object 0: R9")),
+            (with_objects(s, [set_header(blobs[0], 24, "<I", q.read(blobs[0]).feature_flags | 1 << 6)] + blobs[1:]),
+             ("R36d", "object 0: R6")),
+            (with_objects(s, blobs[:3] + [rebuild(q.read(blobs[3]), [x for x in sections_of(q.read(blobs[3]))
+                                                                     if x[0] != q.SCENE_FRAME])] + blobs[4:]),
+             ("R36d", "object 3: R33d")),
+            # R36e
+            (rebuild(s, triangle_count=s.triangle_count + 1), ("R36e", "triangle_count")),
+            (rebuild(s, triangle_count=s.triangle_count - s.objects[0].triangle_count), ("R36e",)),
+            # the required sections of 1.5 are checksummed like any other (R16)
+            (s.data[:-1] + bytes([s.data[-1] ^ 1]), ("R16", "ObjectFiles")),
+        ]
+        for i, (damaged, words) in enumerate(cases):
+            with self.subTest(case=i, words=words):
+                self._rejected_by_both(damaged, *words)
+        # with_objects of the objects as they are is the file itself (§13 layout)
+        self.assertEqual(with_objects(s, blobs), s.data)
+
+    def test_instanced_objects_are_refused(self):
+        """R36d: two levels at most. An object that is itself an instanced scene is refused
+        from its feature bits, before it is read: here its own object is damaged, and that is
+        not what the message names."""
+        s = q.read(self.scene_path)
+        t = q.read(self.two_path)
+        inner_damaged = with_objects(t, [t.objects[0].data, t.objects[1].data[:-1]])
+        self.assertRejected(inner_damaged, "R36d", "object 1")
+        blobs = [o.data for o in s.objects]
+        nested = with_objects(s, blobs[:1] + [inner_damaged] + blobs[2:],
+                              triangle_count=s.triangle_count)
+        message = self._rejected_by_both(nested, "R36d", "object 1", "feature bit 5", "two levels")
+        self.assertNotIn("R5", message)
+        self.assertEqual(message.count("R36d"), 1)
+        # a scene whose object 1 is a good instanced scene: the same
+        nested = with_objects(s, blobs[:1] + [t.data] + blobs[2:])
+        self._rejected_by_both(nested, "R36d", "object 1", "two levels")
+
+    def test_one_level_files_hold_no_instance_sections(self):
+        """§3.3: sections 19 to 21 exactly when feature bit 5 is set (this reader's R36a)."""
+        s = q.read(self.scene_path)
+        for name in ("strip.paper.qbvh16", "tetra.float.qbvh16", "strip.clusters-w2.qbvh16"):
+            f = q.read(vector_bytes(name))
+            base = sections_of(f)
+            for t in (q.OBJECT_TABLE, q.OBJECT_FILES, q.INSTANCES):
+                for flags in (0, 1):
+                    with self.subTest(name, type=t, flags=flags):
+                        self._rejected_by_both(rebuild(f, base + [(t, flags, s.payload(t))]),
+                                               "R36a", q.SECTION_NAMES[t], "one-level")
+
+    def test_unknown_bits_and_types_in_1_5(self):
+        """R6: bits 6 to 15 are unknown (bits 16 to 31 ignored); R14: types 0 and above 21."""
+        s = q.read(self.scene_path)
+        for bit in (6, 7, 15):
+            self._rejected_by_both(set_header(s.data, 24, "<I", s.feature_flags | 1 << bit), "R6", f"0x{1 << bit:04x}")
+        q.read(set_header(s.data, 24, "<I", s.feature_flags | 1 << 16 | 1 << 31))
+        base = sections_of(s)
+        for t in (0, 22, 0xFFFFFFFF):
+            with self.subTest(type=t):
+                g = q.read(with_objects(s, [o.data for o in s.objects],  # skipped
+                                        sections=base[:1] + [(t, 0, b"opaque")] + base[1:]))
+                self.assertEqual(len(g.sections), len(base) + 1)
+                self._rejected_by_both(rebuild(s, base + [(t, 1, b"x")]), "R14", str(t))
+
+    def test_checksums_of_objects(self):
+        """R36d lets a reader skip R16 inside an object whose bytes ObjectFiles' checksum
+        covered (so do both readers); ObjectFiles' own checksum is R16's."""
+        s = q.read(self.scene_path)
+        blobs = [o.data for o in s.objects]
+        o = q.read(blobs[2])
+        stale = bytearray(blobs[2])  # a section CRC of object 2 made wrong, its header CRC right
+        entry_at = q.HEADER_SIZE + q.SECTION_ENTRY_SIZE * 0 + 24
+        struct.pack_into("<I", stale, entry_at, o.sections[0].crc32 ^ 1)
+        struct.pack_into("<I", stale, 140, q.header_crc(bytes(stale), o.section_count))
+        self.assertRejected(bytes(stale), "R16")
+        scene = with_objects(s, blobs[:2] + [bytes(stale)] + blobs[3:])
+        self.assertEqual(q.read(scene).objects[2].data, bytes(stale))
+        self.assertTrue(cpp_accepts(self.cli, scene))
+        # a byte of ObjectFiles flipped (the last object's Metadata): R16, unless asked to skip it
+        b = bytearray(s.data)
+        b[-1] ^= 0x40
+        self.assertRejected(bytes(b), "R16", "ObjectFiles")
+        self.assertEqual(q.read(bytes(b), verify_checksums=False).objects[-1].data[-1], b[-1])
 
 
 class TestCrc(unittest.TestCase):

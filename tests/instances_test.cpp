@@ -223,6 +223,27 @@ TEST(Instances, OneIdentityInstanceAnswersAsItsObject) {
   }
 }
 
+TEST(Instances, ARayTheTransformOverflowsMisses) {
+  // The bunny at 1e-30 of its size: to_object scales by 1e30, so a direction of 1e10 overflows.
+  LinkInstance tiny;
+  for (int a = 0; a < 3; ++a) tiny.to_world[a][a] = 1e-30;
+  const std::vector<uint8_t> b = compiler::link_scene_bytes({fixture().objects[0]}, {tiny});
+  const Scene s = Scene::from_bytes(b.data(), b.size(), "tiny");
+  const FileHeader& h = object_scenes()[0].header();
+  Ray r{};
+  for (int a = 0; a < 3; ++a) r.org[a] = float(1e-30 * 0.5 * (h.scene_min[a] + h.scene_max[a]));
+  r.org[2] = float(1e-30 * (h.scene_min[2] - 1.0));
+  r.dir[2] = 1.0f;
+  r.tmax = kInfinity;
+  const InstanceHit near = s.intersect_instance(r);
+  ASSERT_NE(near.prim, kInvalidId);  // the same ray, at a scale the map keeps finite, hits
+  r.dir[2] = 1e10f;
+  const InstanceHit far = s.intersect_instance(r);
+  EXPECT_EQ(far.prim, kInvalidId);
+  EXPECT_EQ(far.instance, kInvalidId);
+  EXPECT_EQ(instance_ray(s.instance(0), r).dir[2], 0.0f);  // a defined miss (spec 7.8)
+}
+
 TEST(Instances, HitsDoNotDependOnThreadsAndTheHitFormAgrees) {
   const std::vector<Ray> rays = test_rays("diffuse", 20000);
   std::vector<InstanceHit> one(rays.size()), three(rays.size());

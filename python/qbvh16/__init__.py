@@ -41,6 +41,8 @@ __all__ = [
     "FORMAT_VERSION",
     "HAVE_CUDA",
     "HIT_DTYPE",
+    "INSTANCE_DTYPE",
+    "INSTANCE_HIT_DTYPE",
     "INVALID_ID",
     "CompileError",
     "CompileResult",
@@ -51,6 +53,7 @@ __all__ = [
     "WriteError",
     "compile",
     "compile_mesh",
+    "link",
     "make_rays",
     "validate",
 ]
@@ -59,6 +62,15 @@ __all__ = [
 #: and third corners, and the hit id ``prim`` (:data:`INVALID_ID` on a miss). The records of
 #: ``qbvh16 trace``'s hit files, byte for byte.
 HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])
+
+#: A hit of an instanced scene (format 1.5): :data:`HIT_DTYPE`'s fields, ``prim`` a hit id of
+#: the instance's object, and ``instance``, the instance's index (INVALID_ID on a miss). The
+#: records of ``qbvh16 trace``'s hit files for such a scene.
+INSTANCE_HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4"), ("instance", "<u4")])
+
+#: An instanced scene's instance: the object it places, the application's id for it, and its
+#: object-to-world map (3x4, row-major: world = M @ (p, 1)).
+INSTANCE_DTYPE = np.dtype([("object", "<u4"), ("user_id", "<u4"), ("to_world", "<f4", (3, 4))])
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -86,6 +98,7 @@ def _compile_options(
     frame: str,
     memory_limit: Union[int, str, None],
     resource_roots: Sequence[PathLike],
+    flatten: bool = False,
 ) -> Dict[str, Any]:
     def count(name: str, value: int, low: int, high: int) -> int:
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -107,6 +120,7 @@ def _compile_options(
         "subdivide": count("subdivide", subdivide, 0, 10),
         "keep_ids": bool(keep_ids),
         "resource_roots": [os.fspath(r) for r in resource_roots],
+        "flatten": bool(flatten),
     }
     for name, value in (("max_error", max_error), ("max_error_relative", max_error_relative)):
         if value is not None:
@@ -136,9 +150,13 @@ def compile(
     frame: str = "auto",
     memory_limit: Union[int, str, None] = None,
     resource_roots: Sequence[PathLike] = (),
+    flatten: bool = False,
 ) -> CompileResult:
     """Compiles a mesh file (OBJ, PLY, OFF, STL, glTF, GLB, Draco), or several placed side by
     side, as ``qbvh16 compile`` does with the same options.
+
+    A glTF that draws a mesh more than once becomes an instanced scene (each mesh compiled
+    once, each draw an instance; ``stats["instances"]``), unless ``flatten``.
 
     ``output``: the file to write (atomically: nothing is left behind on failure); without it
     the bytes are returned. ``threads=0`` uses all cores; the bytes do not depend on it.
@@ -147,7 +165,7 @@ def compile(
     output cannot be written, ``ValueError`` for an option out of its range.
     """
     options = _compile_options(mode, nodes, leaves, node_width, leaf_size, threads, sah_bins, subdivide, keep_ids,
-                               max_error, max_error_relative, frame, memory_limit, resource_roots)
+                               max_error, max_error_relative, frame, memory_limit, resource_roots, flatten)
     if isinstance(source, (str, os.PathLike)):
         inputs = [os.fspath(source)]
     else:
@@ -327,22 +345,54 @@ class Scene:
     def file_size(self) -> int:
         return self._scene.file_size
 
+    @property
+    def instanced(self) -> bool:
+        """An instanced scene (format 1.5): objects placed by instances. Its hits are
+        :data:`INSTANCE_HIT_DTYPE` records, and :meth:`triangles` and :meth:`materials` take the
+        hits' instances too."""
+        return self._scene.instanced
+
+    @property
+    def instance_count(self) -> int:
+        """The instances (1 for a one-level file, its own instance 0)."""
+        return self._scene.instance_count
+
+    @property
+    def object_count(self) -> int:
+        return self._scene.object_count
+
+    @property
+    def instances(self) -> np.ndarray:
+        """An instanced scene's instances, :data:`INSTANCE_DTYPE` records in index order (empty
+        for a one-level file)."""
+        objects, users, maps = self._scene.instance_records()
+        out = np.empty(len(objects), dtype=INSTANCE_DTYPE)
+        out["object"], out["user_id"], out["to_world"] = objects, users, maps
+        return out
+
     def trace(self, rays: Any, *, any_hit: bool = False, threads: int = 0, out: Optional[np.ndarray] = None) -> np.ndarray:
         """Traces rays, (N, 8) float32 rows ``ox oy oz tmin dx dy dz tmax`` (other types and
         layouts are converted, which copies), and returns N :data:`HIT_DTYPE` records.
 
+        An instanced scene's hits are :data:`INSTANCE_HIT_DTYPE` records (``out`` of that type).
         ``any_hit``: stop at the first hit found (shadow rays). ``threads=0`` uses all cores;
         the hits do not depend on it. ``out``: a C-contiguous HIT_DTYPE array of N records to
         fill instead of allocating one. The hits are those of ``qbvh16 trace``, to the bit.
         """
         r = _rows(rays, 8, "rays")
+        instanced = self._scene.instanced
+        dtype = INSTANCE_HIT_DTYPE if instanced else HIT_DTYPE
         if out is None:
-            out = np.empty(r.shape[0], dtype=HIT_DTYPE)
-        elif out.dtype != HIT_DTYPE or out.shape != (r.shape[0],) or not out.flags.c_contiguous:
-            raise ValueError(f"out must be a C-contiguous HIT_DTYPE array of shape ({r.shape[0]},)")
+            out = np.empty(r.shape[0], dtype=dtype)
+        elif out.dtype != dtype or out.shape != (r.shape[0],) or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous {'INSTANCE_' if instanced else ''}HIT_DTYPE array of shape "
+                             f"({r.shape[0]},)")
         if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
             raise ValueError(f"threads must be a non-negative integer, not {threads!r}")
-        self._scene.trace(r, out.view(np.float32).reshape(-1, 4), bool(any_hit), int(threads))
+        if instanced:
+            self._scene.trace_instances(r, out.view(np.float32).reshape(-1, 5), bool(any_hit), int(threads))
+        else:
+            self._scene.trace(r, out.view(np.float32).reshape(-1, 4), bool(any_hit), int(threads))
         return out
 
     def intersect(self, origins: Any, directions: Any, tmin: Any = 0.0, tmax: Any = np.inf, *,
@@ -365,15 +415,40 @@ class Scene:
                 raise ValueError(f"{name} must be a non-negative integer, not {value!r}")
         return self._scene.rays(kind, int(width), int(height), int(count), int(seed))
 
-    def triangles(self, ids: Any) -> np.ndarray:
+    def triangles(self, ids: Any, instances: Any = None) -> np.ndarray:
         """The world-space corners (N, 3, 3) float64 of each hit id's triangle, as the traversal
-        intersected it (the decoded vertices); NaN for a miss or an absent triangle."""
-        return self._scene.triangles(_ids(ids))
+        intersected it (the decoded vertices); NaN for a miss or an absent triangle. An
+        instanced scene's hit ids are its objects': give the hits' ``instances`` too (or pass
+        the hit records themselves as ``ids``), and each triangle is moved by its instance."""
+        ids, instances = self._hit_ids(ids, instances)
+        if instances is not None:
+            return self._scene.world_triangles(instances, ids)
+        return self._scene.triangles(ids)
 
-    def materials(self, ids: Any) -> np.ndarray:
+    def materials(self, ids: Any, instances: Any = None) -> np.ndarray:
         """The material id of each hit id, uint32 (0 in a scene of one material; INVALID_ID for
-        a miss)."""
-        return self._scene.materials(_ids(ids))
+        a miss). An instanced scene's: with the hits' ``instances``, as for :meth:`triangles`."""
+        ids, instances = self._hit_ids(ids, instances)
+        if instances is not None:
+            return self._scene.instance_materials(instances, ids)
+        return self._scene.materials(ids)
+
+    def _hit_ids(self, ids: Any, instances: Any) -> "tuple[np.ndarray, Optional[np.ndarray]]":
+        """Hit ids and, for an instanced scene, their instances (from INSTANCE_HIT_DTYPE records
+        given as ids, or given apart)."""
+        if isinstance(ids, np.ndarray) and ids.dtype == INSTANCE_HIT_DTYPE:
+            ids, instances = ids["prim"], ids["instance"] if instances is None else instances
+        elif isinstance(ids, np.ndarray) and ids.dtype == HIT_DTYPE:
+            ids = ids["prim"]
+        ids = _ids(ids)
+        if not self._scene.instanced:
+            return ids, None
+        if instances is None:
+            raise ValueError("an instanced scene's hit ids need their instances (pass the hits, or instances=)")
+        instances = _ids(instances)
+        if instances.shape != ids.shape:
+            raise ValueError(f"{instances.shape[0]} instances for {ids.shape[0]} hit ids")
+        return ids, instances
 
     def source_triangles(self, ids: Any) -> np.ndarray:
         """The source mesh's triangle index of each hit id (files compiled with keep_ids)."""
@@ -382,6 +457,64 @@ class Scene:
     def __repr__(self) -> str:
         i = self.info
         return f"<qbvh16.Scene {self._name!r}: {i['triangles']} triangles, {i['mode']}, {i['bytes_total']} bytes>"
+
+
+def _transform(value: Any, where: str) -> np.ndarray:
+    """A 3x4 object-to-world map from 3x4, 4x4 (last row 0 0 0 1) or 12 numbers."""
+    m = np.asarray(value, dtype=np.float64)
+    if m.shape == (12,):
+        m = m.reshape(3, 4)
+    if m.shape == (4, 4):
+        if not np.array_equal(m[3], [0, 0, 0, 1]):
+            raise ValueError(f"{where}: a 4x4 transform's last row must be 0 0 0 1")
+        m = m[:3]
+    if m.shape != (3, 4):
+        raise ValueError(f"{where}: a transform is 3x4, 4x4 or 12 numbers, not shape {m.shape}")
+    return m
+
+
+def link(
+    objects: Sequence[Union[PathLike, bytes]],
+    instances: Any,
+    output: Optional[PathLike] = None,
+    *,
+    threads: int = 0,
+) -> Optional[bytes]:
+    """Places compiled one-level files (paths or bytes) as instances in one instanced scene,
+    as ``qbvh16 link`` does: the objects copied in unchanged, not recompiled.
+
+    ``instances``: a sequence of dicts ``{"object": k, "transform": 3x4 or 4x4 (identity when
+    absent), "id": user id (its index when absent)}``, as in a scene description, or an
+    :data:`INSTANCE_DTYPE` array (``to_world`` in float32, as stored). Writes ``output``
+    atomically (the objects streamed from their files) or returns the bytes. The bytes do not
+    depend on ``threads``. Raises :class:`CompileError` naming the object or instance that cannot
+    be linked."""
+    if isinstance(instances, np.ndarray) and instances.dtype == INSTANCE_DTYPE:
+        objects_of = instances["object"].astype(np.uint32)
+        users = instances["user_id"].astype(np.uint32)
+        maps = instances["to_world"].astype(np.float64)
+    else:
+        n = len(instances)
+        objects_of = np.empty(n, np.uint32)
+        users = np.empty(n, np.uint32)
+        maps = np.empty((n, 3, 4), np.float64)
+        for i, e in enumerate(instances):
+            if not isinstance(e, dict) or "object" not in e:
+                raise ValueError(f"instance {i}: expected a dict with an 'object'")
+            unknown = set(e) - {"object", "transform", "id"}
+            if unknown:
+                raise ValueError(f"instance {i}: unknown keys {sorted(unknown)}")
+            for key, default in (("object", None), ("id", i)):
+                v = e.get(key, default)
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= 0xFFFFFFFF:
+                    raise ValueError(f"instance {i}: {key!r} must be an unsigned 32-bit integer, not {v!r}")
+            objects_of[i], users[i] = e["object"], e.get("id", i)
+            maps[i] = _transform(e["transform"], f"instance {i}") if "transform" in e else np.eye(3, 4)
+    sources = [bytes(o) if isinstance(o, (bytes, bytearray, memoryview)) else os.fspath(o) for o in objects]
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+        raise ValueError(f"threads must be a non-negative integer, not {threads!r}")
+    return _core.link(sources, objects_of, np.ascontiguousarray(maps), users, int(threads),
+                      None if output is None else os.fspath(output))
 
 
 def validate(

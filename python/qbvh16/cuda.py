@@ -23,7 +23,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from . import HIT_DTYPE, Scene, _core, _rows
+from . import HIT_DTYPE, INSTANCE_HIT_DTYPE, Scene, _core, _rows
 
 if not _core.HAVE_CUDA:
     raise ImportError("qbvh16 was built without the CUDA runtime: pip install . -C cmake.define.QBVH16_CUDA=ON")
@@ -72,24 +72,40 @@ class DeviceScene:
     def device_bytes(self) -> int:
         return self._scene.device_bytes
 
+    @property
+    def instanced(self) -> bool:
+        """An instanced scene (format 1.5): its hits are :data:`INSTANCE_HIT_DTYPE` records
+        (device arrays: five 4-byte columns, the fifth the instance's index)."""
+        return self._scene.instanced
+
     def trace(self, rays: Any, *, any_hit: bool = False, out: Any = None, stream: int = 0) -> Any:
         """Traces (N, 8) float32 rays. NumPy (or any host array): returns N HIT_DTYPE records,
         as :meth:`qbvh16.Scene.trace` does. A device array: hits on the device (see the module's
         notes), asynchronous on ``stream``."""
         on_device = hasattr(rays, "__cuda_array_interface__") or (
             hasattr(rays, "__dlpack_device__") and rays.__dlpack_device__()[0] != 1)  # 1: kDLCPU
+        instanced = self._scene.instanced
+        dtype, columns = (INSTANCE_HIT_DTYPE, 5) if instanced else (HIT_DTYPE, 4)
         if not on_device:
             r = _rows(rays, 8, "rays")
-            hits = np.empty(r.shape[0], dtype=HIT_DTYPE) if out is None else out
-            if hits.dtype != HIT_DTYPE or hits.shape != (r.shape[0],) or not hits.flags.c_contiguous:
-                raise ValueError(f"out must be a C-contiguous HIT_DTYPE array of shape ({r.shape[0]},)")
-            self._scene.trace_host(r, hits.view(np.float32).reshape(-1, 4), bool(any_hit))
+            hits = np.empty(r.shape[0], dtype=dtype) if out is None else out
+            if hits.dtype != dtype or hits.shape != (r.shape[0],) or not hits.flags.c_contiguous:
+                raise ValueError(f"out must be a C-contiguous {'INSTANCE_' if instanced else ''}HIT_DTYPE array "
+                                 f"of shape ({r.shape[0]},)")
+            rows = hits.view(np.float32).reshape(-1, columns)
+            if instanced:
+                self._scene.trace_instances_host(r, rows, bool(any_hit))
+            else:
+                self._scene.trace_host(r, rows, bool(any_hit))
             return hits
         ray_pointer, n = _device_rows(rays, 8, "rays")
-        hits = _core.device_hits(n) if out is None else out
-        hit_pointer, m = _device_rows(hits, 4, "out")
+        hits = _core.device_hits(n, columns) if out is None else out
+        hit_pointer, m = _device_rows(hits, columns, "out")
         if m != n:
             raise ValueError(f"out has {m} rows for {n} rays")
-        self._scene.trace_pointers(ray_pointer, hit_pointer, n, bool(any_hit), int(stream))
+        if instanced:
+            self._scene.trace_instances_pointers(ray_pointer, hit_pointer, n, bool(any_hit), int(stream))
+        else:
+            self._scene.trace_pointers(ray_pointer, hit_pointer, n, bool(any_hit), int(stream))
         return hits
 

@@ -21,9 +21,11 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "compile.h"
+#include "link.h"
 #include "import/import.h"
 #include "option_names.h"
 #include "qbvh16/atomic_file.h"
@@ -61,7 +63,12 @@ void translate(const std::exception_ptr& p, void*) {
     PyErr_SetString(g_compile_error, e.what());
   } catch (const WriteFileError& e) {
     PyErr_SetString(g_write_error, e.what());
-  } catch (const std::invalid_argument& e) {  // compiler::OptionError, tools::ray_set's kind
+  } catch (const compiler::LinkError& e) {
+    PyErr_SetString(g_compile_error, e.what());
+  } catch (const std::out_of_range& e) {  // an instance or object index
+    PyErr_SetString(PyExc_IndexError, e.what());
+  } catch (const std::logic_error& e) {  // compiler::OptionError, tools::ray_set's kind; a one-level
+                                         // call on an instanced scene
     PyErr_SetString(PyExc_ValueError, e.what());
 #if QBVH16_WITH_CUDA
   } catch (const cuda::CudaError& e) {
@@ -92,6 +99,7 @@ compiler::CompileOptions compile_options(const nb::dict& d) {
     else if (k == "memory_limit") o.memory_limit = compiler::parse_size(nb::cast<std::string>(value), "memory_limit");
     else if (k == "resource_roots") o.resource_roots = nb::cast<std::vector<std::string>>(value);
     else if (k == "source_name") o.source_name = nb::cast<std::string>(value);
+    else if (k == "flatten") o.flatten = nb::cast<bool>(value);
     else throw nb::type_error(("compile: unknown option '" + k + "'").c_str());
   }
   if (o.threads == 0) o.threads = std::max(1u, std::thread::hardware_concurrency());
@@ -167,6 +175,18 @@ void trace(const Scene& scene, RayRows rays, HitRows hits, bool any_hit, unsigne
   scene.trace(r, h, n, any_hit, threads);
 }
 
+// An instanced scene's hits (InstanceHit, qbvh16/ray.h): (N, 5) rows of 4-byte fields.
+using InstanceHitRows = nb::ndarray<float, nb::shape<-1, 5>, nb::c_contig, nb::device::cpu>;
+
+void trace_instances(const Scene& scene, RayRows rays, InstanceHitRows hits, bool any_hit, unsigned threads) {
+  if (rays.shape(0) != hits.shape(0)) throw nb::value_error("trace: the hit array has another length than the rays");
+  const Ray* r = reinterpret_cast<const Ray*>(rays.data());
+  InstanceHit* h = reinterpret_cast<InstanceHit*>(hits.data());
+  const uint64_t n = rays.shape(0);
+  nb::gil_scoped_release release;
+  scene.trace(r, h, n, any_hit, threads);
+}
+
 // Hit ids must name triangles of the scene; a miss (kInvalidId) is allowed where `misses` is.
 void check_ids(const Scene& scene, const Ids& ids, const char* what) {
   const uint64_t count = scene.id_count();
@@ -200,6 +220,116 @@ nb::ndarray<nb::numpy, double, nb::shape<-1, 3, 3>> triangles(const Scene& scene
     }
   }
   return nb::ndarray<nb::numpy, double, nb::shape<-1, 3, 3>>(out, {n, 3, 3}, owner);
+}
+
+// An instanced scene's world-space triangles of (instance, hit id) pairs: as triangles(), each
+// through its instance's transform (Scene::world_triangle); NaN for a miss.
+nb::ndarray<nb::numpy, double, nb::shape<-1, 3, 3>> world_triangles(const Scene& scene, Ids instances, Ids ids) {
+  if (instances.shape(0) != ids.shape(0)) throw nb::value_error("triangles: instances and ids differ in length");
+  const size_t n = ids.shape(0);
+  double* out = new double[n * 9];
+  nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<double*>(p); });
+  for (size_t i = 0; i < n; ++i) {
+    if (ids.data()[i] == kInvalidId) {
+      for (int k = 0; k < 9; ++k) out[9 * i + k] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
+    const auto w = scene.world_triangle(instances.data()[i], ids.data()[i]);
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k) out[9 * i + 3 * c + k] = w[size_t(c)][size_t(k)];
+  }
+  return nb::ndarray<nb::numpy, double, nb::shape<-1, 3, 3>>(out, {n, 3, 3}, owner);
+}
+
+nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>> instance_materials(const Scene& scene, Ids instances, Ids ids) {
+  if (instances.shape(0) != ids.shape(0)) throw nb::value_error("materials: instances and ids differ in length");
+  const size_t n = ids.shape(0);
+  uint32_t* out = new uint32_t[n];
+  nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<uint32_t*>(p); });
+  for (size_t i = 0; i < n; ++i)
+    out[i] = ids.data()[i] == kInvalidId ? kInvalidId : scene.material(instances.data()[i], ids.data()[i]);
+  return nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>>(out, {n}, owner);
+}
+
+// An instanced scene's instance records as three arrays: object indices, user ids, and the
+// (N, 3, 4) float32 object-to-world maps.
+nb::tuple instance_records(const Scene& scene) {
+  const size_t n = scene.instanced() ? scene.instance_count() : 0;
+  uint32_t* objects = new uint32_t[n + 1];
+  uint32_t* users = new uint32_t[n + 1];
+  float* maps = new float[12 * n + 1];
+  nb::capsule own_objects(objects, [](void* p) noexcept { delete[] static_cast<uint32_t*>(p); });
+  nb::capsule own_users(users, [](void* p) noexcept { delete[] static_cast<uint32_t*>(p); });
+  nb::capsule own_maps(maps, [](void* p) noexcept { delete[] static_cast<float*>(p); });
+  for (size_t i = 0; i < n; ++i) {
+    const InstanceRecord& r = scene.instance(uint32_t(i));
+    objects[i] = r.object;
+    users[i] = r.user_id;
+    std::memcpy(maps + 12 * i, r.to_world, sizeof r.to_world);
+  }
+  return nb::make_tuple(nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>>(objects, {n}, own_objects),
+                        nb::ndarray<nb::numpy, uint32_t, nb::ndim<1>>(users, {n}, own_users),
+                        nb::ndarray<nb::numpy, float, nb::shape<-1, 3, 4>>(maps, {n, 3, 4}, own_maps));
+}
+
+using Transforms = nb::ndarray<const double, nb::shape<-1, 3, 4>, nb::c_contig, nb::device::cpu>;
+
+// `qbvh16 link`: objects given as file paths (str) or file bytes, instances as arrays; to a file
+// (streamed, atomic) or to bytes.
+nb::object link_objects(const nb::list& objects, Ids instance_objects, Transforms transforms, Ids user_ids, unsigned threads,
+                const std::optional<std::string>& output) {
+  const size_t n = instance_objects.shape(0);
+  if (transforms.shape(0) != n || user_ids.shape(0) != n)
+    throw nb::value_error("link: objects, transforms and ids of the instances differ in length");
+  std::vector<compiler::LinkInstance> instances(n);
+  for (size_t i = 0; i < n; ++i) {
+    instances[i].object = instance_objects.data()[i];
+    instances[i].user_id = user_ids.data()[i];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) instances[i].to_world[r][c] = transforms.data()[12 * i + 4 * r + c];
+  }
+  std::vector<std::string> held;  // the bytes objects, kept while the link reads them
+  held.reserve(objects.size());
+  std::vector<compiler::LinkObject> sources;
+  for (size_t k = 0; k < objects.size(); ++k) {
+    nb::handle o = objects[k];
+    if (nb::isinstance<nb::str>(o)) {
+      sources.push_back(compiler::object_file(nb::cast<std::string>(o)));
+    } else if (nb::isinstance<nb::bytes>(o)) {
+      const nb::bytes b = nb::borrow<nb::bytes>(o);
+      held.emplace_back(b.c_str(), b.size());
+      const std::string& bytes = held.back();
+      sources.push_back(compiler::LinkObject{"object " + std::to_string(k), bytes.size(),
+                                             [&bytes](uint64_t at, uint64_t size, uint8_t* out) {
+                                               std::memcpy(out, bytes.data() + at, size);
+                                             }});
+    } else {
+      throw nb::type_error(("link: object " + std::to_string(k) + " is neither a path nor bytes").c_str());
+    }
+  }
+  compiler::LinkOptions options;
+  options.threads = threads;
+  if (output) {
+    {
+      nb::gil_scoped_release release;
+      AtomicFile out(*output);
+      compiler::link_scene(sources, instances, options,
+                           compiler::LinkSink{[&](const uint8_t* d, uint64_t size) { out.append(d, size); },
+                                              [&](uint64_t at, const uint8_t* d, uint64_t size) { out.patch(at, d, size); }});
+      out.commit();
+    }
+    return nb::none();
+  }
+  std::vector<uint8_t> bytes;
+  {
+    nb::gil_scoped_release release;
+    compiler::link_scene(sources, instances, options,
+                         compiler::LinkSink{[&](const uint8_t* d, uint64_t size) { bytes.insert(bytes.end(), d, d + size); },
+                                            [&](uint64_t at, const uint8_t* d, uint64_t size) {
+                                              std::memcpy(bytes.data() + at, d, size);
+                                            }});
+  }
+  return nb::bytes(reinterpret_cast<const char*>(bytes.data()), bytes.size());
 }
 
 // Per hit id: its material (materials) or its source triangle (source_triangles); kInvalidId
@@ -271,33 +401,40 @@ void trace_pointers(const cuda::DeviceScene& scene, uintptr_t rays, uintptr_t hi
               reinterpret_cast<cudaStream_t>(stream));
 }
 
-void trace_host(const cuda::DeviceScene& scene, RayRows rays, HitRows hits, bool any_hit) {
+void trace_instances_pointers(const cuda::DeviceScene& scene, uintptr_t rays, uintptr_t hits, uint64_t count,
+                              bool any_hit, uintptr_t stream) {
+  nb::gil_scoped_release release;
+  scene.trace_instances(reinterpret_cast<const Ray*>(rays), reinterpret_cast<InstanceHit*>(hits), count, any_hit,
+                        reinterpret_cast<cudaStream_t>(stream));
+}
+
+// Host rays and hits (H: Hit or InstanceHit) through the GPU: copied in, traced, copied out.
+template <class H, class Rows>
+void trace_host(const cuda::DeviceScene& scene, RayRows rays, Rows hits, bool any_hit) {
   if (rays.shape(0) != hits.shape(0)) throw nb::value_error("trace: the hit array has another length than the rays");
   const uint64_t n = rays.shape(0);
   if (n == 0) return;
   nb::gil_scoped_release release;
-  void* memory = nullptr;
-  cuda::check(cudaMalloc(&memory, n * (sizeof(Ray) + sizeof(Hit))), "cudaMalloc (rays and hits)");
-  struct Free {
-    void* p;
-    ~Free() { cudaFree(p); }
-  } free_memory{memory};
-  Ray* device_rays = static_cast<Ray*>(memory);
-  Hit* device_hits = reinterpret_cast<Hit*>(device_rays + n);
-  cuda::check(cudaMemcpy(device_rays, rays.data(), n * sizeof(Ray), cudaMemcpyHostToDevice), "cudaMemcpy (rays)");
-  scene.trace(device_rays, device_hits, n, any_hit, nullptr);
-  cuda::check(cudaMemcpy(hits.data(), device_hits, n * sizeof(Hit), cudaMemcpyDeviceToHost), "cudaMemcpy (hits)");
+  const std::vector<Ray> host(reinterpret_cast<const Ray*>(rays.data()), reinterpret_cast<const Ray*>(rays.data()) + n);
+  std::vector<H> out;
+  if constexpr (std::is_same_v<H, InstanceHit>)
+    out = scene.trace_instances(host, any_hit);
+  else
+    out = scene.trace(host, any_hit);
+  std::memcpy(hits.data(), out.data(), n * sizeof(H));
 }
 
 // A device array of n hits, (n, 4) float32 as DLPack sees it (the fourth column holds prim's
-// bits), freed when its last user lets go.
-nb::ndarray<nb::array_api, float, nb::shape<-1, 4>, nb::device::cuda> device_hits(uint64_t n) {
+// bits; an instanced scene's, columns = 5, the fifth the instance's), freed when its last user
+// lets go.
+nb::ndarray<nb::array_api, float, nb::ndim<2>, nb::device::cuda> device_hits(uint64_t n, size_t columns) {
+  if (columns != 4 && columns != 5) throw nb::value_error("device_hits: 4 or 5 columns");
   void* memory = nullptr;
-  cuda::check(cudaMalloc(&memory, std::max<uint64_t>(1, n) * sizeof(Hit)), "cudaMalloc (hits)");
+  cuda::check(cudaMalloc(&memory, std::max<uint64_t>(1, n) * columns * sizeof(float)), "cudaMalloc (hits)");
   nb::capsule owner(memory, [](void* p) noexcept { cudaFree(p); });
   int device = 0;
   cuda::check(cudaGetDevice(&device), "cudaGetDevice");
-  return nb::ndarray<nb::array_api, float, nb::shape<-1, 4>, nb::device::cuda>(static_cast<float*>(memory), {size_t(n), 4}, owner,
+  return nb::ndarray<nb::array_api, float, nb::ndim<2>, nb::device::cuda>(static_cast<float*>(memory), {size_t(n), columns}, owner,
                                                                   {}, nb::dtype<float>(), nb::device::cuda::value,
                                                                   device);
 }
@@ -340,6 +477,7 @@ NB_MODULE(_core, m) {
         "materials"_a.none(), "options"_a, "output"_a.none(), "name"_a);
   m.def("validate_file", &validate_file, "path"_a, "source"_a.none(), "leak_rays"_a, "resource_roots"_a);
   m.def("validate_bytes", &validate_bytes, "data"_a, "name"_a);
+  m.def("link", &link_objects, "objects"_a, "instance_objects"_a, "transforms"_a, "user_ids"_a, "threads"_a, "output"_a.none());
 
   nb::class_<Scene>(m, "Scene")
       .def_static(
@@ -356,6 +494,13 @@ NB_MODULE(_core, m) {
       .def("info_json", [](const Scene& s, const std::string& file) { return tools::scene_info(s, file).dump(); },
            "file"_a)
       .def("trace", &trace, "rays"_a, "hits"_a, "any_hit"_a, "threads"_a)
+      .def("trace_instances", &trace_instances, "rays"_a, "hits"_a, "any_hit"_a, "threads"_a)
+      .def("world_triangles", &world_triangles, "instances"_a, "ids"_a)
+      .def("instance_materials", &instance_materials, "instances"_a, "ids"_a)
+      .def("instance_records", &instance_records)
+      .def_prop_ro("instanced", &Scene::instanced)
+      .def_prop_ro("instance_count", &Scene::instance_count)
+      .def_prop_ro("object_count", &Scene::object_count)
       .def("triangles", &triangles, "ids"_a)
       .def("rays", &make_ray_set, "kind"_a, "width"_a, "height"_a, "count"_a, "seed"_a)
       .def("materials", [](const Scene& s, Ids ids) { return per_id(s, ids, false); }, "ids"_a)
@@ -381,9 +526,13 @@ NB_MODULE(_core, m) {
           "path"_a)
       .def_static("upload", &cuda::DeviceScene::upload, "scene"_a)
       .def("trace_pointers", &trace_pointers, "rays"_a, "hits"_a, "count"_a, "any_hit"_a, "stream"_a)
-      .def("trace_host", &trace_host, "rays"_a, "hits"_a, "any_hit"_a)
+      .def("trace_host", &trace_host<Hit, HitRows>, "rays"_a, "hits"_a, "any_hit"_a)
+      .def("trace_instances_pointers", &trace_instances_pointers, "rays"_a, "hits"_a, "count"_a, "any_hit"_a,
+           "stream"_a)
+      .def("trace_instances_host", &trace_host<InstanceHit, InstanceHitRows>, "rays"_a, "hits"_a, "any_hit"_a)
+      .def_prop_ro("instanced", &cuda::DeviceScene::instanced)
       .def_prop_ro("device_bytes", &cuda::DeviceScene::device_bytes);
-  m.def("device_hits", &device_hits, "count"_a);
+  m.def("device_hits", &device_hits, "count"_a, "columns"_a);
   m.def("dlpack_rows", &dlpack_rows, "array"_a);
 #endif
 }

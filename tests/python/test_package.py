@@ -358,3 +358,109 @@ def test_ray_sets_are_the_programs(compiled, work):
         scene.rays("sideways")
     with pytest.raises(ValueError, match="width"):
         scene.rays("camera", width=0)
+
+
+@pytest.fixture(scope="module")
+def instanced(work):
+    """Two objects compiled by the program, linked by the program from a scene description, and
+    the same instances as the package's link takes them."""
+    objects = [work / "inst-bunny.qbvh16", work / "inst-fandisk.qbvh16"]
+    run("compile", MESHES / "bunny00.off", "-o", objects[0], "-q")
+    run("compile", MESHES / "fandisk.off", "-o", objects[1], "-q", "--mode", "float")
+    instances = [
+        {"object": 0},
+        {"object": 1, "transform": [[0.2, 0, 0, 0.3], [0, 0.2, 0, 0], [0, 0, 0.2, 0]], "id": 7},
+        {"object": 0, "transform": [[0, -0.8, 0, -0.3], [0.8, 0, 0, 0.1], [0, 0, 0.8, 0], [0, 0, 0, 1]]},
+        {"object": 1, "transform": [0.1, 0, 0, 0, 0, 0.1, 0, 0.3, 0, 0, -0.1, 0.1]},
+    ]
+    description = work / "inst.json"
+    description.write_text(json.dumps({"objects": [str(o) for o in objects], "instances": instances}))
+    scene = work / "inst.qbvh16"
+    run("link", description, "-o", scene, "-q")
+    return objects, instances, scene
+
+
+def test_link_gives_the_programs_bytes(instanced, work):
+    objects, instances, scene = instanced
+    data = qbvh16.link([str(o) for o in objects], instances)
+    assert data == scene.read_bytes()
+    out = work / "inst-package.qbvh16"
+    assert qbvh16.link(objects, instances, out, threads=1) is None
+    assert out.read_bytes() == data
+    # Objects as bytes: the same file but for their names in the metadata.
+    from_bytes = qbvh16.Scene.from_bytes(qbvh16.link([o.read_bytes() for o in objects], instances))
+    assert from_bytes.info["objects"] == qbvh16.Scene(scene).info["objects"]
+    # The records as an INSTANCE_DTYPE array link the same instances.
+    records = qbvh16.Scene(scene).instances
+    assert list(records["object"]) == [0, 1, 0, 1] and list(records["user_id"]) == [0, 7, 2, 3]
+    assert qbvh16.link([str(o) for o in objects], records) == data
+    with pytest.raises(qbvh16.CompileError, match="instance 1 names object 5 of 2"):
+        qbvh16.link(objects, [{"object": 0}, {"object": 5}])
+    with pytest.raises(qbvh16.CompileError, match="instance 0: its transform is singular"):
+        qbvh16.link(objects, [{"object": 0, "transform": np.zeros((3, 4))}])
+    with pytest.raises(ValueError, match="last row must be 0 0 0 1"):
+        qbvh16.link(objects, [{"object": 0, "transform": np.ones((4, 4))}])
+
+
+def test_instanced_hits_are_the_programs(instanced, work):
+    _, _, scene_file = instanced
+    scene = qbvh16.Scene(scene_file)
+    assert scene.instanced and scene.instance_count == 4 and scene.object_count == 2
+    assert scene.info["mode"] == "instanced"
+    for kind, any_hit in (("camera", False), ("diffuse", False), ("shadow", True)):
+        rays = scene.rays(kind, width=160, height=120, count=20000)
+        r = work / f"inst-{kind}.npy"
+        np.save(r, rays)
+        out = work / f"inst-{kind}.hits.npy"
+        run("trace", scene_file, "--rays", r, "--out", out, "-q", *(["--any-hit"] if any_hit else []))
+        want = np.load(out)
+        assert want.dtype == qbvh16.INSTANCE_HIT_DTYPE
+        hits = scene.trace(rays, any_hit=any_hit, threads=3)
+        assert hits.dtype == qbvh16.INSTANCE_HIT_DTYPE
+        assert hits.tobytes() == want.tobytes(), kind
+    # World triangles through the instances: the hit points lie on them.
+    rays = scene.rays("camera", width=80, height=60)
+    hits = scene.trace(rays)
+    hit = hits["prim"] != qbvh16.INVALID_ID
+    assert hit.sum() > 100
+    corners = scene.triangles(hits[hit])
+    u, v = hits["u"][hit, None].astype(np.float64), hits["v"][hit, None].astype(np.float64)
+    on_triangle = (1 - u - v) * corners[:, 0] + u * corners[:, 1] + v * corners[:, 2]
+    along_ray = rays[hit, :3].astype(np.float64) + hits["t"][hit, None] * rays[hit, 4:7].astype(np.float64)
+    assert np.abs(on_triangle - along_ray).max() < 1e-4
+    assert (scene.materials(hits[hit]) == 0).all()
+    with pytest.raises(ValueError, match="need their instances"):
+        scene.triangles(hits["prim"][hit])
+    with pytest.raises(ValueError, match="instanced scene"):
+        scene.id_count
+
+
+def test_gltf_reuse_compiles_to_instances(work):
+    """A glTF whose nodes draw one mesh three times: an instanced scene, or one mesh with
+    flatten=True; both draw the same triangles."""
+    vertices, faces = read_off(MESHES / "bunny00.off")
+    positions = vertices.astype("<f4")
+    indices = np.array(faces, dtype="<u4").ravel()
+    blob = positions.tobytes() + indices.tobytes()
+    gltf = {
+        "asset": {"version": "2.0"},
+        "buffers": [{"byteLength": len(blob), "uri": "reuse.bin"}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": positions.nbytes},
+                        {"buffer": 0, "byteOffset": positions.nbytes, "byteLength": indices.nbytes}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": len(positions), "type": "VEC3",
+                       "min": positions.min(0).tolist(), "max": positions.max(0).tolist()},
+                      {"bufferView": 1, "componentType": 5125, "count": len(indices), "type": "SCALAR"}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+        "nodes": [{"mesh": 0}, {"mesh": 0, "translation": [0.3, 0, 0]}, {"mesh": 0, "scale": [0.5, 0.5, 0.5]}],
+        "scenes": [{"nodes": [0, 1, 2]}], "scene": 0,
+    }
+    (work / "reuse.bin").write_bytes(blob)
+    path = work / "reuse.gltf"
+    path.write_text(json.dumps(gltf))
+    data, stats = qbvh16.compile(path)
+    flat, flat_stats = qbvh16.compile(path, flatten=True)
+    assert stats["instances"] == 3 and stats["objects"] == 1 and "instances" not in flat_stats
+    scene, one = qbvh16.Scene.from_bytes(data), qbvh16.Scene.from_bytes(flat)
+    assert scene.instanced and not one.instanced
+    assert scene.triangle_count == one.triangle_count == 3 * stats["triangles"]
+    assert len(data) < len(flat) / 2

@@ -23,7 +23,7 @@ endif()
 
 # In the build tree the module sits beside a copy of the package's Python files, so that
 # PYTHONPATH=build/python imports it without an install.
-set(package_files __init__.py cuda.py _core.pyi py.typed)
+set(package_files __init__.py cuda.py distributed.py _core.pyi py.typed)
 foreach(f IN LISTS package_files)
   configure_file(qbvh16/${f} ${CMAKE_CURRENT_BINARY_DIR}/qbvh16/${f} COPYONLY)
 endforeach()

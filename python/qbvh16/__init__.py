@@ -479,6 +479,7 @@ def link(
     output: Optional[PathLike] = None,
     *,
     threads: int = 0,
+    names: Optional[Sequence[str]] = None,
 ) -> Optional[bytes]:
     """Places compiled one-level files (paths or bytes) as instances in one instanced scene,
     as ``qbvh16 link`` does: the objects copied in unchanged, not recompiled.
@@ -487,8 +488,9 @@ def link(
     absent), "id": user id (its index when absent)}``, as in a scene description, or an
     :data:`INSTANCE_DTYPE` array (``to_world`` in float32, as stored). Writes ``output``
     atomically (the objects streamed from their files) or returns the bytes. The bytes do not
-    depend on ``threads``. Raises :class:`CompileError` naming the object or instance that cannot
-    be linked."""
+    depend on ``threads``. ``names``: how the file's metadata (and messages) name the objects
+    (default: their paths, or "object K" for bytes). Raises :class:`CompileError` naming the
+    object or instance that cannot be linked."""
     if isinstance(instances, np.ndarray) and instances.dtype == INSTANCE_DTYPE:
         objects_of = instances["object"].astype(np.uint32)
         users = instances["user_id"].astype(np.uint32)
@@ -514,7 +516,7 @@ def link(
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
         raise ValueError(f"threads must be a non-negative integer, not {threads!r}")
     return _core.link(sources, objects_of, np.ascontiguousarray(maps), users, int(threads),
-                      None if output is None else os.fspath(output))
+                      None if output is None else os.fspath(output), None if names is None else [str(n) for n in names])
 
 
 def validate(

@@ -34,6 +34,7 @@ def link(
     user_ids: npt.NDArray[np.uint32],
     threads: int,
     output: Optional[str],
+    names: Optional[List[str]],
 ) -> Optional[bytes]: ...
 
 class Scene:

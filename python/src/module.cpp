@@ -277,7 +277,8 @@ using Transforms = nb::ndarray<const double, nb::shape<-1, 3, 4>, nb::c_contig, 
 // `qbvh16 link`: objects given as file paths (str) or file bytes, instances as arrays; to a file
 // (streamed, atomic) or to bytes.
 nb::object link_objects(const nb::list& objects, Ids instance_objects, Transforms transforms, Ids user_ids, unsigned threads,
-                const std::optional<std::string>& output) {
+                const std::optional<std::string>& output, const std::optional<std::vector<std::string>>& names) {
+  if (names && names->size() != objects.size()) throw nb::value_error("link: one name an object");
   const size_t n = instance_objects.shape(0);
   if (transforms.shape(0) != n || user_ids.shape(0) != n)
     throw nb::value_error("link: objects, transforms and ids of the instances differ in length");
@@ -306,6 +307,7 @@ nb::object link_objects(const nb::list& objects, Ids instance_objects, Transform
     } else {
       throw nb::type_error(("link: object " + std::to_string(k) + " is neither a path nor bytes").c_str());
     }
+    if (names) sources.back().name = (*names)[k];
   }
   compiler::LinkOptions options;
   options.threads = threads;
@@ -477,7 +479,8 @@ NB_MODULE(_core, m) {
         "materials"_a.none(), "options"_a, "output"_a.none(), "name"_a);
   m.def("validate_file", &validate_file, "path"_a, "source"_a.none(), "leak_rays"_a, "resource_roots"_a);
   m.def("validate_bytes", &validate_bytes, "data"_a, "name"_a);
-  m.def("link", &link_objects, "objects"_a, "instance_objects"_a, "transforms"_a, "user_ids"_a, "threads"_a, "output"_a.none());
+  m.def("link", &link_objects, "objects"_a, "instance_objects"_a, "transforms"_a, "user_ids"_a, "threads"_a,
+        "output"_a.none(), "names"_a.none());
 
   nb::class_<Scene>(m, "Scene")
       .def_static(

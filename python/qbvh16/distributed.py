@@ -1,0 +1,270 @@
+"""Compile a scene's objects on a Dask cluster and link them on the client (format 1.5).
+
+A scene description names the objects (meshes to compile, or compiled .qbvh16 files to use as
+they are) and places them by instances; see :func:`read_description`. The objects are compiled
+by the cluster's workers, one task an object, largest first; the client then links them
+(:func:`qbvh16.link`). The file is byte for byte the one a single machine makes from the same
+description (:func:`compile_scene_locally`), whatever the cluster: an object's bytes do not
+depend on the threads that compile it, and the link does not depend on the order in which the
+objects come back.
+
+    from qbvh16.distributed import compile_scene
+    compile_scene("scene.json", "scene.qbvh16")                       # a LocalCluster
+    compile_scene("scene.json", "scene.qbvh16", scheduler="tcp://head:8786")
+
+or from a shell: ``python -m qbvh16.distributed scene.json -o scene.qbvh16 [--scheduler ADDR]``.
+
+On a real cluster the workers read the meshes by the paths in the description, so the meshes
+must be on a file system the workers share (or at the same paths on each). The compiled objects
+come back to the client through Dask, or, with ``work_dir`` (also shared), as files there, which
+the client streams into the linked file without holding them in memory.
+
+A worker that fails (its process dies, or the compile raises) has its task retried elsewhere:
+Dask reschedules the tasks of a lost worker by itself, and ``retries`` more attempts are allowed
+for a task that raises. A mesh that cannot be compiled still fails the whole compile after its
+attempts, with the compiler's message naming the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import qbvh16
+
+__all__ = ["ObjectSpec", "SceneSpec", "compile_scene", "compile_scene_locally", "read_description"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class ObjectSpec:
+    """One object of a scene: a mesh to compile with ``options`` (keywords of
+    :func:`qbvh16.compile`), or a compiled one-level ``.qbvh16`` file used as it is."""
+
+    __slots__ = ("source", "options")
+
+    def __init__(self, source: PathLike, options: Optional[Dict[str, Any]] = None):
+        self.source = os.fspath(source)
+        self.options = dict(options or {})
+        if "threads" in self.options:
+            raise ValueError(f"{self.source}: 'threads' is the worker's to choose (the bytes do not depend on it)")
+
+    @property
+    def compiled(self) -> bool:
+        return self.source.lower().endswith(".qbvh16")
+
+    @property
+    def name(self) -> str:
+        """How the linked file's metadata names it: the file's name, without its folder, so that
+        the bytes do not depend on where the files are."""
+        return os.path.basename(self.source)
+
+    def key(self) -> str:
+        """A Dask key for its compile task: the same object and options give the same key."""
+        digest = hashlib.sha1(json.dumps([self.source, self.options], sort_keys=True).encode()).hexdigest()[:16]
+        return f"qbvh16-compile-{self.name}-{digest}"
+
+    def __repr__(self) -> str:
+        return f"ObjectSpec({self.source!r}, {self.options!r})"
+
+
+class SceneSpec:
+    """A scene: its objects and the instances that place them (dicts as :func:`qbvh16.link`
+    takes them)."""
+
+    __slots__ = ("objects", "instances")
+
+    def __init__(self, objects: Sequence[ObjectSpec], instances: Sequence[Dict[str, Any]]):
+        if not objects:
+            raise ValueError("a scene needs at least one object")
+        if not instances:
+            raise ValueError("a scene needs at least one instance")
+        self.objects = list(objects)
+        self.instances = list(instances)
+
+
+def read_description(path: PathLike) -> SceneSpec:
+    """Reads a scene description (JSON). Paths are relative to its folder::
+
+        {"options": {"mode": "watertight", "subdivide": 2},          # for every object (optional)
+         "objects": ["chair.glb",                                    # a mesh, compiled
+                     {"mesh": "table.obj", "options": {"leaves": "clusters"}},
+                     "lamp.qbvh16"],                                 # compiled already: as it is
+         "instances": [{"object": 0, "transform": [[1,0,0,2],[0,1,0,0],[0,0,1,0]], "id": 7}, ...]}
+
+    Each object's options are the scene's, updated by its own. The instances are those of
+    ``qbvh16 link``'s descriptions: "transform" (3x4, 4x4 or 12 numbers) and "id" optional."""
+    path = os.fspath(path)
+    try:
+        with open(path) as f:
+            d = json.load(f)
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read: {e.strerror}") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON: {e}") from None
+    if not isinstance(d, dict) or not isinstance(d.get("objects"), list) or not isinstance(d.get("instances"), list):
+        raise ValueError(f'{path}: expected an object with arrays "objects" and "instances"')
+    unknown = set(d) - {"objects", "instances", "options"}
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {sorted(unknown)}")
+    folder = os.path.dirname(os.path.abspath(path))
+    shared = d.get("options", {})
+    if not isinstance(shared, dict):
+        raise ValueError(f'{path}: "options" is not an object')
+    objects = []
+    for k, o in enumerate(d["objects"]):
+        if isinstance(o, str):
+            source, own = o, {}
+        elif isinstance(o, dict) and isinstance(o.get("mesh"), str) and set(o) <= {"mesh", "options"}:
+            source, own = o["mesh"], o.get("options", {})
+            if not isinstance(own, dict):
+                raise ValueError(f'{path}: object {k}: "options" is not an object')
+        else:
+            raise ValueError(f'{path}: object {k}: expected a file name or {{"mesh": file, "options": {{...}}}}')
+        options = {**shared, **own}
+        objects.append(ObjectSpec(os.path.join(folder, source), options))
+    for i, e in enumerate(d["instances"]):
+        if not isinstance(e, dict) or not isinstance(e.get("object"), int) or not 0 <= e["object"] < len(objects):
+            raise ValueError(f"{path}: instance {i} names no object of the {len(objects)}")
+    return SceneSpec(objects, d["instances"])
+
+
+def _compile_object(source: str, options: Dict[str, Any], work_dir: Optional[str], name: str) -> Union[bytes, str]:
+    """A worker's task: the object compiled with all of the worker's threads; its bytes, or the
+    path of the file it wrote in work_dir (atomically, so a retried task never sees half a file)."""
+    threads = 0
+    try:
+        from distributed import get_worker
+
+        threads = get_worker().state.nthreads
+    except (ImportError, ValueError, AttributeError):
+        pass  # not on a Dask worker: all cores
+    if work_dir is None:
+        data, _ = qbvh16.compile(source, threads=threads, **options)
+        return data
+    out = os.path.join(work_dir, name)
+    qbvh16.compile(source, out, threads=threads, **options)
+    return out
+
+
+def _object_names(spec: SceneSpec) -> List[str]:
+    """Unique names for the objects' files in a work folder, and for the linked file's metadata."""
+    return [f"{k:05d}-{o.name}" + ("" if o.compiled else ".qbvh16") for k, o in enumerate(spec.objects)]
+
+
+def _link(spec: SceneSpec, objects: List[Union[bytes, str]], output: Optional[PathLike]) -> Optional[bytes]:
+    return qbvh16.link(objects, spec.instances, output, names=[o.name for o in spec.objects])
+
+
+def _spec(scene: Union[PathLike, SceneSpec]) -> SceneSpec:
+    return scene if isinstance(scene, SceneSpec) else read_description(scene)
+
+
+def compile_scene_locally(scene: Union[PathLike, SceneSpec], output: Optional[PathLike] = None, *,
+                          threads: int = 0) -> Optional[bytes]:
+    """The same scene compiled on this machine alone, object after object: the reference that
+    :func:`compile_scene`'s file equals byte for byte."""
+    spec = _spec(scene)
+    objects: List[Union[bytes, str]] = []
+    for o in spec.objects:
+        objects.append(o.source if o.compiled else qbvh16.compile(o.source, threads=threads, **o.options).data)
+    return _link(spec, objects, output)
+
+
+def _size_hint(o: ObjectSpec) -> float:
+    """What the compile of an object costs, roughly: its file's size, times 4 a subdivision."""
+    try:
+        size = os.path.getsize(o.source)
+    except OSError:
+        return 0.0
+    return float(size) * 4.0 ** int(o.options.get("subdivide", 0))
+
+
+def compile_scene(
+    scene: Union[PathLike, SceneSpec],
+    output: Optional[PathLike] = None,
+    *,
+    client: Any = None,
+    scheduler: Optional[str] = None,
+    workers: Optional[int] = None,
+    threads_per_worker: int = 1,
+    work_dir: Optional[PathLike] = None,
+    retries: int = 2,
+) -> Optional[bytes]:
+    """Compiles the scene's objects on a Dask cluster and links them here.
+
+    The cluster: ``client`` (a ``distributed.Client``), else the scheduler at ``scheduler``
+    (e.g. ``"tcp://head:8786"``), else a ``LocalCluster`` of ``workers`` processes (default:
+    one a core) of ``threads_per_worker`` threads, started and closed by this call. Each object
+    is compiled with its worker's threads. ``work_dir``: a folder the workers and this machine
+    share, where the objects are written instead of being sent back (for large scenes).
+    ``retries``: more attempts for a task that raises; a lost worker's tasks are rescheduled by
+    Dask in any case. Writes ``output`` atomically, or returns the bytes."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ImportError("qbvh16.distributed needs Dask's distributed package: pip install 'qbvh16[distributed]'") from None
+    spec = _spec(scene)
+    owned = []
+    if client is None:
+        if scheduler is not None:
+            client = Client(scheduler)
+        else:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=threads_per_worker,
+                                   processes=True, dashboard_address=":0")
+            owned.append(cluster)
+            client = Client(cluster)
+        owned.insert(0, client)
+    try:
+        names = _object_names(spec)
+        folder = None if work_dir is None else os.fspath(work_dir)
+        if folder is not None:
+            os.makedirs(folder, exist_ok=True)
+        futures: Dict[int, Any] = {}
+        # Largest first, so that the last task to start is a small one (longest processing time
+        # first); the priority orders the tasks on the scheduler too.
+        order = sorted((k for k, o in enumerate(spec.objects) if not o.compiled),
+                       key=lambda k: -_size_hint(spec.objects[k]))
+        for rank, k in enumerate(order):
+            o = spec.objects[k]
+            futures[k] = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(),
+                                       retries=retries, priority=len(order) - rank, pure=False)
+        results = client.gather([futures[k] for k in sorted(futures)])
+        compiled = dict(zip(sorted(futures), results))
+        objects = [o.source if o.compiled else compiled[k] for k, o in enumerate(spec.objects)]
+        return _link(spec, objects, output)
+    finally:
+        for resource in owned:
+            resource.close()
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m qbvh16.distributed",
+                                description="Compile a scene description's objects on a Dask cluster and link them.")
+    p.add_argument("scene", help="scene description (.json)")
+    p.add_argument("-o", "--output", required=True, help="the instanced .qbvh16 file")
+    p.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster on this machine)")
+    p.add_argument("--workers", type=int, help="LocalCluster: worker processes (default: one a core)")
+    p.add_argument("--threads-per-worker", type=int, default=1, help="LocalCluster: threads a worker (default 1)")
+    p.add_argument("--work-dir", help="a shared folder for the compiled objects (default: sent back through Dask)")
+    p.add_argument("--retries", type=int, default=2, help="more attempts for a compile that raises (default 2)")
+    p.add_argument("--local", action="store_true", help="no cluster: compile here, object after object")
+    a = p.parse_args(argv)
+    try:
+        if a.local:
+            compile_scene_locally(a.scene, a.output)
+        else:
+            compile_scene(a.scene, a.output, scheduler=a.scheduler, workers=a.workers,
+                          threads_per_worker=a.threads_per_worker, work_dir=a.work_dir, retries=a.retries)
+    except (ValueError, qbvh16.Error) as e:
+        print(f"qbvh16.distributed: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

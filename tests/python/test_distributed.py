@@ -1,0 +1,137 @@
+"""qbvh16.distributed on a LocalCluster of worker processes: the file is the one-machine build's,
+byte for byte, through lost workers and retries, and bad input fails with the compiler's message.
+
+Run by ctest with the rest of tests/python (test `python_package`).
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import qbvh16
+
+distributed = pytest.importorskip("distributed", reason="Dask's distributed is the driver's engine")
+from distributed import Client, LocalCluster  # noqa: E402
+from distributed.diagnostics.plugin import WorkerPlugin  # noqa: E402
+
+from qbvh16.distributed import compile_scene, compile_scene_locally, read_description  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+CLI = os.environ.get("QBVH16_CLI", str(REPO / "build/cli/qbvh16"))
+MESHES = Path(os.environ.get("QBVH16_CGAL_DATA", str(REPO / "build/cgal-data/data/meshes")))
+
+
+@pytest.fixture(scope="module")
+def client():
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def description(tmp_path_factory):
+    """Four objects: three meshes to compile (one with options of its own, one subdivided) and
+    one compiled already; six instances."""
+    work = tmp_path_factory.mktemp("distributed")
+    subprocess.run([CLI, "compile", MESHES / "fandisk.off", "-o", work / "fandisk.qbvh16", "-q"], check=True)
+    scene = {
+        "options": {"mode": "watertight"},
+        "objects": [str(MESHES / "bunny00.off"),
+                    {"mesh": str(MESHES / "armadillo.off"), "options": {"leaves": "clusters"}},
+                    {"mesh": str(MESHES / "elephant.off"), "options": {"subdivide": 1, "mode": "float"}},
+                    "fandisk.qbvh16"],
+        "instances": [{"object": 0}, {"object": 1, "transform": [[0.005, 0, 0, 0.4], [0, 0.005, 0, 0], [0, 0, 0.005, 0]]},
+                      {"object": 2, "transform": [[0.3, 0, 0, -0.4], [0, 0.3, 0, 0], [0, 0, 0.3, 0]], "id": 9},
+                      {"object": 3, "transform": [[0.1, 0, 0, 0], [0, 0.1, 0, 0.4], [0, 0, 0.1, 0]]},
+                      {"object": 0, "transform": [[0, -1, 0, 0], [1, 0, 0, -0.4], [0, 0, 1, 0]]},
+                      {"object": 2, "transform": [[0.2, 0, 0, 0.2], [0, 0.2, 0, 0.3], [0, 0, -0.2, 0.1]]}],
+    }
+    path = work / "scene.json"
+    path.write_text(json.dumps(scene))
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(description):
+    return compile_scene_locally(description)
+
+
+def test_the_one_machine_build_is_the_objects_linked(description, reference):
+    """The reference itself: each mesh compiled by the package with its options, then linked."""
+    spec = read_description(description)
+    objects = [o.source if o.compiled else qbvh16.compile(o.source, **o.options).data for o in spec.objects]
+    assert qbvh16.link(objects, spec.instances, names=[o.name for o in spec.objects]) == reference
+    scene = qbvh16.Scene.from_bytes(reference)
+    assert scene.instanced and scene.object_count == 4 and scene.instance_count == 6
+    assert [o["mode"] for o in scene.info["objects"]] == ["watertight", "watertight", "float", "watertight"]
+    assert scene.info["metadata"]["objects"] == ["bunny00.off", "armadillo.off", "elephant.off", "fandisk.qbvh16"]
+    assert qbvh16.validate(reference)["valid"]
+
+
+def test_the_cluster_builds_the_same_bytes(client, description, reference, tmp_path):
+    assert compile_scene(description, client=client) == reference
+    # Objects written to a shared folder and streamed into the file: the same bytes.
+    out = tmp_path / "scene.qbvh16"
+    assert compile_scene(description, out, client=client, work_dir=tmp_path / "objects") is None
+    assert out.read_bytes() == reference
+    assert sorted(p.name for p in (tmp_path / "objects").iterdir()) == [
+        "00000-bunny00.off.qbvh16", "00001-armadillo.off.qbvh16", "00002-elephant.off.qbvh16"]
+
+
+class KillFirstCompile(WorkerPlugin):
+    """Kills the worker process that starts the first compile task (once, by a marker file), as
+    a machine lost in the middle of a build."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def transition(self, key, start, finish, **kwargs):
+        if finish == "executing" and str(key).startswith("qbvh16-compile") and not os.path.exists(self.marker):
+            with open(self.marker, "w") as f:
+                f.write(str(key))
+            os._exit(1)
+
+
+def test_a_lost_worker_changes_nothing(description, reference, tmp_path):
+    marker = tmp_path / "killed"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as c:
+        c.register_plugin(KillFirstCompile(marker))
+        assert compile_scene(description, client=c) == reference
+    assert marker.exists(), "no worker was killed: the test proved nothing"
+
+
+def test_a_bad_mesh_fails_with_its_name(client, tmp_path):
+    bad = tmp_path / "broken.off"
+    bad.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n")
+    spec = tmp_path / "bad.json"
+    spec.write_text(json.dumps({"objects": [str(bad)], "instances": [{"object": 0}]}))
+    with pytest.raises(qbvh16.CompileError, match="broken.off"):
+        compile_scene(spec, client=client, retries=1)
+    out = tmp_path / "out.qbvh16"
+    r = subprocess.run([sys.executable, "-m", "qbvh16.distributed", str(spec), "-o", str(out), "--local"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "broken.off" in r.stderr and not out.exists()
+
+
+def test_bad_descriptions_are_refused(tmp_path):
+    cases = [
+        ('{"objects": ["a.off"]}', 'arrays "objects" and "instances"'),
+        ('{"objects": ["a.off"], "instances": [{"object": 3}]}', "instance 0 names no object of the 1"),
+        ('{"objects": [{"file": "a.off"}], "instances": [{"object": 0}]}', "object 0: expected"),
+        ('{"objects": ["a.off"], "instances": [{"object": 0}], "extra": 1}', "unknown keys"),
+        ('{"objects": [{"mesh": "a.off", "options": {"threads": 4}}], "instances": [{"object": 0}]}',
+         "'threads' is the worker's"),
+        ("[", "not valid JSON"),
+    ]
+    for text, words in cases:
+        path = tmp_path / "scene.json"
+        path.write_text(text)
+        with pytest.raises(ValueError, match=words):
+            read_description(path)

@@ -2,7 +2,8 @@
 
 A scene description names the objects (meshes to compile, or compiled .qbvh16 files to use as
 they are) and places them by instances; see :func:`read_description`. The objects are compiled
-by the cluster's workers, one task an object, largest first; the client then links them
+by the cluster's workers, one task an object, the largest first and one a worker at a time
+(the client hands the next largest to whichever worker finishes); the client then links them
 (:func:`qbvh16.link`). The file is byte for byte the one a single machine makes from the same
 description (:func:`compile_scene_locally`), whatever the cluster: an object's bytes do not
 depend on the threads that compile it, and the link does not depend on the order in which the
@@ -224,17 +225,38 @@ def compile_scene(
         folder = None if work_dir is None else os.fspath(work_dir)
         if folder is not None:
             os.makedirs(folder, exist_ok=True)
-        futures: Dict[int, Any] = {}
-        # Largest first, so that the last task to start is a small one (longest processing time
-        # first); the priority orders the tasks on the scheduler too.
+        # Longest processing time first, kept by this client rather than left to the scheduler:
+        # one task a worker at a time (a compile uses all of its worker's threads), and a worker
+        # that finishes takes the largest object left. A scheduler alone would hand a worker
+        # more than one root task at once (worker-saturation 1.1), so that it could hold two
+        # large objects while another idles. A task goes to its worker as a preference only
+        # (allow_other_workers), so the scheduler moves it where a lost worker's tasks go.
+        # The results come back as they finish, beside the compiles still running.
+        from distributed import as_completed
+
         order = sorted((k for k, o in enumerate(spec.objects) if not o.compiled),
-                       key=lambda k: -_size_hint(spec.objects[k]))
-        for rank, k in enumerate(order):
+                       key=lambda k: (-_size_hint(spec.objects[k]), k))
+        compiled: Dict[int, Union[bytes, str]] = {}
+        index_of: Dict[str, int] = {}
+
+        def submit(k: int, worker: Optional[str]):
             o = spec.objects[k]
-            futures[k] = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(),
-                                       retries=retries, priority=len(order) - rank, pure=False)
-        results = client.gather([futures[k] for k in sorted(futures)])
-        compiled = dict(zip(sorted(futures), results))
+            future = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(),
+                                   retries=retries, pure=False, workers=None if worker is None else [worker],
+                                   allow_other_workers=True)
+            index_of[future.key] = k
+            return future
+
+        pending = list(order)
+        first = sorted(client.scheduler_info()["workers"]) or [None]
+        running = as_completed([submit(pending.pop(0), w) for w in first[:len(pending)]])
+        for future in running:
+            compiled[index_of[future.key]] = future.result()
+            ran_on = next(iter(client.who_has(future).get(future.key, ())), None)
+            future.release()
+            if pending:
+                alive = client.scheduler_info()["workers"]
+                running.add(submit(pending.pop(0), ran_on if ran_on in alive else next(iter(sorted(alive)), None)))
         objects = [o.source if o.compiled else compiled[k] for k, o in enumerate(spec.objects)]
         return _link(spec, objects, output)
     finally:

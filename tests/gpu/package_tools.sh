@@ -44,4 +44,10 @@ if [ -n "$gpu_python" ]; then
 else
   echo "package_tools: no Python 3.12 here: the GPU check of the Python package is left out" >&2
 fi
+# Dask's distributed and its dependencies as wheels for that Python (3.12), for qbvh16.distributed
+# there (bench/distributed/gpu_billion.sh): the GPU machine reaches no package index.
+mkdir -p gpu-tools/wheels
+build/venv/bin/python -m pip download -q --disable-pip-version-check --only-binary=:all: --python-version 3.12 \
+  --implementation cp --abi cp312 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
+  --platform manylinux_2_28_x86_64 --platform linux_x86_64 "distributed>=2024.1" -d gpu-tools/wheels
 du -sh gpu-tools

@@ -3,10 +3,13 @@
 #include "link.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -104,19 +107,53 @@ bool invert(const double m[3][4], double out[3][4]) {
 struct ObjectSummary {
   DoubleBox box;
   uint64_t triangles = 0;
+  uint32_t crc = 0;  // of the object's whole file, for ObjectFiles' checksum (crc32_combine)
 };
 
 ObjectSummary check_object(const LinkObject& o, uint32_t k) {
   const std::string name = "object " + std::to_string(k) + " (" + o.name + ")";
   if (o.size < sizeof(FileHeader)) throw LinkError(name + ": " + std::to_string(o.size) + " bytes, not a qbvh16 file");
-  std::vector<uint64_t> words((o.size + 7) / 8);  // 8-byte aligned, as check_file wants
-  auto* bytes = reinterpret_cast<uint8_t*>(words.data());
-  o.read(0, o.size, bytes);
+  std::vector<uint64_t> words;  // 8-byte aligned, as check_file wants
+  const uint8_t* bytes = o.resident;
+  if (!bytes || reinterpret_cast<uintptr_t>(bytes) % 8 != 0) {
+    words.resize((o.size + 7) / 8);
+    o.read(0, o.size, reinterpret_cast<uint8_t*>(words.data()));
+    bytes = reinterpret_cast<const uint8_t*>(words.data());
+  }
   const FileCheck check = check_file(bytes, o.size);
   if (!check.ok()) throw LinkError(check_failure_message(name, check));
   if (check.view.instanced)
     throw LinkError(name + ": an instanced scene; objects are one-level files (two levels at most)");
-  return ObjectSummary{root_box(check.view), check.header.triangle_count};
+  return ObjectSummary{root_box(check.view), check.header.triangle_count, crc32(bytes, size_t(o.size))};
+}
+
+// Every object checked: those in memory on `threads` threads at once (they need no more memory),
+// those read from files one at a time (each is read whole for its checks). The first failure, in
+// object order, is thrown.
+std::vector<ObjectSummary> check_objects(const std::vector<LinkObject>& objects, unsigned threads) {
+  std::vector<ObjectSummary> summaries(objects.size());
+  std::vector<std::exception_ptr> errors(objects.size());
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t k; (k = next.fetch_add(1)) < objects.size();) {
+      if (!objects[k].resident) continue;
+      try {
+        summaries[k] = check_object(objects[k], uint32_t(k));
+      } catch (...) {
+        errors[k] = std::current_exception();
+      }
+    }
+  };
+  if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < std::min<size_t>(threads, objects.size()); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  for (size_t k = 0; k < objects.size(); ++k) {
+    if (errors[k]) std::rethrow_exception(errors[k]);
+    if (!objects[k].resident) summaries[k] = check_object(objects[k], uint32_t(k));
+  }
+  return summaries;
 }
 
 // The instance's record (transforms rounded to float) and its world box: the object's box's
@@ -234,9 +271,7 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   if (instances.size() > kMaxLeaves)
     throw LinkError("format limit exceeded: " + std::to_string(instances.size()) + " instances, at most " +
                     std::to_string(kMaxLeaves));
-  std::vector<ObjectSummary> summaries;
-  summaries.reserve(objects.size());
-  for (uint32_t k = 0; k < objects.size(); ++k) summaries.push_back(check_object(objects[k], k));
+  const std::vector<ObjectSummary> summaries = check_objects(objects, options.threads);
 
   std::vector<InstanceRecord> records(instances.size());
   std::vector<Aabb> boxes(instances.size());
@@ -314,6 +349,7 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
 
   // The header and table go first as placeholders; the checksums are known once the sections
   // have passed, and the header is patched then.
+  if (sink.reserve) sink.reserve(h.file_size);
   std::vector<uint8_t> head(size_t(entries[0].offset), 0);
   sink.append(head.data(), head.size());
   uint64_t written = head.size();
@@ -334,6 +370,8 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
       entries[s].crc32 = crc32(sections[s].data, size_t(sections[s].size));
       continue;
     }
+    // The payload's checksum from the pieces': the zero gaps' and each object's, computed by its
+    // check (the objects' bytes are not read again for it).
     uint32_t crc = 0;
     chunk.resize(size_t(16) << 20);
     for (size_t k = 0; k < objects.size(); ++k) {
@@ -343,13 +381,17 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
         crc = crc32(zeros.data(), size_t(n), crc);
         written += n;
       }
-      for (uint64_t at = 0; at < objects[k].size; at += chunk.size()) {
-        const uint64_t n = std::min<uint64_t>(chunk.size(), objects[k].size - at);
-        objects[k].read(at, n, chunk.data());
-        sink.append(chunk.data(), n);
-        crc = crc32(chunk.data(), size_t(n), crc);
-        written += n;
+      if (objects[k].resident) {
+        sink.append(objects[k].resident, objects[k].size);
+      } else {
+        for (uint64_t at = 0; at < objects[k].size; at += chunk.size()) {
+          const uint64_t n = std::min<uint64_t>(chunk.size(), objects[k].size - at);
+          objects[k].read(at, n, chunk.data());
+          sink.append(chunk.data(), n);
+        }
       }
+      written += objects[k].size;
+      crc = crc32_combine(crc, summaries[k].crc, objects[k].size);
     }
     entries[s].crc32 = crc;
   }
@@ -367,11 +409,13 @@ std::vector<uint8_t> link_scene_bytes(const std::vector<std::vector<uint8_t>>& o
   for (size_t k = 0; k < objects.size(); ++k) {
     const std::vector<uint8_t>& bytes = objects[k];
     sources.push_back(LinkObject{"object " + std::to_string(k), bytes.size(),
-                                 [&bytes](uint64_t at, uint64_t n, uint8_t* out) { std::memcpy(out, bytes.data() + at, n); }});
+                                 [&bytes](uint64_t at, uint64_t n, uint8_t* out) { std::memcpy(out, bytes.data() + at, n); },
+                                 bytes.data()});
   }
   std::vector<uint8_t> out;
   LinkSink sink{[&](const uint8_t* data, uint64_t n) { out.insert(out.end(), data, data + n); },
-                [&](uint64_t at, const uint8_t* data, uint64_t n) { std::memcpy(out.data() + at, data, n); }};
+                [&](uint64_t at, const uint8_t* data, uint64_t n) { std::memcpy(out.data() + at, data, n); },
+                [&](uint64_t n) { out.reserve(size_t(n)); }};
   link_scene(sources, instances, options, sink);
   return out;
 }

@@ -23,6 +23,9 @@ struct LinkObject {
   std::string name;  // for messages and the metadata
   uint64_t size = 0;
   std::function<void(uint64_t offset, uint64_t size, uint8_t* out)> read;
+  // The object's bytes where they are already in memory (8-byte aligned), or null: then they
+  // are checked and copied from there, without going through read().
+  const uint8_t* resident = nullptr;
 };
 
 struct LinkInstance {
@@ -42,6 +45,7 @@ struct LinkOptions {
 struct LinkSink {
   std::function<void(const uint8_t* data, uint64_t size)> append;
   std::function<void(uint64_t offset, const uint8_t* data, uint64_t size)> patch;
+  std::function<void(uint64_t size)> reserve;  // optional: the file's size, before the first append
 };
 
 // Writes the instanced scene. Each object is checked as a reader would (check_file) and must be

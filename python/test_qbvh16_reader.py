@@ -98,7 +98,11 @@ def cpp_accepts(cli, data):
 
 def aimed_rays(f):
     """float32 (N, 8) rays, one per present hit id, from outside along the triangle's normal
-    towards its centroid (t = 1 at the centroid); and the aimed hit ids."""
+    towards its centroid (t = 1 at the centroid); and the aimed hit ids. For an instanced
+    scene (1.5), aimed_instance_rays: the aims are then (instance, hit id) rows."""
+    if f.instanced:
+        rays, aims, _ = aimed_instance_rays(f)
+        return rays, aims
     tris, present = f.decoded_triangles()
     ids = np.nonzero(present)[0]
     t = f.world_points(tris[ids])  # rays are world rays (§7.6: a framed file stores local ones)
@@ -132,6 +136,87 @@ def aimed_is_closest(rays, ids, tris, present):
         best = others[np.argmin(t)]
         out[i] = best == aim and np.sum(t == t.min()) == 1
     return out
+
+
+def instance_to_world(inst, points):
+    """float64 world coordinates of float64 object points (..., 3) under the instance record's
+    to_world, as ((m0 x + m1 y) + m2 z) + m3 per row in double (the order of qbvh16 validate
+    and check_conservative), so the result never depends on a BLAS."""
+    m = inst["to_world"].astype(np.float64)
+    p = np.asarray(points, np.float64)
+    return np.stack([((m[a, 0] * p[..., 0] + m[a, 1] * p[..., 1]) + m[a, 2] * p[..., 2]) + m[a, 3]
+                     for a in range(3)], axis=-1)
+
+
+def first_of_identical(s):
+    """Per instance of the instanced scene s, the smallest index of an instance of the same
+    object and the same transforms (bit for bit): equal hits of such instances always tie, and
+    §8.9 names the first."""
+    key = [(int(r["object"]), r["to_world"].tobytes(), r["to_object"].tobytes()) for r in s.instances]
+    return np.array([key.index(k) for k in key], np.int64)
+
+
+def instance_hits_per_instance(s, rays):
+    """For world rays and every instance j of s, the §8.4 closest hit of j's object for the ray
+    moved by §7.8 (closest_hits, the runtime's arithmetic): t (rays, instances) in world units,
+    inf where it misses (a non-finite moved ray misses), and prim (rays, instances)."""
+    rays = np.asarray(rays, np.float32)
+    t = np.full((len(rays), len(s.instances)), np.inf, np.float32)
+    prim = np.full((len(rays), len(s.instances)), q.INVALID_ID, np.uint32)
+    for j, inst in enumerate(s.instances):
+        moved = s.rays_to_instance(j, rays)
+        h = closest_hits(s.objects[int(inst["object"])], moved)
+        ok = np.all(np.isfinite(moved[:, [0, 1, 2, 4, 5, 6]]), axis=1) & (h["prim"] != q.INVALID_ID)
+        t[ok, j], prim[ok, j] = h["t"][ok], h["prim"][ok]
+    return t, prim
+
+
+def aimed_instance_rays(s):
+    """The aimed rays of an instanced scene (1.5): one ray per present hit id of every
+    instance's object, instances in index order and each one's ids in order, from outside along
+    the world triangle's normal towards its world centroid (t = 1 there). The world triangle is
+    the object's decode (its frame applied, world_points) moved by the instance's to_world in
+    double (instance_to_world). As for one-level files the preferred side alternates (ray index
+    parity) and the other side is taken where the preferred one does not make the aimed
+    triangle the unique closest hit of the whole scene: every instance's object tested with the
+    runtime's arithmetic (§7.8, §8.3, instance_hits_per_instance), a hit of an identical
+    instance (first_of_identical) counting as the aimed one, since the two always tie. Where
+    neither side is clear the preferred one stays (and make-rays says so on stderr).
+    Returns (rays, aims, clear): aims int64 (N, 2) rows (instance, hit id); clear bool (N,)."""
+    firsts = first_of_identical(s)
+    world, aims = [], []
+    for i, inst in enumerate(s.instances):
+        o = s.objects[int(inst["object"])]
+        tris, present = o.decoded_triangles()
+        ids = np.nonzero(present)[0]
+        world.append(instance_to_world(inst, o.world_points(tris[ids])))
+        aims.append(np.stack([np.full(len(ids), i), ids], axis=1))
+    t = np.concatenate(world)
+    aims = np.concatenate(aims).astype(np.int64)
+    centroid = t.mean(axis=1)
+    normal = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    diag = float(np.linalg.norm(np.subtract(s.scene_max, s.scene_min)))
+    preferred = np.where(np.arange(len(aims)) % 2 == 0, 1.0, -1.0)
+    same = firsts[None, :] == firsts[aims[:, 0]][:, None]  # (rays, instances): identical to the aim
+    rays = clear = None
+    for side in (preferred, -preferred):
+        origin = (centroid + side[:, None] * normal * diag).astype(np.float32)
+        direction = (centroid - origin.astype(np.float64)).astype(np.float32)
+        r = np.zeros((len(aims), 8), np.float32)
+        r[:, 0:3], r[:, 3], r[:, 4:7], r[:, 7] = origin, 0.0, direction, np.inf
+        th, prim = instance_hits_per_instance(s, r)
+        best = th.min(axis=1, keepdims=True)
+        at_best = th == best
+        ok = (np.isfinite(best[:, 0]) & ~np.any(at_best & ~same, axis=1) &
+              np.all(~(at_best & same) | (prim == aims[:, 1:2]), axis=1) & np.any(at_best & same, axis=1))
+        if rays is None:
+            rays, clear = r, ok
+        else:
+            take = ~clear & ok
+            rays[take] = r[take]
+            clear = clear | ok
+    return rays, aims, clear
 
 
 def woop_intersect(rays, tris):
@@ -1752,7 +1837,15 @@ class TestCrc(unittest.TestCase):
 
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--make-rays":
-        rays, _ = aimed_rays(q.read(sys.argv[2]))
+        f = q.read(sys.argv[2])
+        if f.instanced:
+            rays, aims, clear = aimed_instance_rays(f)
+            if not clear.all():
+                print(f"{sys.argv[2]}: {int((~clear).sum())} of {len(rays)} rays do not make the "
+                      f"triangle they aim at the unique closest hit (instance, id: "
+                      f"{aims[~clear].tolist()})", file=sys.stderr)
+        else:
+            rays, _ = aimed_rays(f)
         np.save(sys.argv[3], rays)
     else:
         unittest.main()

@@ -64,6 +64,25 @@ TEST(Crc32, MatchesZlib) {
   EXPECT_EQ(crc32(text + 10, sizeof text - 11, crc32(text, 10)), 0x414FA339u);
 }
 
+TEST(Crc32, CombinesPiecesAsTheWholeWouldBe) {
+  const char text[] = "The quick brown fox jumps over the lazy dog";
+  const size_t n = sizeof text - 1;
+  for (size_t cut = 0; cut <= n; ++cut)
+    EXPECT_EQ(crc32_combine(crc32(text, cut), crc32(text + cut, n - cut), n - cut), 0x414FA339u) << cut;
+  // Long pieces (every bit of a length up to 2^20 used), and three pieces in two steps.
+  std::vector<uint8_t> big(1u << 20);
+  uint64_t x = 88172645463325252ull;
+  for (uint8_t& b : big) b = uint8_t((x ^= x << 13, x ^= x >> 7, x ^= x << 17));
+  const uint32_t whole = crc32(big.data(), big.size());
+  for (size_t cut : {size_t(1), size_t(4095), size_t(65536), size_t(700001), big.size() - 1}) {
+    EXPECT_EQ(crc32_combine(crc32(big.data(), cut), crc32(big.data() + cut, big.size() - cut), big.size() - cut), whole);
+    const size_t mid = cut / 2;
+    const uint32_t left = crc32_combine(crc32(big.data(), mid), crc32(big.data() + mid, cut - mid), cut - mid);
+    EXPECT_EQ(crc32_combine(left, crc32(big.data() + cut, big.size() - cut), big.size() - cut), whole);
+  }
+  EXPECT_EQ(crc32_combine(0x12345678u, crc32("", 0), 0), 0x12345678u);
+}
+
 TEST(Reader, AcceptsWhatTheWriterWrites) {
   for (auto mode : {compiler::Mode::Paper, compiler::Mode::Float}) EXPECT_EQ(load_error(fandisk(mode)), "");
 }

@@ -9,7 +9,7 @@ The scene: CGAL's armadillo, bunny00, refined_elephant and ChineseDragon-10kv, e
 --subdivide times (60.5M triangles at 4, the paper's largest scene's size), placed side by side
 (a uniform scale to a largest extent of 1, as the program's side-by-side scenes), one instance
 each. Each worker has one thread, and each object is compiled with its worker's threads, so a
-worker is a core. Times are the wall time of compile_scene with the cluster already started
+worker is a core; the clusters are qbvh16.distributed.local_cluster's, the default's. Times are the wall time of compile_scene with the cluster already started
 (its start is reported apart), median over the rounds; the order of the worker counts is
 reversed every round.
 """
@@ -26,9 +26,9 @@ import time
 from pathlib import Path
 
 import qbvh16
-from distributed import Client, LocalCluster
+from distributed import Client
 
-from qbvh16.distributed import compile_scene, compile_scene_locally
+from qbvh16.distributed import compile_scene, compile_scene_locally, local_cluster
 
 REPO = Path(__file__).resolve().parents[2]
 MESHES = REPO / "build/cgal-data/data/meshes"
@@ -87,7 +87,7 @@ def main():
         clusters, starts = {}, {}
         for n in a.workers:
             t0 = time.perf_counter()
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
+            cluster = local_cluster(n, 1)  # what compile_scene starts by default
             clusters[n] = (cluster, Client(cluster))
             starts[n] = time.perf_counter() - t0
         times = {n: [] for n in a.workers}

@@ -289,7 +289,7 @@ nb::object link_objects(const nb::list& objects, Ids instance_objects, Transform
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) instances[i].to_world[r][c] = transforms.data()[12 * i + 4 * r + c];
   }
-  std::vector<std::string> held;  // the bytes objects, kept while the link reads them
+  std::vector<nb::bytes> held;  // the bytes objects, kept alive (immutable) while the link reads them
   held.reserve(objects.size());
   std::vector<compiler::LinkObject> sources;
   for (size_t k = 0; k < objects.size(); ++k) {
@@ -297,13 +297,13 @@ nb::object link_objects(const nb::list& objects, Ids instance_objects, Transform
     if (nb::isinstance<nb::str>(o)) {
       sources.push_back(compiler::object_file(nb::cast<std::string>(o)));
     } else if (nb::isinstance<nb::bytes>(o)) {
-      const nb::bytes b = nb::borrow<nb::bytes>(o);
-      held.emplace_back(b.c_str(), b.size());
-      const std::string& bytes = held.back();
-      sources.push_back(compiler::LinkObject{"object " + std::to_string(k), bytes.size(),
-                                             [&bytes](uint64_t at, uint64_t size, uint8_t* out) {
-                                               std::memcpy(out, bytes.data() + at, size);
-                                             }});
+      held.push_back(nb::borrow<nb::bytes>(o));
+      const auto* bytes = reinterpret_cast<const uint8_t*>(held.back().c_str());
+      sources.push_back(compiler::LinkObject{"object " + std::to_string(k), held.back().size(),
+                                             [bytes](uint64_t at, uint64_t size, uint8_t* out) {
+                                               std::memcpy(out, bytes + at, size);
+                                             },
+                                             bytes});
     } else {
       throw nb::type_error(("link: object " + std::to_string(k) + " is neither a path nor bytes").c_str());
     }
@@ -322,16 +322,30 @@ nb::object link_objects(const nb::list& objects, Ids instance_objects, Transform
     }
     return nb::none();
   }
-  std::vector<uint8_t> bytes;
-  {
+  // Written straight into the Python bytes object, made at the file's size once it is known.
+  PyObject* result = nullptr;
+  uint64_t written = 0;
+  try {
     nb::gil_scoped_release release;
-    compiler::link_scene(sources, instances, options,
-                         compiler::LinkSink{[&](const uint8_t* d, uint64_t size) { bytes.insert(bytes.end(), d, d + size); },
-                                            [&](uint64_t at, const uint8_t* d, uint64_t size) {
-                                              std::memcpy(bytes.data() + at, d, size);
-                                            }});
+    compiler::link_scene(
+        sources, instances, options,
+        compiler::LinkSink{[&](const uint8_t* d, uint64_t size) {
+                             std::memcpy(PyBytes_AS_STRING(result) + written, d, size);
+                             written += size;
+                           },
+                           [&](uint64_t at, const uint8_t* d, uint64_t size) {
+                             std::memcpy(PyBytes_AS_STRING(result) + at, d, size);
+                           },
+                           [&](uint64_t size) {
+                             nb::gil_scoped_acquire acquire;
+                             result = PyBytes_FromStringAndSize(nullptr, Py_ssize_t(size));
+                             if (!result) throw std::bad_alloc();
+                           }});
+  } catch (...) {
+    Py_XDECREF(result);
+    throw;
   }
-  return nb::bytes(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  return nb::steal<nb::bytes>(result);
 }
 
 // Per hit id: its material (materials) or its source triangle (source_triangles); kInvalidId

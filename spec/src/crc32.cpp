@@ -47,4 +47,45 @@ uint32_t crc32(const void* data, size_t size, uint32_t crc) {
   return ~crc;
 }
 
+namespace {
+
+// CRC-32 is linear over GF(2): appending n zero bytes to a message multiplies its CRC register
+// by a fixed 32x32 bit matrix, the n-th power of the one-zero-bit step. A matrix is its 32
+// columns (column k: the image of bit k).
+uint32_t matrix_times(const uint32_t* columns, uint32_t vector) {
+  uint32_t sum = 0;
+  for (int k = 0; vector; ++k, vector >>= 1)
+    if (vector & 1) sum ^= columns[k];
+  return sum;
+}
+
+void matrix_square(uint32_t* out, const uint32_t* m) {
+  for (int k = 0; k < 32; ++k) out[k] = matrix_times(m, m[k]);
+}
+
+}  // namespace
+
+uint32_t crc32_combine(uint32_t crc_a, uint32_t crc_b, uint64_t size_b) {
+  if (size_b == 0) return crc_a;
+  // One zero bit: shift right, folding the polynomial in when the low bit falls out.
+  uint32_t odd[32], even[32];
+  odd[0] = 0xEDB88320u;
+  for (int k = 1; k < 32; ++k) odd[k] = 1u << (k - 1);
+  matrix_square(even, odd);  // two zero bits
+  matrix_square(odd, even);  // four
+  // The register of a (its CRC, whose pre- and post-inversion cancel here), advanced by size_b
+  // zero bytes through the powers 8, 16, 32, ... bits that size_b's binary digits select; then
+  // b's CRC adds in (the inversions of b's own computation are in crc_b already).
+  do {
+    matrix_square(even, odd);  // the first pass: eight bits, one byte
+    if (size_b & 1) crc_a = matrix_times(even, crc_a);
+    size_b >>= 1;
+    if (!size_b) break;
+    matrix_square(odd, even);
+    if (size_b & 1) crc_a = matrix_times(odd, crc_a);
+    size_b >>= 1;
+  } while (size_b);
+  return crc_a ^ crc_b;
+}
+
 }  // namespace qbvh16

@@ -26,6 +26,9 @@ VECTORS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "spec",
 VECTOR_FILES = sorted(glob.glob(os.path.join(VECTORS, "*.qbvh16")))
 WIDE_VECTOR_FILES = [p for p in VECTOR_FILES if ".wide-nodes" in os.path.basename(p)]
 CLUSTER_VECTOR_FILES = [p for p in VECTOR_FILES if ".clusters" in os.path.basename(p)]
+# Instanced scenes (1.5), linked from other vectors by regenerate.sh; the rest are one-level files
+INSTANCED_VECTOR_FILES = [p for p in VECTOR_FILES if ".instances" in os.path.basename(p)]
+ONE_LEVEL_VECTOR_FILES = [p for p in VECTOR_FILES if p not in INSTANCED_VECTOR_FILES]
 REPOSITORY = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 HIT_DTYPE = np.dtype([("t", "<f4"), ("u", "<f4"), ("v", "<f4"), ("prim", "<u4")])  # §14
 INSTANCE_HIT_DTYPE = np.dtype(HIT_DTYPE.descr + [("instance", "<u4")])  # §14, instanced (1.5)
@@ -434,8 +437,12 @@ def set_header(data, offset, fmt, value):
 class TestVectors(unittest.TestCase):
     def test_vector_set_is_present(self):
         self.assertGreaterEqual(len(VECTOR_FILES), 16)
-        modes = {q.read(p).mode for p in VECTOR_FILES}
+        modes = {q.read(p).mode for p in ONE_LEVEL_VECTOR_FILES}
         self.assertEqual(modes, {"paper", "watertight", "float"})
+        # an instanced scene (1.5), and only the files named so are
+        self.assertGreaterEqual(len(INSTANCED_VECTOR_FILES), 1)
+        self.assertEqual([p for p in VECTOR_FILES if q.read(p).instanced], INSTANCED_VECTOR_FILES)
+        self.assertEqual({q.read(p).mode for p in INSTANCED_VECTOR_FILES}, {"instanced"})
         self.assertTrue(any(q.SOURCE_TRIANGLE_IDS in q.read(p).known for p in VECTOR_FILES))
         self.assertTrue(any(q.QUADS_HIGH16 in q.read(p).known for p in VECTOR_FILES))
         # wide nodes (1.3): single-node trees, trees with inner nodes, and a framed one; and
@@ -478,7 +485,8 @@ class TestVectors(unittest.TestCase):
 
     def test_decode_is_stable(self):
         """The stored rays were aimed from this reader's decode: recomputing them gives the
-        same bits, so the decode of every vector never changes."""
+        same bits, so the decode of every vector never changes (of an instanced scene: its
+        objects' decode, placed by its instances)."""
         for path in VECTOR_FILES:
             with self.subTest(os.path.basename(path)):
                 rays, _ = aimed_rays(q.read(path))
@@ -487,8 +495,9 @@ class TestVectors(unittest.TestCase):
 
     def test_decode_matches_cpp_hits(self):
         """The C++ runtime's hits for rays aimed at each decoded triangle: the aimed id is hit
-        with bit-identical t, u, v to the §8.3 test run on this reader's decoded triangle."""
-        for path in VECTOR_FILES:
+        with bit-identical t, u, v to the §8.3 test run on this reader's decoded triangle.
+        (Instanced scenes: TestInstancedVector.)"""
+        for path in ONE_LEVEL_VECTOR_FILES:
             with self.subTest(os.path.basename(path)):
                 f = q.read(path)
                 tris, present = f.decoded_triangles()
@@ -517,8 +526,9 @@ class TestVectors(unittest.TestCase):
     def test_node_boxes_contain_decoded_vertices(self):
         """§13.4/§13.5 (§6.10 for wide nodes) conservativeness, a check of both decodes: every
         decoded vertex of a leaf lies inside that leaf's decoded box; and, by
-        check_conservative(), every child box holds everything below it."""
-        for path in VECTOR_FILES:
+        check_conservative(), every child box holds everything below it. (Instanced scenes,
+        whose leaves are instances: TestInstancedVector.)"""
+        for path in ONE_LEVEL_VECTOR_FILES:
             with self.subTest(os.path.basename(path)):
                 f = q.read(path)
                 f.check_conservative()
@@ -555,7 +565,7 @@ class TestVectors(unittest.TestCase):
         self.assertEqual(int((origin + np.float32(40000) * step).view("<u4")), 0x409EA18A)
 
     def test_source_ids(self):
-        for path in VECTOR_FILES:
+        for path in ONE_LEVEL_VECTOR_FILES:
             f = q.read(path)
             ids = f.array(q.SOURCE_TRIANGLE_IDS, "<u4")
             if ids is None:
@@ -1814,6 +1824,180 @@ class TestInstances(unittest.TestCase):
         b[-1] ^= 0x40
         self.assertRejected(bytes(b), "R16", "ObjectFiles")
         self.assertEqual(q.read(bytes(b), verify_checksums=False).objects[-1].data[-1], b[-1])
+
+
+class TestInstancedVector(unittest.TestCase):
+    """The committed instanced scene (1.5) of spec/vectors/, scene.instances.qbvh16: committed
+    vectors of every kind placed by regenerate.sh's `qbvh16 link` of src/scene.instances.json
+    (rotations, non-uniform scales, mirrors, overlapping boxes and one instance repeated
+    exactly), with the expected values, rays and hits of every vector."""
+
+    NAME = "scene.instances"
+
+    @classmethod
+    def setUpClass(cls):
+        cls.path = os.path.join(VECTORS, cls.NAME + ".qbvh16")
+        cls.description = read_json(os.path.join(VECTORS, "src", cls.NAME + ".json"))
+        cls.s = q.read(cls.path)
+        cls.expected = read_json(os.path.join(VECTORS, cls.NAME + ".expected.json"))
+        cls.rays = np.load(os.path.join(VECTORS, cls.NAME + ".rays.npy"))
+        cls.hits = load_hits(os.path.join(VECTORS, cls.NAME + ".hits.npy"))
+
+    def instance_boxes(self):
+        """Per instance, its leaf box in the tree (lo, hi), float32 (instances, 3) each."""
+        s = self.s
+        lo, hi = s.node_boxes()
+        info = s.node_info()
+        box_lo, box_hi = np.full((s.leaf_count, 3), np.nan, np.float32), np.full((s.leaf_count, 3), np.nan, np.float32)
+        for pair, slot in zip(*np.nonzero((info != q.EMPTY_NODE) & (info >= q.LEAF_BIT))):
+            i = int(info[pair, slot]) & q.NODE_INDEX_MASK
+            box_lo[i], box_hi[i] = lo[pair, slot], hi[pair, slot]
+        self.assertFalse(np.isnan(box_lo).any())
+        return box_lo, box_hi
+
+    def test_reads_and_is_linked_from_the_committed_vectors(self):
+        s, d = self.s, self.description
+        self.assertIn(self.path, INSTANCED_VECTOR_FILES)
+        self.assertTrue(s.instanced)
+        self.assertEqual((s.mode, s.version_major, s.version_minor), ("instanced", 1, 5))
+        self.assertEqual(s.feature_flags & q.REQUIRED_FEATURE_MASK, q.FEATURE_INSTANCES)
+        # its objects are the committed vector files it names, byte for byte, in table order
+        self.assertEqual(len(s.objects), len(d["objects"]))
+        end = s.known[q.OBJECT_FILES].offset
+        for k, (o, rel) in enumerate(zip(s.objects, d["objects"])):
+            with self.subTest(object=k, file=rel):
+                source = os.path.normpath(os.path.join(VECTORS, "src", rel))
+                self.assertEqual(os.path.dirname(source), os.path.normpath(VECTORS))
+                self.assertIn(source, [os.path.normpath(p) for p in ONE_LEVEL_VECTOR_FILES])
+                self.assertEqual(o.data, read_bytes(source))
+                self.assertFalse(o.instanced)
+                offset, size = (int(x) for x in s.object_table[k])
+                self.assertEqual((offset % 64, size, s.data[offset:offset + size]), (0, o.file_size, o.data))
+                self.assertGreaterEqual(offset, end)
+                end = offset + size
+        # the objects cover every kind of one-level file: wide quad leaves, clustered leaves,
+        # float, paper, and a scene frame
+        kinds = {(o.mode, o.wide, o.clustered) for o in s.objects}
+        for kind in (("watertight", True, False), ("watertight", True, True), ("float", False, False),
+                     ("paper", False, False)):
+            self.assertIn(kind, kinds)
+        self.assertTrue(any(o.frame_exponent is not None for o in s.objects))
+        # the instances as described: object, user id, to_world rounded to float32, to_object
+        # its inverse
+        inst = s.instances
+        self.assertEqual(len(inst), len(d["instances"]))
+        self.assertEqual(inst["object"].tolist(), [e["object"] for e in d["instances"]])
+        self.assertEqual(inst["user_id"].tolist(), [e["id"] for e in d["instances"]])
+        for i, e in enumerate(d["instances"]):
+            with self.subTest(instance=i):
+                m = np.array(e["transform"], np.float64)[:3]
+                self.assertEqual(inst["to_world"][i].tobytes(), m.astype("<f4").tobytes())
+                w = np.vstack([inst["to_world"][i].astype(np.float64), [0, 0, 0, 1]])
+                o = np.vstack([inst["to_object"][i].astype(np.float64), [0, 0, 0, 1]])
+                np.testing.assert_allclose(o, np.linalg.inv(w), rtol=2**-22, atol=2**-22)
+        self.assertEqual(s.triangle_count, sum(s.objects[k].triangle_count for k in inst["object"]))
+        self.assertEqual(s.check_tree(), s.tree_depth)
+        self.assertGreater(s.tree_depth, 1)
+        s.check_conservative()  # every instance's box holds its object where to_world puts it
+        # what it is made to exercise: user ids that are not the indices, rotations whose
+        # entries float32 rounds, non-uniform scales, mirrors, overlapping instance boxes, and an
+        # instance repeated exactly (same object and transform, its own id)
+        self.assertEqual(len(set(inst["user_id"].tolist())), len(inst))
+        self.assertTrue(np.all(inst["user_id"] != np.arange(len(inst))))
+        linear = [np.array(e["transform"], np.float64)[:3, :3] for e in d["instances"]]
+        self.assertTrue(any(np.any(m.astype(np.float32) != m) for m in linear))
+        singular = [np.linalg.svd(m, compute_uv=False) for m in linear]
+        self.assertTrue(any(v.max() - v.min() > 0.1 for v in singular))
+        self.assertTrue(any(np.linalg.det(m) < 0 for m in linear))
+        firsts = first_of_identical(s)
+        repeated = np.nonzero(firsts != np.arange(len(inst)))[0]
+        self.assertGreaterEqual(len(repeated), 1)
+        self.assertTrue(all(inst["user_id"][r] != inst["user_id"][firsts[r]] for r in repeated))
+        lo, hi = self.instance_boxes()
+        overlapping = [(i, j) for i in range(len(inst)) for j in range(i + 1, len(inst))
+                       if firsts[i] != firsts[j] and np.all(lo[i] <= hi[j]) and np.all(lo[j] <= hi[i])]
+        self.assertGreaterEqual(len(overlapping), 2, overlapping)
+        self.assertLess(len(overlapping), len(inst), overlapping)  # mostly apart
+
+    def test_expected_json_agrees_with_the_reader(self):
+        s, e = self.s, self.expected
+        self.assertEqual(e["file"], self.NAME + ".qbvh16")
+        self.assertEqual((e["mode"], e["version"], e["tree"]), ("instanced", "1.5", "pairs"))
+        self.assertEqual(e["instances"], len(s.instances))
+        self.assertEqual((e["leaves"], e["primitives"], e["node_pairs"], e["tree_depth"]),
+                         (s.leaf_count, s.primitive_count, s.node_pair_count, s.tree_depth))
+        self.assertEqual((e["triangles"], e["max_leaf_primitives"], e["bytes_total"]),
+                         (s.triangle_count, s.max_leaf_primitives, s.file_size))
+        self.assertEqual((e["scene_min"], e["scene_max"]), (list(s.scene_min), list(s.scene_max)))
+        self.assertNotIn("box_grid_step", e)
+        self.assertNotIn("frame", e)
+        self.assertEqual([(x.name, x.offset, x.size, x.required) for x in s.sections],
+                         [(x["type"], x["offset"], x["size"], x["required"]) for x in e["sections"]])
+        object_bytes = sum(o.file_size for o in s.objects)
+        self.assertEqual(e["object_bytes"], object_bytes)
+        self.assertEqual(e["bytes_per_instance"], (s.file_size - object_bytes) / len(s.instances))
+        self.assertEqual(e["bytes_per_triangle"], s.file_size / s.triangle_count)
+        uses = np.bincount(s.instances["object"], minlength=len(s.objects)).tolist()
+        self.assertEqual(len(e["objects"]), len(s.objects))
+        for k, (o, eo) in enumerate(zip(s.objects, e["objects"])):
+            self.assertEqual((eo["mode"], eo["triangles"], eo["bytes"], eo["instances"], eo["version"], eo["tree"]),
+                             (o.mode, o.triangle_count, o.file_size, uses[k],
+                              f"{o.version_major}.{o.version_minor}", "wide" if o.wide else "pairs"), k)
+        # the metadata names the objects as regenerate.sh handed them to `qbvh16 link`
+        self.assertEqual(e["metadata"], s.metadata())
+        self.assertEqual(s.metadata()["generator"], "qbvh16 link")
+        self.assertEqual(s.metadata()["objects"], ["spec/vectors/src/" + p for p in self.description["objects"]])
+
+    def test_committed_hits_are_the_reference_closest_hits(self):
+        """The C++ runtime's committed hits are §8.9 by brute force (instanced_closest_hits: every
+        instance's object, §7.8 then §8.3 in float32) bit for bit, t, u, v, prim and instance;
+        each ray hits the triangle it was aimed at, named by the first of identical instances."""
+        s, rays, hits = self.s, self.rays, self.hits
+        self.assertEqual(hits.dtype, INSTANCE_HIT_DTYPE)
+        self.assertEqual(rays.dtype, np.float32)
+        self.assertEqual(hits.shape, (len(rays),))
+        mine = instanced_closest_hits(s, rays)
+        for name in INSTANCE_HIT_DTYPE.names:
+            self.assertEqual(hits[name].tobytes(), mine[name].tobytes(), name)
+        self.assertEqual(hits.tobytes(), mine.tobytes())
+        # the rays are make-rays' (one per present hit id of each instance, in order), and
+        # each one's aimed triangle is the unique closest hit but for identical instances
+        again, aims, clear = aimed_instance_rays(s)
+        self.assertEqual(again.tobytes(), rays.tobytes())
+        self.assertTrue(clear.all(), aims[~clear].tolist())
+        counts = [int(np.sum(s.objects[k].decoded_triangles()[1])) for k in s.instances["object"]]
+        self.assertEqual(len(rays), sum(counts))
+        firsts = first_of_identical(s)
+        self.assertEqual(hits["instance"].tolist(), firsts[aims[:, 0]].tolist())
+        self.assertEqual(hits["prim"].tolist(), aims[:, 1].tolist())
+        # §8.9's tie rule decides the repeated instance's rays: its hit and its first's have the
+        # same bits, and the first is named; every other instance answers its own rays
+        repeated = set(np.nonzero(firsts != np.arange(len(firsts)))[0].tolist())
+        self.assertEqual(set(hits["instance"].tolist()), set(range(len(firsts))) - repeated)
+        t, prim = instance_hits_per_instance(s, rays)
+        for r in repeated:
+            both = (aims[:, 0] == r) | (aims[:, 0] == firsts[r])
+            self.assertGreater(int(both.sum()), 0)
+            self.assertTrue(np.all(np.isfinite(t[both, r])))
+            self.assertEqual(t[both, r].tobytes(), t[both, firsts[r]].tobytes())
+            self.assertEqual(prim[both, r].tolist(), prim[both, firsts[r]].tolist())
+        # rays that cross more than one instance's object, identical ones aside
+        distinct = [len({int(firsts[j]) for j in np.nonzero(np.isfinite(row))[0]}) for row in t]
+        self.assertGreater(max(distinct), 1)
+        # every hit lies on its instance's world triangle (the object's decode, placed by
+        # to_world in double), at the hit's (u, v)
+        diag = float(np.linalg.norm(np.subtract(s.scene_max, s.scene_min)))
+        for r, h in enumerate(hits):
+            inst = s.instances[int(h["instance"])]
+            o = s.objects[int(inst["object"])]
+            tris, present = o.decoded_triangles()
+            self.assertTrue(present[int(h["prim"])])
+            p = instance_to_world(inst, o.world_points(tris[int(h["prim"])]))
+            u, v = float(h["u"]), float(h["v"])
+            self.assertTrue(u >= 0 and v >= 0 and u + v <= 1 + 1e-6, (r, u, v))
+            on_triangle = (1 - u - v) * p[0] + u * p[1] + v * p[2]
+            on_ray = rays[r, 0:3].astype(np.float64) + float(h["t"]) * rays[r, 4:7].astype(np.float64)
+            self.assertLess(np.max(np.abs(on_triangle - on_ray)), 1e-5 * diag, r)
 
 
 class TestCrc(unittest.TestCase):

@@ -38,6 +38,8 @@ compile strip.clusters-w2 strip.off --mode watertight --nodes wide --leaves clus
 compile strip.clusters-budget strip.off --mode watertight --nodes wide --leaves clusters --leaf-size 1 --max-error-relative 1e-7
 compile grid2x2-materials.clusters grid2x2-materials.obj --mode watertight --nodes wide --leaves clusters --leaf-size 1
 compile grid2x2-materials.wide-nodes grid2x2-materials.obj --mode watertight --nodes wide --leaf-size 1  # its quad-leaf twin: MaterialIds
+# An instanced scene (format 1.5): vectors above placed as instances (src/scene.instances.json).
+"$Q" -q link "$V/src/scene.instances.json" -o "$V/scene.instances.qbvh16"
 # Expected values: the C++ side's description of each file, and its hits for rays that the
 # Python reader aims at the centroid of every decoded triangle.
 for f in "$V"/*.qbvh16; do

@@ -13,7 +13,9 @@
 // id's material read on the GPU (hit_material, decode.h, through the device view's pointers)
 // with the CPU's, one line each:
 //   GOLDEN NAME rays=N differ=K any_hit_differ=K material_differ=K
-// An instanced scene (format 1.5) is compared on its InstanceHit records (instance included).
+// An instanced scene (format 1.5) is compared on its InstanceHit records (instance included);
+// its materials are not (hit ids are per instance; its objects' own vectors cover them), so
+// its material_differ is 0.
 // Exit status: 0 when no hit differs, 1 when some do, 2 on bad input or a CUDA error, 77 (the
 // CTest skip code) for --golden without a CUDA device.
 #include <algorithm>
@@ -25,6 +27,8 @@
 #include <iterator>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "qbvh16/cuda/device_scene.h"
@@ -105,18 +109,20 @@ struct DeviceRays {
   }
 };
 
-// Traces `rays` on the GPU into host hits.
-std::vector<Hit> gpu_trace(const cuda::DeviceScene& device, const std::vector<Ray>& rays, bool any_hit) {
-  const DeviceRays<> d(rays);
-  device.trace(d.rays, d.hits, d.count, any_hit);
+// Traces `rays` on the GPU into host hits (H: Hit, or InstanceHit for an instanced scene).
+template <class H = Hit>
+std::vector<H> gpu_trace(const cuda::DeviceScene& device, const std::vector<Ray>& rays, bool any_hit) {
+  const DeviceRays<H> d(rays);
+  launch(device, d.rays, d.hits, d.count, any_hit);
   cuda::check(cudaDeviceSynchronize(), "trace");
   return d.download();
 }
 
-uint64_t count_differ(const std::vector<Hit>& a, const std::vector<Hit>& b, const char* what) {
+template <class H>
+uint64_t count_differ(const std::vector<H>& a, const std::vector<H>& b, const char* what) {
   uint64_t differ = 0;
   for (size_t i = 0; i < a.size(); ++i) {
-    if (std::memcmp(&a[i], &b[i], sizeof(Hit)) == 0) continue;
+    if (std::memcmp(&a[i], &b[i], sizeof(H)) == 0) continue;
     if (++differ <= 20) {
       std::printf("  ray %zu (%s):\n", i, what);
       print_hit("expected", a[i]);
@@ -146,6 +152,18 @@ uint64_t material_differ(const Scene& scene, const cuda::DeviceScene& device) {
   return differ;
 }
 
+// One committed vector on the GPU, hits H (Hit, or InstanceHit for an instanced scene): its
+// closest hits against the committed ones, its any-hits against the CPU's; how many differ.
+template <class H>
+std::pair<uint64_t, uint64_t> golden_hits(const Scene& scene, const cuda::DeviceScene& device,
+                                          const std::vector<Ray>& rays, const std::vector<H>& expected) {
+  const uint64_t differ = count_differ(expected, gpu_trace<H>(device, rays, false), "closest");
+  std::vector<H> cpu_any(rays.size());
+  scene.trace(rays.data(), cpu_any.data(), rays.size(), true, 1);
+  const uint64_t any_differ = count_differ(cpu_any, gpu_trace<H>(device, rays, true), "any-hit, CPU expected");
+  return {differ, any_differ};
+}
+
 // The committed vectors of spec/vectors/ on the GPU (golden_vectors_test does it on the CPU).
 int golden(const std::string& dir) {
   int devices = 0;
@@ -167,14 +185,20 @@ int golden(const std::string& dir) {
     std::ifstream in(base + ".hits.npy", std::ios::binary);
     if (!in) throw std::invalid_argument(base + ".hits.npy: cannot open");
     const std::vector<uint8_t> bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-    const std::vector<Hit> expected = parse_hits_npy(bytes, base + ".hits.npy");
-    if (expected.size() != rays.size()) throw std::invalid_argument(base + ".hits.npy: not one hit per ray");
     const cuda::DeviceScene device = cuda::DeviceScene::load(base + ".qbvh16");  // from the file's map
-    const uint64_t differ = count_differ(expected, gpu_trace(device, rays, false), "closest");
-    std::vector<Hit> cpu_any(rays.size());
-    scene.trace(rays.data(), cpu_any.data(), rays.size(), true, 1);
-    const uint64_t any_differ = count_differ(cpu_any, gpu_trace(device, rays, true), "any-hit, CPU expected");
-    const uint64_t materials_differ = material_differ(scene, device);
+    uint64_t differ = 0, any_differ = 0, materials_differ = 0;
+    if (scene.instanced()) {
+      // InstanceHit records (instance included), through trace_instances. The materials are
+      // skipped: hit ids are per instance here, and the objects' own vectors cover them.
+      const std::vector<InstanceHit> expected = parse_instance_hits_npy(bytes, base + ".hits.npy");
+      if (expected.size() != rays.size()) throw std::invalid_argument(base + ".hits.npy: not one hit per ray");
+      std::tie(differ, any_differ) = golden_hits(scene, device, rays, expected);
+    } else {
+      const std::vector<Hit> expected = parse_hits_npy(bytes, base + ".hits.npy");
+      if (expected.size() != rays.size()) throw std::invalid_argument(base + ".hits.npy: not one hit per ray");
+      std::tie(differ, any_differ) = golden_hits(scene, device, rays, expected);
+      materials_differ = material_differ(scene, device);
+    }
     std::printf("GOLDEN %s rays=%zu differ=%llu any_hit_differ=%llu material_differ=%llu\n", name.c_str(),
                 rays.size(), (unsigned long long)differ, (unsigned long long)any_differ,
                 (unsigned long long)materials_differ);

@@ -57,10 +57,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* raw, size_t raw_size) {
       ray.tmax = 1e30f;
       scene.intersect(ray);
       scene.occluded(ray);
+      scene.intersect_instance(ray);  // an instanced scene's two levels, or a one-level file's
     }
-    for (uint32_t id = 0; id < scene.id_count() && id < 64; ++id) {
-      scene.triangle(id);
-      scene.material(id);  // MaterialIds, or a cluster's entry and palette (ClusterMaterials)
+    // Every hit id's triangle and material: a one-level file's, or each instance's object's
+    // (instanced scenes, format 1.5), as many as the checked counts allow.
+    for (uint32_t i = 0; i < scene.instance_count() && i < 8; ++i) {
+      const qbvh16::SceneView& v = scene.object(scene.instanced() ? scene.instance(i).object : 0).view;
+      const uint64_t ids = v.quantized ? 2 * v.primitive_count : v.primitive_count;
+      for (uint32_t id = 0; id < ids && id < 64; ++id) {
+        scene.world_triangle(i, id);
+        scene.material(i, id);  // MaterialIds, or a cluster's entry and palette (ClusterMaterials)
+        if (!scene.instanced()) scene.triangle(id);
+      }
     }
   } catch (const qbvh16::LoadError&) {
     // Rejected with a reason: the expected outcome for most inputs.

@@ -380,13 +380,15 @@ class SceneFlattener {
   SceneFlattener(const tinygltf::Model& model, const std::string& path, std::map<int, uint32_t>& material_ids)
       : model_(model), path_(path), material_ids_(material_ids) {}
 
-  // The nodes that draw meshes, as visiting add_node would meet them: each one's mesh and its
-  // world transform. Checks the hierarchy as add_node does.
+  // The nodes that draw meshes, in pre-order from node `index`: each one's mesh and its world
+  // transform.
   void collect_draws(int index, const Mat4& parent, int depth, std::vector<std::pair<int, Mat4>>& draws) const {
     if (index < 0 || static_cast<size_t>(index) >= model_.nodes.size()) {
       fail(path_, "node " + std::to_string(index) + " does not exist (the file has " +
                       std::to_string(model_.nodes.size()) + ")");
     }
+    // A valid glTF node hierarchy is a forest, so its depth is below the node count; deeper
+    // means a cycle, which would otherwise recurse forever.
     if (static_cast<size_t>(depth) > model_.nodes.size()) {
       fail(path_, "node " + std::to_string(index) + " is its own ancestor (cyclic hierarchy)");
     }
@@ -402,20 +404,11 @@ class SceneFlattener {
     for (int child : node.children) collect_draws(child, world, depth + 1, draws);
   }
 
+  // Every mesh a node (and its descendants) draws, with its world transform, in drawing order.
   void add_node(int index, const Mat4& parent, int depth) {
-    if (index < 0 || static_cast<size_t>(index) >= model_.nodes.size()) {
-      fail(path_, "node " + std::to_string(index) + " does not exist (the file has " +
-                      std::to_string(model_.nodes.size()) + ")");
-    }
-    // A valid glTF node hierarchy is a forest, so its depth is below the node count; deeper
-    // means a cycle, which would otherwise recurse forever.
-    if (static_cast<size_t>(depth) > model_.nodes.size()) {
-      fail(path_, "node " + std::to_string(index) + " is its own ancestor (cyclic hierarchy)");
-    }
-    const tinygltf::Node& node = model_.nodes[static_cast<size_t>(index)];
-    const Mat4 world = multiply(parent, local_transform(node, path_, index));
-    if (node.mesh >= 0) add_mesh(node.mesh, world);
-    for (int child : node.children) add_node(child, world, depth + 1);
+    std::vector<std::pair<int, Mat4>> draws;
+    collect_draws(index, parent, depth, draws);
+    for (const auto& [mesh, world] : draws) add_mesh(mesh, world);
   }
 
   void add_mesh(int index, const Mat4& world) {

@@ -304,17 +304,22 @@ void DeviceScene::trace(const Ray* device_rays, Hit* device_hits, uint64_t count
   check(status, "trace kernel launch");
 }
 
-std::vector<Hit> DeviceScene::trace(const std::vector<Ray>& rays, bool any_hit) const {
-  std::vector<Hit> hits(rays.size());
+namespace {
+
+// Host rays through the GPU: copied in, traced by launch(device rays, device hits), the hits
+// (Hit or InstanceHit) copied out; synchronous.
+template <class H, class Launch>
+std::vector<H> through_device(const std::vector<Ray>& rays, const Launch& launch) {
+  std::vector<H> hits(rays.size());
   if (rays.empty()) return hits;
   Ray* d_rays = nullptr;
-  Hit* d_hits = nullptr;
+  H* d_hits = nullptr;
   try {
     check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc (rays)");
-    check(cudaMalloc(&d_hits, hits.size() * sizeof(Hit)), "cudaMalloc (hits)");
+    check(cudaMalloc(&d_hits, hits.size() * sizeof(H)), "cudaMalloc (hits)");
     check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "cudaMemcpy (rays)");
-    trace(d_rays, d_hits, rays.size(), any_hit, nullptr);
-    check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(Hit), cudaMemcpyDeviceToHost), "cudaMemcpy (hits)");
+    launch(d_rays, d_hits);
+    check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(H), cudaMemcpyDeviceToHost), "cudaMemcpy (hits)");
   } catch (...) {
     cudaFree(d_rays);
     cudaFree(d_hits);
@@ -323,6 +328,12 @@ std::vector<Hit> DeviceScene::trace(const std::vector<Ray>& rays, bool any_hit) 
   cudaFree(d_rays);
   cudaFree(d_hits);
   return hits;
+}
+
+}  // namespace
+
+std::vector<Hit> DeviceScene::trace(const std::vector<Ray>& rays, bool any_hit) const {
+  return through_device<Hit>(rays, [&](const Ray* r, Hit* h) { trace(r, h, rays.size(), any_hit, nullptr); });
 }
 
 namespace {
@@ -394,25 +405,9 @@ void DeviceScene::trace_instances(const Ray* device_rays, InstanceHit* device_hi
 }
 
 std::vector<InstanceHit> DeviceScene::trace_instances(const std::vector<Ray>& rays, bool any_hit) const {
-  std::vector<InstanceHit> hits(rays.size());
-  if (rays.empty()) return hits;
-  Ray* d_rays = nullptr;
-  InstanceHit* d_hits = nullptr;
-  try {
-    check(cudaMalloc(&d_rays, rays.size() * sizeof(Ray)), "cudaMalloc (rays)");
-    check(cudaMalloc(&d_hits, hits.size() * sizeof(InstanceHit)), "cudaMalloc (hits)");
-    check(cudaMemcpy(d_rays, rays.data(), rays.size() * sizeof(Ray), cudaMemcpyHostToDevice), "cudaMemcpy (rays)");
-    trace_instances(d_rays, d_hits, rays.size(), any_hit, nullptr);
-    check(cudaMemcpy(hits.data(), d_hits, hits.size() * sizeof(InstanceHit), cudaMemcpyDeviceToHost),
-          "cudaMemcpy (hits)");
-  } catch (...) {
-    cudaFree(d_rays);
-    cudaFree(d_hits);
-    throw;
-  }
-  cudaFree(d_rays);
-  cudaFree(d_hits);
-  return hits;
+  return through_device<InstanceHit>(rays, [&](const Ray* r, InstanceHit* h) {
+    trace_instances(r, h, rays.size(), any_hit, nullptr);
+  });
 }
 
 }  // namespace qbvh16::cuda

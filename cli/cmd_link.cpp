@@ -38,6 +38,8 @@ Command add_link(CLI::App& app, const GlobalOptions& global) {
     }
     std::vector<LinkObject> objects;
     for (const std::string& path : scene.object_paths) objects.push_back(object_file(path));
+    // The metadata names the objects as the description does (or as the arguments do).
+    for (size_t k = 0; k < scene.object_names.size(); ++k) objects[k].name = scene.object_names[k];
     LinkOptions options;
     options.threads = args->threads;
     AtomicFile out(args->out);

@@ -453,6 +453,7 @@ SceneDescription read_scene_description(const std::string& path) {
     if (!o.is_string()) throw fail("each of \"objects\" is a file name");
     const std::string p = o.get<std::string>();
     d.object_paths.push_back(!p.empty() && p[0] == '/' ? p : folder + p);
+    d.object_names.push_back(p);
   }
   for (size_t i = 0; i < j["instances"].size(); ++i) {
     const auto& e = j["instances"][i];

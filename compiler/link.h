@@ -65,7 +65,9 @@ std::vector<uint8_t> link_scene_bytes(const std::vector<std::vector<uint8_t>>& o
 // "transform" is 3 rows of 4 (or 4 rows, the last 0 0 0 1, or 12 numbers row-major), the
 // identity when absent; "id" is the instance's user id, its index when absent.
 struct SceneDescription {
-  std::vector<std::string> object_paths;
+  std::vector<std::string> object_paths;  // resolved against the description's folder
+  std::vector<std::string> object_names;  // as the description writes them: the metadata's names,
+                                          // so the bytes do not depend on where it is read from
   std::vector<LinkInstance> instances;
 };
 SceneDescription read_scene_description(const std::string& path);  // throws LinkError

@@ -451,6 +451,12 @@ TEST(Instances, ProgramLinksTracesAndDescribes) {
     return std::vector<uint8_t>(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
   };
   EXPECT_EQ(read(out), read(out4));
+  // The metadata names the objects as the description writes them: the same bytes whatever
+  // path the description is given by.
+  const std::string out_dot = dir + "/scene-dot.qbvh16";
+  ASSERT_EQ(run_cli("link " + dir + "/./scene.json -o " + out_dot + " -q").code, 0);
+  EXPECT_EQ(read(out), read(out_dot));
+  EXPECT_NE(Scene::load(out).metadata().find("\"bunny.qbvh16\""), std::string::npos) << Scene::load(out).metadata();
   const Scene s = Scene::load(out);
   ASSERT_EQ(s.instance_count(), 3u);
   EXPECT_EQ(s.instance(1).user_id, 5u);

@@ -152,6 +152,27 @@ def _compile_object(source: str, options: Dict[str, Any], work_dir: Optional[str
     return out
 
 
+def _worker_versions() -> str:
+    """What a worker runs: qbvh16's version and format (checked before any compile)."""
+    return f"qbvh16 {qbvh16.__version__}, format {qbvh16.FORMAT_VERSION}"
+
+
+def _check_workers(client: Any) -> None:
+    """Every worker must import this qbvh16, of this version: an object compiled by another
+    version could have other bytes, and a worker that cannot import it would fail every task."""
+    mine = _worker_versions()
+    try:
+        theirs = client.run(_worker_versions)
+    except Exception as e:  # the worker's own exception, e.g. an ImportError
+        raise RuntimeError(f"a worker of the cluster cannot run qbvh16 ({type(e).__name__}: {e}); install the "
+                           f"same qbvh16 ({mine}) on every worker") from None
+    if not theirs:
+        raise RuntimeError("the cluster has no workers")
+    for worker, version in sorted(theirs.items()):
+        if version != mine:
+            raise RuntimeError(f"worker {worker} runs {version}, this client {mine}: the objects' bytes could differ")
+
+
 def _object_names(spec: SceneSpec) -> List[str]:
     """Unique names for the objects' files in a work folder, and for the linked file's metadata."""
     return [f"{k:05d}-{o.name}" + ("" if o.compiled else ".qbvh16") for k, o in enumerate(spec.objects)]
@@ -235,6 +256,7 @@ def compile_scene(
             client = Client(cluster)
         owned.insert(0, client)
     try:
+        _check_workers(client)
         names = _object_names(spec)
         folder = None if work_dir is None else os.fspath(work_dir)
         if folder is not None:

@@ -22,8 +22,21 @@ import qbvh16
 REPO = Path(__file__).resolve().parents[2]
 CLI = os.environ.get("QBVH16_CLI", str(REPO / "build/cli/qbvh16"))
 MESHES = Path(os.environ.get("QBVH16_CGAL_DATA", str(REPO / "build/cgal-data/data/meshes")))
-sys.path.insert(0, str(REPO / "python"))
-import qbvh16_reader  # noqa: E402  (the reader written from the spec alone)
+
+def _load_reader():
+    """The repository's qbvh16_reader (the reader written from the spec alone), loaded from its
+    file: putting python/ on sys.path would shadow the installed package with its sources (which
+    have no _core), for this process and for every process it spawns, Dask's workers included."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("qbvh16_reader", REPO / "python" / "qbvh16_reader.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["qbvh16_reader"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+qbvh16_reader = _load_reader()
 
 
 def run(*args: str) -> str:

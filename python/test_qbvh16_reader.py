@@ -1946,7 +1946,8 @@ class TestInstancedVector(unittest.TestCase):
         # the metadata names the objects as regenerate.sh handed them to `qbvh16 link`
         self.assertEqual(e["metadata"], s.metadata())
         self.assertEqual(s.metadata()["generator"], "qbvh16 link")
-        self.assertEqual(s.metadata()["objects"], ["spec/vectors/src/" + p for p in self.description["objects"]])
+        # Named as the description writes them (qbvh16 link), whatever path it was given by.
+        self.assertEqual(s.metadata()["objects"], self.description["objects"])
 
     def test_committed_hits_are_the_reference_closest_hits(self):
         """The C++ runtime's committed hits are §8.9 by brute force (instanced_closest_hits: every

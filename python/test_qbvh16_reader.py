@@ -1943,7 +1943,6 @@ class TestInstancedVector(unittest.TestCase):
             self.assertEqual((eo["mode"], eo["triangles"], eo["bytes"], eo["instances"], eo["version"], eo["tree"]),
                              (o.mode, o.triangle_count, o.file_size, uses[k],
                               f"{o.version_major}.{o.version_minor}", "wide" if o.wide else "pairs"), k)
-        # the metadata names the objects as regenerate.sh handed them to `qbvh16 link`
         self.assertEqual(e["metadata"], s.metadata())
         self.assertEqual(s.metadata()["generator"], "qbvh16 link")
         # Named as the description writes them (qbvh16 link), whatever path it was given by.

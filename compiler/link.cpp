@@ -222,13 +222,9 @@ InstanceTree build_tree(const std::vector<Aabb>& boxes, unsigned threads) {
   options.threads = threads;
   const Bvh bvh = build_sah(boxes, options);
   InstanceTree tree;
-  std::vector<uint32_t> pair_of(bvh.nodes.size(), 0);
-  uint32_t pairs = 0;
-  for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
-    if (!bvh.nodes[n].leaf()) pair_of[n] = pairs++;
-  const bool root_is_leaf = bvh.nodes[0].leaf();
-  tree.pairs.resize(root_is_leaf ? 1 : pairs);
-  auto set_child = [&](uint32_t pair, int slot, int64_t node) {
+  std::vector<uint32_t> pair_of;
+  tree.pairs.resize(number_pairs(bvh, pair_of));
+  fill_pairs(bvh, pair_of, [&](uint32_t pair, int slot, int64_t node) {
     NodePairF32& p = tree.pairs[pair];
     if (node < 0) {
       for (int a = 0; a < 3; ++a) {
@@ -244,17 +240,7 @@ InstanceTree build_tree(const std::vector<Aabb>& boxes, unsigned threads) {
       p.box[slot].hi[a] = b.box.hi[a];
     }
     p.info[slot] = b.leaf() ? kLeafBit | bvh.order[b.first] : pair_of[size_t(node)];
-  };
-  if (root_is_leaf) {
-    set_child(0, 0, 0);
-    set_child(0, 1, -1);
-  } else {
-    for (uint32_t n = 0; n < bvh.nodes.size(); ++n) {
-      if (bvh.nodes[n].leaf()) continue;
-      set_child(pair_of[n], 0, bvh.nodes[n].child[0]);
-      set_child(pair_of[n], 1, bvh.nodes[n].child[1]);
-    }
-  }
+  });
   tree.depth = std::max(1u, bvh.depth - 1);
   return tree;
 }

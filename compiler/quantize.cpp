@@ -415,26 +415,12 @@ struct Quantizer {
   // so that every pair comes after the pair that references it. A tree that is one leaf gets
   // one pair, with the leaf and an empty slot: a reader always starts at pair 0.
   void lay_out_pairs() {
-    pair_of.assign(bvh.nodes.size(), 0);
-    pair_count = 0;
-    for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
-      if (!bvh.nodes[n].leaf()) pair_of[n] = pair_count++;
-    const bool root_is_leaf = bvh.nodes[0].leaf();
-    if (root_is_leaf) pair_count = 1;
+    pair_count = number_pairs(bvh, pair_of);
     if (quantized)
       out.pairs_q16.resize(pair_count);
     else
       out.pairs_f32.resize(pair_count);
-    if (root_is_leaf) {
-      set_child(0, 0, 0);
-      set_child(0, 1, -1);
-    } else {
-      for (uint32_t n = 0; n < bvh.nodes.size(); ++n) {
-        if (bvh.nodes[n].leaf()) continue;
-        set_child(pair_of[n], 0, bvh.nodes[n].child[0]);
-        set_child(pair_of[n], 1, bvh.nodes[n].child[1]);
-      }
-    }
+    fill_pairs(bvh, pair_of, [&](uint32_t pair, int slot, int64_t node) { set_child(pair, slot, node); });
     out.tree_depth = std::max(1u, bvh.depth - 1);
   }
 

@@ -36,6 +36,32 @@ struct Bvh {
   uint32_t depth = 0;           // levels, root = 1
 };
 
+// The layout of a binary tree as sibling pairs (spec/qbvh16.md 6.3, 13 rule 3): number_pairs
+// gives each inner node n its pair pair_of[n], in depth-first order, so that every pair comes
+// after the pair that references it, and returns the pair count (1 for a tree that is one leaf,
+// whose pair holds the leaf and an empty slot: a reader always starts at pair 0); fill_pairs
+// then calls set_child(pair, slot, node) for every slot, node -1 for the empty one.
+inline uint32_t number_pairs(const Bvh& bvh, std::vector<uint32_t>& pair_of) {
+  pair_of.assign(bvh.nodes.size(), 0);
+  uint32_t count = 0;
+  for (uint32_t n = 0; n < bvh.nodes.size(); ++n)
+    if (!bvh.nodes[n].leaf()) pair_of[n] = count++;
+  return bvh.nodes[0].leaf() ? 1 : count;
+}
+template <class SetChild>
+void fill_pairs(const Bvh& bvh, const std::vector<uint32_t>& pair_of, const SetChild& set_child) {
+  if (bvh.nodes[0].leaf()) {
+    set_child(0u, 0, int64_t(0));
+    set_child(0u, 1, int64_t(-1));
+    return;
+  }
+  for (uint32_t n = 0; n < bvh.nodes.size(); ++n) {
+    if (bvh.nodes[n].leaf()) continue;
+    set_child(pair_of[n], 0, int64_t(bvh.nodes[n].child[0]));
+    set_child(pair_of[n], 1, int64_t(bvh.nodes[n].child[1]));
+  }
+}
+
 // Deterministic: the same boxes give the same tree for every thread count.
 // Takes the boxes by value: a caller that moves them in lets the build free them early.
 Bvh build_sah(std::vector<Aabb> primitive_boxes, const BuildOptions& options);

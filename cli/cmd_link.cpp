@@ -46,7 +46,7 @@ Command add_link(CLI::App& app, const GlobalOptions& global) {
     const uint64_t size =
         link_scene(objects, scene.instances, options,
                    LinkSink{[&](const uint8_t* d, uint64_t n) { out.append(d, n); },
-                            [&](uint64_t at, const uint8_t* d, uint64_t n) { out.patch(at, d, n); }});
+                            [&](uint64_t at, const uint8_t* d, uint64_t n) { out.patch(at, d, n); }, nullptr});
     out.commit();
     if (!global.quiet)
       std::fprintf(stderr, "%s: %zu objects, %zu instances, %llu bytes\n", args->out.c_str(), objects.size(),

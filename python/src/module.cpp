@@ -317,7 +317,8 @@ nb::object link_objects(const nb::list& objects, Ids instance_objects, Transform
       AtomicFile out(*output);
       compiler::link_scene(sources, instances, options,
                            compiler::LinkSink{[&](const uint8_t* d, uint64_t size) { out.append(d, size); },
-                                              [&](uint64_t at, const uint8_t* d, uint64_t size) { out.patch(at, d, size); }});
+                                              [&](uint64_t at, const uint8_t* d, uint64_t size) { out.patch(at, d, size); },
+                                              nullptr});
       out.commit();
     }
     return nb::none();

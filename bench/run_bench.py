@@ -257,7 +257,12 @@ def gpu_tables(folder):
                 continue
             label, rays, hits, differ, mrays, cpu, dev, tris, bpt = m.groups()
             scene_mode, kind = label.rsplit("-", 1)
-            scene, mode = scene_mode.rsplit("-", 1)
+            # An instanced scene's label names the scene alone (instanced-NAME, or NAME without a
+            # mode: tests/gpu/run_gpu_checks.sh, bench/distributed/gpu_billion.sh).
+            if scene_mode.startswith("instanced-") or "-" not in scene_mode:
+                scene, mode = scene_mode.removeprefix("instanced-"), "instanced"
+            else:
+                scene, mode = scene_mode.rsplit("-", 1)
             r = rows.setdefault((scene, mode), {"bpt": bpt, "differ": 0, "rays": 0, "tris": tris})
             r[kind] = float(mrays)
             r["differ"] += int(differ)

@@ -110,7 +110,10 @@ struct ObjectSummary {
   uint32_t crc = 0;  // of the object's whole file, for ObjectFiles' checksum (crc32_combine)
 };
 
-ObjectSummary check_object(const LinkObject& o, uint32_t k) {
+// Checks object k as a reader would (check_file) and summarizes it. An object in memory is
+// checked where it is; one read through read() is read whole, once: with `copy_to`, its bytes
+// are appended there after their checks, so that linking reads each file once.
+ObjectSummary check_object(const LinkObject& o, uint32_t k, const LinkSink* copy_to = nullptr) {
   const std::string name = "object " + std::to_string(k) + " (" + o.name + ")";
   if (o.size < sizeof(FileHeader)) throw LinkError(name + ": " + std::to_string(o.size) + " bytes, not a qbvh16 file");
   std::vector<uint64_t> words;  // 8-byte aligned, as check_file wants
@@ -124,13 +127,14 @@ ObjectSummary check_object(const LinkObject& o, uint32_t k) {
   if (!check.ok()) throw LinkError(check_failure_message(name, check));
   if (check.view.instanced)
     throw LinkError(name + ": an instanced scene; objects are one-level files (two levels at most)");
+  if (copy_to) copy_to->append(bytes, o.size);
   return ObjectSummary{root_box(check.view), check.header.triangle_count, crc32(bytes, size_t(o.size))};
 }
 
-// Every object checked: those in memory on `threads` threads at once (they need no more memory),
-// those read from files one at a time (each is read whole for its checks). The first failure, in
-// object order, is thrown.
-std::vector<ObjectSummary> check_objects(const std::vector<LinkObject>& objects, unsigned threads) {
+// The objects in memory checked on `threads` threads at once (they need no more memory); those
+// read from files are left to the copy, which checks each as it streams it (check_object). The
+// first failure, in object order, is thrown.
+std::vector<ObjectSummary> check_resident_objects(const std::vector<LinkObject>& objects, unsigned threads) {
   std::vector<ObjectSummary> summaries(objects.size());
   std::vector<std::exception_ptr> errors(objects.size());
   std::atomic<size_t> next{0};
@@ -149,20 +153,15 @@ std::vector<ObjectSummary> check_objects(const std::vector<LinkObject>& objects,
   for (unsigned t = 1; t < std::min<size_t>(threads, objects.size()); ++t) pool.emplace_back(work);
   work();
   for (std::thread& t : pool) t.join();
-  for (size_t k = 0; k < objects.size(); ++k) {
+  for (size_t k = 0; k < objects.size(); ++k)
     if (errors[k]) std::rethrow_exception(errors[k]);
-    if (!objects[k].resident) summaries[k] = check_object(objects[k], uint32_t(k));
-  }
   return summaries;
 }
 
-// The instance's record (transforms rounded to float) and its world box: the object's box's
-// corners moved by to_world in double, padded, and rounded outward to float. The padding covers
-// the rounding of the ray transform (instance_ray rounds each product and sum: a few ulps of
-// the coordinates' magnitude) and of the float to_world itself, so that a ray that reaches the
-// object through to_object also enters the box.
-InstanceRecord make_record(const LinkInstance& in, uint32_t index, uint32_t object_count, const ObjectSummary* objects,
-                           Aabb* world_box, DoubleBox* world_double) {
+// The instance's record: to_world rounded to float, to_object its inverse computed in double and
+// rounded. Throws for an object out of range and for a transform that is not finite, singular,
+// or whose inverse overflows float; none of these needs the objects, so they fail first.
+InstanceRecord make_record(const LinkInstance& in, uint32_t index, uint32_t object_count) {
   const std::string name = "instance " + std::to_string(index);
   if (in.object >= object_count)
     throw LinkError(name + " names object " + std::to_string(in.object) + " of " + std::to_string(object_count));
@@ -183,7 +182,17 @@ InstanceRecord make_record(const LinkInstance& in, uint32_t index, uint32_t obje
     }
   r.object = in.object;
   r.user_id = in.user_id;
-  const DoubleBox& ob = objects[in.object].box;
+  return r;
+}
+
+// The instance's world box: its object's box's corners moved by to_world in double, padded, and
+// rounded outward to float. The padding covers the rounding of the ray transform (instance_ray
+// rounds each product and sum: a few ulps of the coordinates' magnitude) and of the float
+// to_world itself, so that a ray that reaches the object through to_object also enters the box.
+void instance_box(const InstanceRecord& r, uint32_t index, const DoubleBox& ob, Aabb* world_box, DoubleBox* world_double) {
+  double m[3][4];
+  for (int row = 0; row < 3; ++row)
+    for (int c = 0; c < 4; ++c) m[row][c] = double(r.to_world[row][c]);
   DoubleBox wb;
   for (int corner = 0; corner < 8; ++corner) {
     const double p[3] = {(corner & 1) ? ob.hi[0] : ob.lo[0], (corner & 2) ? ob.hi[1] : ob.lo[1],
@@ -203,10 +212,9 @@ InstanceRecord make_record(const LinkInstance& in, uint32_t index, uint32_t obje
     world_box->lo[a] = round_down(wb.lo[a]);
     world_box->hi[a] = round_up(wb.hi[a]);
     if (!std::isfinite(world_box->lo[a]) || !std::isfinite(world_box->hi[a]))
-      throw LinkError(name + ": its world box overflows float");
+      throw LinkError("instance " + std::to_string(index) + ": its world box overflows float");
   }
   *world_double = wb;
-  return r;
 }
 
 // The instance tree: binary SAH over the world boxes, a leaf an instance, laid out as the float
@@ -257,23 +265,10 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   if (instances.size() > kMaxLeaves)
     throw LinkError("format limit exceeded: " + std::to_string(instances.size()) + " instances, at most " +
                     std::to_string(kMaxLeaves));
-  const std::vector<ObjectSummary> summaries = check_objects(objects, options.threads);
-
+  // What fails without reading a file, first: the objects in memory, then the transforms.
+  std::vector<ObjectSummary> summaries = check_resident_objects(objects, options.threads);
   std::vector<InstanceRecord> records(instances.size());
-  std::vector<Aabb> boxes(instances.size());
-  DoubleBox scene;
-  uint64_t triangles = 0;
-  for (uint32_t i = 0; i < instances.size(); ++i) {
-    DoubleBox world;
-    records[i] = make_record(instances[i], i, uint32_t(objects.size()), summaries.data(), &boxes[i], &world);
-    for (int a = 0; a < 3; ++a) {
-      scene.lo[a] = std::min(scene.lo[a], double(boxes[i].lo[a]));
-      scene.hi[a] = std::max(scene.hi[a], double(boxes[i].hi[a]));
-    }
-    triangles += summaries[instances[i].object].triangles;
-  }
-  const InstanceTree tree = build_tree(boxes, options.threads);
-  if (tree.depth > kMaxTreeDepth) throw LinkError("internal error: the instance tree is deeper than the format allows");
+  for (uint32_t i = 0; i < instances.size(); ++i) records[i] = make_record(instances[i], i, uint32_t(objects.size()));
 
   nlohmann::json meta;
   meta["generator"] = "qbvh16 link";
@@ -281,17 +276,23 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   for (const LinkObject& o : objects) meta["objects"].push_back(o.name);
   const std::string metadata = meta.dump();
 
-  // Sections in file order; ObjectFiles last, as it is by far the largest and is streamed.
+  // Sections in file order; ObjectFiles last, as it is by far the largest and is streamed. The
+  // instance tree and records need the objects' boxes, which a file's object gives only once it
+  // has been read; so that each file is read once (checked and copied from one read), those two
+  // sections are written as zeros and patched once the objects have passed. Their sizes are
+  // known before: a binary tree with one instance a leaf has max(1, n - 1) pairs.
+  const uint64_t pair_count = std::max<uint64_t>(1, instances.size() - 1);
   std::vector<ObjectEntry> table(objects.size());
   struct Pending {
     SectionType type;
     bool required;
-    const void* data;  // null: ObjectFiles, streamed from the objects
+    const void* data;  // null: written later (patched), or ObjectFiles (streamed)
     uint64_t size;
   };
+  enum { kTree, kRecords, kTable, kMetadata, kObjects };
   std::vector<Pending> sections = {
-      {SectionType::NodePairsF32, true, tree.pairs.data(), tree.pairs.size() * sizeof(NodePairF32)},
-      {SectionType::Instances, true, records.data(), records.size() * sizeof(InstanceRecord)},
+      {SectionType::NodePairsF32, true, nullptr, pair_count * sizeof(NodePairF32)},
+      {SectionType::Instances, true, nullptr, records.size() * sizeof(InstanceRecord)},
       {SectionType::ObjectTable, true, table.data(), table.size() * sizeof(ObjectEntry)},
       {SectionType::Metadata, false, metadata.data(), metadata.size()},
       {SectionType::ObjectFiles, true, nullptr, 0},
@@ -299,7 +300,7 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   std::vector<SectionEntry> entries(sections.size());
   uint64_t offset = align_up(sizeof(FileHeader) + sections.size() * sizeof(SectionEntry));
   for (size_t s = 0; s < sections.size(); ++s) {
-    if (!sections[s].data) {  // the objects, each at an aligned offset of the file
+    if (s == kObjects) {  // the objects, each at an aligned offset of the file
       uint64_t at = offset;
       for (size_t k = 0; k < objects.size(); ++k) {
         at = align_up(at);
@@ -311,6 +312,70 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
     entries[s] = SectionEntry{uint32_t(sections[s].type), sections[s].required ? uint32_t{kSectionRequired} : 0u,
                               offset, sections[s].size, 0, 0};
     offset = align_up(offset + sections[s].size);
+  }
+  const uint64_t file_size = entries.back().offset + entries.back().size;
+
+  // The header and table, the tree and the records go first as zeros; the checksums are known
+  // once the sections have passed, and these are patched then.
+  if (sink.reserve) sink.reserve(file_size);
+  std::vector<uint8_t> head(size_t(entries[0].offset), 0);
+  sink.append(head.data(), head.size());
+  uint64_t written = head.size();
+  const std::vector<uint8_t> zeros(kSectionAlignment, 0);
+  auto append_zeros = [&](uint64_t n, uint32_t* crc) {
+    for (uint64_t left = n; left > 0;) {
+      const uint64_t piece = std::min<uint64_t>(left, zeros.size());
+      sink.append(zeros.data(), piece);
+      if (crc) *crc = crc32(zeros.data(), size_t(piece), *crc);
+      left -= piece;
+    }
+    written += n;
+  };
+  for (size_t s = 0; s < sections.size(); ++s) {
+    append_zeros(entries[s].offset - written, nullptr);
+    if (s == kTree || s == kRecords) {
+      append_zeros(sections[s].size, nullptr);
+    } else if (s != kObjects) {
+      sink.append(static_cast<const uint8_t*>(sections[s].data), sections[s].size);
+      written += sections[s].size;
+      entries[s].crc32 = crc32(sections[s].data, size_t(sections[s].size));
+    } else {
+      // The payload's checksum from the pieces': the zero gaps' and each object's, computed by
+      // its check (the objects' bytes are not read again for it).
+      uint32_t crc = 0;
+      for (size_t k = 0; k < objects.size(); ++k) {
+        append_zeros(table[k].offset - written, &crc);  // the gap before an object is payload
+        if (objects[k].resident)
+          sink.append(objects[k].resident, objects[k].size);
+        else
+          summaries[k] = check_object(objects[k], uint32_t(k), &sink);
+        written += objects[k].size;
+        crc = crc32_combine(crc, summaries[k].crc, objects[k].size);
+      }
+      entries[s].crc32 = crc;
+    }
+  }
+
+  // Every object has passed: the instances' boxes, the tree over them, and the patches.
+  std::vector<Aabb> boxes(instances.size());
+  DoubleBox scene;
+  uint64_t triangles = 0;
+  for (uint32_t i = 0; i < instances.size(); ++i) {
+    DoubleBox world;
+    instance_box(records[i], i, summaries[records[i].object].box, &boxes[i], &world);
+    for (int a = 0; a < 3; ++a) {
+      scene.lo[a] = std::min(scene.lo[a], double(boxes[i].lo[a]));
+      scene.hi[a] = std::max(scene.hi[a], double(boxes[i].hi[a]));
+    }
+    triangles += summaries[records[i].object].triangles;
+  }
+  const InstanceTree tree = build_tree(boxes, options.threads);
+  if (tree.depth > kMaxTreeDepth) throw LinkError("internal error: the instance tree is deeper than the format allows");
+  if (tree.pairs.size() != pair_count) throw LinkError("internal error: the instance tree has an unexpected size");
+  const void* patched[] = {tree.pairs.data(), records.data()};
+  for (size_t s : {size_t(kTree), size_t(kRecords)}) {
+    sink.patch(entries[s].offset, static_cast<const uint8_t*>(patched[s]), sections[s].size);
+    entries[s].crc32 = crc32(patched[s], size_t(sections[s].size));
   }
 
   FileHeader h{};
@@ -331,57 +396,7 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   h.leaf_count = uint32_t(instances.size());
   h.max_leaf_primitives = 1;
   h.tree_depth = tree.depth;
-  h.file_size = entries.back().offset + entries.back().size;
-
-  // The header and table go first as placeholders; the checksums are known once the sections
-  // have passed, and the header is patched then.
-  if (sink.reserve) sink.reserve(h.file_size);
-  std::vector<uint8_t> head(size_t(entries[0].offset), 0);
-  sink.append(head.data(), head.size());
-  uint64_t written = head.size();
-  const std::vector<uint8_t> zeros(kSectionAlignment, 0);
-  auto pad_to = [&](uint64_t at) {
-    while (written < at) {
-      const uint64_t n = std::min<uint64_t>(at - written, zeros.size());
-      sink.append(zeros.data(), n);
-      written += n;
-    }
-  };
-  std::vector<uint8_t> chunk;
-  for (size_t s = 0; s < sections.size(); ++s) {
-    pad_to(entries[s].offset);
-    if (sections[s].data) {
-      sink.append(static_cast<const uint8_t*>(sections[s].data), sections[s].size);
-      written += sections[s].size;
-      entries[s].crc32 = crc32(sections[s].data, size_t(sections[s].size));
-      continue;
-    }
-    // The payload's checksum from the pieces': the zero gaps' and each object's, computed by its
-    // check (the objects' bytes are not read again for it).
-    uint32_t crc = 0;
-    chunk.resize(size_t(16) << 20);
-    for (size_t k = 0; k < objects.size(); ++k) {
-      while (written < table[k].offset) {  // the gap before an object is part of the payload
-        const uint64_t n = std::min<uint64_t>(table[k].offset - written, zeros.size());
-        sink.append(zeros.data(), n);
-        crc = crc32(zeros.data(), size_t(n), crc);
-        written += n;
-      }
-      if (objects[k].resident) {
-        sink.append(objects[k].resident, objects[k].size);
-      } else {
-        for (uint64_t at = 0; at < objects[k].size; at += chunk.size()) {
-          const uint64_t n = std::min<uint64_t>(chunk.size(), objects[k].size - at);
-          objects[k].read(at, n, chunk.data());
-          sink.append(chunk.data(), n);
-        }
-      }
-      written += objects[k].size;
-      crc = crc32_combine(crc, summaries[k].crc, objects[k].size);
-    }
-    entries[s].crc32 = crc;
-  }
-  // ObjectTable's checksum: its offsets were set before it was written.
+  h.file_size = file_size;
   h.header_crc = header_checksum(h, entries.data(), uint32_t(entries.size()));
   std::memcpy(head.data(), &h, sizeof h);
   std::memcpy(head.data() + sizeof h, entries.data(), entries.size() * sizeof(SectionEntry));

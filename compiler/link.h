@@ -18,7 +18,8 @@ class LinkError : public std::runtime_error {
 };
 
 // One object: a whole one-level .qbvh16 file, read through `read` (its bytes [offset, offset +
-// size) into out), so that a large object is streamed from its file rather than held whole.
+// size) into out). The link holds one such object in memory at a time, read once: checked, then
+// copied into the output from the same read.
 struct LinkObject {
   std::string name;  // for messages and the metadata
   uint64_t size = 0;
@@ -40,8 +41,9 @@ struct LinkOptions {
   unsigned threads = 0;  // the instance tree's build; the bytes do not depend on it
 };
 
-// Where the linked file's bytes go, in order, with the header patched in at the end (its
-// checksums cover sections written after it).
+// Where the linked file's bytes go, in order; the header, the instance tree and the instance
+// records are appended as zeros and patched in at the end (they depend on the objects, which are
+// checked as they are copied).
 struct LinkSink {
   std::function<void(const uint8_t* data, uint64_t size)> append;
   std::function<void(uint64_t offset, const uint8_t* data, uint64_t size)> patch;

@@ -428,6 +428,59 @@ TEST(Instances, LinkRefusesWhatCannotBeLinked) {
   EXPECT_NE(message(objects, {}).find("no instances"), std::string::npos);
 }
 
+// Objects read from files (through LinkObject::read) give the bytes of the same objects in
+// memory, each file read exactly once (checked and copied from one read), and a damaged file is
+// refused by name.
+TEST(Instances, FileObjectsAreReadOnceAndLinkAsTheyWouldFromMemory) {
+  const auto& objects = fixture().objects;
+  uint64_t bytes_read = 0, total = 0;
+  auto from_memory = [](const std::vector<uint8_t>& b, const std::string& name) {
+    return compiler::LinkObject{name, b.size(), [&b](uint64_t at, uint64_t n, uint8_t* out) { std::memcpy(out, b.data() + at, n); },
+                                b.data()};
+  };
+  auto from_file = [&](const std::vector<uint8_t>& b, const std::string& name) {
+    compiler::LinkObject o = from_memory(b, name);
+    o.resident = nullptr;  // read through read(), as object_file's are
+    o.read = [&b, &bytes_read](uint64_t at, uint64_t n, uint8_t* out) {
+      std::memcpy(out, b.data() + at, n);
+      bytes_read += n;
+    };
+    return o;
+  };
+  auto link = [&](const std::vector<compiler::LinkObject>& sources) {
+    std::vector<uint8_t> out;
+    compiler::LinkSink sink{[&](const uint8_t* d, uint64_t n) { out.insert(out.end(), d, d + n); },
+                            [&](uint64_t at, const uint8_t* d, uint64_t n) {
+                              ASSERT_LE(at + n, out.size());
+                              std::memcpy(out.data() + at, d, n);
+                            },
+                            nullptr};
+    compiler::link_scene(sources, fixture().instances, {}, sink);
+    return out;
+  };
+  std::vector<compiler::LinkObject> resident, files, mixed;
+  for (size_t k = 0; k < objects.size(); ++k) {
+    const std::string name = "object " + std::to_string(k);
+    resident.push_back(from_memory(objects[k], name));
+    files.push_back(from_file(objects[k], name));
+    mixed.push_back(k % 2 ? from_file(objects[k], name) : from_memory(objects[k], name));
+    total += objects[k].size();
+  }
+  EXPECT_EQ(link(resident), fixture().bytes);
+  EXPECT_EQ(link(files), fixture().bytes);
+  EXPECT_EQ(bytes_read, total);  // once each
+  EXPECT_EQ(link(mixed), fixture().bytes);
+  std::vector<uint8_t> damaged = objects[2];
+  damaged[damaged.size() / 3] ^= 0x10;
+  files[2] = from_file(damaged, "object 2");
+  try {
+    link(files);
+    ADD_FAILURE() << "a damaged object file was linked";
+  } catch (const LinkError& e) {
+    EXPECT_NE(std::string(e.what()).find("object 2 (object 2): "), std::string::npos) << e.what();
+  }
+}
+
 TEST(Instances, ProgramLinksTracesAndDescribes) {
   const std::string dir = tmp_path("instances_cli");
   std::filesystem::create_directories(dir);

@@ -56,7 +56,14 @@ class DeviceScene {
   ~DeviceScene();
 
   // Pointers into device memory: pass it by value to a kernel and call qbvh16::trace().
-  const SceneView& view() const { return view_; }
+  // One-level files only: an instanced scene's view holds just its instance tree, which the
+  // one-level traversal would read as a tree of leaves it does not have, so asking for it
+  // throws std::logic_error (use instanced_view() and qbvh16::trace_instances()).
+  const SceneView& view() const {
+    if (instanced_)
+      throw std::logic_error("DeviceScene::view(): an instanced scene; use instanced_view() and trace_instances()");
+    return view_;
+  }
   uint64_t device_bytes() const { return bytes_; }
   // The pinned staging memory load() used (0 after upload()).
   uint64_t staging_bytes() const { return staging_bytes_; }

@@ -206,17 +206,50 @@ def _size_hint(o: ObjectSpec) -> float:
     return float(size) * 4.0 ** int(o.options.get("subdivide", 0))
 
 
+# The LocalCluster's own periodic work, turned down. A compile task is one call into the
+# compiler with the GIL released, so none of these watches anything useful while it runs; their
+# cost is taken from the compiles, since the client, the scheduler and the workers share the
+# machine's cores. Measured on the 2-core machine, a LocalCluster of 2 idle workers used 8% of a
+# core with Dask's defaults and 1.4% with these.
+_LOCAL_CLUSTER_CONFIG = {
+    # The statistical profiler samples each worker's Python stacks every 10 ms.
+    "distributed.worker.profile.enabled": False,
+    # psutil's readings of CPU, memory and network every 500 ms, for the dashboard (not started).
+    "distributed.admin.system-monitor.interval": "5s",
+    # The check every 20 ms that the event loop is not blocked (a warning when it is).
+    "distributed.admin.tick.interval": "1s",
+    # The worker's memory watch (spill, pause, restart past its limit): every second, not every
+    # 100 ms; a compile's memory grows over seconds.
+    "distributed.worker.memory.monitor-interval": "1s",
+    # Stealing balances queues of many tasks; compile_scene hands out one task a worker.
+    "distributed.scheduler.work-stealing": False,
+    # Dask's nanny starts each worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
+    # goes back to the system at once. Setting any malloc threshold turns off glibc's own tuning
+    # of the mmap threshold: every allocation above 128 KiB is then a fresh mapping, faulted in
+    # and zeroed page by page, at each of a compile's many buffers. The four objects of
+    # bench/distributed/workers.py took 91.5 s to compile one after another on one thread with
+    # it and 77.0 s without (the later compiles the more so); None unsets it.
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
+
+
 def local_cluster(workers: Optional[int] = None, threads_per_worker: int = 1) -> Any:
     """The LocalCluster :func:`compile_scene` starts when given no cluster: ``workers``
-    processes (default: one a core) of ``threads_per_worker`` threads, no dashboard, and the
-    workers' statistical profiler off. The profiler samples each worker's Python stacks every
-    10 ms; a compile task is one call into the compiler with the GIL released, so the samples say
-    nothing, and their cost is taken from the compiles (an idle worker used 4.5% of a core with
-    it and 2.7% without, measured on the 2-core machine)."""
+    processes (default: one a core) of ``threads_per_worker`` threads, no dashboard, Dask's
+    periodic diagnostics (the workers' profiler, the system monitor, the event-loop tick) off or
+    slowed (``_LOCAL_CLUSTER_CONFIG``), and the workers' malloc left to tune itself (below).
+    Workers started by hand (``dask worker``) compile as fast when their machine's Dask
+    configuration unsets it too (see the README's multi-machine run)."""
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    # The nanny also leaves its pre-spawn variables in this process's own environment (it
+    # updates os.environ before each spawn), where every later worker inherits them: the value
+    # a LocalCluster with Dask's defaults, started earlier in this process, left there is taken
+    # back.
+    if os.environ.get("MALLOC_TRIM_THRESHOLD_") == "65536":
+        del os.environ["MALLOC_TRIM_THRESHOLD_"]
+    with dask.config.set(_LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=threads_per_worker,
                             processes=True, dashboard_address=":0")
 
@@ -287,12 +320,15 @@ def compile_scene(
         first = sorted(client.scheduler_info()["workers"]) or [None]
         running = as_completed([submit(pending.pop(0), w) for w in first[:len(pending)]])
         for future in running:
-            compiled[index_of[future.key]] = future.result()
+            # The worker's next object first, then its result: fetching 300 MB through Dask
+            # takes seconds, which the worker would otherwise spend idle (measured: 2.5 s an
+            # object at 22.8M triangles).
             ran_on = next(iter(client.who_has(future).get(future.key, ())), None)
-            future.release()
             if pending:
                 alive = client.scheduler_info()["workers"]
                 running.add(submit(pending.pop(0), ran_on if ran_on in alive else next(iter(sorted(alive)), None)))
+            compiled[index_of[future.key]] = future.result()
+            future.release()
         objects = [o.source if o.compiled else compiled[k] for k, o in enumerate(spec.objects)]
         return _link(spec, objects, output)
     finally:

@@ -18,7 +18,7 @@ distributed = pytest.importorskip("distributed", reason="Dask's distributed is t
 from distributed import Client, LocalCluster  # noqa: E402
 from distributed.diagnostics.plugin import WorkerPlugin  # noqa: E402
 
-from qbvh16.distributed import compile_scene, compile_scene_locally, read_description  # noqa: E402
+from qbvh16.distributed import compile_scene, compile_scene_locally, local_cluster, read_description  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 CLI = os.environ.get("QBVH16_CLI", str(REPO / "build/cli/qbvh16"))
@@ -82,6 +82,26 @@ def test_the_cluster_builds_the_same_bytes(client, description, reference, tmp_p
     assert out.read_bytes() == reference
     assert sorted(p.name for p in (tmp_path / "objects").iterdir()) == [
         "00000-bunny00.off.qbvh16", "00001-armadillo.off.qbvh16", "00002-elephant.off.qbvh16"]
+
+
+def _worker_settings():
+    import dask
+
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.scheduler.work-stealing"))
+
+
+def test_the_default_cluster_is_tuned_and_builds_the_same_bytes(description, reference):
+    """compile_scene's own LocalCluster (local_cluster): its workers run without Dask's malloc
+    trim setting (which slowed compiles by a fifth) and without the profiler, and build the
+    same file."""
+    with local_cluster(1) as cluster, Client(cluster) as c:
+        assert set(c.run(_worker_settings).values()) == {(None, False, False)}
+        assert compile_scene(description, client=c) == reference
+    # Dask's defaults, which the driver overrides, still set it (else this test proves nothing).
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as c:
+        assert [v[0] for v in c.run(_worker_settings).values()] == ["65536"]
 
 
 class KillFirstCompile(WorkerPlugin):

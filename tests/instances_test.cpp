@@ -223,6 +223,23 @@ TEST(Instances, OneIdentityInstanceAnswersAsItsObject) {
   }
 }
 
+// The one-level trace handed an instanced scene's view (an app's mistake: it holds only the
+// instance tree) answers every ray with a miss instead of reading primitives it does not have,
+// while the same rays hit through the two-level traversal.
+TEST(Instances, TheOneLevelTraceOfAnInstancedViewIsAMiss) {
+  ASSERT_TRUE(scene().view().instanced);
+  uint64_t hits = 0, found = 0;
+  for (const Ray& r : test_rays("camera", 2000)) {
+    for (bool any_hit : {false, true}) {
+      const Hit h = qbvh16::trace(scene().view(), r, any_hit);
+      hits += h.prim != kInvalidId || h.t != kInfinity;
+    }
+    found += scene().intersect_instance(r).prim != kInvalidId;
+  }
+  EXPECT_EQ(hits, 0u);
+  EXPECT_GT(found, 200u);  // the rays do hit the scene
+}
+
 TEST(Instances, ARayTheTransformOverflowsMisses) {
   // The bunny at 1e-30 of its size: to_object scales by 1e30, so a direction of 1e10 overflows.
   LinkInstance tiny;

@@ -82,8 +82,11 @@ QBVH16_HD Hit trace_local(const SceneView& s, const Ray& ray, bool any_hit) {
 }
 
 // Closest hit (any_hit = false) or the first hit found in this traversal order (any_hit = true)
-// of a world-space ray.
+// of a world-space ray. An instanced scene's view (1.5) holds only its instance tree, whose
+// leaves are instances, not primitives: it is traced by trace_instances (instance_traversal.h,
+// from an InstancedView), and here it is a miss rather than a walk into leaves it does not have.
 QBVH16_HD Hit trace(const SceneView& s, const Ray& ray, bool any_hit) {
+  if (s.instanced) return Hit{kInfinity, 0.0f, 0.0f, kInvalidId};
   return with_traversal(s, [&](auto kind) { return trace_world<typename decltype(kind)::type>(s, ray, any_hit); });
 }
 

@@ -7,7 +7,8 @@
 // differently from the CPU's separate multiply and add.
 //
 // An instanced scene (format 1.5): qbvh16::trace_instances(device_scene.instanced_view(), ray,
-// any_hit), the CPU runtime's two-level traversal, returns an InstanceHit.
+// any_hit), the CPU runtime's two-level traversal, returns an InstanceHit. (Its view() throws;
+// qbvh16::trace given an instanced view anyway answers with a miss.)
 #pragma once
 
 #include "qbvh16/detail/instance_traversal.h"

@@ -18,7 +18,8 @@ or from a shell: ``python -m qbvh16.distributed scene.json -o scene.qbvh16 [--sc
 On a real cluster the workers read the meshes by the paths in the description, so the meshes
 must be on a file system the workers share (or at the same paths on each). The compiled objects
 come back to the client through Dask, or, with ``work_dir`` (also shared), as files there, which
-the client streams into the linked file without holding them in memory.
+the client streams into the linked file without holding them in memory. Where every worker is
+on this machine (a LocalCluster), they come back as files in a temporary folder by default.
 
 A worker that fails (its process dies, or the compile raises) has its task retried elsewhere:
 Dask reschedules the tasks of a lost worker by itself, and ``retries`` more attempts are allowed
@@ -30,9 +31,11 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import ipaddress
 import json
 import os
 import sys
+import tempfile
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 import qbvh16
@@ -173,6 +176,25 @@ def _check_workers(client: Any) -> None:
             raise RuntimeError(f"worker {worker} runs {version}, this client {mine}: the objects' bytes could differ")
 
 
+def _workers_are_here(client: Any) -> bool:
+    """Whether every worker listens on a loopback address over TCP: then it is on this machine
+    and shares its file system (a LocalCluster's workers are tcp://127.0.0.1:port)."""
+    workers = client.scheduler_info()["workers"]
+    if not workers:
+        return False
+    for address in workers:
+        if not address.startswith("tcp://"):
+            return False  # inproc:// (threads of this process: nothing to copy) or other transports
+        host = address[len("tcp://"):].rsplit(":", 1)[0].strip("[]")
+        try:
+            if not ipaddress.ip_address(host).is_loopback:
+                return False
+        except ValueError:
+            if host != "localhost":
+                return False
+    return True
+
+
 def _object_names(spec: SceneSpec) -> List[str]:
     """Unique names for the objects' files in a work folder, and for the linked file's metadata."""
     return [f"{k:05d}-{o.name}" + ("" if o.compiled else ".qbvh16") for k, o in enumerate(spec.objects)]
@@ -262,7 +284,7 @@ def compile_scene(
     scheduler: Optional[str] = None,
     workers: Optional[int] = None,
     threads_per_worker: int = 1,
-    work_dir: Optional[PathLike] = None,
+    work_dir: Union[PathLike, None, bool] = None,
     retries: int = 2,
 ) -> Optional[bytes]:
     """Compiles the scene's objects on a Dask cluster and links them here.
@@ -271,8 +293,9 @@ def compile_scene(
     (e.g. ``"tcp://head:8786"``), else a ``LocalCluster`` of ``workers`` processes (default:
     one a core) of ``threads_per_worker`` threads, started and closed by this call. Each object
     is compiled with its worker's threads. ``work_dir``: a folder the workers and this machine
-    share, where the objects are written instead of being sent back (for large scenes).
-    ``retries``: more attempts for a task that raises; a lost worker's tasks are rescheduled by
+    share, where the objects are written instead of being sent back (for large scenes); by
+    default, where every worker is on this machine (a LocalCluster), a temporary folder,
+    removed at the end, else back through Dask; ``False``: back through Dask. ``retries``: more attempts for a task that raises; a lost worker's tasks are rescheduled by
     Dask in any case. Writes ``output`` atomically, or returns the bytes."""
     try:
         from distributed import Client
@@ -291,6 +314,17 @@ def compile_scene(
     try:
         _check_workers(client)
         names = _object_names(spec)
+        if work_dir is False:
+            work_dir = None
+        elif work_dir is None and _workers_are_here(client):
+            # A file written and read back through the page cache costs a copy at each end;
+            # through Dask an object is pickled, sent and received by this process, which the
+            # compiles share the cores with: in a 2-worker build of the 60.5M-triangle scene on
+            # the 2-core machine this process used 7.2 s of processor time that way, 3.6 s with
+            # a folder.
+            temporary = tempfile.TemporaryDirectory(prefix="qbvh16-objects-")
+            owned.append(temporary)
+            work_dir = temporary.name
         folder = None if work_dir is None else os.fspath(work_dir)
         if folder is not None:
             os.makedirs(folder, exist_ok=True)
@@ -333,7 +367,7 @@ def compile_scene(
         return _link(spec, objects, output)
     finally:
         for resource in owned:
-            resource.close()
+            resource.cleanup() if isinstance(resource, tempfile.TemporaryDirectory) else resource.close()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -344,7 +378,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster on this machine)")
     p.add_argument("--workers", type=int, help="LocalCluster: worker processes (default: one a core)")
     p.add_argument("--threads-per-worker", type=int, default=1, help="LocalCluster: threads a worker (default 1)")
-    p.add_argument("--work-dir", help="a shared folder for the compiled objects (default: sent back through Dask)")
+    p.add_argument("--work-dir", help="a shared folder for the compiled objects (default: a temporary folder where every "
+                        "worker is on this machine, else sent back through Dask)")
     p.add_argument("--retries", type=int, default=2, help="more attempts for a compile that raises (default 2)")
     p.add_argument("--local", action="store_true", help="no cluster: compile here, object after object")
     a = p.parse_args(argv)

@@ -74,8 +74,22 @@ def test_the_one_machine_build_is_the_objects_linked(description, reference):
     assert qbvh16.validate(reference)["valid"]
 
 
+def _temporary_folders():
+    import tempfile
+
+    return {p for p in os.listdir(tempfile.gettempdir()) if p.startswith("qbvh16-objects-")}
+
+
 def test_the_cluster_builds_the_same_bytes(client, description, reference, tmp_path):
+    # The LocalCluster's workers are on this machine: the objects come back as files in a
+    # temporary folder, removed afterwards; or, asked, through Dask.
+    from qbvh16.distributed import _workers_are_here
+
+    assert _workers_are_here(client)
+    before = _temporary_folders()
     assert compile_scene(description, client=client) == reference
+    assert _temporary_folders() == before
+    assert compile_scene(description, client=client, work_dir=False) == reference
     # Objects written to a shared folder and streamed into the file: the same bytes.
     out = tmp_path / "scene.qbvh16"
     assert compile_scene(description, out, client=client, work_dir=tmp_path / "objects") is None

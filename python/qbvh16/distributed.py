@@ -248,9 +248,11 @@ _LOCAL_CLUSTER_CONFIG = {
     # Dask's nanny starts each worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
     # goes back to the system at once. Setting any malloc threshold turns off glibc's own tuning
     # of the mmap threshold: every allocation above 128 KiB is then a fresh mapping, faulted in
-    # and zeroed page by page, at each of a compile's many buffers. The four objects of
-    # bench/distributed/workers.py took 91.5 s to compile one after another on one thread with
-    # it and 77.0 s without (the later compiles the more so); None unsets it.
+    # and zeroed page by page, at each of a compile's many buffers. Four compiles one after
+    # another in one process (CGAL's armadillo, bunny00, refined_elephant, ChineseDragon-10kv at
+    # 3.3M-triangle scale, one thread) took 21.7 and 22.8 s with it, 21.0 and 20.0 s without,
+    # alternating on the 2-core machine: 14% more page faults, the later compiles the slower.
+    # None unsets it.
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
 }
 

@@ -372,11 +372,12 @@ uint64_t link_scene(const std::vector<LinkObject>& objects, const std::vector<Li
   const InstanceTree tree = build_tree(boxes, options.threads);
   if (tree.depth > kMaxTreeDepth) throw LinkError("internal error: the instance tree is deeper than the format allows");
   if (tree.pairs.size() != pair_count) throw LinkError("internal error: the instance tree has an unexpected size");
-  const void* patched[] = {tree.pairs.data(), records.data()};
-  for (size_t s : {size_t(kTree), size_t(kRecords)}) {
-    sink.patch(entries[s].offset, static_cast<const uint8_t*>(patched[s]), sections[s].size);
-    entries[s].crc32 = crc32(patched[s], size_t(sections[s].size));
-  }
+  auto patch_section = [&](size_t s, const void* data) {
+    sink.patch(entries[s].offset, static_cast<const uint8_t*>(data), sections[s].size);
+    entries[s].crc32 = crc32(data, size_t(sections[s].size));
+  };
+  patch_section(kTree, tree.pairs.data());
+  patch_section(kRecords, records.data());
 
   FileHeader h{};
   std::memcpy(h.magic, kMagic, sizeof kMagic);

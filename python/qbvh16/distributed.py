@@ -179,17 +179,19 @@ def _check_workers(client: Any) -> None:
 def _workers_are_here(client: Any) -> bool:
     """Whether every worker listens on a loopback address over TCP: then it is on this machine
     and shares its file system (a LocalCluster's workers are tcp://127.0.0.1:port)."""
+    from distributed.comm.addressing import get_address_host, parse_address
+
     workers = client.scheduler_info()["workers"]
     if not workers:
         return False
     for address in workers:
-        if not address.startswith("tcp://"):
+        if parse_address(address)[0] != "tcp":
             return False  # inproc:// (threads of this process: nothing to copy) or other transports
-        host = address[len("tcp://"):].rsplit(":", 1)[0].strip("[]")
+        host = get_address_host(address)
         try:
             if not ipaddress.ip_address(host).is_loopback:
                 return False
-        except ValueError:
+        except ValueError:  # a host name
             if host != "localhost":
                 return False
     return True
@@ -297,22 +299,22 @@ def compile_scene(
     is compiled with its worker's threads. ``work_dir``: a folder the workers and this machine
     share, where the objects are written instead of being sent back (for large scenes); by
     default, where every worker is on this machine (a LocalCluster), a temporary folder,
-    removed at the end, else back through Dask; ``False``: back through Dask. ``retries``: more attempts for a task that raises; a lost worker's tasks are rescheduled by
-    Dask in any case. Writes ``output`` atomically, or returns the bytes."""
+    removed at the end, else back through Dask; ``False``: back through Dask. ``retries``: more
+    attempts for a task that raises; a lost worker's tasks are rescheduled by Dask in any case. Writes ``output`` atomically, or returns the bytes."""
     try:
         from distributed import Client
     except ImportError:
         raise ImportError("qbvh16.distributed needs Dask's distributed package: pip install 'qbvh16[distributed]'") from None
     spec = _spec(scene)
-    owned = []
+    closers = []  # what this call started, closed at the end in this order
     if client is None:
         if scheduler is not None:
             client = Client(scheduler)
         else:
             cluster = local_cluster(workers, threads_per_worker)
-            owned.append(cluster)
+            closers.append(cluster.close)
             client = Client(cluster)
-        owned.insert(0, client)
+        closers.insert(0, client.close)
     try:
         _check_workers(client)
         names = _object_names(spec)
@@ -325,7 +327,7 @@ def compile_scene(
             # the 2-core machine this process used 7.2 s of processor time that way, 3.6 s with
             # a folder.
             temporary = tempfile.TemporaryDirectory(prefix="qbvh16-objects-")
-            owned.append(temporary)
+            closers.append(temporary.cleanup)  # after the workers are closed
             work_dir = temporary.name
         folder = None if work_dir is None else os.fspath(work_dir)
         if folder is not None:
@@ -368,8 +370,8 @@ def compile_scene(
         objects = [o.source if o.compiled else compiled[k] for k, o in enumerate(spec.objects)]
         return _link(spec, objects, output)
     finally:
-        for resource in owned:
-            resource.cleanup() if isinstance(resource, tempfile.TemporaryDirectory) else resource.close()
+        for close in closers:
+            close()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -116,6 +116,9 @@ INSTANTIATE_TEST_SUITE_P(Modes, TraversalMatchesBruteForce,
 struct BusyWarp {
   SplitMix64* rng;
   bool operator()(bool need) const { return need || rng->next() % 4 != 0; }
+  // Enough threads have quads left: this one's quads go on, or it waits (half the time), or
+  // the round ends, with or without quads of this thread left (the others went back to nodes).
+  bool at_least(bool x, int) const { return rng->next() % 2 != 0 && (x || rng->next() % 2 != 0); }
 };
 
 // The GPU's step form run as in a warp whose other threads keep it visiting nodes (BusyWarp);

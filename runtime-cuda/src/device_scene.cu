@@ -35,10 +35,12 @@ constexpr int kRefillThreads = 8;
 //
 // At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
 // memory latency with, which measured faster than the few spills it costs the quantized kernels.
-// The vote of a warp's threads (WideTraversal::advance): whether any of them still needs leaf
-// work. Every thread of the warp calls advance, those without a ray too (T::idle()).
+// The votes of a warp's threads (WideTraversal::advance): whether any of them still needs leaf
+// work, and whether at least so many of them have some condition. Every thread of the warp calls
+// advance, those without a ray too (T::idle()).
 struct WarpVote {
   __device__ bool operator()(bool need) const { return __any_sync(kFullWarp, need); }
+  __device__ bool at_least(bool x, int threads) const { return __popc(__ballot_sync(kFullWarp, x)) >= threads; }
 };
 
 template <class T>

@@ -244,7 +244,22 @@ QBVH16_HD int last_slot(uint32_t slots, const float t[kWideNodeWidth], bool in_s
 // needs leaf work is whether it does (WideTraversal::advance).
 struct SoleThread {
   QBVH16_HD bool operator()(bool need) const { return need; }
+  // Whether at least `threads` threads of the group have x: for a group of one, whether it does.
+  QBVH16_HD bool at_least(bool x, int) const { return x; }
 };
+
+// How long the step form's phases last in a warp. A round's node steps go on while at least
+// kWideNodeRoundThreads of the group's threads still need a node (after its first step, which
+// any one thread's need takes), its quad steps while at least kWideQuadRoundThreads threads
+// still have quads; the threads left over finish theirs in later rounds. Phases that last
+// until the group's last thread is done leave the rest of a warp idle behind one ray's long
+// walk to its next leaves, or behind one long leaf (a node's leaf slots hold up to 8 x 255
+// quads, three a slot on average, and a ray enters anywhere from one slot to eight). Eight and
+// eight (of 32) against one and one, on an H200 (bench/gpu/h200-2026-12-25-rounds.md):
+// diffuse rays 1.19x (armadillo) and 1.10x (elephant, 5.7M), shadow 1.06x and 1.10x, camera
+// 0.99x and 1.20x; thresholds of 4 or 16 measured within the run's noise of eight.
+constexpr int kWideNodeRoundThreads = 8;
+constexpr int kWideQuadRoundThreads = 8;
 
 // Whether a traversal tests a node's leaves in the step that visits the node (the CPU), or one
 // quad a step after it (kLeafSteps: the GPU). Either form gives the same hits.
@@ -274,7 +289,8 @@ constexpr bool kWideLeafSteps = false;
 // The CPU form (kLeafSteps = false) visits a node and tests its leaves in one step (advance),
 // kQuadLanes quads at a time. The step form suits a GPU: like the pair traversal, a round visits
 // nodes until the thread has leaf work and then tests one quad a step, so the threads of a warp
-// test their quads together rather than each waiting out the others' leaves. And a thread that
+// test their quads together rather than each waiting out the others' leaves (and neither phase
+// waits for the warp's last thread: kWideNodeRoundThreads). And a thread that
 // has found its leaf work while others of its warp still look for theirs goes on visiting
 // nodes meanwhile (speculative traversal, Aila and Laine 2009), until it finds a second node
 // with leaves, which waits (`later`) until the first node's leaves are tested: the warp runs
@@ -318,19 +334,25 @@ struct WideTraversal {
     prim = prim_end = 0;
   }
 
-  // One round. The step form: nodes while any thread of the group still needs leaf work
-  // (any_needs(need) is whether any thread's `need` is true; every thread of the group calls
-  // it the same number of times), a thread that has its leaf work visiting more if it has room
-  // for them (speculation); then its leaf work.
+  // One round. The step form: nodes while enough threads of the group still need leaf work
+  // (any_needs(need) is whether any thread's `need` is true, any_needs.at_least(x, k) whether
+  // k threads' x are; every thread of the group calls them the same number of times), a thread
+  // that has its leaf work visiting more if it has room for them (speculation); then quads, a
+  // step each, while enough threads have some (kWideNodeRoundThreads, kWideQuadRoundThreads).
   template <class AnyNeeds = SoleThread>
   QBVH16_HD void advance(const SceneView& s, StackEntry* stack, AnyNeeds any_needs = {}) {
     if constexpr (kLeafSteps) {
-      for (;;) {
+      for (bool first = true;; first = false) {
         const bool need = !done && !has_leaf_work();
-        if (!any_needs(need)) break;
+        // The first step while any thread needs a node (so that every round makes progress:
+        // a round whose threads all wait for nodes would otherwise test no quad either), then
+        // while enough do.
+        if (!(first ? any_needs(need) : any_needs.at_least(need, kWideNodeRoundThreads))) break;
         if (need || (has_leaf_work() && later_slots == 0)) visit_next(s, stack);
       }
-      while (has_leaf_work()) step_quad(s);
+      do {
+        if (has_leaf_work()) step_quad(s);
+      } while (any_needs.at_least(has_leaf_work(), kWideQuadRoundThreads));
     } else {
 #if !defined(__CUDACC__)
       visit_node_and_leaves(s, stack);  // the CPU only

@@ -33,8 +33,12 @@ constexpr int kRefillThreads = 8;
 // traversal T (traverse.h: Traversal or WideTraversal), started, advanced round by round and
 // finished by the calls trace_world makes on the CPU, hence the same hits, whoever takes it.
 //
-// At most 64 registers a thread (eight blocks of 128 on each multiprocessor): more warps to hide
-// memory latency with, which measured faster than the few spills it costs the quantized kernels.
+// At most 80 registers a thread (six blocks of 128 on each multiprocessor). With 64 (eight
+// blocks) the wide traversal spilled; once its rounds stopped waiting for a warp's last thread
+// (WideTraversal::advance), 80 measured 2-17% faster on the wide and clustered files than 64,
+// float mode unchanged; 96 about as 80, 128 slower on shadow rays
+// (bench/gpu/h200-2026-12-25-rounds.md, H100 calls). The earlier 64 was chosen when more warps
+// to hide memory latency with measured faster than the spills.
 // The votes of a warp's threads (WideTraversal::advance): whether any of them still needs leaf
 // work, and whether at least so many of them have some condition. Every thread of the warp calls
 // advance, those without a ray too (T::idle()).
@@ -44,7 +48,7 @@ struct WarpVote {
 };
 
 template <class T>
-__global__ void __launch_bounds__(kBlockSize, 8) trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
+__global__ void __launch_bounds__(kBlockSize, 6) trace_kernel(SceneView scene, const Ray* __restrict__ rays, Hit* __restrict__ hits,
                              uint64_t count, bool any_hit, unsigned long long* next_ray) {
   const unsigned lane = threadIdx.x & 31u;
   StackEntry stack[T::kStackSize];

@@ -5,9 +5,13 @@
 // a box that was not conservative or a traversal bug.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include "qbvh16/detail/decode.h"
 #include "qbvh16/detail/intersect.h"
@@ -184,6 +188,120 @@ void expect_leaf_steps_give_the_cpu_forms_hits(compiler::LeafLayout leaves) {
     EXPECT_GT(hits, rays.size() / 2) << f.mesh << ": the ray sets should mostly hit";
     EXPECT_GT(kept_later, rays.size() / 10) << f.mesh << ": speculation should often keep a second node's leaves";
   }
+}
+
+// A warp's threads in lockstep, as the CUDA kernel runs them: a vote returns once every thread
+// of the group has cast it, with all of their answers (a ballot). Each thread is a std::thread,
+// so a traversal that cast more or fewer votes in one thread than in another would hang here,
+// as it would deadlock a warp.
+class LockstepGroup {
+ public:
+  explicit LockstepGroup(int threads) : threads_(threads) {}
+
+  uint32_t ballot(int lane, bool x) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const uint64_t generation = generation_;
+    pending_ |= uint32_t(x) << lane;
+    if (++arrived_ == threads_) {
+      result_ = pending_;
+      pending_ = 0;
+      arrived_ = 0;
+      ++generation_;
+      ++ballots_;
+      cast_.notify_all();
+    } else {
+      cast_.wait(lock, [&] { return generation_ != generation; });
+    }
+    return result_;  // not overwritten before every thread has read it: the next ballot needs them all
+  }
+  uint64_t ballots() const { return ballots_; }
+  // Phases that ended while a thread still had work of that phase (LockstepVote::at_least).
+  std::atomic<uint64_t> cut_short{0};
+
+ private:
+  const int threads_;
+  std::mutex mutex_;
+  std::condition_variable cast_;
+  uint64_t generation_ = 0, ballots_ = 0;
+  int arrived_ = 0;
+  uint32_t pending_ = 0, result_ = 0;
+};
+
+// The CUDA kernel's votes (runtime-cuda/src/device_scene.cu, WarpVote) on a LockstepGroup.
+struct LockstepVote {
+  LockstepGroup* group;
+  int lane;
+  bool operator()(bool need) const { return group->ballot(lane, need) != 0; }
+  bool at_least(bool x, int threads) const {
+    const bool enough = __builtin_popcount(group->ballot(lane, x)) >= threads;
+    if (x && !enough) ++group->cut_short;
+    return enough;
+  }
+};
+
+// The GPU's step form run by a warp of 32 threads in lockstep, with the kernel's loop: a thread
+// takes the next ray when it has none, every thread advances with the warp's real votes (so a
+// round's phases end at kWideNodeRoundThreads and kWideQuadRoundThreads threads, not at the
+// last one), and the warp stops when all are idle. Every ray's hit is the CPU form's, to the bit.
+template <class Layout>
+void expect_a_lockstep_warp_gives_the_cpu_forms_hits(compiler::LeafLayout leaves) {
+  compiler::CompileOptions o;
+  o.leaves = leaves;
+  const std::vector<uint8_t> bytes = compiler::compile_mesh(compiler::import_mesh(cgal_mesh("armadillo.off")), o, nullptr);
+  const Scene scene = Scene::from_bytes(bytes.data(), bytes.size(), "armadillo.off");
+  const SceneView& s = scene.view();
+  const FileHeader& h = scene.header();
+  constexpr int kWarp = 32;
+  for (const bool any_hit : {false, true}) {
+    std::vector<Ray> rays = tools::camera_rays(tools::auto_camera(h.scene_min, h.scene_max), 40, 30);
+    const std::vector<Ray> more = any_hit ? tools::shadow_rays(scene, 40, 30, 1500, 8) : tools::diffuse_rays(scene, 40, 30, 1500, 9);
+    rays.insert(rays.end(), more.begin(), more.end());
+    std::vector<Hit> hits(rays.size());
+    std::atomic<size_t> next{0};
+    LockstepGroup warp(kWarp);
+    auto lane = [&](int id) {
+      using T = WideTraversal<Layout, true>;
+      std::vector<StackEntry> stack(T::kStackSize);
+      T t;
+      t.idle();
+      bool busy = false;
+      size_t index = 0;
+      for (;;) {
+        if (!busy && (index = next.fetch_add(1)) < rays.size()) {
+          start_world(t, s, rays[index], any_hit);
+          busy = true;
+        }
+        if (warp.ballot(id, busy) == 0) return;  // every thread idle: no ray left
+        t.advance(s, stack.data(), LockstepVote{&warp, id});
+        if (busy && t.done) {
+          hits[index] = world_hit(t, s, rays[index]);
+          busy = false;
+        }
+      }
+    };
+    std::vector<std::thread> threads;
+    for (int id = 0; id < kWarp; ++id) threads.emplace_back(lane, id);
+    for (std::thread& t : threads) t.join();
+    uint64_t hit_count = 0;
+    for (size_t i = 0; i < rays.size(); ++i) {
+      const Hit cpu = trace_world<WideTraversal<Layout, false>>(s, rays[i], any_hit);
+      hit_count += cpu.prim != kInvalidId;
+      ASSERT_TRUE(same_bits(cpu, hits[i])) << (any_hit ? "any" : "closest") << " hit, ray " << i << ": cpu form t="
+                                           << cpu.t << " id=" << cpu.prim << ", warp t=" << hits[i].t
+                                           << " id=" << hits[i].prim;
+    }
+    EXPECT_GT(hit_count, rays.size() / 20) << "the rays should hit";
+    EXPECT_GT(warp.ballots(), 4 * rays.size() / kWarp) << "a ray should take the warp several rounds";
+    EXPECT_GT(warp.cut_short.load(), rays.size() / 10) << "phases should end while some threads still have work";
+  }
+}
+
+TEST(WideTraversal, ALockstepWarpGivesTheCpuFormsHits) {
+  expect_a_lockstep_warp_gives_the_cpu_forms_hits<WatertightLayout>(compiler::LeafLayout::Quads);
+}
+
+TEST(WideTraversal, ALockstepWarpGivesTheCpuFormsHitsOnClusters) {
+  expect_a_lockstep_warp_gives_the_cpu_forms_hits<ClusterLayout>(compiler::LeafLayout::Clusters);
 }
 
 TEST(WideTraversal, LeafStepsGiveTheCpuFormsHits) {

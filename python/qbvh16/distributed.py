@@ -300,7 +300,8 @@ def compile_scene(
     share, where the objects are written instead of being sent back (for large scenes); by
     default, where every worker is on this machine (a LocalCluster), a temporary folder,
     removed at the end, else back through Dask; ``False``: back through Dask. ``retries``: more
-    attempts for a task that raises; a lost worker's tasks are rescheduled by Dask in any case. Writes ``output`` atomically, or returns the bytes."""
+    attempts for a task that raises; a lost worker's tasks are rescheduled by Dask in any case.
+    Writes ``output`` atomically, or returns the bytes."""
     try:
         from distributed import Client
     except ImportError:

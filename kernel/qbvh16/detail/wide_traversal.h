@@ -290,11 +290,11 @@ constexpr bool kWideLeafSteps = false;
 // kQuadLanes quads at a time. The step form suits a GPU: like the pair traversal, a round visits
 // nodes until the thread has leaf work and then tests one quad a step, so the threads of a warp
 // test their quads together rather than each waiting out the others' leaves (and neither phase
-// waits for the warp's last thread: kWideNodeRoundThreads). And a thread that
-// has found its leaf work while others of its warp still look for theirs goes on visiting
-// nodes meanwhile (speculative traversal, Aila and Laine 2009), until it finds a second node
-// with leaves, which waits (`later`) until the first node's leaves are tested: the warp runs
-// those node steps anyway, and the thread meets fewer rounds. The quads are still tested in
+// waits for the warp's last thread: kWideNodeRoundThreads). And a thread that has found its
+// leaf work while others of its warp still look for theirs goes on visiting nodes meanwhile
+// (speculative traversal, Aila and Laine 2009), until it finds a second node with leaves,
+// which waits (`later`) until the first node's leaves are tested: the warp runs those node
+// steps anyway, and the thread meets fewer rounds. The quads are still tested in
 // the order the nodes were visited, and the nodes are visited in the same order (for a closest
 // hit, perhaps more of them, with a cull distance not yet shortened by the waiting leaves), so
 // neither query's answer changes. Which threads are still looking is the caller's vote

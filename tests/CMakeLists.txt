@@ -135,9 +135,13 @@ if(NOT QBVH16_SANITIZE)
       "The Python that has the qbvh16 package installed (scripts/setup_python.sh, scripts/build.sh)")
   # A missing environment fails the tests (with the reason) rather than skipping them.
   add_test(NAME python_package
-           COMMAND sh -c "test -x '${QBVH16_PACKAGE_PYTHON}' || { echo 'no ${QBVH16_PACKAGE_PYTHON}: run scripts/setup.sh and scripts/build.sh' >&2; exit 1; }; exec '${QBVH16_PACKAGE_PYTHON}' -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python")
+           COMMAND sh -c "test -x '${QBVH16_PACKAGE_PYTHON}' || { echo 'no ${QBVH16_PACKAGE_PYTHON}: run scripts/setup.sh and scripts/build.sh' >&2; exit 1; }; exec '${QBVH16_PACKAGE_PYTHON}' -m pytest -v --capture=sys -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python")
+  # Unbuffered, so that a log cut short still says which test ran; every Python process it
+  # starts (Dask's workers) with faulthandler on, so that tests/python/conftest.py's watchdog
+  # can have their stacks written when a test runs past its limit.
   set_tests_properties(python_package PROPERTIES
-    ENVIRONMENT "QBVH16_CLI=$<TARGET_FILE:qbvh16>;QBVH16_CGAL_DATA=${QBVH16_CGAL_DATA}" TIMEOUT 600)
+    ENVIRONMENT "QBVH16_CLI=$<TARGET_FILE:qbvh16>;QBVH16_CGAL_DATA=${QBVH16_CGAL_DATA};PYTHONUNBUFFERED=1;PYTHONFAULTHANDLER=1"
+    TIMEOUT 600)
   add_test(NAME python_wheel
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/wheel_test.sh ${QBVH16_PACKAGE_PYTHON}
                    ${QBVH16_CGAL_DATA}/bunny00.off ${CMAKE_CURRENT_BINARY_DIR}/tmp/wheel)

@@ -36,6 +36,7 @@ import json
 import os
 import sys
 import tempfile
+import uuid
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 import qbvh16
@@ -67,10 +68,14 @@ class ObjectSpec:
         the bytes do not depend on where the files are."""
         return os.path.basename(self.source)
 
-    def key(self) -> str:
-        """A Dask key for its compile task: the same object and options give the same key."""
+    def key(self, build: str) -> str:
+        """A Dask key for its compile task in one build (``build``: a token of the
+        compile_scene call). Dask takes a key for one computation whose result it may keep and
+        hand to a later task of that key; a later build of the same object has other arguments
+        (its folder), and a key submitted again while the scheduler still releases it is a
+        race, so each build's keys are its own."""
         digest = hashlib.sha1(json.dumps([self.source, self.options], sort_keys=True).encode()).hexdigest()[:16]
-        return f"qbvh16-compile-{self.name}-{digest}"
+        return f"qbvh16-compile-{self.name}-{digest}-{build}"
 
     def __repr__(self) -> str:
         return f"ObjectSpec({self.source!r}, {self.options!r})"
@@ -347,9 +352,11 @@ def compile_scene(
         compiled: Dict[int, Union[bytes, str]] = {}
         index_of: Dict[str, int] = {}
 
+        build = uuid.uuid4().hex[:12]
+
         def submit(k: int, worker: Optional[str]):
             o = spec.objects[k]
-            future = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(),
+            future = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(build),
                                    retries=retries, pure=False, workers=None if worker is None else [worker],
                                    allow_other_workers=True)
             index_of[future.key] = k

@@ -30,8 +30,8 @@ def client():
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     c = Client(cluster)
     yield c
-    c.close()
-    cluster.close()
+    c.close(timeout=60)
+    cluster.close(timeout=60)
 
 
 @pytest.fixture(scope="module")
@@ -138,6 +138,9 @@ def test_a_lost_worker_changes_nothing(description, reference, tmp_path):
             Client(cluster) as c:
         c.register_plugin(KillFirstCompile(marker))
         assert compile_scene(description, client=c) == reference
+        # The killed worker's nanny starts a new one; the build may finish first. A cluster
+        # closed while a worker is still starting can wait on it: close once it is back.
+        c.wait_for_workers(2, timeout=120)
     assert marker.exists(), "no worker was killed: the test proved nothing"
 
 

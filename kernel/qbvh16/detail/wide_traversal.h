@@ -37,31 +37,23 @@ QBVH16_HD int highest_zeros(uint32_t x) {
 // Along the ray, child coordinate q on axis a lies at (origin + q * scale - org) * inv_dir, which
 // is q * step + offset with step = scale * inv_dir and offset = (origin - org) * inv_dir, per ray
 // and node (Ylitie, Karras and Laine 2017). So a child costs one fused multiply-add per plane,
-// and the decode (decode.h) is folded into the two constants. The plane's q enters it as the
-// float f = 1 + q * 2^-15, built from its bits (q as the mantissa's second byte under 1.0f's
-// exponent: a shift and a mask) rather than converted: the GPU converts an integer to a float
-// at a quarter of its integer rate (16 a clock and SM on sm_90 against 64: the CUDA guide's
-// throughput table), and the 48 planes of a node took 48 conversions. Then q * step + offset
-// = f * unit_step + base with unit_step = step * 2^15 (exact) and base = offset - unit_step,
-// rounded once more. The roundings differ
-// from the decoded box's, so the near distances are taken `slack` lower and the far ones
-// `slack` higher. To first order in u = 2^-24, the distance computed this way lies within
-//   u * ((2^16 + 3 * 255) * |step| + 8 * |offset| + |org * inv_dir|) + 2u * slack
+// and the decode (decode.h) is folded into the two constants. Their roundings differ from the
+// decoded box's, so the near distances are taken `slack` lower and the far ones `slack` higher.
+// To first order in u = 2^-24, the distance computed this way lies within
+//   u * (3 * 255 * |step| + 6 * |offset| + |org * inv_dir|) + 2u * slack
 // of the exact distance to the decoded plane (spec/qbvh16.md 8.6b derives it), and slack is
-// 2^-20 = 16u times (2^13 |step| + |offset| + |org * inv_dir|), plus 2^-120 for what underflow
-// can lose: more than the bound, its own rounding included (2^-7 of a quantization step). So
-// the test is conservative: it enters every child whose decoded box the ray passes through
-// within [tmin, cull], and no later than the ray enters it. A bound that overflows makes the
-// axis's distances infinite or NaN, which the comparisons below ignore (greater_of and less_of
-// keep the interval for a NaN): that axis then culls nothing, which stays conservative. A ray
-// with a zero direction component (an infinite inv_dir) takes the decoded boxes' test instead
-// (enter_children_decoded), which handles it exactly. The child boxes entered may differ from the decoded test's by boxes that
+// 2^-20 = 16u times (255 |step| + |offset| + |org * inv_dir|), plus 2^-120 for what underflow
+// can lose: more than the bound, its own rounding included. So the test is conservative: it
+// enters every child whose decoded box the ray passes through within [tmin, cull], and no later
+// than the ray enters it. A bound that overflows makes the axis's distances infinite or NaN,
+// which the comparisons below ignore (greater_of and less_of keep the interval for a NaN): that
+// axis then culls nothing, which stays conservative. A ray with a zero direction component (an
+// infinite inv_dir) takes the decoded boxes' test instead (enter_children_decoded), which
+// handles it exactly. The child boxes entered may differ from the decoded test's by boxes that
 // the ray only grazes within the slacks, and the entry distances by rounding; neither changes a
 // hit (WideTraversal says why).
 constexpr float kWideSlabSlack = 0x1.0p-20f;
 constexpr float kWideSlabSlackFloor = 0x1.0p-120f;
-constexpr float kWideUnitScale = 0x1.0p15f;      // f = 1 + q / kWideUnitScale
-constexpr float kWideSlabStepWeight = 0x1.0p13f;  // |step|'s weight in the slack's sum
 
 // Bytes c, c + 1, ... of an axis's eight child coordinates `bytes` (slot j in byte j).
 QBVH16_HD float lane_from_bytes(uint64_t bytes, int c, float) { return static_cast<float>(uint32_t(bytes >> (8 * c)) & 0xFFu); }
@@ -88,44 +80,22 @@ L lane_fma(L a, L b, L c) {
   return L::load(x);
 }
 #endif
-// Byte c of an axis's eight child coordinates as the folded test's f = 1 + q * 2^-15, exact:
-// from its bits (one float, the GPU) or by arithmetic on the lanes (the CPU's tests), which
-// gives the same values.
-QBVH16_HD float lane_unit_from_bytes(uint64_t bytes, int c, float) {
-  const uint32_t word = uint32_t(bytes >> (c < 4 ? 0 : 32));
-  const int byte = c & 3;  // q's byte in the word, moved to bits 8..15 under 1.0f's bits
-#if defined(__CUDA_ARCH__)
-  // One byte permute (PRMT): bytes 0, 2 and 3 from 1.0f (0x00, 0x80, 0x3F), byte 1 = q.
-  const uint32_t bits = __byte_perm(word, 0x3F800000u, 0x7604u | uint32_t(byte) << 4);
-#else
-  const uint32_t bits = 0x3F800000u | ((byte == 0 ? word << 8 : word >> (8 * byte - 8)) & 0xFF00u);
-#endif
-  float f;
-  memcpy(&f, &bits, sizeof f);
-  return f;
-}
 #if !defined(__CUDACC__)
 inline Lanes4 lane_from_bytes(uint64_t bytes, int c, Lanes4) { return Lanes4::from_u8(uint32_t(bytes >> (8 * c))); }
 inline uint32_t lane_bits(Mask4 m) { return uint32_t(m.bits()); }
 inline void lane_store(Lanes4 v, float* out) { v.store(out); }
-inline Lanes4 lane_unit_from_bytes(uint64_t bytes, int c, Lanes4) {
-  return lane_from_bytes(bytes, c, Lanes4()) * Lanes4(1.0f / kWideUnitScale) + Lanes4(1.0f);
-}
 #endif
 #if defined(__AVX2__) && !defined(__CUDACC__)
 inline Lanes8 lane_from_bytes(uint64_t bytes, int, Lanes8) { return Lanes8::from_u8(bytes); }
 inline uint32_t lane_bits(Mask8 m) { return uint32_t(m.bits()); }
 inline void lane_store(Lanes8 v, float* out) { v.store(out); }
-inline Lanes8 lane_unit_from_bytes(uint64_t bytes, int c, Lanes8) {
-  return lane_from_bytes(bytes, c, Lanes8()) * Lanes8(1.0f / kWideUnitScale) + Lanes8(1.0f);
-}
 #endif
 
-// Where a ray meets one axis's child planes of a node: at f * unit_step + near_offset (the near
-// plane of each child) and f * unit_step + far_offset (the far one), f = 1 + q * 2^-15 for the
-// child's coordinate q in near_bytes and far_bytes.
+// Where a ray meets one axis's child planes of a node: at q * step + near_offset (the near
+// plane of each child) and q * step + far_offset (the far one), q being the child's coordinate
+// in near_bytes and far_bytes.
 struct WideAxisSlabs {
-  float unit_step, near_offset, far_offset;
+  float step, near_offset, far_offset;
   uint64_t near_bytes, far_bytes;
 };
 
@@ -133,15 +103,13 @@ QBVH16_HD WideAxisSlabs wide_axis_slabs(const WideNodeQ8& n, const RayPrecomp& r
   const float inv = r.inv_dir[a];
   const float step = wide_scale(n.exponent[a]) * inv;
   const float offset = (n.origin[a] - r.org[a]) * inv;
-  const float unit_step = step * kWideUnitScale;
-  const float base = offset - unit_step;
-  const float bound = kWideSlabStepWeight * abs_float(step) + abs_float(offset) + abs_float(r.org[a] * inv);
+  const float bound = 255.0f * abs_float(step) + abs_float(offset) + abs_float(r.org[a] * inv);
   const float slack = bound * kWideSlabSlack + kWideSlabSlackFloor;
   uint64_t lo, hi;
   memcpy(&lo, n.lo[a], sizeof lo);
   memcpy(&hi, n.hi[a], sizeof hi);
   const bool forward = !(inv < 0.0f);  // the ray meets a child's lo plane first
-  return WideAxisSlabs{unit_step, base - slack, base + slack, forward ? lo : hi, forward ? hi : lo};
+  return WideAxisSlabs{step, offset - slack, offset + slack, forward ? lo : hi, forward ? hi : lo};
 }
 
 // The occupied slots of node n (bit c): its inner children and its leaf slots with quads.
@@ -198,9 +166,9 @@ QBVH16_HD uint32_t enter_children_folded(const WideNodeQ8& n, const RayPrecomp& 
     F t0 = F(r.tmin);
     F t1 = F(cull);
     for (int a = 0; a < 3; ++a) {
-      const F step = F(axis[a].unit_step);
-      const F t_near = lane_fma(lane_unit_from_bytes(axis[a].near_bytes, c, F()), step, F(axis[a].near_offset));
-      const F t_far = lane_fma(lane_unit_from_bytes(axis[a].far_bytes, c, F()), step, F(axis[a].far_offset));
+      const F step = F(axis[a].step);
+      const F t_near = lane_fma(lane_from_bytes(axis[a].near_bytes, c, F()), step, F(axis[a].near_offset));
+      const F t_far = lane_fma(lane_from_bytes(axis[a].far_bytes, c, F()), step, F(axis[a].far_offset));
       t0 = greater_of(t_near, t0);  // a NaN leaves t0 and t1 as they were (intersect.h)
       t1 = less_of(t_far, t1);
     }

@@ -30,7 +30,6 @@ attempts, with the compiler's message naming the file.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import ipaddress
 import json
 import os
@@ -67,15 +66,6 @@ class ObjectSpec:
         """How the linked file's metadata names it: the file's name, without its folder, so that
         the bytes do not depend on where the files are."""
         return os.path.basename(self.source)
-
-    def key(self, build: str) -> str:
-        """A Dask key for its compile task in one build (``build``: a token of the
-        compile_scene call). Dask takes a key for one computation whose result it may keep and
-        hand to a later task of that key; a later build of the same object has other arguments
-        (its folder), and a key submitted again while the scheduler still releases it is a
-        race, so each build's keys are its own."""
-        digest = hashlib.sha1(json.dumps([self.source, self.options], sort_keys=True).encode()).hexdigest()[:16]
-        return f"qbvh16-compile-{self.name}-{digest}-{build}"
 
     def __repr__(self) -> str:
         return f"ObjectSpec({self.source!r}, {self.options!r})"
@@ -186,7 +176,7 @@ def _workers_are_here(client: Any) -> bool:
     and shares its file system (a LocalCluster's workers are tcp://127.0.0.1:port)."""
     from distributed.comm.addressing import get_address_host, parse_address
 
-    workers = client.scheduler_info()["workers"]
+    workers = client.nthreads()  # every worker: scheduler_info() may list only some (its n_workers)
     if not workers:
         return False
     for address in workers:
@@ -342,8 +332,13 @@ def compile_scene(
         # one task a worker at a time (a compile uses all of its worker's threads), and a worker
         # that finishes takes the largest object left. A scheduler alone would hand a worker
         # more than one root task at once (worker-saturation 1.1), so that it could hold two
-        # large objects while another idles. A task goes to its worker as a preference only
-        # (allow_other_workers), so the scheduler moves it where a lost worker's tasks go.
+        # large objects while another idles. The client submits one task a worker, then one for
+        # each that finishes; the scheduler gives it to an idle worker, which is the one that
+        # finished (or one that joined). No task names its worker: when every worker is lost
+        # at once, a task restricted to one of them waits for a worker ("no-worker"), and Dask
+        # (2026.11, bulk_schedule_unrunnable_after_adding_worker) hands it to none of those
+        # that join later, allow_other_workers or not: the build waited forever (seen in the
+        # test of lost workers, and in a CI run's timeout).
         # The results come back as they finish, beside the compiles still running.
         from distributed import as_completed
 
@@ -351,28 +346,28 @@ def compile_scene(
                        key=lambda k: (-_size_hint(spec.objects[k]), k))
         compiled: Dict[int, Union[bytes, str]] = {}
         index_of: Dict[str, int] = {}
-
+        # Each task's key is its object's place and name and this build's token: an object
+        # listed twice is compiled twice (two keys), and a later build on the same client
+        # (other arguments: its folder) never meets a key of this one, which the scheduler may
+        # still be releasing, or whose result it could hand back.
         build = uuid.uuid4().hex[:12]
 
-        def submit(k: int, worker: Optional[str]):
+        def submit(k: int):
             o = spec.objects[k]
-            future = client.submit(_compile_object, o.source, o.options, folder, names[k], key=o.key(build),
-                                   retries=retries, pure=False, workers=None if worker is None else [worker],
-                                   allow_other_workers=True)
+            future = client.submit(_compile_object, o.source, o.options, folder, names[k],
+                                   key=f"qbvh16-compile-{names[k]}-{build}", retries=retries, pure=False)
             index_of[future.key] = k
             return future
 
         pending = list(order)
-        first = sorted(client.scheduler_info()["workers"]) or [None]
-        running = as_completed([submit(pending.pop(0), w) for w in first[:len(pending)]])
+        workers = max(1, len(client.nthreads()))
+        running = as_completed([submit(pending.pop(0)) for _ in range(min(workers, len(pending)))])
         for future in running:
             # The worker's next object first, then its result: fetching 300 MB through Dask
             # takes seconds, which the worker would otherwise spend idle (measured: 2.5 s an
             # object at 22.8M triangles).
-            ran_on = next(iter(client.who_has(future).get(future.key, ())), None)
             if pending:
-                alive = client.scheduler_info()["workers"]
-                running.add(submit(pending.pop(0), ran_on if ran_on in alive else next(iter(sorted(alive)), None)))
+                running.add(submit(pending.pop(0)))
             compiled[index_of[future.key]] = future.result()
             future.release()
         objects = [o.source if o.compiled else compiled[k] for k, o in enumerate(spec.objects)]

@@ -98,6 +98,17 @@ def test_the_cluster_builds_the_same_bytes(client, description, reference, tmp_p
         "00000-bunny00.off.qbvh16", "00001-armadillo.off.qbvh16", "00002-elephant.off.qbvh16"]
 
 
+def test_an_object_listed_twice_is_compiled_for_each(client, tmp_path):
+    """Two objects of one mesh and the same options: two tasks (their keys are their places),
+    two objects in the file."""
+    spec = tmp_path / "twice.json"
+    mesh = str(MESHES / "bunny00.off")
+    spec.write_text(json.dumps({"objects": [mesh, mesh], "instances": [{"object": 0}, {"object": 1}]}))
+    data = compile_scene(spec, client=client)
+    assert data == compile_scene_locally(spec)
+    assert qbvh16.Scene.from_bytes(data).object_count == 2
+
+
 def _worker_settings():
     import dask
 
@@ -118,30 +129,42 @@ def test_the_default_cluster_is_tuned_and_builds_the_same_bytes(description, ref
         assert [v[0] for v in c.run(_worker_settings).values()] == ["65536"]
 
 
-class KillFirstCompile(WorkerPlugin):
-    """Kills the worker process that starts the first compile task (once, by a marker file), as
-    a machine lost in the middle of a build."""
+class KillCompiles(WorkerPlugin):
+    """Kills the first `count` worker processes that start a compile task, as machines lost in
+    the middle of a build: a worker dies if it claims one of the `count` marker files
+    (created exclusively, so that two workers starting at once cannot both claim the same
+    one); a worker started after them finds them all claimed."""
 
-    def __init__(self, marker):
-        self.marker = str(marker)
+    def __init__(self, folder, count):
+        self.folder, self.count = str(folder), count
 
     def transition(self, key, start, finish, **kwargs):
-        if finish == "executing" and str(key).startswith("qbvh16-compile") and not os.path.exists(self.marker):
-            with open(self.marker, "w") as f:
-                f.write(str(key))
+        if finish != "executing" or not str(key).startswith("qbvh16-compile"):
+            return
+        for n in range(self.count):
+            try:
+                fd = os.open(os.path.join(self.folder, f"killed-{n}"), os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                continue
+            os.write(fd, str(key).encode())
+            os.close(fd)
             os._exit(1)
 
 
-def test_a_lost_worker_changes_nothing(description, reference, tmp_path):
-    marker = tmp_path / "killed"
+@pytest.mark.parametrize("lost", [1, 2], ids=["one worker lost", "every worker lost"])
+def test_lost_workers_change_nothing(description, reference, tmp_path, lost):
+    """One of two workers lost at its first compile; or both, so that for a while the cluster
+    has no worker and the tasks wait for any (a build whose tasks named their workers waited
+    forever there: Dask does not hand such a task to a worker that joins later)."""
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as c:
-        c.register_plugin(KillFirstCompile(marker))
+        c.register_plugin(KillCompiles(tmp_path, lost))
         assert compile_scene(description, client=c) == reference
-        # The killed worker's nanny starts a new one; the build may finish first. A cluster
-        # closed while a worker is still starting can wait on it: close once it is back.
+        # The killed workers' nannies start new ones; the build may finish first. A cluster
+        # closed while a worker is still starting can wait on it: close once they are back.
         c.wait_for_workers(2, timeout=120)
-    assert marker.exists(), "no worker was killed: the test proved nothing"
+    killed = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("killed-"))
+    assert killed == [f"killed-{n}" for n in range(lost)], f"{killed}: not the workers meant to be lost"
 
 
 def test_a_bad_mesh_fails_with_its_name(client, tmp_path):

@@ -21,7 +21,7 @@ import threading
 import pytest
 
 LIMIT_S = float(os.environ.get("QBVH16_TEST_LIMIT_S", "240"))
-_reporting = threading.Lock()  # one report: a later test's timer that fires meanwhile waits it out
+_reporting = threading.Lock()  # one report: a timer that fires while another reports does nothing
 
 
 def _descendants(root: int):

@@ -24,32 +24,17 @@ LIMIT_S = float(os.environ.get("QBVH16_TEST_LIMIT_S", "240"))
 _reporting = threading.Lock()  # one report: a timer that fires while another reports does nothing
 
 
-def _descendants(root: int):
-    """The processes under root, from /proc (parents before their children)."""
-    children = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
+def _children():
+    """The processes under this one, with their command lines (psutil: Dask's own dependency)."""
+    import psutil
+
+    found = []
+    for p in psutil.Process().children(recursive=True):
         try:
-            with open(f"/proc/{entry}/stat") as f:
-                parent = int(f.read().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            continue  # gone, or not ours to read
-        children.setdefault(parent, []).append(int(entry))
-    found, todo = [], [root]
-    while todo:
-        for child in sorted(children.get(todo.pop(0), ())):
-            found.append(child)
-            todo.append(child)
+            found.append((p.pid, " ".join(p.cmdline())))
+        except psutil.Error:
+            pass  # gone meanwhile
     return found
-
-
-def _command_line(pid: int) -> str:
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read().replace(b"\0", b" ").decode(errors="replace").strip()
-    except OSError:
-        return "?"
 
 
 def _report_and_exit(name: str) -> None:
@@ -58,10 +43,10 @@ def _report_and_exit(name: str) -> None:
     err = sys.__stderr__
     print(f"\nconftest: {name} ran past {LIMIT_S:.0f} s; stacks follow, then the run stops", file=err, flush=True)
     faulthandler.dump_traceback(file=err, all_threads=True)
-    children = _descendants(os.getpid())
+    children = _children()
     gdb = shutil.which("gdb")
-    for pid in children:
-        print(f"\nconftest: process {pid}: {_command_line(pid)}", file=err, flush=True)
+    for pid, command in children:
+        print(f"\nconftest: process {pid}: {command}", file=err, flush=True)
         if gdb:
             # Native stacks: a process busy in the compiler shows where (ptrace may be refused).
             try:
@@ -70,7 +55,7 @@ def _report_and_exit(name: str) -> None:
                 print("\n".join(l for l in out.splitlines() if l.startswith(("#", "Thread"))), file=err, flush=True)
             except (OSError, subprocess.SubprocessError) as e:
                 print(f"conftest: gdb: {e}", file=err, flush=True)
-    for pid in children:
+    for pid, _ in children:
         try:
             os.kill(pid, signal.SIGABRT)  # its faulthandler writes its Python stacks
         except OSError:
